@@ -1,0 +1,1 @@
+"""Symbolic derivation of the exact normal form (SymPy) and its code generation (CasADi)."""

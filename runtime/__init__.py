@@ -1,0 +1,1 @@
+"""quadpath: coordinated path-following control of quadcopters (Kim, Pyrkin, Borisov)."""
