@@ -1,0 +1,750 @@
+"""Scenario files: TOML in, validated plain data out.
+
+A scenario says which path to fly (``[path]``), how fast and with which yaw (``[reference]``),
+on which vehicle (``[vehicle]``), with which controller (``[controller]``), for how long and at
+which rates (``[simulation]``), from where (``[initial]``), under which disturbances
+(``[disturbances]``) and what counts as success (``[objective]``, the thresholds of the paper's
+objective, eq. 5: along-path speed error, yaw error and distance to the path).
+
+Every field is checked when the file is read; a bad value raises :class:`ScenarioError` (a
+``ValueError``) whose message names the file and the field, for example::
+
+    scenario.toml: reference.speed: expected a positive number in m/s, got -1
+
+Unknown keys are errors too, so a typo never passes silently. The schema, with defaults, is
+written out in ``scenarios/README.md`` and in :data:`PATH_PARAMETERS` for the path types.
+
+:func:`load_scenario` / :func:`parse_scenario` parse and validate; :func:`build_path` and
+:func:`run_scenario` turn a :class:`Scenario` into the runtime objects (paths, vehicle,
+controller, simulation) and fly it.
+"""
+
+from __future__ import annotations
+
+import math
+import tomllib
+from dataclasses import dataclass, field
+from pathlib import Path as FilePath
+from typing import Any
+
+__all__ = [
+    "PATH_PARAMETERS",
+    "PATH_TYPES",
+    "ControllerSpec",
+    "DisturbanceSpec",
+    "InitialSpec",
+    "ObjectiveSpec",
+    "PathSpec",
+    "ReferenceSpec",
+    "Scenario",
+    "ScenarioError",
+    "SimulationSpec",
+    "VehicleSpec",
+    "WindSpec",
+    "default_scenario_path",
+    "example_scenario_paths",
+    "load_scenario",
+    "parse_scenario",
+]
+
+
+class ScenarioError(ValueError):
+    """A scenario file that cannot be read or has an invalid field (message names the field)."""
+
+
+# ---------------------------------------------------------------------------------------------
+# Small typed readers over a TOML table that remember the dotted field name and the keys used.
+# ---------------------------------------------------------------------------------------------
+
+_MISSING = object()
+
+
+def _describe(value: Any) -> str:
+    if isinstance(value, str):
+        return repr(value)
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, dict):
+        return "a table"
+    if isinstance(value, list):
+        text = (
+            "["
+            + ", ".join(_describe(v) for v in value[:6])
+            + (", ..." if len(value) > 6 else "")
+            + "]"
+        )
+        return text
+    return str(value)
+
+
+class _Table:
+    """Reader over one TOML table: typed getters, field names in errors, unknown-key check."""
+
+    def __init__(self, data: Any, name: str, source: str) -> None:
+        self.name = name
+        self.source = source
+        if not isinstance(data, dict):
+            raise self.error_at(name, f"expected a table, got {_describe(data)}")
+        self.data = data
+        self.used: set[str] = set()
+
+    def field(self, key: str) -> str:
+        return f"{self.name}.{key}" if self.name else key
+
+    def error_at(self, field_name: str, message: str) -> ScenarioError:
+        return ScenarioError(f"{self.source}: {field_name}: {message}")
+
+    def error(self, key: str, message: str) -> ScenarioError:
+        return self.error_at(self.field(key), message)
+
+    def has(self, key: str) -> bool:
+        return key in self.data
+
+    def raw(self, key: str, default: Any = _MISSING) -> Any:
+        self.used.add(key)
+        if key in self.data:
+            return self.data[key]
+        if default is _MISSING:
+            raise self.error(key, "missing (required)")
+        return default
+
+    def sub(self, key: str, required: bool = False) -> _Table:
+        value = self.raw(key, _MISSING if required else {})
+        return _Table(value, self.field(key), self.source)
+
+    def number(
+        self,
+        key: str,
+        default: Any = _MISSING,
+        *,
+        unit: str = "",
+        positive: bool = False,
+        nonnegative: bool = False,
+        below: float | None = None,
+        at_most: float | None = None,
+    ) -> float:
+        value = self.raw(key, default)
+        if value is None:
+            return value
+        unit_text = f" in {unit}" if unit else ""
+        if positive:
+            kind = "a positive number"
+        elif nonnegative:
+            kind = "a non-negative number"
+        else:
+            kind = "a number"
+        if below is not None:
+            kind += f" below {below:g}"
+        if at_most is not None:
+            kind += f" at most {at_most:g}"
+        bad = (
+            isinstance(value, bool)
+            or not isinstance(value, (int, float))
+            or not math.isfinite(value)
+            or (positive and value <= 0)
+            or (nonnegative and value < 0)
+            or (below is not None and value >= below)
+            or (at_most is not None and value > at_most)
+        )
+        if bad:
+            raise self.error(key, f"expected {kind}{unit_text}, got {_describe(value)}")
+        return float(value)
+
+    def integer(self, key: str, default: Any = _MISSING, *, minimum: int = 0) -> int:
+        value = self.raw(key, default)
+        if value is None:
+            return value
+        if isinstance(value, bool) or not isinstance(value, int) or value < minimum:
+            raise self.error(key, f"expected an integer >= {minimum}, got {_describe(value)}")
+        return int(value)
+
+    def boolean(self, key: str, default: Any = _MISSING) -> bool:
+        value = self.raw(key, default)
+        if not isinstance(value, bool):
+            raise self.error(key, f"expected true or false, got {_describe(value)}")
+        return value
+
+    def string(self, key: str, default: Any = _MISSING, *, what: str = "a string") -> str:
+        value = self.raw(key, default)
+        if value is None:
+            return value
+        if not isinstance(value, str) or not value.strip():
+            raise self.error(key, f"expected {what}, got {_describe(value)}")
+        return value.strip()
+
+    def choice(self, key: str, choices: tuple[str, ...], default: Any = _MISSING) -> str:
+        value = self.raw(key, default)
+        if not isinstance(value, str) or value not in choices:
+            options = ", ".join(f'"{c}"' for c in choices)
+            raise self.error(key, f"expected one of {options}, got {_describe(value)}")
+        return value
+
+    def vector(
+        self,
+        key: str,
+        length: int,
+        default: Any = _MISSING,
+        *,
+        unit: str = "",
+        positive: bool = False,
+    ) -> tuple[float, ...]:
+        value = self.raw(key, default)
+        if value is None:
+            return value
+        unit_text = f" in {unit}" if unit else ""
+        kind = "positive numbers" if positive else "numbers"
+        ok = (
+            isinstance(value, (list, tuple))
+            and len(value) == length
+            and all(
+                isinstance(v, (int, float))
+                and not isinstance(v, bool)
+                and math.isfinite(v)
+                and (v > 0 or not positive)
+                for v in value
+            )
+        )
+        if not ok:
+            raise self.error(
+                key, f"expected a list of {length} {kind}{unit_text}, got {_describe(value)}"
+            )
+        return tuple(float(v) for v in value)
+
+    def scalar_or_vector(
+        self, key: str, length: int, default: Any = _MISSING, *, unit: str = ""
+    ) -> tuple[float, ...]:
+        """A positive number (used for every channel) or a list of ``length`` positive numbers."""
+        value = self.raw(key, default)
+        if value is None:
+            return value
+        if isinstance(value, (int, float)) and not isinstance(value, bool):
+            if math.isfinite(value) and value > 0:
+                return (float(value),) * length
+        elif isinstance(value, list):
+            return self.vector(key, length, unit=unit, positive=True)
+        unit_text = f" in {unit}" if unit else ""
+        raise self.error(
+            key,
+            f"expected a positive number or a list of {length} positive numbers{unit_text}, "
+            f"got {_describe(value)}",
+        )
+
+    def interval(self, key: str, default: Any = _MISSING) -> tuple[float, float]:
+        value = self.raw(key, default)
+        if value is None:
+            return value
+        ok = (
+            isinstance(value, list)
+            and len(value) == 2
+            and all(
+                isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
+                for v in value
+            )
+            and value[0] < value[1]
+        )
+        if not ok:
+            raise self.error(key, f"expected [a, b] with numbers a < b, got {_describe(value)}")
+        return (float(value[0]), float(value[1]))
+
+    def points(self, key: str, minimum: int) -> tuple[tuple[float, float, float], ...]:
+        value = self.raw(key)
+        ok = (
+            isinstance(value, list)
+            and len(value) >= minimum
+            and all(
+                isinstance(p, list)
+                and len(p) == 3
+                and all(
+                    isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
+                    for v in p
+                )
+                for p in value
+            )
+        )
+        if not ok:
+            raise self.error(
+                key,
+                f"expected a list of at least {minimum} points [x, y, z] in m, got {_describe(value)}",
+            )
+        return tuple((float(p[0]), float(p[1]), float(p[2])) for p in value)
+
+    def finish(self) -> None:
+        unknown = sorted(set(self.data) - self.used)
+        if unknown:
+            known = sorted(self.used)
+            hint = f" (known keys: {', '.join(known)})" if known else ""
+            raise self.error(unknown[0], f"unknown key{hint}")
+
+
+# ---------------------------------------------------------------------------------------------
+# The validated scenario.
+# ---------------------------------------------------------------------------------------------
+
+PATH_TYPES = (
+    "line",
+    "circle",
+    "helix",
+    "figure-eight",
+    "viviani",
+    "spline",
+    "parametric",
+    "surface",
+)
+
+# Per path type: key -> (meaning, default or None when required). Documentation and schema at once;
+# the readers in _parse_path enforce the kinds.
+PATH_PARAMETERS: dict[str, dict[str, tuple[str, Any]]] = {
+    "line": {
+        "start": ("start point [x, y, z], m", (0.0, 0.0, 1.0)),
+        "direction": ("direction [dx, dy, dz] (any non-zero length)", (1.0, 0.0, 0.0)),
+        "length": ("length, m", 30.0),
+    },
+    "circle": {
+        "center": ("centre [x, y, z], m", (0.0, 0.0, 1.0)),
+        "radius": ("radius, m", 1.5),
+    },
+    "helix": {
+        "center": ("centre of the bottom turn [x, y, z], m", (0.0, 0.0, 1.0)),
+        "radius": ("radius, m", 1.5),
+        "pitch": ("climb per turn, m", 0.5),
+        "turns": ("number of turns", 4.0),
+    },
+    "figure-eight": {
+        "center": ("centre [x, y, z], m", (0.0, 0.0, 1.5)),
+        "size": ("half-width along x, m", 2.0),
+        "height": ("altitude amplitude, m (the two lobes pass at different heights)", 0.5),
+    },
+    "viviani": {
+        "center": ("centre of the sphere [x, y, z], m", (0.0, 0.0, 2.0)),
+        "radius": ("radius of the sphere, m", 1.0),
+    },
+    "spline": {
+        "waypoints": ("points [[x, y, z], ...], m (at least 4)", None),
+        "closed": ("closed (periodic) spline through the points", False),
+    },
+    "parametric": {
+        "x": ("x(s), an expression in s, m", None),
+        "y": ("y(s), an expression in s, m", None),
+        "z": ("z(s), an expression in s, m", None),
+        "s_range": ("[a, b], the parameter range", None),
+        "closed": ("the curve is closed with period b - a", False),
+    },
+    "surface": {
+        "surface1": ("first surface f1(x, y, z) = 0, an expression in x, y, z", None),
+        "surface2": ("second surface f2(x, y, z) = 0, an expression in x, y, z", None),
+        "start": ("a point on or near the intersection [x, y, z], m", None),
+        "closed": ("the intersection is a closed curve", True),
+        "length": ("arc length to trace when open, m", None),
+    },
+}
+
+COMMON_PATH_KEYS = {
+    "type": "one of " + ", ".join(PATH_TYPES),
+    "vertical_limit_deg": "refuse tangents within this angle of vertical unless reference.yaw is given",
+}
+
+
+@dataclass(frozen=True)
+class PathSpec:
+    """``[path]``: the curve to follow. ``params`` holds the type's keys of PATH_PARAMETERS."""
+
+    type: str
+    params: dict[str, Any]
+    vertical_limit_deg: float = 10.0
+
+
+@dataclass(frozen=True)
+class ReferenceSpec:
+    """``[reference]``: V* (m/s) and an optional designer yaw reference phi_ref(s) (Remark 2)."""
+
+    speed: float
+    yaw: str | None = None
+
+
+VEHICLE_PRESETS = ("crazyflie", "1kg")
+VEHICLE_OVERRIDES = {
+    "mass": "kg",
+    "arm": "m",
+    "J0": "kg m^2",
+    "Jpsi": "kg m^2",
+    "C_rho": "m (torque per thrust, C/rho)",
+}
+
+
+@dataclass(frozen=True)
+class VehicleSpec:
+    """``[vehicle]``: a preset and overrides of its parameters (eq. 4: m, l_arm, J0, Jpsi, C/rho).
+
+    ``rotor_max`` is Fmax per rotor in N (None: the preset's value); ``rotor_limits = false``
+    turns the [0, Fmax] clipping off altogether.
+    """
+
+    preset: str = "crazyflie"
+    overrides: dict[str, float] = field(default_factory=dict)
+    rotor_max: float | None = None
+    rotor_limits: bool = True
+
+
+@dataclass(frozen=True)
+class ControllerSpec:
+    """``[controller]``: eq. 21 ("state") or the observer-based law ("observer").
+
+    Gains: ``gamma`` explicitly (eq. 21, coefficients g1..g4 of p^4 + g4 p^3 + g3 p^2 + g2 p + g1)
+    or all closed-loop poles at ``-poles``; observer ``k`` with ``a`` (a1..a5, default from
+    (p+1)^5); ``saturation`` N per channel (sat_N); ``l`` the thrust saturation level of
+    Statement 1. None means the tuning module's default.
+    """
+
+    type: str = "observer"
+    rate: float = 500.0
+    poles: float | None = None
+    gamma: tuple[float, ...] | None = None
+    k: float | None = None
+    a: tuple[float, ...] | None = None
+    saturation: tuple[float, ...] | None = None
+    l: float = 0.5
+
+
+@dataclass(frozen=True)
+class SimulationSpec:
+    """``[simulation]``: duration (s), plant RK4 step dt (s), ``mode`` "sampled" (controller at its
+    own rate, zero-order hold) or "continuous" (controller inside the integrator)."""
+
+    duration: float
+    dt: float = 0.001
+    mode: str = "sampled"
+
+
+@dataclass(frozen=True)
+class InitialSpec:
+    """``[initial]``: start at parameter ``s`` (default: start of the range) offset by
+    ``offset_e1`` along n1 and ``offset_e2`` along n2 (m), at rest, with yaw = path heading +
+    ``yaw_offset`` (rad)."""
+
+    offset_e1: float
+    offset_e2: float
+    s: float | None = None
+    yaw_offset: float = 0.0
+
+
+WIND_TYPES = ("constant", "step", "sinusoid", "gust")
+
+
+@dataclass(frozen=True)
+class WindSpec:
+    """One ``[[disturbances.wind]]`` entry: an external force on the vehicle (world frame, N).
+
+    ``force`` (N, world frame) is the amplitude: constant from t = 0; ``step`` from ``start``;
+    ``sinusoid`` force * sin(2 pi frequency t); ``gust`` a random, smooth (first-order filtered)
+    force of standard deviation |force| per axis and time constant ``time_constant``, seeded.
+    """
+
+    type: str
+    force: tuple[float, float, float]
+    start: float = 0.0
+    frequency: float = 0.0
+    time_constant: float = 0.5
+    seed: int = 0
+
+
+@dataclass(frozen=True)
+class DisturbanceSpec:
+    """``[disturbances]``: wind forces, plant/model mismatch (plant value = (1 + mismatch) x model
+    value), Gaussian measurement noise on x, y, z (m) and yaw (rad), and the noise seed."""
+
+    wind: tuple[WindSpec, ...] = ()
+    mass_mismatch: float = 0.0
+    inertia_mismatch: float = 0.0
+    noise_position: float = 0.0
+    noise_yaw: float = 0.0
+    seed: int = 0
+
+
+@dataclass(frozen=True)
+class ObjectiveSpec:
+    """``[objective]``: thresholds of objective (5), checked for t >= ``transient`` (s):
+    dist(P, S) <= ``dist_max`` (m), |sigma' - V*| <= ``speed_error_max`` x V* (a fraction),
+    |yaw error| <= ``yaw_error_max_deg`` (degrees)."""
+
+    dist_max: float = 0.02
+    speed_error_max: float = 0.02
+    yaw_error_max_deg: float = 1.0
+    transient: float = 10.0
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """A validated scenario file."""
+
+    name: str
+    description: str
+    path: PathSpec
+    reference: ReferenceSpec
+    vehicle: VehicleSpec
+    controller: ControllerSpec
+    simulation: SimulationSpec
+    initial: InitialSpec
+    disturbances: DisturbanceSpec
+    objective: ObjectiveSpec
+    source: str = "scenario.toml"
+
+
+# ---------------------------------------------------------------------------------------------
+# Parsing.
+# ---------------------------------------------------------------------------------------------
+
+
+def _parse_path(t: _Table) -> PathSpec:
+    kind = t.choice("type", PATH_TYPES)
+    params: dict[str, Any] = {}
+    schema = PATH_PARAMETERS[kind]
+    for key, (_meaning, default) in schema.items():
+        required = default is None and key not in ("length",)
+        if key in ("start", "center", "direction"):
+            if kind == "surface" and key == "start":
+                params[key] = t.vector(key, 3, unit="m")
+            else:
+                params[key] = t.vector(key, 3, default, unit="m")
+        elif key in ("radius", "size", "length", "turns", "pitch"):
+            unit = "" if key == "turns" else "m"
+            value_default = _MISSING if required else default
+            params[key] = t.number(key, value_default, unit=unit, positive=True)
+        elif key == "height":
+            params[key] = t.number(key, default, unit="m", nonnegative=True)
+        elif key == "closed":
+            params[key] = t.boolean(key, default)
+        elif key == "waypoints":
+            params[key] = t.points(key, 4)
+        elif key == "s_range":
+            params[key] = t.interval(key)
+        elif key in ("x", "y", "z"):
+            params[key] = t.string(key, what="an expression in s (a string)")
+        elif key in ("surface1", "surface2"):
+            params[key] = t.string(key, what="an expression in x, y, z (a string)")
+        else:  # pragma: no cover - schema and readers out of step
+            raise AssertionError(key)
+    if kind == "line" and all(v == 0.0 for v in params["direction"]):
+        raise t.error("direction", "expected a non-zero direction vector, got [0, 0, 0]")
+    if kind == "surface" and not params["closed"] and params["length"] is None:
+        raise t.error("length", "required when path.closed = false (arc length to trace, m)")
+    limit = t.number("vertical_limit_deg", 10.0, unit="degrees", nonnegative=True, below=90.0)
+    t.finish()
+    return PathSpec(type=kind, params=params, vertical_limit_deg=limit)
+
+
+def _parse_reference(t: _Table) -> ReferenceSpec:
+    speed = t.number("speed", unit="m/s", positive=True)
+    yaw = t.string("yaw", None, what="an expression in s (a string), the yaw reference in rad")
+    t.finish()
+    return ReferenceSpec(speed=speed, yaw=yaw)
+
+
+def _parse_vehicle(t: _Table) -> VehicleSpec:
+    preset = t.choice("preset", VEHICLE_PRESETS, "crazyflie")
+    overrides = {}
+    for key, unit in VEHICLE_OVERRIDES.items():
+        value = t.number(key, None, unit=unit, positive=True)
+        if value is not None:
+            overrides[key] = value
+    rotor_max = t.number("rotor_max", None, unit="N", positive=True)
+    rotor_limits = t.boolean("rotor_limits", True)
+    t.finish()
+    return VehicleSpec(
+        preset=preset, overrides=overrides, rotor_max=rotor_max, rotor_limits=rotor_limits
+    )
+
+
+def _parse_controller(t: _Table) -> ControllerSpec:
+    kind = t.choice("type", ("state", "observer"), "observer")
+    rate = t.number("rate", 500.0, unit="Hz", positive=True)
+    poles = t.number("poles", None, unit="1/s (all closed-loop poles at -poles)", positive=True)
+    gamma = t.vector("gamma", 4, None, positive=True)
+    if poles is not None and gamma is not None:
+        raise t.error("gamma", "give either controller.poles or controller.gamma, not both")
+    k = t.number("k", None, unit="1/s (observer gain)", positive=True)
+    a = t.vector("a", 5, None, positive=True)
+    saturation = t.scalar_or_vector("saturation", 4, None)
+    level = t.number("l", 0.5, positive=True, below=1.0)
+    if kind == "state":
+        for key in ("k", "a", "saturation"):
+            if t.has(key):
+                raise t.error(key, 'only used with controller.type = "observer"')
+    t.finish()
+    return ControllerSpec(
+        type=kind, rate=rate, poles=poles, gamma=gamma, k=k, a=a, saturation=saturation, l=level
+    )
+
+
+def _parse_simulation(t: _Table) -> SimulationSpec:
+    duration = t.number("duration", unit="s", positive=True)
+    dt = t.number("dt", 0.001, unit="s", positive=True)
+    mode = t.choice("mode", ("sampled", "continuous"), "sampled")
+    if dt > duration:
+        raise t.error(
+            "dt", f"expected a step no longer than simulation.duration ({duration:g} s), got {dt:g}"
+        )
+    t.finish()
+    return SimulationSpec(duration=duration, dt=dt, mode=mode)
+
+
+def _parse_initial(t: _Table) -> InitialSpec:
+    e1 = t.number("offset_e1", unit="m")
+    e2 = t.number("offset_e2", unit="m")
+    s = t.number("s", None)
+    yaw_offset = t.number("yaw_offset", 0.0, unit="rad", below=math.pi)
+    if yaw_offset <= -math.pi:
+        raise t.error("yaw_offset", f"expected a number in rad in (-pi, pi), got {yaw_offset:g}")
+    t.finish()
+    return InitialSpec(offset_e1=e1, offset_e2=e2, s=s, yaw_offset=yaw_offset)
+
+
+def _parse_wind(t: _Table) -> WindSpec:
+    kind = t.choice("type", WIND_TYPES)
+    force = t.vector("force", 3, unit="N")
+    start = t.number("start", 0.0, unit="s", nonnegative=True)
+    frequency = 0.0
+    time_constant = 0.5
+    seed = 0
+    if kind == "sinusoid":
+        frequency = t.number("frequency", unit="Hz", positive=True)
+    if kind == "gust":
+        time_constant = t.number("time_constant", 0.5, unit="s", positive=True)
+        seed = t.integer("seed", 0)
+    t.finish()
+    return WindSpec(
+        type=kind,
+        force=force,
+        start=start,
+        frequency=frequency,
+        time_constant=time_constant,
+        seed=seed,
+    )
+
+
+def _parse_disturbances(t: _Table) -> DisturbanceSpec:
+    raw_wind = t.raw("wind", [])
+    if isinstance(raw_wind, dict):
+        raw_wind = [raw_wind]
+    if not isinstance(raw_wind, list):
+        raise t.error("wind", f"expected a table or an array of tables, got {_describe(raw_wind)}")
+    winds = []
+    for i, entry in enumerate(raw_wind):
+        winds.append(_parse_wind(_Table(entry, f"{t.field('wind')}[{i}]", t.source)))
+    mass = t.number("mass_mismatch", 0.0, below=1.0)
+    inertia = t.number("inertia_mismatch", 0.0, below=1.0)
+    for key, value in (("mass_mismatch", mass), ("inertia_mismatch", inertia)):
+        if value <= -1.0:
+            raise t.error(key, f"expected a fraction in (-1, 1), got {value:g}")
+    noise_position = t.number("noise_position", 0.0, unit="m", nonnegative=True)
+    noise_yaw = t.number("noise_yaw", 0.0, unit="rad", nonnegative=True)
+    seed = t.integer("seed", 0)
+    t.finish()
+    return DisturbanceSpec(
+        wind=tuple(winds),
+        mass_mismatch=mass,
+        inertia_mismatch=inertia,
+        noise_position=noise_position,
+        noise_yaw=noise_yaw,
+        seed=seed,
+    )
+
+
+def _parse_objective(t: _Table, duration: float) -> ObjectiveSpec:
+    dist_max = t.number("dist_max", 0.02, unit="m", positive=True)
+    speed = t.number("speed_error_max", 0.02, unit="(fraction of reference.speed)", positive=True)
+    yaw = t.number("yaw_error_max_deg", 1.0, unit="degrees", positive=True)
+    transient = t.number("transient", min(10.0, 0.5 * duration), unit="s", nonnegative=True)
+    if transient >= duration:
+        raise t.error(
+            "transient",
+            f"expected a time before the end of simulation.duration ({duration:g} s), got {transient:g}",
+        )
+    t.finish()
+    return ObjectiveSpec(
+        dist_max=dist_max, speed_error_max=speed, yaw_error_max_deg=yaw, transient=transient
+    )
+
+
+def parse_scenario(data: dict[str, Any] | str, source: str = "scenario.toml") -> Scenario:
+    """Validate a scenario given as TOML text or as the dict ``tomllib`` returns.
+
+    ``source`` is the file name used in error messages. Raises :class:`ScenarioError`.
+    """
+    if isinstance(data, str):
+        try:
+            data = tomllib.loads(data)
+        except tomllib.TOMLDecodeError as exc:
+            raise ScenarioError(f"{source}: TOML syntax error: {exc}") from None
+    top = _Table(data, "", source)
+    name = top.string("name", FilePath(source).stem or "scenario")
+    description = top.raw("description", "")
+    if not isinstance(description, str):
+        raise top.error("description", f"expected a string, got {_describe(description)}")
+    path = _parse_path(top.sub("path", required=True))
+    reference = _parse_reference(top.sub("reference", required=True))
+    simulation = _parse_simulation(top.sub("simulation", required=True))
+    controller = _parse_controller(top.sub("controller", required=True))
+    initial = _parse_initial(top.sub("initial", required=True))
+    vehicle = _parse_vehicle(top.sub("vehicle"))
+    disturbances = _parse_disturbances(top.sub("disturbances"))
+    objective = _parse_objective(top.sub("objective"), simulation.duration)
+    if simulation.mode == "continuous" and controller.type != "state":
+        raise ScenarioError(
+            f'{source}: simulation.mode: "continuous" needs controller.type = "state" '
+            "(the observer is a sampled controller)"
+        )
+    if 1.0 / controller.rate < simulation.dt * (1 - 1e-9):
+        raise ScenarioError(
+            f"{source}: controller.rate: expected at most 1/simulation.dt = {1 / simulation.dt:g} Hz, "
+            f"got {controller.rate:g}"
+        )
+    top.finish()
+    return Scenario(
+        name=name,
+        description=description,
+        path=path,
+        reference=reference,
+        vehicle=vehicle,
+        controller=controller,
+        simulation=simulation,
+        initial=initial,
+        disturbances=disturbances,
+        objective=objective,
+        source=source,
+    )
+
+
+def load_scenario(file: str | FilePath) -> Scenario:
+    """Read and validate a scenario file. Raises :class:`ScenarioError` (missing file, bad TOML,
+    invalid field), the message naming the file and the field."""
+    file = FilePath(file)
+    try:
+        text = file.read_text(encoding="utf-8")
+    except FileNotFoundError:
+        raise ScenarioError(f"{file}: no such scenario file") from None
+    except IsADirectoryError:
+        raise ScenarioError(f"{file}: is a directory, expected a scenario file (.toml)") from None
+    except (OSError, UnicodeDecodeError) as exc:
+        raise ScenarioError(f"{file}: cannot read: {exc}") from None
+    return parse_scenario(text, source=str(file))
+
+
+def _scenario_dir() -> FilePath:
+    """The shipped scenarios: package data (quadpath/scenarios) or the repository's scenarios/."""
+    here = FilePath(__file__).resolve().parent
+    for candidate in (here / "scenarios", here.parent / "scenarios"):
+        if (candidate / "default.toml").is_file():
+            return candidate
+    raise ScenarioError(
+        "default scenario not found: expected scenarios/default.toml next to the quadpath package"
+    )
+
+
+def default_scenario_path() -> FilePath:
+    """Path of the shipped ``default.toml`` (observer controller, 3D figure-eight, 0.5 m offset)."""
+    return _scenario_dir() / "default.toml"
+
+
+def example_scenario_paths() -> list[FilePath]:
+    """All shipped example scenarios, sorted by name."""
+    return sorted(_scenario_dir().glob("*.toml"))
