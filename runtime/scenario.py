@@ -361,27 +361,30 @@ class ReferenceSpec:
     yaw: str | None = None
 
 
-VEHICLE_PRESETS = ("crazyflie", "1kg")
+VEHICLE_PRESETS = ("crazyflie", "one_kg")
+"""Names accepted by ``vehicle.preset`` (:data:`quadpath.vehicle.PRESETS`)."""
+
 VEHICLE_OVERRIDES = {
-    "mass": "kg",
-    "arm": "m",
+    "m": "kg",
+    "l_arm": "m",
     "J0": "kg m^2",
     "Jpsi": "kg m^2",
-    "C_rho": "m (torque per thrust, C/rho)",
+    "C_rho": "rad s^-2 N^-1",
 }
+"""Vehicle parameters a scenario may override (:class:`quadpath.vehicle.Vehicle` fields, eq. 4)."""
 
 
 @dataclass(frozen=True)
 class VehicleSpec:
     """``[vehicle]``: a preset and overrides of its parameters (eq. 4: m, l_arm, J0, Jpsi, C/rho).
 
-    ``rotor_max`` is Fmax per rotor in N (None: the preset's value); ``rotor_limits = false``
-    turns the [0, Fmax] clipping off altogether.
+    ``Fmax`` is the per-rotor force limit in N (None: the preset's value); ``rotor_limits =
+    false`` turns the [0, Fmax] clipping off altogether.
     """
 
     preset: str = "crazyflie"
     overrides: dict[str, float] = field(default_factory=dict)
-    rotor_max: float | None = None
+    Fmax: float | None = None
     rotor_limits: bool = True
 
 
@@ -546,12 +549,12 @@ def _parse_vehicle(t: _Table) -> VehicleSpec:
         value = t.number(key, None, unit=unit, positive=True)
         if value is not None:
             overrides[key] = value
-    rotor_max = t.number("rotor_max", None, unit="N", positive=True)
+    fmax = t.number("Fmax", None, unit="N", positive=True)
     rotor_limits = t.boolean("rotor_limits", True)
+    if fmax is not None and not rotor_limits:
+        raise t.error("Fmax", "given while vehicle.rotor_limits = false")
     t.finish()
-    return VehicleSpec(
-        preset=preset, overrides=overrides, rotor_max=rotor_max, rotor_limits=rotor_limits
-    )
+    return VehicleSpec(preset=preset, overrides=overrides, Fmax=fmax, rotor_limits=rotor_limits)
 
 
 def _parse_controller(t: _Table) -> ControllerSpec:
