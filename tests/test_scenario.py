@@ -6,7 +6,6 @@ import math
 import tomllib
 
 import pytest
-
 from quadpath.scenario import (
     PATH_TYPES,
     ScenarioError,
