@@ -291,56 +291,58 @@ PATH_TYPES = (
     "surface",
 )
 
-# Per path type: key -> (meaning, default or None when required). Documentation and schema at once;
-# the readers in _parse_path enforce the kinds.
-PATH_PARAMETERS: dict[str, dict[str, tuple[str, Any]]] = {
+# Per path type: key -> (kind, default, meaning); default None means required. The kinds are
+# checked by _read_param; the keys map onto the path constructors in build_path.
+PATH_PARAMETERS: dict[str, dict[str, tuple[str, Any, str]]] = {
     "line": {
-        "start": ("start point [x, y, z], m", (0.0, 0.0, 1.0)),
-        "direction": ("direction [dx, dy, dz] (any non-zero length)", (1.0, 0.0, 0.0)),
-        "length": ("length, m", 30.0),
+        "start": ("point", (0.0, 0.0, 1.0), "start point [x, y, z], m"),
+        "end": ("point", (30.0, 0.0, 1.0), "end point [x, y, z], m"),
     },
     "circle": {
-        "center": ("centre [x, y, z], m", (0.0, 0.0, 1.0)),
-        "radius": ("radius, m", 1.5),
+        "radius": ("positive", 1.5, "radius, m"),
+        "center": ("point", (0.0, 0.0, 1.0), "centre [x, y, z], m"),
+        "normal": ("point", (0.0, 0.0, 1.0), "plane normal; travel counter-clockwise about it"),
     },
     "helix": {
-        "center": ("centre of the bottom turn [x, y, z], m", (0.0, 0.0, 1.0)),
-        "radius": ("radius, m", 1.5),
-        "pitch": ("climb per turn, m", 0.5),
-        "turns": ("number of turns", 4.0),
+        "radius": ("positive", 1.5, "radius, m"),
+        "pitch": ("number", 0.5, "climb per turn, m (negative: descending)"),
+        "turns": ("positive", 4.0, "number of turns"),
+        "center": ("point", (0.0, 0.0, 1.0), "centre of the start of the helix [x, y, z], m"),
     },
     "figure-eight": {
-        "center": ("centre [x, y, z], m", (0.0, 0.0, 1.5)),
-        "size": ("half-width along x, m", 2.0),
-        "height": ("altitude amplitude, m (the two lobes pass at different heights)", 0.5),
+        "a": ("positive", 2.0, "half-width along x, m"),
+        "b": ("positive", 2.0, "width along y, m (y = (b/2) sin 2s)"),
+        "height": ("positive", 0.5, "altitude amplitude, m (the lobes cross at different heights)"),
+        "center": ("point", (0.0, 0.0, 1.5), "centre [x, y, z], m"),
     },
     "viviani": {
-        "center": ("centre of the sphere [x, y, z], m", (0.0, 0.0, 2.0)),
-        "radius": ("radius of the sphere, m", 1.0),
+        "a": ("positive", 1.0, "cylinder radius, m (sphere radius 2a)"),
+        "center": ("point", (0.0, 0.0, 1.0), "centre of the sphere [x, y, z], m"),
     },
     "spline": {
-        "waypoints": ("points [[x, y, z], ...], m (at least 4)", None),
-        "closed": ("closed (periodic) spline through the points", False),
+        "waypoints": ("points", None, "points [[x, y, z], ...], m (at least 4)"),
+        "closed": ("bool", False, "closed (periodic) spline through the points"),
     },
     "parametric": {
-        "x": ("x(s), an expression in s, m", None),
-        "y": ("y(s), an expression in s, m", None),
-        "z": ("z(s), an expression in s, m", None),
-        "s_range": ("[a, b], the parameter range", None),
-        "closed": ("the curve is closed with period b - a", False),
+        "x": ("expr_s", None, "x(s), an expression in s, m"),
+        "y": ("expr_s", None, "y(s), an expression in s, m"),
+        "z": ("expr_s", None, "z(s), an expression in s, m"),
+        "s_range": ("interval", None, "[a, b], the parameter range"),
+        "closed": ("bool", False, "the curve is closed with period b - a"),
     },
     "surface": {
-        "surface1": ("first surface f1(x, y, z) = 0, an expression in x, y, z", None),
-        "surface2": ("second surface f2(x, y, z) = 0, an expression in x, y, z", None),
-        "start": ("a point on or near the intersection [x, y, z], m", None),
-        "closed": ("the intersection is a closed curve", True),
-        "length": ("arc length to trace when open, m", None),
+        "surface1": ("expr_xyz", None, "first surface f1(x, y, z) = 0, an expression in x, y, z"),
+        "surface2": ("expr_xyz", None, "second surface f2(x, y, z) = 0, an expression in x, y, z"),
+        "start": ("point", None, "a point on or near the intersection [x, y, z], m"),
     },
 }
 
 COMMON_PATH_KEYS = {
     "type": "one of " + ", ".join(PATH_TYPES),
-    "vertical_limit_deg": "refuse tangents within this angle of vertical unless reference.yaw is given",
+    "yaw": "designer yaw reference phi_ref(s) in rad, an expression in s (Remark 2); "
+    "default: the tangent heading alpha(s)",
+    "vertical_limit_deg": "refuse a path whose tangent comes within this angle of vertical "
+    "unless path.yaw is given (default 5)",
 }
 
 
@@ -350,15 +352,15 @@ class PathSpec:
 
     type: str
     params: dict[str, Any]
-    vertical_limit_deg: float = 10.0
+    yaw: str | None = None
+    vertical_limit_deg: float = 5.0
 
 
 @dataclass(frozen=True)
 class ReferenceSpec:
-    """``[reference]``: V* (m/s) and an optional designer yaw reference phi_ref(s) (Remark 2)."""
+    """``[reference]``: the along-path speed V* (m/s): sigma*(t) = sigma(0) + V* t."""
 
     speed: float
-    yaw: str | None = None
 
 
 VEHICLE_PRESETS = ("crazyflie", "one_kg")
@@ -435,17 +437,23 @@ WIND_TYPES = ("constant", "step", "sinusoid", "gust")
 
 @dataclass(frozen=True)
 class WindSpec:
-    """One ``[[disturbances.wind]]`` entry: an external force on the vehicle (world frame, N).
+    """One ``[[disturbances.wind]]`` entry (:mod:`quadpath.disturbances`).
 
-    ``force`` (N, world frame) is the amplitude: constant from t = 0; ``step`` from ``start``;
-    ``sinusoid`` force * sin(2 pi frequency t); ``gust`` a random, smooth (first-order filtered)
-    force of standard deviation |force| per axis and time constant ``time_constant``, seeded.
+    Exactly one of ``force`` (an external force, N, world frame) or ``velocity`` (a wind
+    velocity, m/s, acting through linear drag ``f = drag (w - V)`` with ``drag`` in N s/m).
+    The vector is shaped in time by ``type``: ``constant``; ``step`` (from ``start``, s);
+    ``sinusoid`` (vector x sin(2 pi ``frequency`` t + ``phase``)); ``gust`` (seeded random,
+    first-order filtered, the vector being the standard deviation per axis, correlation time
+    ``time_constant``).
     """
 
     type: str
-    force: tuple[float, float, float]
+    force: tuple[float, float, float] | None = None
+    velocity: tuple[float, float, float] | None = None
+    drag: float | None = None
     start: float = 0.0
     frequency: float = 0.0
+    phase: float = 0.0
     time_constant: float = 0.5
     seed: int = 0
 
@@ -497,49 +505,47 @@ class Scenario:
 # ---------------------------------------------------------------------------------------------
 
 
+def _read_param(t: _Table, key: str, kind: str, default: Any) -> Any:
+    d = _MISSING if default is None else default
+    if kind == "point":
+        return t.vector(key, 3, d, unit="m")
+    if kind == "positive":
+        return t.number(key, d, positive=True)
+    if kind == "number":
+        return t.number(key, d)
+    if kind == "bool":
+        return t.boolean(key, d)
+    if kind == "points":
+        return t.points(key, 4)
+    if kind == "interval":
+        return t.interval(key, d)
+    if kind == "expr_s":
+        return t.string(key, d, what="an expression in s (a string)")
+    if kind == "expr_xyz":
+        return t.string(key, d, what="an expression in x, y, z (a string)")
+    raise AssertionError(kind)  # pragma: no cover - schema and readers out of step
+
+
 def _parse_path(t: _Table) -> PathSpec:
     kind = t.choice("type", PATH_TYPES)
-    params: dict[str, Any] = {}
-    schema = PATH_PARAMETERS[kind]
-    for key, (_meaning, default) in schema.items():
-        required = default is None and key not in ("length",)
-        if key in ("start", "center", "direction"):
-            if kind == "surface" and key == "start":
-                params[key] = t.vector(key, 3, unit="m")
-            else:
-                params[key] = t.vector(key, 3, default, unit="m")
-        elif key in ("radius", "size", "length", "turns", "pitch"):
-            unit = "" if key == "turns" else "m"
-            value_default = _MISSING if required else default
-            params[key] = t.number(key, value_default, unit=unit, positive=True)
-        elif key == "height":
-            params[key] = t.number(key, default, unit="m", nonnegative=True)
-        elif key == "closed":
-            params[key] = t.boolean(key, default)
-        elif key == "waypoints":
-            params[key] = t.points(key, 4)
-        elif key == "s_range":
-            params[key] = t.interval(key)
-        elif key in ("x", "y", "z"):
-            params[key] = t.string(key, what="an expression in s (a string)")
-        elif key in ("surface1", "surface2"):
-            params[key] = t.string(key, what="an expression in x, y, z (a string)")
-        else:  # pragma: no cover - schema and readers out of step
-            raise AssertionError(key)
-    if kind == "line" and all(v == 0.0 for v in params["direction"]):
-        raise t.error("direction", "expected a non-zero direction vector, got [0, 0, 0]")
-    if kind == "surface" and not params["closed"] and params["length"] is None:
-        raise t.error("length", "required when path.closed = false (arc length to trace, m)")
-    limit = t.number("vertical_limit_deg", 10.0, unit="degrees", nonnegative=True, below=90.0)
+    params = {
+        key: _read_param(t, key, k, default)
+        for key, (k, default, _meaning) in PATH_PARAMETERS[kind].items()
+    }
+    if kind == "line" and params["start"] == params["end"]:
+        raise t.error("end", "expected a point different from path.start")
+    if kind == "circle" and all(v == 0.0 for v in params["normal"]):
+        raise t.error("normal", "expected a non-zero vector, got [0, 0, 0]")
+    yaw = t.string("yaw", None, what="an expression in s (a string), the yaw reference in rad")
+    limit = t.number("vertical_limit_deg", 5.0, unit="degrees", nonnegative=True, below=90.0)
     t.finish()
-    return PathSpec(type=kind, params=params, vertical_limit_deg=limit)
+    return PathSpec(type=kind, params=params, yaw=yaw, vertical_limit_deg=limit)
 
 
 def _parse_reference(t: _Table) -> ReferenceSpec:
     speed = t.number("speed", unit="m/s", positive=True)
-    yaw = t.string("yaw", None, what="an expression in s (a string), the yaw reference in rad")
     t.finish()
-    return ReferenceSpec(speed=speed, yaw=yaw)
+    return ReferenceSpec(speed=speed)
 
 
 def _parse_vehicle(t: _Table) -> VehicleSpec:
@@ -603,25 +609,30 @@ def _parse_initial(t: _Table) -> InitialSpec:
 
 def _parse_wind(t: _Table) -> WindSpec:
     kind = t.choice("type", WIND_TYPES)
-    force = t.vector("force", 3, unit="N")
-    start = t.number("start", 0.0, unit="s", nonnegative=True)
-    frequency = 0.0
-    time_constant = 0.5
-    seed = 0
+    force = t.vector("force", 3, None, unit="N")
+    velocity = t.vector("velocity", 3, None, unit="m/s")
+    drag = t.number("drag", None, unit="N s/m", positive=True)
+    if (force is None) == (velocity is None):
+        raise t.error("force", "give exactly one of force (N) or velocity (m/s, with drag)")
+    if velocity is not None and drag is None:
+        raise t.error("drag", "required with velocity (linear drag coefficient in N s/m)")
+    if force is not None and drag is not None:
+        raise t.error("drag", "only used with velocity")
+    vector = force if force is not None else velocity
+    if kind == "gust" and any(v < 0 for v in vector):
+        name = "force" if force is not None else "velocity"
+        raise t.error(name, "expected standard deviations >= 0 per axis for a gust")
+    extra: dict[str, Any] = {}
+    if kind == "step":
+        extra["start"] = t.number("start", unit="s", nonnegative=True)
     if kind == "sinusoid":
-        frequency = t.number("frequency", unit="Hz", positive=True)
+        extra["frequency"] = t.number("frequency", unit="Hz", positive=True)
+        extra["phase"] = t.number("phase", 0.0, unit="rad")
     if kind == "gust":
-        time_constant = t.number("time_constant", 0.5, unit="s", positive=True)
-        seed = t.integer("seed", 0)
+        extra["time_constant"] = t.number("time_constant", 0.5, unit="s", positive=True)
+        extra["seed"] = t.integer("seed", 0)
     t.finish()
-    return WindSpec(
-        type=kind,
-        force=force,
-        start=start,
-        frequency=frequency,
-        time_constant=time_constant,
-        seed=seed,
-    )
+    return WindSpec(type=kind, force=force, velocity=velocity, drag=drag, **extra)
 
 
 def _parse_disturbances(t: _Table) -> DisturbanceSpec:

@@ -107,7 +107,8 @@ def test_negative_speed_names_the_field_and_the_unit():
         ),
         ({"objective": {"dist_max": 0}}, "objective.dist_max", "positive number in m"),
         ({"objective": {"transient": 9.0}}, "objective.transient", "before the end"),
-        ({"reference": {"yaw": 0.3}}, "reference.yaw", "expression in s"),
+        ({"path": {"yaw": 0.3}}, "path.yaw", "expression in s"),
+        ({"reference": {"yaw": "s"}}, "reference.yaw", "unknown key"),
     ],
 )
 def test_bad_values_name_the_field(tables, field, fragment):
