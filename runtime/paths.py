@@ -1,0 +1,631 @@
+"""Paths: the curve eta(s) the quadcopter follows, given by its jet.
+
+Contract (docs/architecture.md, "Path jet"):
+
+- ``path.jet(s)`` -> ``np.ndarray`` of shape (6, 3), ``jet[k] = d^k eta / ds^k`` at ``s``, k = 0..5,
+  exact derivatives with respect to the curve's own parameter ``s`` (not necessarily arc length).
+  An array of parameters of shape S gives shape S + (6, 3).
+- ``path.arc_length(s)`` -> sigma(s), the arc length from ``s_range[0]`` to ``s`` (signed, monotone).
+  For a closed curve it is continuous on the *unwrapped* parameter: ``s`` beyond the period keeps
+  counting laps, ``arc_length(s + period) = arc_length(s) + length``. For an open curve it
+  extends past the ends along the curve's own continuation.
+- ``path.s_range`` = (a, b); ``path.closed``; ``path.period`` (b - a when closed, else None);
+  ``path.length`` = sigma(b).
+- ``path.yaw_jet(s)`` -> ``(5,)`` with ``yaw_jet[k] = d^k phi_ref / ds^k`` (Remark 2), or ``None``
+  when the path carries no designer yaw reference (the default). ``with_yaw_reference(path, f)``
+  attaches one.
+- A closed path accepts any real ``s`` (it is periodic); an open path accepts any real ``s`` too
+  and evaluates its natural continuation (lines and analytic curves continue, splines extrapolate
+  their end pieces), so Newton steps may leave the range; ``Projector`` flags that.
+
+Vertical tangents (Remark 2): the tangent-frame deviations use alpha = atan2(t_y, t_x), undefined
+where the tangent is vertical. ``max_tangent_elevation(path)`` gives the largest climb angle
+|beta| over the path, and ``check_vertical_tangent(path, min_angle_from_vertical_deg)`` raises
+ValueError for a path that comes within that angle of vertical unless it has a yaw reference.
+Constructors do not call it (a yaw reference may be attached afterwards); the scenario loader does.
+
+Built-in curves here: ``Line``, ``Circle``, ``Helix``, ``FigureEight`` (3D, non-self-crossing),
+``Viviani``. Elsewhere: ``quadpath.spline.SplinePath``, ``quadpath.expression_path.ExpressionPath``,
+``quadpath.surface_path.SurfacePath``.
+
+Performance: ``jet`` for a Python float is pure-``math`` code and one small array construction
+(a few microseconds); it is called in every controller step and Newton iteration.
+"""
+
+from __future__ import annotations
+
+import bisect
+import math
+from abc import ABC, abstractmethod
+from collections.abc import Callable, Sequence
+from typing import Any
+
+import numpy as np
+
+__all__ = [
+    "Circle",
+    "FigureEight",
+    "Helix",
+    "Line",
+    "Path",
+    "Viviani",
+    "YawReferencedPath",
+    "check_vertical_tangent",
+    "gauss_legendre",
+    "max_tangent_elevation",
+    "with_yaw_reference",
+]
+
+JET_ORDER = 5  # jet rows 0..5
+_GL_NODES, _GL_WEIGHTS = np.polynomial.legendre.leggauss(12)
+
+
+def gauss_legendre(n: int) -> tuple[np.ndarray, np.ndarray]:
+    """Gauss-Legendre nodes and weights on [-1, 1] (numpy.polynomial.legendre.leggauss)."""
+    return np.polynomial.legendre.leggauss(n)
+
+
+def _as_point(value: Any, name: str) -> np.ndarray:
+    try:
+        arr = np.asarray(value, dtype=float)
+    except (TypeError, ValueError) as exc:
+        raise ValueError(f"{name}: expected 3 finite numbers, got {value!r}") from exc
+    if arr.shape != (3,) or not np.all(np.isfinite(arr)):
+        raise ValueError(f"{name}: expected 3 finite numbers, got {value!r}")
+    return arr
+
+
+def _as_positive(value: Any, name: str) -> float:
+    try:
+        v = float(value)
+    except (TypeError, ValueError) as exc:
+        raise ValueError(f"{name}: expected a positive finite number, got {value!r}") from exc
+    if not (math.isfinite(v) and v > 0.0):
+        raise ValueError(f"{name}: expected a positive finite number, got {value!r}")
+    return v
+
+
+def _as_finite(value: Any, name: str) -> float:
+    try:
+        v = float(value)
+    except (TypeError, ValueError) as exc:
+        raise ValueError(f"{name}: expected a finite number, got {value!r}") from exc
+    if not math.isfinite(v):
+        raise ValueError(f"{name}: expected a finite number, got {value!r}")
+    return v
+
+
+def _as_s_range(value: Any, name: str = "s_range") -> tuple[float, float]:
+    try:
+        a, b = (float(v) for v in value)
+    except (TypeError, ValueError) as exc:
+        raise ValueError(f"{name}: expected [a, b] with finite a < b, got {value!r}") from exc
+    if not (math.isfinite(a) and math.isfinite(b) and a < b):
+        raise ValueError(f"{name}: expected [a, b] with finite a < b, got {value!r}")
+    return a, b
+
+
+def _stack_rows(rows: Sequence[Sequence[Any]], s: np.ndarray) -> np.ndarray:
+    """Rows of (possibly constant) components -> array of shape s.shape + (len(rows), 3)."""
+    out = np.empty(s.shape + (len(rows), 3))
+    for k, row in enumerate(rows):
+        for d, value in enumerate(row):
+            out[..., k, d] = value
+    return out
+
+
+class Path(ABC):
+    """A smooth regular curve eta: R -> R^3 with its jet, arc length and range.
+
+    Subclasses implement ``_jet_scalar(s: float) -> (6, 3)`` and, for speed,
+    ``_jet_array(s: ndarray) -> s.shape + (6, 3)`` (the default loops). They may override
+    ``_arc_breakpoints()`` (panel boundaries for the arc-length table, e.g. spline knots) or
+    ``arc_length`` itself when it has a closed form.
+    """
+
+    def __init__(self, s_range: tuple[float, float], closed: bool) -> None:
+        self.s_range: tuple[float, float] = _as_s_range(s_range)
+        self.closed: bool = bool(closed)
+        self.period: float | None = (self.s_range[1] - self.s_range[0]) if self.closed else None
+        self._arc_table: tuple[np.ndarray, np.ndarray] | None = None
+
+    # ----------------------------------------------------------------- jet
+    @abstractmethod
+    def _jet_scalar(self, s: float) -> np.ndarray:
+        """(6, 3) jet at a finite float s."""
+
+    def _jet_array(self, s: np.ndarray) -> np.ndarray:
+        flat = s.reshape(-1)
+        out = np.empty((flat.size, JET_ORDER + 1, 3))
+        for i, si in enumerate(flat.tolist()):
+            out[i] = self._jet_scalar(si)
+        return out.reshape(s.shape + (JET_ORDER + 1, 3))
+
+    def jet(self, s: float | np.ndarray) -> np.ndarray:
+        """Jet (6, 3): ``jet[k] = d^k eta/ds^k (s)``, k = 0..5; array s -> s.shape + (6, 3)."""
+        if type(s) is float:  # fast path (controller step, Newton)
+            if s - s != 0.0:  # NaN or inf
+                raise ValueError(f"s: expected a finite parameter, got {s!r}")
+            return self._jet_scalar(s)
+        arr = np.asarray(s, dtype=float)
+        if not np.all(np.isfinite(arr)):
+            raise ValueError("s: expected finite parameter values")
+        if arr.ndim == 0:
+            return self._jet_scalar(float(arr))
+        return self._jet_array(arr)
+
+    def position(self, s: float | np.ndarray) -> np.ndarray:
+        """eta(s): (3,) or s.shape + (3,)."""
+        return self.jet(s)[..., 0, :]
+
+    def speed(self, s: float | np.ndarray) -> float | np.ndarray:
+        """|eta'(s)| (m per unit of s)."""
+        d1 = self.jet(s)[..., 1, :]
+        out = np.sqrt(np.sum(d1 * d1, axis=-1))
+        return float(out) if out.ndim == 0 else out
+
+    def yaw_jet(self, s: float) -> np.ndarray | None:
+        """Designer yaw reference jet (5,), ``yaw_jet[k] = d^k phi_ref/ds^k`` (Remark 2), or None."""
+        return None
+
+    @property
+    def has_yaw_reference(self) -> bool:
+        return False
+
+    def wrap(self, s: float) -> float:
+        """For a closed path, s reduced into [s_range[0], s_range[0] + period); else s unchanged."""
+        if not self.closed:
+            return s
+        a = self.s_range[0]
+        return a + (s - a) % self.period
+
+    # --------------------------------------------------------- arc length
+    def _arc_breakpoints(self) -> np.ndarray:
+        """Panel boundaries over s_range for the arc-length table (smooth integrand inside)."""
+        a, b = self.s_range
+        return np.linspace(a, b, 257)
+
+    def _speed_at(self, s: np.ndarray) -> np.ndarray:
+        d1 = self.jet(s)[..., 1, :]
+        return np.sqrt(np.sum(d1 * d1, axis=-1))
+
+    def _build_arc_table(self) -> tuple[np.ndarray, np.ndarray]:
+        brk = np.asarray(self._arc_breakpoints(), dtype=float)
+        lo, hi = brk[:-1], brk[1:]
+        half = 0.5 * (hi - lo)
+        nodes = (0.5 * (hi + lo))[:, None] + half[:, None] * _GL_NODES[None, :]
+        panel = half * (self._speed_at(nodes) @ _GL_WEIGHTS)
+        cum = np.concatenate(([0.0], np.cumsum(panel)))
+        return brk, cum
+
+    def _gauss_integral(self, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+        """Integral of |eta'| from a to b (elementwise) by one 12-point Gauss-Legendre panel."""
+        half = 0.5 * (b - a)
+        nodes = (0.5 * (a + b))[..., None] + half[..., None] * _GL_NODES
+        return half * (self._speed_at(nodes) @ _GL_WEIGHTS)
+
+    def _arc_in_range(self, s: np.ndarray) -> np.ndarray:
+        """sigma(s) for s in [a, b] from the table plus one local Gauss panel."""
+        if self._arc_table is None:
+            self._arc_table = self._build_arc_table()
+        brk, cum = self._arc_table
+        idx = np.clip(np.searchsorted(brk, s, side="right") - 1, 0, brk.size - 2)
+        return cum[idx] + self._gauss_integral(brk[idx], s)
+
+    def _arc_outside(self, start: np.ndarray, s: np.ndarray) -> np.ndarray:
+        """Integral of |eta'| from start to s (open path continuation), panels of table width."""
+        brk, _ = self._arc_table
+        width = float(np.max(np.diff(brk)))
+        n = int(np.max(np.ceil(np.abs(s - start) / width))) if s.size else 1
+        n = max(n, 1)
+        total = np.zeros_like(s)
+        step = (s - start) / n
+        for i in range(n):
+            total += self._gauss_integral(start + i * step, start + (i + 1) * step)
+        return total
+
+    def arc_length(self, s: float | np.ndarray) -> float | np.ndarray:
+        """sigma(s) = integral from s_range[0] to s of |eta'(u)| du (unwrapped for closed paths)."""
+        arr = np.asarray(s, dtype=float)
+        if not np.all(np.isfinite(arr)):
+            raise ValueError("s: expected finite parameter values")
+        flat = np.atleast_1d(arr).reshape(-1)
+        a, b = self.s_range
+        if self._arc_table is None:
+            self._arc_table = self._build_arc_table()
+        if self.closed:
+            laps = np.floor((flat - a) / self.period)
+            local = np.clip(flat - laps * self.period, a, b)
+            out = laps * self.length + self._arc_in_range(local)
+        else:
+            out = self._arc_in_range(np.clip(flat, a, b))
+            above, below = flat > b, flat < a
+            if np.any(above):
+                out[above] = self.length + self._arc_outside(np.full(above.sum(), b), flat[above])
+            if np.any(below):
+                out[below] = self._arc_outside(np.full(below.sum(), a), flat[below])
+        return float(out[0]) if arr.ndim == 0 else out.reshape(arr.shape)
+
+    @property
+    def length(self) -> float:
+        """sigma(s_range[1]): the length of one lap (closed) or of the whole range (open)."""
+        if self._arc_table is None:
+            self._arc_table = self._build_arc_table()
+        return float(self._arc_table[1][-1])
+
+    # ---------------------------------------------------------- checks
+    def _check_regular(self, n: int = 2001, name: str = "path") -> None:
+        """ValueError unless the curve is finite and regular (|eta'| > 0) at n samples."""
+        a, b = self.s_range
+        jets = self.jet(np.linspace(a, b, n))
+        if not np.all(np.isfinite(jets)):
+            bad = np.argwhere(~np.isfinite(jets).all(axis=(1, 2)))[0, 0]
+            raise ValueError(f"{name}: not finite at s = {np.linspace(a, b, n)[bad]:.6g}")
+        sp = np.sqrt(np.sum(jets[:, 1, :] ** 2, axis=-1))
+        scale = max(float(np.max(sp)), 1e-300)
+        if np.min(sp) <= 1e-9 * scale:
+            bad = int(np.argmin(sp))
+            raise ValueError(
+                f"{name}: not regular (|eta'(s)| = 0) near s = {np.linspace(a, b, n)[bad]:.6g}"
+            )
+
+    def __repr__(self) -> str:
+        return f"{type(self).__name__}(s_range={self.s_range}, closed={self.closed})"
+
+
+# ---------------------------------------------------------------- built-ins
+class Line(Path):
+    """Straight segment eta(s) = start + s (end - start)/|end - start|, s in [0, |end - start|].
+
+    Arc-length parameterized; an open path that continues beyond both ends.
+    """
+
+    def __init__(self, start: Sequence[float], end: Sequence[float]) -> None:
+        p0 = _as_point(start, "start")
+        p1 = _as_point(end, "end")
+        length = float(np.linalg.norm(p1 - p0))
+        if not length > 0.0:
+            raise ValueError("end: must differ from start")
+        super().__init__((0.0, length), closed=False)
+        self.start, self.end = p0, p1
+        self.direction = (p1 - p0) / length
+        self._p = p0.tolist()
+        self._d = self.direction.tolist()
+
+    def _jet_scalar(self, s: float) -> np.ndarray:
+        p, d = self._p, self._d
+        z = (0.0, 0.0, 0.0)
+        return np.array(((p[0] + s * d[0], p[1] + s * d[1], p[2] + s * d[2]), d, z, z, z, z))
+
+    def _jet_array(self, s: np.ndarray) -> np.ndarray:
+        p, d = self._p, self._d
+        rows = [[p[i] + s * d[i] for i in range(3)], d, (0, 0, 0), (0, 0, 0), (0, 0, 0), (0, 0, 0)]
+        return _stack_rows(rows, s)
+
+    def arc_length(self, s: float | np.ndarray) -> float | np.ndarray:
+        arr = np.asarray(s, dtype=float)
+        if not np.all(np.isfinite(arr)):
+            raise ValueError("s: expected finite parameter values")
+        return float(arr) if arr.ndim == 0 else arr.copy()
+
+
+def _orthonormal_pair(normal: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(u, v) with u, v, n right-handed orthonormal; (x, y) axes for n = z."""
+    n = normal / np.linalg.norm(normal)
+    if abs(n[2]) > 1.0 - 1e-12:
+        u = np.array([1.0, 0.0, 0.0])
+        v = np.cross(n, u)
+        return u, v / np.linalg.norm(v)
+    u = np.cross([0.0, 0.0, 1.0], n)
+    u /= np.linalg.norm(u)
+    return u, np.cross(n, u)
+
+
+class Circle(Path):
+    """Circle eta(s) = center + R (cos s u + sin s v), s in [0, 2 pi), closed.
+
+    ``normal`` (default +z) fixes the plane and the direction of travel (counter-clockwise seen
+    from the tip of ``normal``); for normal = z, u = x and v = y. A vertical circle (horizontal
+    normal) has vertical tangents and needs a yaw reference (Remark 2).
+    """
+
+    def __init__(
+        self,
+        radius: float,
+        center: Sequence[float] = (0.0, 0.0, 0.0),
+        normal: Sequence[float] = (0.0, 0.0, 1.0),
+    ) -> None:
+        super().__init__((0.0, 2.0 * math.pi), closed=True)
+        self.radius = _as_positive(radius, "radius")
+        self.center = _as_point(center, "center")
+        n = _as_point(normal, "normal")
+        if not np.linalg.norm(n) > 0.0:
+            raise ValueError("normal: must be a non-zero vector")
+        self.normal = n / np.linalg.norm(n)
+        u, v = _orthonormal_pair(self.normal)
+        self._ru = (self.radius * u).tolist()
+        self._rv = (self.radius * v).tolist()
+        self._c = self.center.tolist()
+
+    def _jet_scalar(self, s: float) -> np.ndarray:
+        c, sn = math.cos(s), math.sin(s)
+        ru, rv, cc = self._ru, self._rv, self._c
+        a0, a1, a2 = c * ru[0] + sn * rv[0], c * ru[1] + sn * rv[1], c * ru[2] + sn * rv[2]
+        b0, b1, b2 = c * rv[0] - sn * ru[0], c * rv[1] - sn * ru[1], c * rv[2] - sn * ru[2]
+        return np.array(
+            (
+                (cc[0] + a0, cc[1] + a1, cc[2] + a2),
+                (b0, b1, b2),
+                (-a0, -a1, -a2),
+                (-b0, -b1, -b2),
+                (a0, a1, a2),
+                (b0, b1, b2),
+            )
+        )
+
+    def _jet_array(self, s: np.ndarray) -> np.ndarray:
+        c, sn = np.cos(s), np.sin(s)
+        ru, rv, cc = self._ru, self._rv, self._c
+        a = [c * ru[i] + sn * rv[i] for i in range(3)]
+        b = [c * rv[i] - sn * ru[i] for i in range(3)]
+        rows = [[cc[i] + a[i] for i in range(3)], b, [-x for x in a], [-x for x in b], a, b]
+        return _stack_rows(rows, s)
+
+    def arc_length(self, s: float | np.ndarray) -> float | np.ndarray:
+        arr = np.asarray(s, dtype=float)
+        if not np.all(np.isfinite(arr)):
+            raise ValueError("s: expected finite parameter values")
+        out = self.radius * arr
+        return float(out) if arr.ndim == 0 else out
+
+    @property
+    def length(self) -> float:
+        return 2.0 * math.pi * self.radius
+
+
+class Helix(Path):
+    """Helix about the vertical axis through ``center``:
+    eta(s) = center + (R cos s, R sin s, pitch s / (2 pi)), s in [0, 2 pi turns], open.
+
+    ``pitch`` is the climb per turn (m, may be negative); the climb angle is
+    atan(pitch / (2 pi R)), constant.
+    """
+
+    def __init__(
+        self,
+        radius: float,
+        pitch: float,
+        turns: float = 2.0,
+        center: Sequence[float] = (0.0, 0.0, 0.0),
+    ) -> None:
+        t = _as_positive(turns, "turns")
+        super().__init__((0.0, 2.0 * math.pi * t), closed=False)
+        self.radius = _as_positive(radius, "radius")
+        self.pitch = _as_finite(pitch, "pitch")
+        self.turns = t
+        self.center = _as_point(center, "center")
+        self._c = self.center.tolist()
+        self._rate = self.pitch / (2.0 * math.pi)
+
+    def _jet_scalar(self, s: float) -> np.ndarray:
+        r, c0 = self.radius, self._c
+        c, sn = r * math.cos(s), r * math.sin(s)
+        k = self._rate
+        return np.array(
+            (
+                (c0[0] + c, c0[1] + sn, c0[2] + k * s),
+                (-sn, c, k),
+                (-c, -sn, 0.0),
+                (sn, -c, 0.0),
+                (c, sn, 0.0),
+                (-sn, c, 0.0),
+            )
+        )
+
+    def _jet_array(self, s: np.ndarray) -> np.ndarray:
+        r, c0, k = self.radius, self._c, self._rate
+        c, sn = r * np.cos(s), r * np.sin(s)
+        rows = [
+            (c0[0] + c, c0[1] + sn, c0[2] + k * s),
+            (-sn, c, k),
+            (-c, -sn, 0.0),
+            (sn, -c, 0.0),
+            (c, sn, 0.0),
+            (-sn, c, 0.0),
+        ]
+        return _stack_rows(rows, s)
+
+    def arc_length(self, s: float | np.ndarray) -> float | np.ndarray:
+        arr = np.asarray(s, dtype=float)
+        if not np.all(np.isfinite(arr)):
+            raise ValueError("s: expected finite parameter values")
+        out = math.hypot(self.radius, self._rate) * arr
+        return float(out) if arr.ndim == 0 else out
+
+
+class FigureEight(Path):
+    """3D figure-eight (lemniscate of Gerono with varying altitude), closed, s in [0, 2 pi):
+    eta(s) = center + (a sin s, (b/2) sin 2s, h cos s).
+
+    Seen from above it crosses itself at the centre (s = 0 and s = pi), but there the altitudes
+    are center_z + h and center_z - h, so the 3D curve does not cross itself (``height`` > 0).
+    Its tangent is never vertical.
+    """
+
+    def __init__(
+        self,
+        a: float = 2.0,
+        b: float = 2.0,
+        height: float = 0.5,
+        center: Sequence[float] = (0.0, 0.0, 0.0),
+    ) -> None:
+        super().__init__((0.0, 2.0 * math.pi), closed=True)
+        self.a = _as_positive(a, "a")
+        self.b = _as_positive(b, "b")
+        self.height = _as_positive(height, "height")
+        self.center = _as_point(center, "center")
+        self._c = self.center.tolist()
+
+    def _rows(self, s: Any, m: Any) -> list[tuple[Any, Any, Any]]:
+        a, hb, h, c0 = self.a, 0.5 * self.b, self.height, self._c
+        s1, c1 = m.sin(s), m.cos(s)
+        s2, c2 = m.sin(2.0 * s), m.cos(2.0 * s)
+        return [
+            (c0[0] + a * s1, c0[1] + hb * s2, c0[2] + h * c1),
+            (a * c1, 2.0 * hb * c2, -h * s1),
+            (-a * s1, -4.0 * hb * s2, -h * c1),
+            (-a * c1, -8.0 * hb * c2, h * s1),
+            (a * s1, 16.0 * hb * s2, h * c1),
+            (a * c1, 32.0 * hb * c2, -h * s1),
+        ]
+
+    def _jet_scalar(self, s: float) -> np.ndarray:
+        return np.array(self._rows(s, math))
+
+    def _jet_array(self, s: np.ndarray) -> np.ndarray:
+        return _stack_rows(self._rows(s, np), s)
+
+
+class Viviani(Path):
+    """Viviani's curve, the intersection of the sphere |P - center| = 2a with the cylinder
+    (x - cx - a)^2 + (y - cy)^2 = a^2: closed, s in [0, 4 pi),
+    eta(s) = center + (a (1 + cos s), a sin s, 2 a sin(s / 2)).
+
+    Note: the curve crosses itself at center + (2a, 0, 0) (s = 0 and s = 2 pi, with different
+    tangents); near that point the closest point is not unique and the path follower relies on
+    the warm-started projection staying on its branch. Its climb angle is at most 45 degrees.
+    """
+
+    def __init__(self, a: float = 1.0, center: Sequence[float] = (0.0, 0.0, 0.0)) -> None:
+        super().__init__((0.0, 4.0 * math.pi), closed=True)
+        self.a = _as_positive(a, "a")
+        self.center = _as_point(center, "center")
+        self._c = self.center.tolist()
+
+    def _rows(self, s: Any, m: Any) -> list[tuple[Any, Any, Any]]:
+        a, c0 = self.a, self._c
+        s1, c1 = m.sin(s), m.cos(s)
+        sh, ch = m.sin(0.5 * s), m.cos(0.5 * s)
+        return [
+            (c0[0] + a * (1.0 + c1), c0[1] + a * s1, c0[2] + 2.0 * a * sh),
+            (-a * s1, a * c1, a * ch),
+            (-a * c1, -a * s1, -0.5 * a * sh),
+            (a * s1, -a * c1, -0.25 * a * ch),
+            (a * c1, a * s1, 0.125 * a * sh),
+            (-a * s1, a * c1, 0.0625 * a * ch),
+        ]
+
+    def _jet_scalar(self, s: float) -> np.ndarray:
+        return np.array(self._rows(s, math))
+
+    def _jet_array(self, s: np.ndarray) -> np.ndarray:
+        return _stack_rows(self._rows(s, np), s)
+
+
+# ------------------------------------------------------------ yaw reference
+class YawReferencedPath(Path):
+    """``path`` with a designer yaw reference phi_ref(s) (Remark 2).
+
+    ``yaw`` is a callable ``yaw(s: float) -> sequence of 5`` giving d^k phi_ref/ds^k, k = 0..4
+    (e.g. ``quadpath.expression_path.ExpressionYaw``). Everything else delegates to ``path``.
+    """
+
+    def __init__(self, path: Path, yaw: Callable[[float], Any]) -> None:
+        if not isinstance(path, Path):
+            raise ValueError(f"path: expected a quadpath Path, got {type(path).__name__}")  # noqa: TRY004
+        if not callable(yaw):
+            raise ValueError("yaw: expected a callable s -> (5,) yaw jet")  # noqa: TRY004
+        probe = np.asarray(yaw(float(path.s_range[0])), dtype=float)
+        if probe.shape != (5,) or not np.all(np.isfinite(probe)):
+            raise ValueError("yaw: must return 5 finite numbers (d^k phi_ref/ds^k, k = 0..4)")
+        self.base = path
+        self._yaw = yaw
+        self.s_range, self.closed, self.period = path.s_range, path.closed, path.period
+        self._arc_table = None
+
+    def _jet_scalar(self, s: float) -> np.ndarray:
+        return self.base._jet_scalar(s)
+
+    def _jet_array(self, s: np.ndarray) -> np.ndarray:
+        return self.base._jet_array(s)
+
+    def arc_length(self, s: float | np.ndarray) -> float | np.ndarray:
+        return self.base.arc_length(s)
+
+    @property
+    def length(self) -> float:
+        return self.base.length
+
+    def yaw_jet(self, s: float) -> np.ndarray:
+        return np.asarray(self._yaw(float(s)), dtype=float)
+
+    @property
+    def has_yaw_reference(self) -> bool:
+        return True
+
+    def __getattr__(self, name: str) -> Any:  # expose the base path's own attributes
+        if name == "base":
+            raise AttributeError(name)
+        return getattr(self.base, name)
+
+
+def with_yaw_reference(path: Path, yaw: Callable[[float], Any]) -> YawReferencedPath:
+    """Attach a designer yaw reference (Remark 2) to ``path``."""
+    return YawReferencedPath(path, yaw)
+
+
+# ------------------------------------------------------- vertical tangents
+def _elevation(path: Path, s: np.ndarray | float) -> np.ndarray:
+    d1 = path.jet(s)[..., 1, :]
+    return np.arctan2(np.abs(d1[..., 2]), np.hypot(d1[..., 0], d1[..., 1]))
+
+
+def max_tangent_elevation(path: Path, samples: int = 4001) -> tuple[float, float]:
+    """Largest climb angle |beta(s)| = atan2(|t_z|, |t_xy|) over s_range (rad) and where.
+
+    Dense sampling, then a bounded refinement around the best sample. The tangent comes within
+    ``pi/2 - angle`` of vertical.
+    """
+    from scipy.optimize import minimize_scalar
+
+    if int(samples) < 3:
+        raise ValueError(f"samples: expected an integer >= 3, got {samples!r}")
+    a, b = path.s_range
+    grid = np.linspace(a, b, int(samples))
+    elev = _elevation(path, grid)
+    i = int(np.argmax(elev))
+    lo, hi = grid[max(i - 1, 0)], grid[min(i + 1, grid.size - 1)]
+    res = minimize_scalar(
+        lambda u: -float(_elevation(path, float(u))), bounds=(lo, hi), method="bounded",
+        options={"xatol": 1e-12 * (1.0 + abs(hi))},
+    )
+    if res.success and -res.fun > elev[i]:
+        return float(-res.fun), float(res.x)
+    return float(elev[i]), float(grid[i])
+
+
+def check_vertical_tangent(path: Path, min_angle_from_vertical_deg: float = 5.0) -> None:
+    """Refuse (ValueError) a path whose tangent comes within the given angle of vertical,
+    unless it carries a designer yaw reference (Remark 2: alpha = atan2(t_y, t_x) is undefined
+    at a vertical tangent)."""
+    limit = _as_finite(min_angle_from_vertical_deg, "min_angle_from_vertical_deg")
+    if not 0.0 <= limit < 90.0:
+        raise ValueError(
+            f"min_angle_from_vertical_deg: expected a value in [0, 90), got {limit!r}"
+        )
+    if path.has_yaw_reference:
+        return
+    elev, s_at = max_tangent_elevation(path)
+    closest = 90.0 - math.degrees(elev)
+    if closest <= limit:
+        raise ValueError(
+            f"path: the tangent comes within {closest:.3g} deg of vertical at s = {s_at:.6g} "
+            f"(limit {limit:g} deg); the tangent heading alpha is undefined there (Remark 2): "
+            "give a yaw reference (path.yaw) or change the path"
+        )
+
+
+def locate(breakpoints: Sequence[float], s: float) -> int:
+    """Index i with breakpoints[i] <= s < breakpoints[i+1], clamped to the end pieces."""
+    i = bisect.bisect_right(breakpoints, s) - 1
+    return min(max(i, 0), len(breakpoints) - 2)
