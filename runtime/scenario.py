@@ -320,7 +320,7 @@ PATH_PARAMETERS: dict[str, dict[str, tuple[str, Any, str]]] = {
         "center": ("point", (0.0, 0.0, 1.0), "centre of the sphere [x, y, z], m"),
     },
     "spline": {
-        "waypoints": ("points", None, "points [[x, y, z], ...], m (at least 4)"),
+        "waypoints": ("points", None, "points [[x, y, z], ...], m (at least 2 open, 3 closed)"),
         "closed": ("bool", False, "closed (periodic) spline through the points"),
     },
     "parametric": {
@@ -516,7 +516,7 @@ def _read_param(t: _Table, key: str, kind: str, default: Any) -> Any:
     if kind == "bool":
         return t.boolean(key, d)
     if kind == "points":
-        return t.points(key, 4)
+        return t.points(key, 2)
     if kind == "interval":
         return t.interval(key, d)
     if kind == "expr_s":
@@ -762,3 +762,172 @@ def default_scenario_path() -> FilePath:
 def example_scenario_paths() -> list[FilePath]:
     """All shipped example scenarios, sorted by name."""
     return sorted(_scenario_dir().glob("*.toml"))
+
+
+# ---------------------------------------------------------------------------------------------
+# From a validated scenario to runtime objects.
+# ---------------------------------------------------------------------------------------------
+
+
+def _reraise(exc: ValueError, source: str, section: str, keys: Any = ()) -> ScenarioError:
+    """A constructor's ``ValueError("name: ...")`` as ``source: section.name: ...``."""
+    message = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
+    head, sep, rest = message.partition(": ")
+    if sep and head in keys:
+        return ScenarioError(f"{source}: {section}.{head}: {rest}")
+    return ScenarioError(f"{source}: {section}: {message}")
+
+
+def build_path(spec: PathSpec, source: str = "scenario.toml"):
+    """The :class:`quadpath.paths.Path` for ``[path]``, with the yaw reference attached and the
+    vertical-tangent check of Remark 2 applied (``path.vertical_limit_deg``).
+
+    Raises :class:`ScenarioError` naming the field when the curve is invalid (e.g. an
+    expression that does not parse, a spline with coinciding waypoints, a vertical tangent).
+    """
+    from . import paths
+
+    p = spec.params
+    keys = set(p) | {"yaw"}
+    try:
+        if spec.type == "line":
+            path = paths.Line(p["start"], p["end"])
+        elif spec.type == "circle":
+            path = paths.Circle(p["radius"], center=p["center"], normal=p["normal"])
+        elif spec.type == "helix":
+            path = paths.Helix(p["radius"], p["pitch"], turns=p["turns"], center=p["center"])
+        elif spec.type == "figure-eight":
+            path = paths.FigureEight(a=p["a"], b=p["b"], height=p["height"], center=p["center"])
+        elif spec.type == "viviani":
+            path = paths.Viviani(a=p["a"], center=p["center"])
+        elif spec.type == "spline":
+            from .spline import SplinePath
+
+            path = SplinePath(p["waypoints"], closed=p["closed"])
+        elif spec.type == "parametric":
+            from .expression_path import ExpressionPath
+
+            path = ExpressionPath(p["x"], p["y"], p["z"], s_range=p["s_range"], closed=p["closed"])
+        elif spec.type == "surface":
+            from .surface_path import SurfacePath
+
+            path = SurfacePath(p["surface1"], p["surface2"], start=p["start"])
+        else:  # pragma: no cover - PATH_TYPES and this switch out of step
+            raise AssertionError(spec.type)
+        if spec.yaw is not None:
+            from .expression_path import ExpressionYaw
+
+            path = paths.with_yaw_reference(path, ExpressionYaw(spec.yaw))
+    except ValueError as exc:
+        raise _reraise(exc, source, "path", keys) from None
+    try:
+        paths.check_vertical_tangent(path, spec.vertical_limit_deg)
+    except ValueError as exc:
+        raise ScenarioError(f"{source}: path: {exc}".replace("path: path: ", "path: ")) from None
+    return path
+
+
+def build_vehicles(scenario: Scenario):
+    """``(model, plant_vehicle, limit_forces)``: the controller's vehicle model (preset plus
+    ``[vehicle]`` overrides), the plant's vehicle (the model with the mass and inertia mismatch
+    of ``[disturbances]`` applied) and whether the plant clips rotor forces to [0, Fmax]."""
+    from dataclasses import replace
+
+    from .disturbances import ParameterMismatch
+    from .vehicle import preset
+
+    spec, source = scenario.vehicle, scenario.source
+    try:
+        model = preset(spec.preset)
+        changes: dict[str, Any] = dict(spec.overrides)
+        if spec.Fmax is not None:
+            changes["Fmax"] = spec.Fmax
+        if not spec.rotor_limits:
+            changes["Fmax"] = None
+        if changes:
+            model = replace(model, **changes)
+    except ValueError as exc:
+        raise _reraise(exc, source, "vehicle", set(VEHICLE_OVERRIDES) | {"Fmax"}) from None
+    d = scenario.disturbances
+    mismatch = ParameterMismatch(
+        mass=1.0 + d.mass_mismatch,
+        inertia=1.0 + d.inertia_mismatch,
+        yaw_inertia=1.0 + d.inertia_mismatch,
+    )
+    plant_vehicle = mismatch.apply(model)
+    if model.Fmax is not None:
+        hover = plant_vehicle.hover_force()
+        if hover >= model.Fmax:
+            raise ScenarioError(
+                f"{source}: vehicle.Fmax: {model.Fmax:g} N per rotor cannot hold the vehicle "
+                f"(hover needs {hover:.4g} N per rotor)"
+            )
+    return model, plant_vehicle, spec.rotor_limits
+
+
+def build_gains(spec: ControllerSpec, source: str = "scenario.toml"):
+    """:class:`quadpath.tuning.Gains` from ``[controller]``: gamma explicit or from
+    ``poles`` (all closed-loop poles at -poles, eq. 21), observer ``a`` (default (p+1)^5), ``k``
+    and ``saturation`` N; missing values come from :func:`quadpath.tuning.default_gains`."""
+    from . import tuning
+
+    defaults = tuning.default_gains()
+    try:
+        if spec.gamma is not None:
+            gamma = spec.gamma
+        elif spec.poles is not None:
+            gamma = tuning.gamma_from_poles(lam=spec.poles)
+        else:
+            gamma = defaults.gamma
+        return tuning.Gains(
+            gamma=gamma,
+            a=spec.a if spec.a is not None else defaults.a,
+            k=spec.k if spec.k is not None else defaults.k,
+            N=spec.saturation if spec.saturation is not None else defaults.N,
+        )
+    except ValueError as exc:
+        keys = {"gamma": "gamma", "a": "a", "k": "k", "N": "saturation", "poles": "poles"}
+        message = str(exc)
+        head, sep, rest = message.partition(": ")
+        if sep and head in keys:
+            raise ScenarioError(f"{source}: controller.{keys[head]}: {rest}") from None
+        raise ScenarioError(f"{source}: controller: {message}") from None
+
+
+def build_external_force(scenario: Scenario):
+    """The plant's external force ``f(t, P, V)`` (N) from ``[[disturbances.wind]]``, or None."""
+    from . import disturbances as dist
+
+    forces = []
+    for i, w in enumerate(scenario.disturbances.wind):
+        vector = w.force if w.force is not None else w.velocity
+        try:
+            if w.type == "constant":
+                profile = dist.Constant(vector)
+            elif w.type == "step":
+                profile = dist.Step(vector, w.start)
+            elif w.type == "sinusoid":
+                profile = dist.Sinusoid(vector, w.frequency, phase=w.phase)
+            else:
+                profile = dist.Gust(
+                    vector, w.time_constant, scenario.simulation.duration, seed=w.seed
+                )
+            force = (
+                dist.ForceDisturbance(profile)
+                if w.force is not None
+                else dist.Wind(profile, w.drag)
+            )
+        except ValueError as exc:
+            raise _reraise(exc, scenario.source, f"disturbances.wind[{i}]") from None
+        forces.append(force)
+    return dist.combine(*forces)
+
+
+def build_noise(scenario: Scenario):
+    """:class:`quadpath.disturbances.MeasurementNoise` or None when there is no noise."""
+    from .disturbances import MeasurementNoise
+
+    d = scenario.disturbances
+    if d.noise_position == 0.0 and d.noise_yaw == 0.0:
+        return None
+    return MeasurementNoise(position=d.noise_position, yaw=d.noise_yaw, seed=d.seed)
