@@ -775,6 +775,8 @@ def _reraise(exc: ValueError, source: str, section: str, keys: Any = ()) -> Scen
     head, sep, rest = message.partition(": ")
     if sep and head in keys:
         return ScenarioError(f"{source}: {section}.{head}: {rest}")
+    if sep and (head == section or head.startswith(section + ".")):
+        return ScenarioError(f"{source}: {message}")
     return ScenarioError(f"{source}: {section}: {message}")
 
 
@@ -807,14 +809,16 @@ def build_path(spec: PathSpec, source: str = "scenario.toml"):
         elif spec.type == "parametric":
             from .expression_path import ExpressionPath
 
-            path = ExpressionPath(p["x"], p["y"], p["z"], s_range=p["s_range"], closed=p["closed"])
+            path = ExpressionPath(
+                p["x"], p["y"], p["z"], s_range=p["s_range"], closed=p["closed"], yaw=spec.yaw
+            )
         elif spec.type == "surface":
             from .surface_path import SurfacePath
 
             path = SurfacePath(p["surface1"], p["surface2"], start=p["start"])
         else:  # pragma: no cover - PATH_TYPES and this switch out of step
             raise AssertionError(spec.type)
-        if spec.yaw is not None:
+        if spec.yaw is not None and not path.has_yaw_reference:
             from .expression_path import ExpressionYaw
 
             path = paths.with_yaw_reference(path, ExpressionYaw(spec.yaw))
@@ -823,7 +827,7 @@ def build_path(spec: PathSpec, source: str = "scenario.toml"):
     try:
         paths.check_vertical_tangent(path, spec.vertical_limit_deg)
     except ValueError as exc:
-        raise ScenarioError(f"{source}: path: {exc}".replace("path: path: ", "path: ")) from None
+        raise _reraise(exc, source, "path", keys) from None
     return path
 
 
