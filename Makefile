@@ -1,0 +1,32 @@
+# quadpath developer targets. Everything runs in the project venv (.venv), created on first use.
+VENV   := .venv
+PYTHON := $(VENV)/bin/python
+STAMP  := $(VENV)/.installed
+
+.PHONY: setup derive test lint run bench clean
+
+$(STAMP): pyproject.toml constraints.txt
+	python3 -m venv $(VENV)
+	$(VENV)/bin/pip install -q --upgrade pip
+	$(VENV)/bin/pip install -q -c constraints.txt -e '.[test]'
+	touch $(STAMP)
+
+setup: $(STAMP)   ## create .venv and install quadpath with its test tools (pinned versions)
+
+derive: $(STAMP)  ## derive the normal form and regenerate generated/ (byte-reproducible)
+	$(PYTHON) -m quadpath.derive.codegen --clean generated
+
+test: $(STAMP)    ## the full test suite
+	$(PYTHON) -m pytest -q
+
+lint: $(STAMP)
+	$(PYTHON) -m ruff check derive runtime tests bench
+
+run: $(STAMP)     ## the main job: the default scenario with the observer-based controller
+	$(VENV)/bin/quadpath simulate --out out/default
+
+bench: $(STAMP)   ## benchmarks: figures printed (and recorded in README / docs)
+	$(PYTHON) bench/bench_derive.py
+
+clean:
+	rm -rf out build .pytest_cache
