@@ -1,0 +1,116 @@
+"""Summary of a flight against the paper's objective (5).
+
+Objective (5), as the project reads it (paper-notes): after a transient,
+
+* ``dist(P, S) <= dist_max`` (m), the distance to the closest point of the path;
+* ``|sigma' - V*| <= speed_error_max * V*``, the along-path speed error (a fraction of V*);
+* ``|yaw - phi*(s)| <= yaw_error_max_deg`` (degrees), phi* the tangent heading alpha(s) or the
+  designer's yaw reference. Pitch and roll are not held at 0 (a turn needs tilt), so only the
+  yaw part of ``Theta - Theta*`` is checked.
+
+:func:`summarize` takes a :class:`quadpath.simulation.SimulationResult` (columns t, dist,
+sigma_dot, dyaw, F1..F4) and returns a plain JSON-ready dict.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+
+DEFAULT_DIST_MAX = 0.02
+DEFAULT_SPEED_ERROR_MAX = 0.02
+DEFAULT_YAW_ERROR_MAX_DEG = 1.0
+
+
+def _check_positive(name: str, value: float) -> float:
+    v = float(value)
+    if not math.isfinite(v) or v <= 0:
+        raise ValueError(f"{name}: expected a positive finite number, got {value!r}")
+    return v
+
+
+def summarize(
+    result: Any,
+    *,
+    transient: float | None = None,
+    dist_max: float = DEFAULT_DIST_MAX,
+    speed_error_max: float = DEFAULT_SPEED_ERROR_MAX,
+    yaw_error_max_deg: float = DEFAULT_YAW_ERROR_MAX_DEG,
+) -> dict[str, Any]:
+    """Objective (5) summary of ``result``.
+
+    Args:
+        result: a SimulationResult (needs columns t, dist, sigma_dot, dyaw, F1..F4 and
+            ``meta["speed"]``, ``meta["Fmax"]``).
+        transient: start (s) of the window checked by objective (5); default
+            ``min(10, duration / 2)`` (the scenario default).
+        dist_max, speed_error_max, yaw_error_max_deg: thresholds (m, fraction of V*, degrees).
+
+    Returns keys: max_dist, max_dist_after_transient, rms_dist, rms_dist_after_transient,
+    max_speed_error_after_transient (m/s), max_yaw_error_after_transient (rad),
+    settling_time (first time from which all three conditions hold to the end, or None),
+    transient_s, objective_5_met, thresholds, rotor_saturation_time (s with any rotor at 0 or
+    Fmax; 0 without rotor limits), rotor_saturation_fraction, duration, samples.
+    """
+    dist_max = _check_positive("dist_max", dist_max)
+    speed_error_max = _check_positive("speed_error_max", speed_error_max)
+    yaw_error_max_deg = _check_positive("yaw_error_max_deg", yaw_error_max_deg)
+    t = np.asarray(result["t"], dtype=float)
+    if t.size < 2:
+        raise ValueError("result: expected at least 2 samples")
+    duration = float(t[-1] - t[0])
+    if transient is None:
+        transient = min(10.0, 0.5 * duration)
+    transient = float(transient)
+    if not math.isfinite(transient) or transient < 0 or transient >= t[-1]:
+        raise ValueError(f"transient: expected a time in [0, {t[-1]:g}) s, got {transient!r}")
+    speed = float(result.meta["speed"])
+    dist = np.asarray(result["dist"], dtype=float)
+    speed_err = np.abs(np.asarray(result["sigma_dot"], dtype=float) - speed)
+    yaw_err = np.abs(np.asarray(result["dyaw"], dtype=float))
+    yaw_max = math.radians(yaw_error_max_deg)
+    ok = (dist <= dist_max) & (speed_err <= speed_error_max * speed) & (yaw_err <= yaw_max)
+    after = t >= transient
+    bad = np.flatnonzero(~ok)
+    if bad.size == 0:
+        settling: float | None = float(t[0])
+    elif bad[-1] + 1 < t.size:
+        settling = float(t[bad[-1] + 1])
+    else:
+        settling = None
+
+    F = np.stack([np.asarray(result[f"F{i}"], dtype=float) for i in range(1, 5)], axis=1)
+    fmax = result.meta.get("Fmax")  # None: no rotor limits in force
+    if fmax is None:
+        at_limit = np.zeros(t.size, dtype=bool)
+    else:
+        at_limit = np.any(F <= 0.0, axis=1) | np.any(F >= float(fmax) * (1.0 - 1e-12), axis=1)
+    dt_rec = np.diff(t, append=t[-1])  # each sample holds until the next one
+    sat_time = float(np.sum(dt_rec[at_limit]))
+
+    def _max(a: np.ndarray) -> float:
+        return float(np.max(a)) if a.size else float("nan")
+
+    return {
+        "max_dist": _max(dist),
+        "max_dist_after_transient": _max(dist[after]),
+        "rms_dist": float(np.sqrt(np.mean(dist**2))),
+        "rms_dist_after_transient": float(np.sqrt(np.mean(dist[after] ** 2))),
+        "max_speed_error_after_transient": _max(speed_err[after]),
+        "max_yaw_error_after_transient": _max(yaw_err[after]),
+        "settling_time": settling,
+        "transient_s": transient,
+        "objective_5_met": bool(np.all(ok[after])),
+        "thresholds": {
+            "dist_max": dist_max,
+            "speed_error_max": speed_error_max,
+            "speed_error_max_abs": speed_error_max * speed,
+            "yaw_error_max_deg": yaw_error_max_deg,
+        },
+        "rotor_saturation_time": sat_time,
+        "rotor_saturation_fraction": sat_time / duration if duration > 0 else 0.0,
+        "duration": duration,
+        "samples": int(t.size),
+    }

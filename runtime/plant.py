@@ -1,0 +1,127 @@
+"""The quadcopter plant of eqs. 4 and 8 driven by rotor forces, and a fixed-step RK4 integrator.
+
+State (12, SI, rad): ``(x, y, z, vx, vy, vz, phi, theta, psi, phi', theta', psi')`` with
+phi = yaw, theta = pitch, psi = roll (docs/architecture.md).
+
+    P' = V
+    V' = r(Theta) (F1 + F2 + F3 + F4) / m - (0, 0, g) + f_ext(t, P, V) / m          (eq. 8)
+    r  = (c_phi s_th c_psi + s_phi s_psi, s_phi s_th c_psi - c_phi s_psi, c_th c_psi)
+    (phi'', theta'', psi'') = (u2, u3, u4) from the mixing of eq. 4 (quadpath.vehicle)
+
+``f_ext`` is an optional external force in newtons (wind, gusts: :mod:`quadpath.disturbances`).
+With ``limit_forces`` and a vehicle ``Fmax`` each commanded rotor force is clipped to
+``[0, Fmax]`` before it acts. The arithmetic is scalar Python (``math``), not numpy, so that one
+RK4 step costs a few microseconds.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Sequence
+
+from .vehicle import G, Vehicle
+
+ExternalForce = Callable[[float, Sequence[float], Sequence[float]], tuple[float, float, float]]
+"""``f(t, P, V) -> (fx, fy, fz)`` in newtons, world frame."""
+
+STATE_NAMES = ("x", "y", "z", "vx", "vy", "vz", "yaw", "pitch", "roll",
+               "yaw_rate", "pitch_rate", "roll_rate")
+
+
+class Plant:
+    """Eqs. 4 and 8 with rotor forces as input.
+
+    Args:
+        vehicle: the plant's true parameters (may differ from the controller's model).
+        g: gravity (m s^-2).
+        limit_forces: clip each rotor force to [0, vehicle.Fmax] when the vehicle has Fmax.
+        external_force: optional ``f(t, P, V) -> (fx, fy, fz)`` in N.
+    """
+
+    def __init__(
+        self,
+        vehicle: Vehicle,
+        g: float = G,
+        limit_forces: bool = True,
+        external_force: ExternalForce | None = None,
+    ) -> None:
+        if not isinstance(vehicle, Vehicle):
+            raise ValueError(f"vehicle: expected a quadpath.vehicle.Vehicle, got {type(vehicle)}")  # noqa: TRY004
+        if not (isinstance(g, (int, float)) and math.isfinite(g) and g > 0):
+            raise ValueError(f"g: expected a positive finite number, got {g!r}")
+        if external_force is not None and not callable(external_force):
+            raise ValueError("external_force: expected a callable f(t, P, V) -> (fx, fy, fz)")
+        self.vehicle = vehicle
+        self.g = float(g)
+        self.fmax = vehicle.Fmax if limit_forces else None
+        self.external_force = external_force
+        self._inv_m = 1.0 / vehicle.m
+        self._c_rho = vehicle.C_rho
+        self._a_pitch = vehicle.l_arm / vehicle.J0
+        self._a_roll = vehicle.l_arm / vehicle.Jpsi
+
+    def clip(self, F: Sequence[float]) -> tuple[float, float, float, float]:
+        """Rotor forces after the per-rotor limits [0, Fmax] (unchanged without limits)."""
+        f1, f2, f3, f4 = F
+        fmax = self.fmax
+        if fmax is None:
+            return (float(f1), float(f2), float(f3), float(f4))
+        return (
+            min(max(f1, 0.0), fmax), min(max(f2, 0.0), fmax),
+            min(max(f3, 0.0), fmax), min(max(f4, 0.0), fmax),
+        )
+
+    def accelerations(self, F: Sequence[float]) -> tuple[float, float, float, float]:
+        """(d, u2, u3, u4) of eq. 4 for already-limited forces; d = u1 + g = sum(F)/m."""
+        f1, f2, f3, f4 = F
+        return (
+            (f1 + f2 + f3 + f4) * self._inv_m,
+            self._c_rho * (f1 - f2 + f3 - f4),
+            self._a_pitch * (-f1 - f2 + f3 + f4),
+            self._a_roll * (-f1 + f2 + f3 - f4),
+        )
+
+    def derivative(self, t: float, state: Sequence[float], F: Sequence[float]) -> list[float]:
+        """State derivative (eqs. 4, 8) for already-limited forces F."""
+        return self._derivative(t, state, self.accelerations(F))
+
+    def _derivative(self, t: float, s: Sequence[float], acc: tuple) -> list[float]:
+        d, u2, u3, u4 = acc
+        cph = math.cos(s[6])
+        sph = math.sin(s[6])
+        cth = math.cos(s[7])
+        sth = math.sin(s[7])
+        cps = math.cos(s[8])
+        sps = math.sin(s[8])
+        ax = (cph * sth * cps + sph * sps) * d
+        ay = (sph * sth * cps - cph * sps) * d
+        az = cth * cps * d - self.g
+        if self.external_force is not None:
+            fx, fy, fz = self.external_force(t, s[0:3], s[3:6])
+            ax += fx * self._inv_m
+            ay += fy * self._inv_m
+            az += fz * self._inv_m
+        return [s[3], s[4], s[5], ax, ay, az, s[9], s[10], s[11], u2, u3, u4]
+
+    def step(self, t: float, state: Sequence[float], F: Sequence[float], h: float) -> list[float]:
+        """One classical RK4 step of length h with the rotor forces F held (clipped first)."""
+        acc = self.accelerations(self.clip(F))
+        f = self._derivative
+        k1 = f(t, state, acc)
+        h2 = 0.5 * h
+        x2 = [a + h2 * b for a, b in zip(state, k1)]
+        k2 = f(t + h2, x2, acc)
+        x3 = [a + h2 * b for a, b in zip(state, k2)]
+        k3 = f(t + h2, x3, acc)
+        x4 = [a + h * b for a, b in zip(state, k3)]
+        k4 = f(t + h, x4, acc)
+        h6 = h / 6.0
+        return [
+            a + h6 * (b1 + 2.0 * (b2 + b3) + b4)
+            for a, b1, b2, b3, b4 in zip(state, k1, k2, k3, k4)
+        ]
+
+
+def hover_state(x: float = 0.0, y: float = 0.0, z: float = 0.0, yaw: float = 0.0) -> list[float]:
+    """A state at rest, level, at the given position and yaw."""
+    return [float(x), float(y), float(z), 0.0, 0.0, 0.0, float(yaw), 0.0, 0.0, 0.0, 0.0, 0.0]
