@@ -35,7 +35,7 @@ from scipy.interpolate import make_interp_spline
 
 from .paths import JET_ORDER, Path
 
-__all__ = ["DEGREE", "SplinePath"]
+__all__ = ["DEGREE", "PiecewisePolynomialPath", "SplinePath"]
 
 DEGREE = 7
 
@@ -52,7 +52,77 @@ def _taylor_shift(d: np.ndarray, shift: float) -> np.ndarray:
     return out
 
 
-class SplinePath(Path):
+class PiecewisePolynomialPath(Path):
+    """A path given by a piecewise-polynomial table (see the module docstring):
+    ``breakpoints`` (m + 1,), ``coefficients`` (m, degree + 1, 3) in the local power basis
+    w = s - breakpoints[i], ascending. Used by ``SplinePath`` (degree 7) and by
+    ``quadpath.surface_path.SurfacePath`` (degree 13 Hermite pieces). The jet is exact for the
+    table (polynomial differentiation)."""
+
+    def __init__(self, breakpoints: np.ndarray, coefficients: np.ndarray, closed: bool) -> None:
+        brk = np.asarray(breakpoints, dtype=float)
+        coef = np.asarray(coefficients, dtype=float)
+        if brk.ndim != 1 or brk.size < 2 or np.any(np.diff(brk) <= 0.0):
+            raise ValueError("breakpoints: expected at least 2 strictly increasing values")
+        if coef.ndim != 3 or coef.shape[0] != brk.size - 1 or coef.shape[2] != 3:
+            raise ValueError(
+                f"coefficients: expected shape ({brk.size - 1}, degree + 1, 3), got {coef.shape}"
+            )
+        if not (np.all(np.isfinite(brk)) and np.all(np.isfinite(coef))):
+            raise ValueError("coefficients: expected finite numbers")
+        super().__init__((float(brk[0]), float(brk[-1])), closed=closed)
+        self.breakpoints = brk
+        self.coefficients = coef
+        self.degree = coef.shape[1] - 1
+        m, n = coef.shape[0], coef.shape[1]
+        # D[i, k, p, :] = coefficient of w^p in d^k eta/ds^k on piece i.
+        dtab = np.zeros((m, JET_ORDER + 1, n, 3))
+        for k in range(JET_ORDER + 1):
+            for p in range(n - k):
+                dtab[:, k, p, :] = coef[:, p + k, :] * (factorial(p + k) / factorial(p))
+        self._dtab = dtab
+        self._brk = brk.tolist()
+        self._exponents = np.arange(n)
+
+    def _piece(self, s: float) -> tuple[int, float]:
+        if self.closed:
+            a = self._brk[0]
+            s = a + (s - a) % self.period
+        i = bisect.bisect_right(self._brk, s) - 1
+        i = min(max(i, 0), len(self._brk) - 2)
+        return i, s - self._brk[i]
+
+    def _jet_scalar(self, s: float) -> np.ndarray:
+        i, w = self._piece(s)
+        if self.degree == DEGREE:
+            w2 = w * w
+            w4 = w2 * w2
+            p = np.array((1.0, w, w2, w2 * w, w4, w4 * w, w4 * w2, w4 * w2 * w))
+        else:
+            p = w ** self._exponents
+        return p @ self._dtab[i]
+
+    def _jet_array(self, s: np.ndarray) -> np.ndarray:
+        flat = s.reshape(-1)
+        if self.closed:
+            a = self.breakpoints[0]
+            flat = a + np.mod(flat - a, self.period)
+        idx = np.clip(np.searchsorted(self.breakpoints, flat, side="right") - 1, 0,
+                      self.breakpoints.size - 2)
+        w = flat - self.breakpoints[idx]
+        powers = w[:, None] ** self._exponents
+        out = np.einsum("np,nkpd->nkd", powers, self._dtab[idx])
+        return out.reshape(s.shape + (JET_ORDER + 1, 3))
+
+    def _arc_breakpoints(self) -> np.ndarray:
+        sv = self.breakpoints
+        sub = 8
+        frac = np.arange(sub) / sub
+        inner = (sv[:-1, None] + np.diff(sv)[:, None] * frac[None, :]).reshape(-1)
+        return np.concatenate((inner, sv[-1:]))
+
+
+class SplinePath(PiecewisePolynomialPath):
     """Degree-7 interpolating spline through ``waypoints`` (n, 3); see the module docstring."""
 
     def __init__(
@@ -110,59 +180,16 @@ class SplinePath(Path):
             z = np.zeros(3)
             natural = [(4, z), (5, z), (6, z)]
             spline = make_interp_spline(sv, nodes, k=DEGREE, bc_type=(natural, natural))
-        super().__init__((float(sv[0]), float(sv[-1])), closed=closed)
-        self.waypoints = pts
-        self.spline = spline
-        self.breakpoints = sv.copy()
         m = sv.size - 1
         coeffs = np.empty((m, DEGREE + 1, 3))
         for i in range(m):
             mid = 0.5 * (sv[i] + sv[i + 1])
             d = np.array([spline(mid, nu=j) for j in range(DEGREE + 1)])
             coeffs[i] = _taylor_shift(d, sv[i] - mid)
-        self.coefficients = coeffs
-        # D[i, k, m, :] = coefficient of w^m in d^k eta/ds^k on piece i.
-        dtab = np.zeros((m, JET_ORDER + 1, DEGREE + 1, 3))
-        for k in range(JET_ORDER + 1):
-            for p in range(DEGREE + 1 - k):
-                dtab[:, k, p, :] = coeffs[:, p + k, :] * (factorial(p + k) / factorial(p))
-        self._dtab = dtab
-        self._brk = sv.tolist()
+        super().__init__(sv, coeffs, closed=closed)
+        self.waypoints = pts
+        self.spline = spline
         self._check_regular(name="waypoints")
-
-    def _piece(self, s: float) -> tuple[int, float]:
-        if self.closed:
-            a = self._brk[0]
-            s = a + (s - a) % self.period
-        i = bisect.bisect_right(self._brk, s) - 1
-        i = min(max(i, 0), len(self._brk) - 2)
-        return i, s - self._brk[i]
-
-    def _jet_scalar(self, s: float) -> np.ndarray:
-        i, w = self._piece(s)
-        w2 = w * w
-        w4 = w2 * w2
-        p = np.array((1.0, w, w2, w2 * w, w4, w4 * w, w4 * w2, w4 * w2 * w))
-        return p @ self._dtab[i]
-
-    def _jet_array(self, s: np.ndarray) -> np.ndarray:
-        flat = s.reshape(-1)
-        if self.closed:
-            a = self.breakpoints[0]
-            flat = a + np.mod(flat - a, self.period)
-        idx = np.clip(np.searchsorted(self.breakpoints, flat, side="right") - 1, 0,
-                      self.breakpoints.size - 2)
-        w = flat - self.breakpoints[idx]
-        powers = w[:, None] ** np.arange(DEGREE + 1)
-        out = np.einsum("np,nkpd->nkd", powers, self._dtab[idx])
-        return out.reshape(s.shape + (JET_ORDER + 1, 3))
-
-    def _arc_breakpoints(self) -> np.ndarray:
-        sv = self.breakpoints
-        sub = 8
-        frac = np.arange(sub) / sub
-        inner = (sv[:-1, None] + np.diff(sv)[:, None] * frac[None, :]).reshape(-1)
-        return np.concatenate((inner, sv[-1:]))
 
     def __repr__(self) -> str:
         return (
