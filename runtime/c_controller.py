@@ -228,7 +228,7 @@ class CController:
         dt: float,
         *,
         g: float = G,
-        l: float = 0.5,  # noqa: E741 - the paper's name
+        l: float = 0.5,
         pos_limit: float = 1.0e3,
         precision: str = "double",
         provider: str = "auto",
