@@ -261,7 +261,8 @@ class ExpressionPath(Path):
         self._check_regular(name=field_prefix)
         if self.closed:
             a, b = self.s_range
-            ja, jb = self._jet_scalar(a), self._jet_scalar(b)
+            ja = np.array(self._scalar(a), dtype=float).reshape(JET_ORDER + 1, 3)
+            jb = np.array(self._scalar(b), dtype=float).reshape(JET_ORDER + 1, 3)
             scale = 1.0 + float(np.max(np.abs(ja)))
             gap = np.max(np.abs(ja - jb), axis=1)
             if np.any(gap > 1e-9 * scale):
