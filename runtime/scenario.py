@@ -280,6 +280,48 @@ class _Table:
 # The validated scenario.
 # ---------------------------------------------------------------------------------------------
 
+TIMESERIES_COLUMNS = (
+    "t",
+    "x",
+    "y",
+    "z",
+    "vx",
+    "vy",
+    "vz",
+    "yaw",
+    "pitch",
+    "roll",
+    "s",
+    "sigma",
+    "e1",
+    "e2",
+    "dyaw",
+    "dist",
+    "sigma_dot",
+    "F1",
+    "F2",
+    "F3",
+    "F4",
+)
+"""Columns of ``timeseries.csv`` (SI units, angles in rad): time, plant position, velocity and
+attitude (yaw phi, pitch theta, roll psi), closest-point parameter s, arc length sigma(s),
+deviations e1, e2 (eq. 7 rows 2, 3), yaw error dyaw = phi - phi*(s) wrapped to (-pi, pi],
+distance to the path, along-path speed sigma' = |eta'| s' and the rotor forces F1..F4 (N)."""
+
+SUMMARY_KEYS = (
+    "max_dist",
+    "max_dist_after_transient",
+    "rms_dist",
+    "max_speed_error_after_transient",
+    "max_yaw_error_after_transient",
+    "settling_time",
+    "transient_s",
+    "objective_5_met",
+    "thresholds",
+    "rotor_saturation_time",
+)
+"""Keys every ``summary.json`` carries (:func:`quadpath.metrics.summarize` adds a few more)."""
+
 PATH_TYPES = (
     "line",
     "circle",
@@ -334,6 +376,12 @@ PATH_PARAMETERS: dict[str, dict[str, tuple[str, Any, str]]] = {
         "surface1": ("expr_xyz", None, "first surface f1(x, y, z) = 0, an expression in x, y, z"),
         "surface2": ("expr_xyz", None, "second surface f2(x, y, z) = 0, an expression in x, y, z"),
         "start": ("point", None, "a point on or near the intersection [x, y, z], m"),
+        "s_range": (
+            "interval?",
+            None,
+            "[a, b], a <= 0 <= b: an open piece around start (default: the closed curve)",
+        ),
+        "direction": ("sign", 1, "+1 or -1: direction of travel along grad f1 x grad f2"),
     },
 }
 
@@ -519,6 +567,13 @@ def _read_param(t: _Table, key: str, kind: str, default: Any) -> Any:
         return t.points(key, 2)
     if kind == "interval":
         return t.interval(key, d)
+    if kind == "interval?":
+        return t.interval(key, None)
+    if kind == "sign":
+        value = t.raw(key, default)
+        if isinstance(value, bool) or value not in (1, -1):
+            raise t.error(key, f"expected 1 or -1, got {_describe(value)}")
+        return int(value)
     if kind == "expr_s":
         return t.string(key, d, what="an expression in s (a string)")
     if kind == "expr_xyz":
@@ -534,6 +589,12 @@ def _parse_path(t: _Table) -> PathSpec:
     }
     if kind == "line" and params["start"] == params["end"]:
         raise t.error("end", "expected a point different from path.start")
+    if kind == "surface" and params["s_range"] is not None:
+        a, b = params["s_range"]
+        if not a <= 0.0 <= b:
+            raise t.error(
+                "s_range", f"expected [a, b] with a <= 0 <= b (m from start), got [{a:g}, {b:g}]"
+            )
     if kind == "circle" and all(v == 0.0 for v in params["normal"]):
         raise t.error("normal", "expected a non-zero vector, got [0, 0, 0]")
     yaw = t.string("yaw", None, what="an expression in s (a string), the yaw reference in rad")
@@ -707,11 +768,22 @@ def parse_scenario(data: dict[str, Any] | str, source: str = "scenario.toml") ->
             f'{source}: simulation.mode: "continuous" needs controller.type = "state" '
             "(the observer is a sampled controller)"
         )
-    if 1.0 / controller.rate < simulation.dt * (1 - 1e-9):
-        raise ScenarioError(
-            f"{source}: controller.rate: expected at most 1/simulation.dt = {1 / simulation.dt:g} Hz, "
-            f"got {controller.rate:g}"
-        )
+    if simulation.mode == "sampled":
+        period = 1.0 / controller.rate
+        substeps = round(period / simulation.dt)
+        if substeps < 1 or abs(substeps * simulation.dt - period) > 1e-9 * period:
+            raise ScenarioError(
+                f"{source}: controller.rate: expected 1/(n simulation.dt) Hz for a whole number n "
+                f"of plant steps per controller sample (simulation.dt = {simulation.dt:g} s), "
+                f"got {controller.rate:g}"
+            )
+    if controller.type == "state":
+        for key in ("noise_position", "noise_yaw"):
+            if getattr(disturbances, key) > 0.0:
+                raise ScenarioError(
+                    f"{source}: disturbances.{key}: measurement noise needs controller.type = "
+                    '"observer" (the state feedback reads the true state)'
+                )
     top.finish()
     return Scenario(
         name=name,
@@ -815,7 +887,13 @@ def build_path(spec: PathSpec, source: str = "scenario.toml"):
         elif spec.type == "surface":
             from .surface_path import SurfacePath
 
-            path = SurfacePath(p["surface1"], p["surface2"], start=p["start"])
+            path = SurfacePath(
+                p["surface1"],
+                p["surface2"],
+                start=p["start"],
+                s_range=p["s_range"],
+                direction=p["direction"],
+            )
         else:  # pragma: no cover - PATH_TYPES and this switch out of step
             raise AssertionError(spec.type)
         if spec.yaw is not None and not path.has_yaw_reference:
@@ -935,3 +1013,114 @@ def build_noise(scenario: Scenario):
     if d.noise_position == 0.0 and d.noise_yaw == 0.0:
         return None
     return MeasurementNoise(position=d.noise_position, yaw=d.noise_yaw, seed=d.seed)
+
+
+def build_controller(scenario: Scenario, path, model):
+    """The controller of ``[controller]`` on ``path`` with the vehicle ``model``:
+    :class:`quadpath.controllers.ObserverController` (the realizable law, eq. U_sat) or
+    :class:`quadpath.controllers.StateFeedbackController` (eq. 21)."""
+    from .controllers import ObserverController, StateFeedbackController
+
+    spec = scenario.controller
+    gains = build_gains(spec, scenario.source)
+    limit = scenario.vehicle.rotor_limits
+    try:
+        if spec.type == "observer":
+            return ObserverController(
+                path,
+                model,
+                gains,
+                scenario.reference.speed,
+                1.0 / spec.rate,
+                l=spec.l,
+                limit_forces=limit,
+            )
+        dt = None if scenario.simulation.mode == "continuous" else 1.0 / spec.rate
+        return StateFeedbackController(
+            path, model, gains, scenario.reference.speed, dt, l=spec.l, limit_forces=limit
+        )
+    except ValueError as exc:
+        raise _reraise(exc, scenario.source, "controller") from None
+
+
+@dataclass
+class Flight:
+    """One simulated scenario: the :class:`quadpath.simulation.SimulationResult`, its objective
+    (5) summary (:func:`quadpath.metrics.summarize` with the scenario's thresholds), the path
+    and points along it for plots, and the rotor limit in force (N, or None)."""
+
+    scenario: Scenario
+    result: Any
+    summary: dict[str, Any]
+    path: Any
+    path_points: Any
+    rotor_max: float | None
+
+    @property
+    def timeseries(self) -> dict[str, Any]:
+        """Column name -> 1-D array; includes every name of :data:`TIMESERIES_COLUMNS`."""
+        return self.result.columns
+
+
+def path_points(path, samples: int = 2000):
+    """(samples, 3) points eta(s) over the path's parameter range (for plots)."""
+    import numpy as np
+
+    a, b = path.s_range
+    return path.position(np.linspace(a, b, int(samples)))
+
+
+def run_scenario(scenario: Scenario, progress: bool = False) -> Flight:
+    """Build everything the scenario describes and fly it (:func:`quadpath.simulation.simulate`).
+
+    ``progress`` shows a tqdm bar (on stderr) for runs of more than 2000 steps. Bad values that
+    only the runtime can detect (a vertical tangent, a curve that cannot be evaluated, a rotor
+    limit below hover) raise :class:`ScenarioError` naming the field.
+    """
+    from . import metrics
+    from .plant import Plant
+    from .simulation import initial_state, simulate
+
+    source = scenario.source
+    path = build_path(scenario.path, source)
+    model, plant_vehicle, limit = build_vehicles(scenario)
+    controller = build_controller(scenario, path, model)
+    plant = Plant(plant_vehicle, limit_forces=limit, external_force=build_external_force(scenario))
+    init = scenario.initial
+    try:
+        state0 = initial_state(
+            path, init.offset_e1, init.offset_e2, s=init.s, yaw_offset=init.yaw_offset
+        )
+    except ValueError as exc:
+        raise _reraise(
+            exc, source, "initial", {"s", "offset_e1", "offset_e2", "yaw_offset"}
+        ) from None
+    sim = scenario.simulation
+    steps = sim.duration * (scenario.controller.rate if sim.mode == "sampled" else 1.0 / sim.dt)
+    result = simulate(
+        path,
+        controller,
+        sim.duration,
+        state0,
+        plant=plant,
+        dt=sim.dt,
+        mode=sim.mode,
+        noise=build_noise(scenario),
+        progress=bool(progress) and steps > 2000,
+    )
+    obj = scenario.objective
+    summary = metrics.summarize(
+        result,
+        transient=obj.transient,
+        dist_max=obj.dist_max,
+        speed_error_max=obj.speed_error_max,
+        yaw_error_max_deg=obj.yaw_error_max_deg,
+    )
+    return Flight(
+        scenario=scenario,
+        result=result,
+        summary=summary,
+        path=path,
+        path_points=path_points(path),
+        rotor_max=plant.fmax,
+    )
