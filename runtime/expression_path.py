@@ -21,7 +21,8 @@ stay available for the C code generator: ``expressions`` (eta as three SymPy exp
 ``S``), ``jet_expressions`` (6 x 3 nested list), ``yaw_expression``/``yaw_jet_expressions``.
 
 ``ExpressionYaw(text)`` is a designer yaw reference phi_ref(s) (Remark 2) on its own, a callable
-``s -> (5,)`` for ``quadpath.paths.with_yaw_reference``.
+``s -> (5,)`` for ``quadpath.paths.with_yaw_reference``. The yaw reference is evaluated at the
+unwrapped s; on a closed ``ExpressionPath`` it must repeat (mod 2 pi) after one period.
 """
 
 from __future__ import annotations
@@ -259,6 +260,8 @@ class ExpressionPath(Path):
         self.yaw_jet_expressions = self.yaw.jet_expressions if self.yaw is not None else None
         self._check_finite(field_prefix)
         self._check_regular(name=field_prefix)
+        if self.closed and self.yaw is not None:
+            self._check_periodic_yaw(field_prefix)
         if self.closed:
             a, b = self.s_range
             ja = np.array(self._scalar(a), dtype=float).reshape(JET_ORDER + 1, 3)
@@ -271,6 +274,19 @@ class ExpressionPath(Path):
                     f"{field_prefix}.closed: the curve does not close smoothly: derivative {k} "
                     f"differs by {gap[k]:.3g} between s = {a:g} and s = {b:g}"
                 )
+
+    def _check_periodic_yaw(self, prefix: str) -> None:
+        """A closed path's yaw reference must repeat (mod 2 pi) after one period, with matching
+        derivatives: it is evaluated at the unwrapped s."""
+        a, b = self.s_range
+        ya, yb = self.yaw(a), self.yaw(b)
+        turns = (yb[0] - ya[0]) / (2.0 * math.pi)
+        gaps = np.abs(yb[1:] - ya[1:])
+        if abs(turns - round(turns)) > 1e-9 or np.any(gaps > 1e-9 * (1.0 + np.abs(ya[1:]))):
+            raise ValueError(
+                f"{prefix}.yaw: on a closed path the yaw reference must repeat after one period "
+                f"(phi_ref(b) - phi_ref(a) a multiple of 2 pi, equal derivatives)"
+            )
 
     def _check_finite(self, prefix: str) -> None:
         a, b = self.s_range

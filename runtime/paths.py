@@ -143,7 +143,7 @@ class Path(ABC):
 
     def jet(self, s: float | np.ndarray) -> np.ndarray:
         """Jet (6, 3): ``jet[k] = d^k eta/ds^k (s)``, k = 0..5; array s -> s.shape + (6, 3)."""
-        if type(s) is float:  # fast path (controller step, Newton)
+        if isinstance(s, float):  # fast path (controller step, Newton); np.float64 too
             if s - s != 0.0:  # NaN or inf
                 raise ValueError(f"s: expected a finite parameter, got {s!r}")
             return self._jet_scalar(s)

@@ -277,6 +277,9 @@ def test_expression_path_validation_names_fields() -> None:
         ExpressionPath("s", "0", "0", [1, 0])
     with pytest.raises(ValueError, match=r"path\.yaw"):
         ExpressionPath("s", "0", "0", [0, 1], yaw="import os")
+    with pytest.raises(ValueError, match=r"path\.yaw"):  # 0.5 s does not repeat after 2 pi
+        ExpressionPath("cos(s)", "sin(s)", "0", [0, 2 * math.pi], closed=True, yaw="0.5*s")
+    ExpressionPath("cos(s)", "sin(s)", "0", [0, 2 * math.pi], closed=True, yaw="s + pi/2")
 
 
 def test_expression_path_exposes_sympy_and_yaw() -> None:
