@@ -190,11 +190,19 @@ class Path(ABC):
         return np.sqrt(np.sum(d1 * d1, axis=-1))
 
     def _build_arc_table(self) -> tuple[np.ndarray, np.ndarray]:
+        """Cumulative arc length at panel boundaries: 12-point Gauss-Legendre per panel, panels
+        halved (up to 8 times) until one panel and its two halves agree to 1e-14 relative."""
         brk = np.asarray(self._arc_breakpoints(), dtype=float)
-        lo, hi = brk[:-1], brk[1:]
-        half = 0.5 * (hi - lo)
-        nodes = (0.5 * (hi + lo))[:, None] + half[:, None] * _GL_NODES[None, :]
-        panel = half * (self._speed_at(nodes) @ _GL_WEIGHTS)
+        for _ in range(8):
+            lo, hi = brk[:-1], brk[1:]
+            mid = 0.5 * (lo + hi)
+            whole = self._gauss_integral(lo, hi)
+            halves = self._gauss_integral(lo, mid) + self._gauss_integral(mid, hi)
+            bad = np.abs(whole - halves) > 1e-14 * (1.0 + np.abs(halves))
+            if not np.any(bad):
+                break
+            brk = np.sort(np.concatenate((brk, mid[bad])))
+        panel = self._gauss_integral(brk[:-1], brk[1:])
         cum = np.concatenate(([0.0], np.cumsum(panel)))
         return brk, cum
 
