@@ -1,22 +1,66 @@
-"""Scenario files: TOML in, validated plain data out.
+"""Scenario files: TOML in, validated plain data out, and the flight they describe.
 
-A scenario says which path to fly (``[path]``), how fast and with which yaw (``[reference]``),
-on which vehicle (``[vehicle]``), with which controller (``[controller]``), for how long and at
-which rates (``[simulation]``), from where (``[initial]``), under which disturbances
-(``[disturbances]``) and what counts as success (``[objective]``, the thresholds of the paper's
-objective, eq. 5: along-path speed error, yaw error and distance to the path).
+A scenario says which path to fly (``[path]``), how fast (``[reference]``), on which vehicle
+(``[vehicle]``), with which controller (``[controller]``), for how long and at which rates
+(``[simulation]``), from where (``[initial]``), under which disturbances (``[disturbances]``)
+and what counts as success (``[objective]``: the thresholds of the paper's objective, eq. 5).
 
 Every field is checked when the file is read; a bad value raises :class:`ScenarioError` (a
-``ValueError``) whose message names the file and the field, for example::
+``ValueError``) whose one-line message names the file and the field, for example::
 
     scenario.toml: reference.speed: expected a positive number in m/s, got -1
 
-Unknown keys are errors too, so a typo never passes silently. The schema, with defaults, is
-written out in ``scenarios/README.md`` and in :data:`PATH_PARAMETERS` for the path types.
+Unknown keys are errors too, so a typo never passes silently.
 
-:func:`load_scenario` / :func:`parse_scenario` parse and validate; :func:`build_path` and
-:func:`run_scenario` turn a :class:`Scenario` into the runtime objects (paths, vehicle,
-controller, simulation) and fly it.
+Schema (defaults in brackets; "required" keys have none)::
+
+    name = "..."  description = "..."          # optional; name defaults to the file stem
+    [path]
+    type = "line" | "circle" | "helix" | "figure-eight" | "viviani" | "spline"
+         | "parametric" | "surface"                                   (required)
+    ...the type's keys, see PATH_PARAMETERS (e.g. parametric: x, y, z strings in s,
+       s_range = [a, b], closed [false]; surface: surface1, surface2 strings in x, y, z,
+       start = [x, y, z], s_range [closed curve], direction [1])
+    yaw = "expression in s"            designer yaw reference phi_ref(s), rad (Remark 2)
+                                       [none: yaw follows the tangent heading alpha(s)]
+    vertical_limit_deg                 refuse tangents this close to vertical without yaw [5]
+    [reference]
+    speed                              V*, m/s along the path (required)
+    [vehicle]
+    preset = "crazyflie" | "one_kg"    ["crazyflie"]
+    m, l_arm, J0, Jpsi, C_rho          overrides of the preset (kg, m, kg m^2, rad s^-2 N^-1)
+    Fmax                               rotor force limit, N [the preset's]
+    rotor_limits                       clip rotor forces to [0, Fmax] [true]
+    [controller]
+    type = "state" | "observer"        eq. 21 or the observer-based law ["observer"]
+    rate                               Hz [500]
+    poles | gamma = [g1, g2, g3, g4]   all closed-loop poles at -poles, or gamma [tuning default]
+    k, a = [a1..a5], saturation        observer gain (1/s), a(p) [(p+1)^5], sat_N level(s)
+    l                                  thrust saturation level of Statement 1, in (0, 1) [0.5]
+    [simulation]
+    duration                           s (required)
+    dt                                 plant RK4 step, s [0.001]; 1/rate must be a multiple
+    mode = "sampled" | "continuous"    ZOH at controller.rate, or eq. 21 inside the integrator
+    [initial]
+    offset_e1, offset_e2               m along n1 and n2 from eta(s) (required)
+    s                                  start parameter [start of the range]
+    yaw_offset                         rad added to the heading reference [0]
+    [disturbances]
+    [[disturbances.wind]]              any number of entries:
+      type = "constant" | "step" | "sinusoid" | "gust"
+      force = [fx, fy, fz] (N)  or  velocity = [wx, wy, wz] (m/s) with drag (N s/m)
+      start (step, s), frequency (sinusoid, Hz), phase [0], time_constant (gust, s) [0.5], seed
+    mass_mismatch, inertia_mismatch    plant = (1 + mismatch) x model, fractions [0]
+    noise_position, noise_yaw, seed    Gaussian measurement noise std, m and rad [0]
+    [objective]
+    dist_max                           m [0.02]
+    speed_error_max                    fraction of V* [0.02]
+    yaw_error_max_deg                  degrees [1]
+    transient                          s: conditions checked from here on [min(10, duration/2)]
+
+:func:`load_scenario` / :func:`parse_scenario` parse and validate; :func:`build_path`,
+:func:`build_vehicles`, :func:`build_controller` ... turn a :class:`Scenario` into runtime
+objects, and :func:`run_scenario` flies it and summarizes it against objective (5).
 """
 
 from __future__ import annotations
@@ -30,8 +74,11 @@ from typing import Any
 __all__ = [
     "PATH_PARAMETERS",
     "PATH_TYPES",
+    "SUMMARY_KEYS",
+    "TIMESERIES_COLUMNS",
     "ControllerSpec",
     "DisturbanceSpec",
+    "Flight",
     "InitialSpec",
     "ObjectiveSpec",
     "PathSpec",
@@ -41,10 +88,18 @@ __all__ = [
     "SimulationSpec",
     "VehicleSpec",
     "WindSpec",
+    "build_controller",
+    "build_external_force",
+    "build_gains",
+    "build_noise",
+    "build_path",
+    "build_vehicles",
     "default_scenario_path",
     "example_scenario_paths",
     "load_scenario",
     "parse_scenario",
+    "path_points",
+    "run_scenario",
 ]
 
 
