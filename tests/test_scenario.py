@@ -9,6 +9,10 @@ import pytest
 from quadpath.scenario import (
     PATH_TYPES,
     ScenarioError,
+    build_external_force,
+    build_gains,
+    build_path,
+    build_vehicles,
     default_scenario_path,
     example_scenario_paths,
     load_scenario,
@@ -191,3 +195,113 @@ def test_default_scenario_is_observer_on_a_nontrivial_path_with_half_metre_offse
     assert sc.controller.type == "observer"
     assert sc.path.type in ("figure-eight", "helix", "viviani", "spline")
     assert math.hypot(sc.initial.offset_e1, sc.initial.offset_e2) == pytest.approx(0.5)
+
+
+# ---------------------------------------------------------------------------------------------
+# Cross-field checks and building the runtime objects.
+# ---------------------------------------------------------------------------------------------
+
+
+def test_rate_must_be_a_whole_number_of_plant_steps():
+    message = _error(_with(controller={"rate": 300.0}))
+    assert message.startswith("scenario.toml: controller.rate: ")
+    sc = parse_scenario(_with(controller={"rate": 250.0}, simulation={"dt": 0.002}))
+    assert sc.controller.rate == 250.0
+
+
+def test_noise_with_state_feedback_is_rejected():
+    message = _error(_with(controller={"type": "state"}, disturbances={"noise_position": 0.001}))
+    assert message.startswith("scenario.toml: disturbances.noise_position: ")
+
+
+def test_continuous_mode_needs_state_feedback():
+    message = _error(_with(simulation={"mode": "continuous"}))
+    assert message.startswith("scenario.toml: simulation.mode: ")
+    sc = parse_scenario(_with(simulation={"mode": "continuous"}, controller={"type": "state"}))
+    assert sc.simulation.mode == "continuous"
+
+
+def test_vertical_tangent_is_refused_without_a_yaw_reference():
+    vertical = {"x": "0.5*sin(s)", "y": "0", "z": "1 + s", "s_range": [0, 3]}
+    sc = parse_scenario(_with(path=vertical))
+    with pytest.raises(ScenarioError) as info:
+        build_path(sc.path, "scenario.toml")
+    assert str(info.value).startswith("scenario.toml: path: ")
+    assert "vertical" in str(info.value)
+    sc = parse_scenario(_with(path={**vertical, "yaw": "0.1*s"}))
+    path = build_path(sc.path)
+    assert path.has_yaw_reference
+    assert path.yaw_jet(1.0)[0] == pytest.approx(0.1)
+
+
+def test_curve_errors_keep_the_field_name():
+    sc = parse_scenario(_with(path={"y": "sin(s"}))
+    with pytest.raises(ScenarioError, match=r"^scenario\.toml: path\.y: "):
+        build_path(sc.path, "scenario.toml")
+    spline = {"type": "spline", "waypoints": [[0, 0, 1], [0, 0, 1], [1, 0, 1]]}
+    data = _with(path={k: None for k in ("x", "y", "z", "s_range")})
+    data["path"].update(spline)
+    sc = parse_scenario(data)
+    with pytest.raises(ScenarioError, match=r"^scenario\.toml: path\.waypoints: "):
+        build_path(sc.path, "scenario.toml")
+
+
+def test_vehicle_overrides_mismatch_and_rotor_limit():
+    sc = parse_scenario(
+        _with(vehicle={"preset": "one_kg", "m": 1.0}, disturbances={"mass_mismatch": 0.2})
+    )
+    model, plant_vehicle, limits = build_vehicles(sc)
+    assert model.m == 1.0 and plant_vehicle.m == pytest.approx(1.2)
+    assert plant_vehicle.J0 == model.J0 and limits
+    too_weak = parse_scenario(_with(vehicle={"Fmax": 0.05}))  # Crazyflie hover needs 0.074 N
+    with pytest.raises(ScenarioError, match=r"^scenario\.toml: vehicle\.Fmax: "):
+        build_vehicles(too_weak)
+    free = parse_scenario(_with(vehicle={"rotor_limits": False}))
+    model, _, limits = build_vehicles(free)
+    assert model.Fmax is None and not limits
+
+
+def test_gains_from_poles_and_defaults():
+    sc = parse_scenario(_with(controller={"poles": 1.0, "k": 30.0, "saturation": 20.0}))
+    gains = build_gains(sc.controller)
+    assert gains.gamma == pytest.approx((1.0, 4.0, 6.0, 4.0))  # (p + 1)^4
+    assert gains.k == 30.0 and gains.N == (20.0,) * 4
+    assert gains.a == pytest.approx((5.0, 10.0, 10.0, 5.0, 1.0))
+    message = _error(_with(controller={"poles": 1.0, "gamma": [1, 4, 6, 4]}))
+    assert message.startswith("scenario.toml: controller.gamma: ")
+    sc = parse_scenario(_with(controller={"gamma": [1.0, 1.0, 1.0, 1.0]}))  # not Hurwitz
+    with pytest.raises(ScenarioError, match=r"^scenario\.toml: controller\.gamma: "):
+        build_gains(sc.controller)
+
+
+def test_wind_profiles_act_as_configured():
+    data = _with(
+        disturbances={
+            "wind": [
+                {"type": "step", "force": [0.01, 0.0, 0.0], "start": 2.0},
+                {"type": "constant", "velocity": [0.0, 1.0, 0.0], "drag": 0.02},
+            ]
+        }
+    )
+    force = build_external_force(parse_scenario(data))
+    assert force(1.0, (0, 0, 0), (0, 0, 0)) == pytest.approx((0.0, 0.02, 0.0))
+    assert force(2.5, (0, 0, 0), (0, 0.5, 0)) == pytest.approx((0.01, 0.01, 0.0))
+    assert build_external_force(parse_scenario(MINIMAL)) is None
+    both = _with(
+        disturbances={"wind": {"type": "constant", "force": [0, 0, 0], "velocity": [1, 0, 0]}}
+    )
+    assert _error(both).startswith("scenario.toml: disturbances.wind[0].force: give exactly one")
+
+
+def test_surface_range_must_contain_the_start():
+    data = _with(path={k: None for k in ("x", "y", "z", "closed")})
+    data["path"].update(
+        {
+            "type": "surface",
+            "surface1": "x**2 + y**2 - 1",
+            "surface2": "z - 1",
+            "start": [1, 0, 1],
+            "s_range": [0.5, 2.0],
+        }
+    )
+    assert _error(data).startswith("scenario.toml: path.s_range: expected [a, b] with a <= 0 <= b")
