@@ -255,6 +255,7 @@ class ExpressionPath(Path):
         flat = [e for row in self.jet_expressions for e in row]
         self._scalar = _compile_scalar(flat, S)
         self._array = _compile_array(flat, S)
+        self._scalar2 = _compile_scalar(flat[:9], S)
         self.yaw = ExpressionYaw(yaw, f"{field_prefix}.yaw", parameters) if yaw is not None else None
         self.yaw_expression = self.yaw.expression if self.yaw is not None else None
         self.yaw_jet_expressions = self.yaw.jet_expressions if self.yaw is not None else None
@@ -315,6 +316,17 @@ class ExpressionPath(Path):
         except (ValueError, ZeroDivisionError, OverflowError) as exc:
             raise ValueError(f"s: the curve cannot be evaluated at s = {s!r}: {exc}") from None
         return np.array(values, dtype=float).reshape(JET_ORDER + 1, 3)
+
+    def jet2(self, s: float) -> list[list[float]]:
+        if self.closed:
+            a = self.s_range[0]
+            s = a + (s - a) % self.period
+        try:
+            v = self._scalar2(s)
+        except (ValueError, ZeroDivisionError, OverflowError) as exc:
+            raise ValueError(f"s: the curve cannot be evaluated at s = {s!r}: {exc}") from None
+        return [[float(v[0]), float(v[1]), float(v[2])], [float(v[3]), float(v[4]), float(v[5])],
+                [float(v[6]), float(v[7]), float(v[8])]]
 
     def _jet_array(self, s: np.ndarray) -> np.ndarray:
         if self.closed:

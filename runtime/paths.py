@@ -154,6 +154,11 @@ class Path(ABC):
             return self._jet_scalar(float(arr))
         return self._jet_array(arr)
 
+    def jet2(self, s: float) -> list[list[float]]:
+        """[eta, eta', eta''] at a finite float s as nested lists of floats: the part of the jet
+        the closest-point Newton needs, without array overhead (used by Projector.track)."""
+        return self._jet_scalar(s)[:3].tolist()
+
     def position(self, s: float | np.ndarray) -> np.ndarray:
         """eta(s): (3,) or s.shape + (3,)."""
         return self.jet(s)[..., 0, :]
@@ -305,6 +310,10 @@ class Line(Path):
         z = (0.0, 0.0, 0.0)
         return np.array(((p[0] + s * d[0], p[1] + s * d[1], p[2] + s * d[2]), d, z, z, z, z))
 
+    def jet2(self, s: float) -> list[list[float]]:
+        p, d = self._p, self._d
+        return [[p[0] + s * d[0], p[1] + s * d[1], p[2] + s * d[2]], d, [0.0, 0.0, 0.0]]
+
     def _jet_array(self, s: np.ndarray) -> np.ndarray:
         p, d = self._p, self._d
         rows = [[p[i] + s * d[i] for i in range(3)], d, (0, 0, 0), (0, 0, 0), (0, 0, 0), (0, 0, 0)]
@@ -371,6 +380,16 @@ class Circle(Path):
             )
         )
 
+    def jet2(self, s: float) -> list[list[float]]:
+        c, sn = math.cos(s), math.sin(s)
+        ru, rv, cc = self._ru, self._rv, self._c
+        a0, a1, a2 = c * ru[0] + sn * rv[0], c * ru[1] + sn * rv[1], c * ru[2] + sn * rv[2]
+        return [
+            [cc[0] + a0, cc[1] + a1, cc[2] + a2],
+            [c * rv[0] - sn * ru[0], c * rv[1] - sn * ru[1], c * rv[2] - sn * ru[2]],
+            [-a0, -a1, -a2],
+        ]
+
     def _jet_array(self, s: np.ndarray) -> np.ndarray:
         c, sn = np.cos(s), np.sin(s)
         ru, rv, cc = self._ru, self._rv, self._c
@@ -429,6 +448,12 @@ class Helix(Path):
                 (-sn, c, 0.0),
             )
         )
+
+    def jet2(self, s: float) -> list[list[float]]:
+        r, c0 = self.radius, self._c
+        c, sn = r * math.cos(s), r * math.sin(s)
+        k = self._rate
+        return [[c0[0] + c, c0[1] + sn, c0[2] + k * s], [-sn, c, k], [-c, -sn, 0.0]]
 
     def _jet_array(self, s: np.ndarray) -> np.ndarray:
         r, c0, k = self.radius, self._c, self._rate
@@ -490,6 +515,9 @@ class FigureEight(Path):
     def _jet_scalar(self, s: float) -> np.ndarray:
         return np.array(self._rows(s, math))
 
+    def jet2(self, s: float) -> list[list[float]]:
+        return self._rows(s, math)[:3]
+
     def _jet_array(self, s: np.ndarray) -> np.ndarray:
         return _stack_rows(self._rows(s, np), s)
 
@@ -526,6 +554,9 @@ class Viviani(Path):
     def _jet_scalar(self, s: float) -> np.ndarray:
         return np.array(self._rows(s, math))
 
+    def jet2(self, s: float) -> list[list[float]]:
+        return self._rows(s, math)[:3]
+
     def _jet_array(self, s: np.ndarray) -> np.ndarray:
         return _stack_rows(self._rows(s, np), s)
 
@@ -556,6 +587,9 @@ class YawReferencedPath(Path):
 
     def _jet_array(self, s: np.ndarray) -> np.ndarray:
         return self.base._jet_array(s)
+
+    def jet2(self, s: float) -> list[list[float]]:
+        return self.base.jet2(s)
 
     def arc_length(self, s: float | np.ndarray) -> float | np.ndarray:
         return self.base.arc_length(s)

@@ -132,8 +132,7 @@ class Projector:
     # ---------------------------------------------------------------- Newton pieces
     def _g(self, s: float, p: tuple[float, float, float]) -> tuple[float, float, float, float]:
         """(g, g', distance, |eta'|^2) at s."""
-        j = self.path.jet(s)
-        (e0x, e0y, e0z), (e1x, e1y, e1z), (e2x, e2y, e2z) = j[:3].tolist()
+        (e0x, e0y, e0z), (e1x, e1y, e1z), (e2x, e2y, e2z) = self.path.jet2(s)
         dx, dy, dz = p[0] - e0x, p[1] - e0y, p[2] - e0z
         sp2 = e1x * e1x + e1y * e1y + e1z * e1z
         g = dx * e1x + dy * e1y + dz * e1z
@@ -147,10 +146,10 @@ class Projector:
         if not math.isfinite(s):
             raise ValueError(f"s_prev: expected a finite parameter, got {s_prev!r}")
         path = self.path
+        jet2 = path.jet2
         tol = 1e-12
         for it in range(1, self.max_iterations + 1):
-            j = path.jet(s)
-            (e0x, e0y, e0z), (e1x, e1y, e1z), (e2x, e2y, e2z) = j[:3].tolist()
+            (e0x, e0y, e0z), (e1x, e1y, e1z), (e2x, e2y, e2z) = jet2(s)
             dx, dy, dz = p[0] - e0x, p[1] - e0y, p[2] - e0z
             sp2 = e1x * e1x + e1y * e1y + e1z * e1z
             g = dx * e1x + dy * e1y + dz * e1z

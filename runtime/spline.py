@@ -92,15 +92,20 @@ class PiecewisePolynomialPath(Path):
         i = min(max(i, 0), len(self._brk) - 2)
         return i, s - self._brk[i]
 
-    def _jet_scalar(self, s: float) -> np.ndarray:
-        i, w = self._piece(s)
+    def _powers(self, w: float) -> np.ndarray:
         if self.degree == DEGREE:
             w2 = w * w
             w4 = w2 * w2
-            p = np.array((1.0, w, w2, w2 * w, w4, w4 * w, w4 * w2, w4 * w2 * w))
-        else:
-            p = w ** self._exponents
-        return p @ self._dtab[i]
+            return np.array((1.0, w, w2, w2 * w, w4, w4 * w, w4 * w2, w4 * w2 * w))
+        return w**self._exponents
+
+    def _jet_scalar(self, s: float) -> np.ndarray:
+        i, w = self._piece(s)
+        return self._powers(w) @ self._dtab[i]
+
+    def jet2(self, s: float) -> list[list[float]]:
+        i, w = self._piece(s)
+        return (self._powers(w) @ self._dtab[i, :3]).tolist()
 
     def _jet_array(self, s: np.ndarray) -> np.ndarray:
         flat = s.reshape(-1)

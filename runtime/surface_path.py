@@ -192,6 +192,8 @@ class SurfacePath(PiecewisePolynomialPath):
         corrected = p - jac.T @ lam
         jet_fn = ca.Function("jet5", [p], [ca.horzcat(p, *fields[: ORDER - 1])])
         self._query = ca.Function("surface_query", [p], [jet_fn(corrected)])
+        jet2_fn = ca.Function("jet2", [p], [ca.horzcat(p, *fields[:2])])
+        self._query2 = ca.Function("surface_query2", [p], [jet2_fn(corrected)])
 
         p0 = self._project(_as_point(start, f"{field_prefix}.start"), f"{field_prefix}.start")
         if s_range is None:
@@ -363,6 +365,12 @@ class SurfacePath(PiecewisePolynomialPath):
         i, w = self._piece(s)
         point = (w**self._exponents) @ self.coefficients[i]
         return np.array(self._query(point.tolist()).elements()).reshape(JET_ORDER + 1, 3)
+
+    def jet2(self, s: float) -> list[list[float]]:
+        i, w = self._piece(s)
+        point = (w**self._exponents) @ self.coefficients[i]
+        v = self._query2(point.tolist()).elements()
+        return [v[0:3], v[3:6], v[6:9]]
 
     def _jet_array(self, s: np.ndarray) -> np.ndarray:
         flat = s.reshape(-1)

@@ -128,6 +128,7 @@ def test_scalar_and_array_jets_agree(name: str) -> None:
     assert arr.shape == (9, 6, 3)
     for i, si in enumerate(s.tolist()):
         assert np.allclose(arr[i], path.jet(si), rtol=1e-13, atol=1e-13)
+        assert np.array_equal(np.array(path.jet2(si)), path.jet(si)[:3])
     assert path.jet(s.reshape(3, 3)).shape == (3, 3, 6, 3)
     assert np.array_equal(path.jet(np.float64(s[0])), path.jet(float(s[0])))
 
