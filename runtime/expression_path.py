@@ -208,6 +208,7 @@ class ExpressionYaw:
     def __init__(
         self, text: str, field: str = "path.yaw", parameters: Mapping[str, float] | None = None
     ) -> None:
+        self._init_args = (text, field, dict(parameters) if parameters else None)
         self.expression = parse_expression(text, field, ("s",), parameters)
         if self.expression.free_symbols - {S}:
             raise ValueError(f"{field}: the expression may depend on s only")
@@ -217,6 +218,9 @@ class ExpressionYaw:
 
     def __call__(self, s: float) -> np.ndarray:
         return np.array(self._f(float(s)), dtype=float)
+
+    def __reduce__(self) -> tuple[Any, tuple[Any, ...]]:  # rebuilt from the text (pickle)
+        return (ExpressionYaw, self._init_args)
 
 
 class ExpressionPath(Path):
@@ -240,6 +244,8 @@ class ExpressionPath(Path):
         field_prefix: str = "path",
     ) -> None:
         rng = _as_s_range(s_range, f"{field_prefix}.s_range")
+        self._init_args = (x, y, z, rng, bool(closed), yaw,
+                           dict(parameters) if parameters else None, field_prefix)
         super().__init__(rng, closed=bool(closed))
         exprs = []
         for name, text in (("x", x), ("y", y), ("z", z)):
@@ -342,6 +348,9 @@ class ExpressionPath(Path):
 
     def yaw_jet(self, s: float) -> np.ndarray | None:
         return None if self.yaw is None else self.yaw(s)
+
+    def __reduce__(self) -> tuple[Any, tuple[Any, ...]]:  # rebuilt from the strings (pickle)
+        return (ExpressionPath, self._init_args)
 
     @property
     def has_yaw_reference(self) -> bool:

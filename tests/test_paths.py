@@ -405,3 +405,14 @@ def test_jet_rejects_non_finite_parameter(name: str) -> None:
         PATHS[name].jet(float("nan"))
     with pytest.raises(ValueError, match="^s:"):
         PATHS[name].arc_length(np.array([0.0, np.inf]))
+
+
+@pytest.mark.parametrize("name", sorted(PATHS))
+def test_paths_pickle(name: str) -> None:
+    import pickle
+
+    path = PATHS[name]
+    copy = pickle.loads(pickle.dumps(path))
+    assert np.allclose(copy.jet(0.7), path.jet(0.7), rtol=0, atol=1e-13)
+    yawed = ExpressionPath("cos(s)", "sin(s)", "0", [0, 2 * math.pi], closed=True, yaw="s")
+    assert np.array_equal(pickle.loads(pickle.dumps(yawed)).yaw_jet(0.3), yawed.yaw_jet(0.3))
