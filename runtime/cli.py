@@ -16,7 +16,9 @@ and prints the summary. ``codegen-curve`` emits the C jet function of the scenar
 (:func:`quadpath.codegen_curve.emit_curve`, issue 4).
 
 Bad input (missing file, TOML syntax error, invalid field, bad flag) exits with status 2 and a
-single line on stderr: ``quadpath: error: <file>: <field>: <what was expected>``.
+single line on stderr: ``quadpath: error: <file>: <field>: <what was expected>``. A flight that
+cannot complete (e.g. the vehicle leaves the tube of the path in continuous mode) exits with
+status 1 and one line.
 """
 
 from __future__ import annotations
@@ -49,6 +51,10 @@ EXIT_BAD_INPUT = 2
 
 class _UsageError(Exception):
     """Bad command-line usage (reported in one line, exit status 2)."""
+
+
+class _RunError(Exception):
+    """The simulation could not complete (reported in one line, exit status 1)."""
 
 
 class _Parser(argparse.ArgumentParser):
@@ -167,7 +173,12 @@ def _simulate(args: argparse.Namespace) -> int:
         out.mkdir(parents=True, exist_ok=True)
     except OSError as exc:
         raise ScenarioError(f"{out}: cannot create the output directory: {exc.strerror}") from None
-    flight = run_scenario(scenario, progress=not args.quiet)
+    try:
+        flight = run_scenario(scenario, progress=not args.quiet)
+    except ScenarioError:
+        raise
+    except ValueError as exc:  # the flight itself failed (e.g. left the tube in continuous mode)
+        raise _RunError(f"{file}: simulation failed: {str(exc).splitlines()[0]}") from None
     write_timeseries(flight.timeseries, out / "timeseries.csv")
     write_summary(flight.summary, out / "summary.json")
     if not args.no_plots:
@@ -235,6 +246,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         message = " ".join(str(exc).split("\n")[0].split())
         print(f"quadpath: error: {message}", file=sys.stderr)
         return EXIT_BAD_INPUT
+    except _RunError as exc:
+        print(f"quadpath: error: {exc}", file=sys.stderr)
+        return 1
     except KeyboardInterrupt:
         print("quadpath: interrupted", file=sys.stderr)
         return 130
