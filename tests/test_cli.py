@@ -161,9 +161,20 @@ def test_simulate_prints_the_summary(capsys, tmp_path):
     assert not (tmp_path / "o" / "path_3d.png").exists()
 
 
-def test_console_script_runs_default_with_no_arguments(tmp_path):
-    """``quadpath simulate`` with no scenario flies scenarios/default.toml (checked by name,
-    without flying the whole default: --help of the installed script and the resolution)."""
+def test_simulate_without_a_scenario_flies_the_default(capsys, tmp_path, monkeypatch):
+    """No SCENARIO argument: the shipped default (here swapped for a short one to keep it fast;
+    the real default file is flown in test_example_scenario_meets_objective_5)."""
+    f = tmp_path / "default.toml"
+    f.write_text(SHORT.replace('name = "short"', 'name = "stand-in default"'))
+    monkeypatch.setattr(cli, "default_scenario_path", lambda: f)
+    monkeypatch.chdir(tmp_path)
+    assert cli.main(["simulate", "--no-plots"]) == 0
+    printed = capsys.readouterr().out
+    assert printed.startswith("scenario stand-in default")
+    assert (tmp_path / "out" / "summary.json").is_file()
+
+
+def test_console_script_is_installed_and_reports_bad_flags(tmp_path):
     assert default_scenario_path().name == "default.toml"
     script = shutil.which("quadpath") or str(Path(sys.executable).with_name("quadpath"))
     if not Path(script).exists():
