@@ -21,7 +21,8 @@ Contract (docs/architecture.md, "Path jet"):
 Vertical tangents (Remark 2): the tangent-frame deviations use alpha = atan2(t_y, t_x), undefined
 where the tangent is vertical. ``max_tangent_elevation(path)`` gives the largest climb angle
 |beta| over the path, and ``check_vertical_tangent(path, min_angle_from_vertical_deg)`` raises
-ValueError for a path that comes within that angle of vertical unless it has a yaw reference.
+ValueError for a path that comes within that angle of vertical unless it has a yaw reference;
+``min_angle_from_vertical(path)`` gives that angle in degrees.
 Constructors do not call it (a yaw reference may be attached afterwards); the scenario loader does.
 
 Built-in curves here: ``Line``, ``Circle``, ``Helix``, ``FigureEight`` (3D, non-self-crossing),
@@ -53,6 +54,7 @@ __all__ = [
     "check_vertical_tangent",
     "gauss_legendre",
     "max_tangent_elevation",
+    "min_angle_from_vertical",
     "with_yaw_reference",
 ]
 
@@ -644,6 +646,12 @@ def max_tangent_elevation(path: Path, samples: int = 4001) -> tuple[float, float
     if res.success and -res.fun > elev[i]:
         return float(-res.fun), float(res.x)
     return float(elev[i]), float(grid[i])
+
+
+def min_angle_from_vertical(path: Path, samples: int = 4001) -> float:
+    """Smallest angle between the tangent and the vertical over s_range, in degrees
+    (90 - max climb angle; 0 means the tangent is vertical somewhere)."""
+    return 90.0 - math.degrees(max_tangent_elevation(path, samples)[0])
 
 
 def check_vertical_tangent(path: Path, min_angle_from_vertical_deg: float = 5.0) -> None:

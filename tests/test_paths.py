@@ -18,6 +18,7 @@ from quadpath.paths import (
     Viviani,
     check_vertical_tangent,
     max_tangent_elevation,
+    min_angle_from_vertical,
     with_yaw_reference,
 )
 from quadpath.spline import SplinePath
@@ -365,6 +366,8 @@ def test_vertical_tangent_refused_unless_yaw_reference() -> None:
     check_vertical_tangent(steep, 5.0)
     elev, _s_at = max_tangent_elevation(PATHS["viviani"])
     assert elev == pytest.approx(math.pi / 4, abs=1e-9)
+    assert min_angle_from_vertical(PATHS["viviani"]) == pytest.approx(45.0, abs=1e-7)
+    assert min_angle_from_vertical(vertical) == pytest.approx(0.0, abs=1e-6)
     for name in ("circle", "figure-eight", "spline-closed", "surface"):
         check_vertical_tangent(PATHS[name])
     with pytest.raises(ValueError, match="min_angle_from_vertical_deg"):
