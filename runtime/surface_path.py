@@ -13,10 +13,14 @@ Construction (all parameterized by arc length, so |eta'| = 1 and sigma(s) = s - 
    a CasADi SX graph (nested ``jtimes``) from the SymPy surfaces, k = 1..6.
 2. ``start`` is moved onto both surfaces by Gauss-Newton (minimal-norm steps). From there the
    curve is traced with Taylor steps of order 6 in arc length, each followed by the same
-   Newton correction onto both surfaces. Steps are 0.1 times a local length scale (from the
-   jet) and at most ``max_step``. Without ``s_range`` the trace must close (come back to the
+   Newton correction onto both surfaces. Steps are 0.02 times a local length scale (from the
+   jet) and at most ``max_step`` (0.05 m). Without ``s_range`` the trace must close (come back to the
    start within ``max_length``); the closing parameter is the period. With ``s_range = (a, b)``,
-   a <= 0 <= b, the curve is traced from the start both ways (open path).
+   a <= 0 <= b, the curve is traced from the start both ways (open path), plus a margin of
+   min(0.2 (b - a), 2) beyond each end where it stays regular, so that the projection works
+   near the ends.
+   The surfaces must meet transversally along the curve (grad f1 x grad f2 != 0): Viviani's
+   sphere and cylinder touch at its double point, so use ``quadpath.paths.Viviani`` for it.
 3. Between the traced nodes the position comes from the two-point Hermite polynomial of
    degree 13 that matches eta and its derivatives 1..6 at both nodes (a piecewise-polynomial
    table ``breakpoints``, ``coefficients`` as in ``quadpath.spline.PiecewisePolynomialPath``).
@@ -27,13 +31,14 @@ Construction (all parameterized by arc length, so |eta'| = 1 and sigma(s) = s - 
    C^6 approximation: its positions are good to ~1e-12, its high derivatives much less (the
    Hermite fit amplifies the tracing error by h^-k), so a C port should evaluate the tangent
    field like ``jet`` does, or use a finer table.
-   Cost: one CasADi call, about 25 us per scalar ``jet``.
+   Cost: one CasADi call, about 25-50 us per scalar ``jet`` (``jet2``, orders 0..2, for the
+   projection's Newton is a smaller call).
 
 SymPy forms kept for code generation: ``surface_expressions`` (f1, f2 in X, Y, Z) and
 ``tangent_expression`` (3 x 1 Matrix T(X, Y, Z), oriented by ``direction``).
 
-Outside an open path's range the end pieces extrapolate (polynomially; leaving the surfaces
-slowly), so keep s inside the range.
+Beyond the traced margin of an open path the end pieces extrapolate polynomially: the points
+are still corrected onto the surfaces, but s soon stops being arc length.
 """
 
 from __future__ import annotations
@@ -150,7 +155,7 @@ class SurfacePath(PiecewisePolynomialPath):
         start: Sequence[float],
         s_range: Sequence[float] | None = None,
         direction: int = 1,
-        max_step: float = 0.1,
+        max_step: float = 0.05,
         max_length: float = 1000.0,
         field_prefix: str = "path",
     ) -> None:
@@ -208,8 +213,9 @@ class SurfacePath(PiecewisePolynomialPath):
                 ) from exc
             if not (math.isfinite(a) and math.isfinite(b) and a <= 0.0 <= b and a < b):
                 raise ValueError(f"{field_prefix}.s_range: expected [a, b] with a <= 0 <= b, a < b")
-            fwd_s, fwd = self._trace(p0, b, +1.0) if b > 0 else ([0.0], [self._jet_at(p0)])
-            bwd_s, bwd = self._trace(p0, a, -1.0) if a < 0 else ([0.0], [self._jet_at(p0)])
+            margin = min(0.2 * (b - a), 2.0)  # traced beyond the ends for the projection
+            fwd_s, fwd = self._trace_with_margin(p0, b, margin, +1.0)
+            bwd_s, bwd = self._trace_with_margin(p0, a, margin, -1.0)
             s_nodes = bwd_s[::-1] + fwd_s[1:]
             nodes = bwd[::-1] + fwd[1:]
             closed = False
@@ -221,6 +227,8 @@ class SurfacePath(PiecewisePolynomialPath):
             ]
         )
         super().__init__(s_arr, coeffs, closed=closed)
+        if not closed:
+            self.s_range = (a, b)  # the table may extend beyond: the traced margin
         self.start = p0
         self.node_jets = np.array(nodes)  # (n, 7, 3): eta and derivatives 1..6 at the nodes
 
@@ -276,13 +284,27 @@ class SurfacePath(PiecewisePolynomialPath):
             (float(np.linalg.norm(jet[k])) / factorial(k)) ** (1.0 / (k - 1))
             for k in range(2, ORDER + 1)
         )
-        return min(self.max_step, 0.04 / rate) if rate > 0.0 else self.max_step
+        return min(self.max_step, 0.02 / rate) if rate > 0.0 else self.max_step
 
     def _taylor(self, jet: np.ndarray, u: float) -> np.ndarray:
         return sum(jet[k] * (u**k / factorial(k)) for k in range(ORDER + 1))
 
     def _advance(self, jet: np.ndarray, u: float) -> np.ndarray:
         return self._jet_at(self._project(self._taylor(jet, u), f"{self._prefix}.surface1"))
+
+    def _trace_with_margin(
+        self, p0: np.ndarray, end: float, margin: float, sign: float
+    ) -> tuple[list[float], list[Any]]:
+        """Trace from s = 0 to ``end`` and, where the curve stays regular, ``margin`` beyond."""
+        if end == 0.0:
+            s_nodes, nodes = [0.0], [self._jet_at(p0)]
+        else:
+            s_nodes, nodes = self._trace(p0, end, sign)
+        try:
+            more_s, more = self._trace(nodes[-1][0], sign * margin, sign)
+        except ValueError:  # singular or unreachable beyond the range: stop at the end
+            return s_nodes, nodes
+        return s_nodes + [end + u for u in more_s[1:]], nodes + more[1:]
 
     def _trace(self, p0: np.ndarray, end: float, sign: float) -> tuple[list[float], list[Any]]:
         s_nodes, nodes = [0.0], [self._jet_at(p0)]

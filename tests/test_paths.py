@@ -88,7 +88,7 @@ def test_jet_rows_are_derivatives_of_each_other(name: str) -> None:
         for k in range(1, 6):
             fd = _fd_derivative(lambda u, k=k: path.jet(u)[k - 1], s, h)
             mag = max(1.0, float(np.max(np.abs(jet[k]))), scale)
-            tol = 2e-8 if name == "surface" else 1e-8
+            tol = 1e-8
             assert np.max(np.abs(fd - jet[k])) <= tol * mag, (name, s, k)
 
 
