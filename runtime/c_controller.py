@@ -217,6 +217,9 @@ class CController:
         precision: ``"double"`` (host variant) or ``"float"`` (embedded variant on the host).
         provider: ``"auto"``, ``"callback"``, ``"spline"`` or ``"curve"`` (module docstring).
         n_search: samples of the first-sample global search (0: the C default, 512).
+        observer_matrices: ``None`` keeps the matrices qp_init computes in C (Pade 13 with
+            scaling and squaring); ``"python"`` installs ``quadpath.observer.discretize``'s
+            (what the Python controller uses); or an explicit ``(Ad, By, Bu)``.
     """
 
     def __init__(
@@ -233,6 +236,7 @@ class CController:
         precision: str = "double",
         provider: str = "auto",
         n_search: int = 0,
+        observer_matrices: Any = None,
     ) -> None:
         if precision not in VARIANT_DIRS:
             raise ValueError(f"precision: expected 'double' or 'float', got {precision!r}")
@@ -319,6 +323,31 @@ class CController:
             what = {-1: "params (vehicle, g, l, dt, pos_limit)", -2: "gains", -3: "path",
                     -4: "observer discretization (k, a, dt)"}.get(rc, "arguments")
             raise ValueError(f"{what}: rejected by qp_init (code {rc})")
+        if observer_matrices is not None:
+            self.set_observer_matrices(observer_matrices)
+
+    def set_observer_matrices(self, matrices: Any) -> None:
+        """Install (Ad (5, 5), By (5,), Bu (5,)), or ``"python"`` for quadpath.observer.discretize's."""
+        if isinstance(matrices, str):
+            if matrices != "python":
+                raise ValueError(f"observer_matrices: expected 'python' or (Ad, By, Bu), got {matrices!r}")
+            from .observer import discretize
+
+            g = self._gains
+            matrices = discretize(tuple(g.a), float(g.k), float(self._params.dt))
+        try:
+            Ad, By, Bu = (np.asarray(m, dtype=float) for m in matrices)
+        except (TypeError, ValueError):
+            raise ValueError("observer_matrices: expected (Ad (5, 5), By (5,), Bu (5,))") from None
+        if Ad.shape != (5, 5) or By.shape != (5,) or Bu.shape != (5,):
+            raise ValueError(f"observer_matrices: expected shapes (5, 5), (5,), (5,), got "
+                             f"{Ad.shape}, {By.shape}, {Bu.shape}")
+        R = self._real
+        cAd = ((R * 5) * 5)(*[(R * 5)(*row) for row in Ad.tolist()])
+        rc = self._lib.qp_set_observer_matrices(ctypes.byref(self._c), cAd, (R * 5)(*By.tolist()),
+                                                (R * 5)(*Bu.tolist()))
+        if rc != 0:
+            raise ValueError("observer_matrices: entries must be finite")
 
     def _install_callbacks(self, cpath: Any, jet: bool, yaw: bool) -> None:
         T, path = self._T, self.path

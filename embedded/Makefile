@@ -1,0 +1,151 @@
+# Cortex-M4F proof of the quadpath C controller (issue 4), and its host counterparts.
+#
+#   make -C embedded            cross-compile the float controller, fly the closed-loop test under
+#                               qemu-system-arm (mps2-an386) and check it against the host double
+#                               run; check the image has no double helpers; print sizes and stack
+#   make -C embedded callgrind  host instructions per qp_step (double), valgrind callgrind
+#   make -C embedded fuzz       ASan + UBSan fuzz of qp_step (FUZZ_N random inputs)
+#   make -C embedded clean
+#
+# The controller sources come from generated/ when `make derive` rendered them there, otherwise
+# quadpath.c_controller renders the templates into its cache (controller_source_dir()).
+
+PYTHON ?= python3
+CC ?= cc
+ARM_CC ?= arm-none-eabi-gcc
+ARM_NM ?= arm-none-eabi-nm
+ARM_SIZE ?= arm-none-eabi-size
+QEMU ?= qemu-system-arm
+VALGRIND ?= valgrind
+BUILD ?= build
+SCENARIO ?= flight_helix.toml
+FUZZ_N ?= 200000
+FUZZ_SEED ?= 12345
+
+QP_SRC := $(shell $(PYTHON) -c "from quadpath.c_controller import controller_source_dir; print(controller_source_dir())")
+ifeq ($(QP_SRC),)
+$(error could not locate the rendered controller (is quadpath installed for $(PYTHON)?))
+endif
+
+CURVE_DIR = $(BUILD)/curve
+CURVE = $(CURVE_DIR)/qp_curve.c
+CONTROLLER = $(QP_SRC)/quadpath_controller.c $(QP_SRC)/qp_spline.c
+MODEL_HOST = $(QP_SRC)/host/quadpath_model.c
+MODEL_F32 = $(QP_SRC)/embedded/quadpath_model_f32.c
+HARNESS = flight.c plant.c
+DEPS = $(wildcard $(QP_SRC)/*.h $(QP_SRC)/*.c $(QP_SRC)/host/* $(QP_SRC)/embedded/*) flight.h plant.h $(HARNESS) Makefile
+
+STRICT = -std=c99 -O2 -Wall -Wextra -Werror -pedantic
+GENERATED = -std=c99 -O2 -Wall -Wextra -Wno-unused-parameter
+FLOAT = -DQP_SINGLE -fsingle-precision-constant
+INC_HOST = -I$(QP_SRC) -I$(QP_SRC)/host -I$(CURVE_DIR) -I.
+INC_F32 = -I$(QP_SRC) -I$(QP_SRC)/embedded -I$(CURVE_DIR) -I.
+M4 = -mcpu=cortex-m4 -mthumb -mfloat-abi=hard -mfpu=fpv4-sp-d16 -O2 -ffunction-sections -fdata-sections
+M4_OBJ = $(BUILD)/m4
+M4_OWN = quadpath_controller qp_spline qp_curve flight plant m4_main semihost
+M4_OBJECTS = $(M4_OWN:%=$(M4_OBJ)/%.o) $(M4_OBJ)/quadpath_model_f32.o $(M4_OBJ)/startup.o
+CONTROLLER_OBJECTS = $(M4_OBJ)/quadpath_controller.o $(M4_OBJ)/qp_spline.o $(M4_OBJ)/quadpath_model_f32.o
+ELF = $(BUILD)/quadpath_m4.elf
+QEMU_FLAGS = -M mps2-an386 -cpu cortex-m4 -nographic -monitor none -serial none \
+	-semihosting-config enable=on,target=native -icount shift=0
+
+.PHONY: all check run nm-check sizes callgrind fuzz host clean
+
+all: check
+
+check: nm-check run sizes
+
+$(CURVE): $(SCENARIO) $(QP_SRC)/qp_real.h
+	@mkdir -p $(CURVE_DIR)
+	$(PYTHON) -c "import sys; from quadpath.cli import main; sys.exit(main(sys.argv[1:]))" codegen-curve $(SCENARIO) --out $(CURVE_DIR)
+
+# ---- host: double reference (and float) flights
+$(BUILD)/host/model_double.o: $(MODEL_HOST)
+	@mkdir -p $(BUILD)/host
+	$(CC) $(GENERATED) -I$(QP_SRC)/host -c $< -o $@
+
+$(BUILD)/host/model_float.o: $(MODEL_F32)
+	@mkdir -p $(BUILD)/host
+	$(CC) $(GENERATED) $(FLOAT) -I$(QP_SRC)/embedded -c $< -o $@
+
+$(BUILD)/flight_host_double: $(CURVE) $(DEPS) flight_host.c $(BUILD)/host/model_double.o
+	$(CC) $(STRICT) -g $(INC_HOST) $(CONTROLLER) $(CURVE) $(HARNESS) flight_host.c $(BUILD)/host/model_double.o -lm -o $@
+
+$(BUILD)/flight_host_float: $(CURVE) $(DEPS) flight_host.c $(BUILD)/host/model_float.o
+	$(CC) $(STRICT) -g $(FLOAT) -Wdouble-promotion $(INC_F32) $(CONTROLLER) $(CURVE) $(HARNESS) flight_host.c $(BUILD)/host/model_float.o -lm -o $@
+
+$(BUILD)/flight_reference.h: $(BUILD)/flight_host_double
+	./$(BUILD)/flight_host_double $@
+
+host: $(BUILD)/flight_reference.h $(BUILD)/flight_host_float
+	./$(BUILD)/flight_host_float
+
+# ---- Cortex-M4F image (float)
+$(M4_OBJ)/quadpath_controller.o: $(QP_SRC)/quadpath_controller.c $(DEPS)
+	@mkdir -p $(M4_OBJ)
+	$(ARM_CC) $(M4) $(STRICT) $(FLOAT) -Wdouble-promotion -fstack-usage $(INC_F32) -c $< -o $@
+
+$(M4_OBJ)/qp_spline.o: $(QP_SRC)/qp_spline.c $(DEPS)
+	@mkdir -p $(M4_OBJ)
+	$(ARM_CC) $(M4) $(STRICT) $(FLOAT) -Wdouble-promotion -fstack-usage $(INC_F32) -c $< -o $@
+
+$(M4_OBJ)/qp_curve.o: $(CURVE) $(DEPS)
+	@mkdir -p $(M4_OBJ)
+	$(ARM_CC) $(M4) $(STRICT) $(FLOAT) -Wdouble-promotion -fstack-usage $(INC_F32) -c $< -o $@
+
+$(M4_OBJ)/quadpath_model_f32.o: $(MODEL_F32)
+	@mkdir -p $(M4_OBJ)
+	$(ARM_CC) $(M4) $(GENERATED) $(FLOAT) -fstack-usage -I$(QP_SRC)/embedded -c $< -o $@
+
+$(M4_OBJ)/%.o: %.c $(DEPS) $(BUILD)/flight_reference.h
+	@mkdir -p $(M4_OBJ)
+	$(ARM_CC) $(M4) $(STRICT) $(FLOAT) -Wdouble-promotion -fstack-usage $(INC_F32) \
+		-DQP_FLIGHT_REFERENCE='"$(abspath $(BUILD))/flight_reference.h"' -c $< -o $@
+
+$(M4_OBJ)/startup.o: startup.c semihost.h
+	@mkdir -p $(M4_OBJ)
+	$(ARM_CC) $(M4) -std=c99 -Wall -Wextra -Werror -c $< -o $@
+
+$(ELF): $(M4_OBJECTS) mps2_an386.ld
+	$(ARM_CC) $(M4) -nostartfiles -T mps2_an386.ld -Wl,--gc-sections -Wl,-Map=$(BUILD)/quadpath_m4.map $(M4_OBJECTS) -lm -lc -lgcc -o $@
+
+# no double-precision helper (__aeabi_d*, conversions to/from double) and no double math call
+nm-check: $(ELF)
+	@bad=$$($(ARM_NM) $(ELF) | awk '{print $$NF}' | grep -E '^(__aeabi_(d[a-z0-9]+|[a-z0-9]+2d|f2d)|__[a-z]+df[0-9]?|__extendsfdf2|__truncdfsf2|(sin|cos|tan|asin|acos|atan|atan2|sinh|cosh|tanh|asinh|exp|log|pow|sqrt|fabs|floor|ceil|fmod|fmin|fmax)|__ieee754_[a-z0-9]+[^f])$$' || true); \
+	if [ -n "$$bad" ]; then echo "nm-check FAILED: double-precision symbols in $(ELF):"; echo "$$bad"; exit 1; fi; \
+	echo "nm-check passed: no __aeabi_d* / double math symbols in $(ELF)"
+
+run: $(ELF)
+	$(QEMU) $(QEMU_FLAGS) -kernel $(ELF) | tee $(BUILD)/m4_run.txt
+
+sizes: $(ELF)
+	@echo "linked into the image (after --gc-sections), bytes:"
+	@$(PYTHON) map_sizes.py $(BUILD)/quadpath_m4.map quadpath_controller.o qp_spline.o quadpath_model_f32.o qp_curve.o
+	@echo "whole image (controller, curve, plant, harness, libm):"
+	@$(ARM_SIZE) $(ELF)
+	@echo "static stack frames (-fstack-usage), bytes:"
+	@cat $(M4_OBJ)/quadpath_controller.su $(M4_OBJ)/qp_spline.su $(M4_OBJ)/qp_curve.su \
+		$(M4_OBJ)/quadpath_model_f32.su | grep -v normal_form | sort -t'	' -k2 -n -r | head -12
+
+# ---- host instruction count of qp_step (double build, callgrind)
+callgrind: $(BUILD)/flight_host_double
+	$(VALGRIND) --tool=callgrind --callgrind-out-file=$(BUILD)/callgrind.out --toggle-collect=qp_step \
+		./$(BUILD)/flight_host_double > /dev/null 2> $(BUILD)/callgrind.log
+	@ir=$$(grep -E '^(summary|totals):' $(BUILD)/callgrind.out | tail -1 | awk '{print $$2}'); \
+	echo "host qp_step (double): $$ir instructions in 10000 steps (first one with the global search), $$((ir / 10000)) per step"
+
+# ---- AddressSanitizer + UndefinedBehaviorSanitizer fuzz (host, double and float)
+SAN = -O1 -g -fno-omit-frame-pointer -fsanitize=address,undefined -fno-sanitize-recover=all
+
+$(BUILD)/san/model_double.o: $(MODEL_HOST)
+	@mkdir -p $(BUILD)/san
+	$(CC) $(GENERATED) $(SAN) -I$(QP_SRC)/host -c $< -o $@
+
+$(BUILD)/fuzz_double: fuzz_host.c $(CURVE) $(DEPS) $(BUILD)/san/model_double.o
+	$(CC) $(STRICT) $(SAN) $(INC_HOST) $(CONTROLLER) $(CURVE) fuzz_host.c $(BUILD)/san/model_double.o -lm -o $@
+
+fuzz: $(BUILD)/fuzz_double
+	./$(BUILD)/fuzz_double $(FUZZ_N) $(FUZZ_SEED)
+
+clean:
+	rm -rf $(BUILD)
