@@ -11,6 +11,9 @@ Contract (docs/architecture.md, "Path jet"):
   extends past the ends along the curve's own continuation.
 - ``path.s_range`` = (a, b); ``path.closed``; ``path.period`` (b - a when closed, else None);
   ``path.length`` = sigma(b).
+- ``path.jet2(s)`` -> ``[eta, eta', eta'']`` as nested lists of floats (scalar s only): the rows
+  the closest-point Newton needs, without array overhead.
+- ``path.position(s)``, ``path.speed(s)`` = |eta'(s)|, ``path.wrap(s)`` (closed: into the range).
 - ``path.yaw_jet(s)`` -> ``(5,)`` with ``yaw_jet[k] = d^k phi_ref / ds^k`` (Remark 2), or ``None``
   when the path carries no designer yaw reference (the default). ``with_yaw_reference(path, f)``
   attaches one.

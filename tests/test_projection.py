@@ -205,6 +205,21 @@ def test_open_path_ends() -> None:
     assert r.status == ProjectionStatus.OUT_OF_RANGE
 
 
+def test_open_surface_curve_near_its_ends() -> None:
+    line = SurfacePath("x - 0.5*z", "y - 2", (0.0, 2.0, 0.0), s_range=(-1.0, 3.0))
+    proj = Projector(line)
+    d = np.array([0.5, 0.0, 1.0]) / math.sqrt(1.25)
+    normal = np.array([0.0, 1.0, 0.0])
+    for s in (-0.98, 0.0, 2.97):
+        p = np.array([0.0, 2.0, 0.0]) + s * d + 0.3 * normal
+        r = proj.track(p, s + 0.05)
+        assert r.ok and r.s == pytest.approx(s, abs=1e-10) and r.distance == pytest.approx(0.3)
+        g = proj.global_search(p)
+        assert g.ok and g.s == pytest.approx(s, abs=1e-10)
+    r = proj.track(np.array([0.0, 2.0, 0.0]) + 3.5 * d, 2.9)  # beyond the end, on the margin
+    assert r.status == ProjectionStatus.OUT_OF_RANGE and r.s == pytest.approx(3.5, abs=1e-9)
+
+
 def test_no_convergence_is_reported() -> None:
     proj = Projector(PATHS["circle"], max_iterations=1)
     r = proj.track((1.2 * math.cos(0.5), 1.2 * math.sin(0.5), 1.0), 0.0)
