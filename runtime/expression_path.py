@@ -112,6 +112,8 @@ def parse_expression(
         tree = ast.parse(text.strip(), mode="eval")
     except SyntaxError as exc:
         raise ValueError(f"{field}: syntax error in {text!r}: {exc.msg}") from None
+    except (RecursionError, MemoryError):
+        raise ValueError(f"{field}: expression nested too deeply") from None
     count = sum(1 for _ in ast.walk(tree))
     if count > MAX_NODES:
         raise ValueError(f"{field}: expression too large ({count} nodes, at most {MAX_NODES})")
