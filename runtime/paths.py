@@ -279,6 +279,8 @@ class Path(ABC):
         if not np.all(np.isfinite(jets)):
             bad = np.argwhere(~np.isfinite(jets).all(axis=(1, 2)))[0, 0]
             raise ValueError(f"{name}: not finite at s = {np.linspace(a, b, n)[bad]:.6g}")
+        if float(np.max(np.abs(jets))) > 1e100:
+            raise ValueError(f"{name}: the curve or its derivatives exceed 1e100 on s_range")
         sp = np.sqrt(np.sum(jets[:, 1, :] ** 2, axis=-1))
         scale = max(float(np.max(sp)), 1e-300)
         if np.min(sp) <= 1e-9 * scale:
