@@ -112,6 +112,7 @@ class ObserverBank:
         self.dt = _check_positive("dt", dt)
         self.Ad, self.By, self.Bu = discretize(self.a, self.k, self.dt)
         self._AdT = np.ascontiguousarray(self.Ad.T)
+        self._B = np.array([self.By, self.Bu])
         self.z = np.zeros((CHANNELS, ORDER))
 
     def reset(self, z0) -> None:
@@ -123,4 +124,32 @@ class ObserverBank:
 
     def update(self, y: np.ndarray, bu: np.ndarray) -> None:
         """One sample: ``z_j <- Ad z_j + By y_j + Bu bu_j`` for the four channels."""
-        self.z = self.z @ self._AdT + np.outer(y, self.By) + np.outer(bu, self.Bu)
+        self.z = self.z @ self._AdT + np.array([y, bu]).T @ self._B
+
+
+def discretize_ramp(a, k: float, dt: float) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Exact matrices for a measurement that ramps linearly between samples (first-order hold)
+    and a held known input: ``z_k = Ad z_{k-1} + By0 y_{k-1} + By1 y_k + Bu bu_{k-1}``.
+
+    Same scaled computation as :func:`discretize`; ``By0 + By1`` equals its ``By``.
+    """
+    a = _check_a(a)
+    k = _check_positive("k", k)
+    dt = _check_positive("dt", dt)
+    h = k * dt
+    Aa = np.zeros((ORDER, ORDER))
+    Aa[:, 0] = -a
+    Aa[np.arange(ORDER - 1), np.arange(1, ORDER)] = 1.0
+    n = ORDER
+    big = np.zeros((3 * n, 3 * n))
+    big[:n, :n] = Aa * h
+    big[:n, n:2 * n] = np.eye(n) * h
+    big[n:2 * n, 2 * n:] = np.eye(n)
+    E = expm(big)
+    Phi, Gamma0, Gamma1 = E[:n, :n], E[:n, n:2 * n], E[:n, 2 * n:]
+    D = k ** np.arange(ORDER, dtype=float)
+    Ad = (D[:, None] * Phi) / D[None, :]
+    By1 = D * (Gamma1 @ a)
+    By0 = D * ((Gamma0 - Gamma1) @ a)
+    Bu = D * Gamma0[:, 3] / k**4
+    return Ad, By0, By1, Bu

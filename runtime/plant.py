@@ -105,21 +105,25 @@ class Plant:
 
     def step(self, t: float, state: Sequence[float], F: Sequence[float], h: float) -> list[float]:
         """One classical RK4 step of length h with the rotor forces F held (clipped first)."""
+        return self.steps(t, state, F, h, 1)
+
+    def steps(self, t: float, state: Sequence[float], F: Sequence[float], h: float,
+              n: int) -> list[float]:
+        """``n`` RK4 steps of length h from time t with the rotor forces F held (zero-order
+        hold; clipped once)."""
         acc = self.accelerations(self.clip(F))
         f = self._derivative
-        k1 = f(t, state, acc)
         h2 = 0.5 * h
-        x2 = [a + h2 * b for a, b in zip(state, k1)]
-        k2 = f(t + h2, x2, acc)
-        x3 = [a + h2 * b for a, b in zip(state, k2)]
-        k3 = f(t + h2, x3, acc)
-        x4 = [a + h * b for a, b in zip(state, k3)]
-        k4 = f(t + h, x4, acc)
         h6 = h / 6.0
-        return [
-            a + h6 * (b1 + 2.0 * (b2 + b3) + b4)
-            for a, b1, b2, b3, b4 in zip(state, k1, k2, k3, k4)
-        ]
+        x = list(state)
+        for i in range(n):
+            ti = t + i * h
+            k1 = f(ti, x, acc)
+            k2 = f(ti + h2, [a + h2 * b for a, b in zip(x, k1)], acc)
+            k3 = f(ti + h2, [a + h2 * b for a, b in zip(x, k2)], acc)
+            k4 = f(ti + h, [a + h * b for a, b in zip(x, k3)], acc)
+            x = [a + h6 * (b1 + 2.0 * (b2 + b3) + b4) for a, b1, b2, b3, b4 in zip(x, k1, k2, k3, k4)]
+        return x
 
 
 def hover_state(x: float = 0.0, y: float = 0.0, z: float = 0.0, yaw: float = 0.0) -> list[float]:
