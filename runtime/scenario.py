@@ -24,6 +24,8 @@ Schema (defaults in brackets; "required" keys have none)::
     yaw = "expression in s"            designer yaw reference phi_ref(s), rad (Remark 2)
                                        [none: yaw follows the tangent heading alpha(s)]
     vertical_limit_deg                 refuse tangents this close to vertical without yaw [5]
+    yaw_offset_limit_deg               with yaw: refuse phi_ref further than this from the
+                                       tangent heading (Remark 2's frame degenerates) [45]
     [reference]
     speed                              V*, m/s along the path (required)
     [vehicle]
@@ -446,6 +448,8 @@ COMMON_PATH_KEYS = {
     "default: the tangent heading alpha(s)",
     "vertical_limit_deg": "refuse a path whose tangent comes within this angle of vertical "
     "unless path.yaw is given (default 5)",
+    "yaw_offset_limit_deg": "with path.yaw: refuse a yaw reference further than this angle "
+    "from the tangent heading (default 45)",
 }
 
 
@@ -457,6 +461,7 @@ class PathSpec:
     params: dict[str, Any]
     yaw: str | None = None
     vertical_limit_deg: float = 5.0
+    yaw_offset_limit_deg: float = 45.0
 
 
 @dataclass(frozen=True)
@@ -654,8 +659,13 @@ def _parse_path(t: _Table) -> PathSpec:
         raise t.error("normal", "expected a non-zero vector, got [0, 0, 0]")
     yaw = t.string("yaw", None, what="an expression in s (a string), the yaw reference in rad")
     limit = t.number("vertical_limit_deg", 5.0, unit="degrees", nonnegative=True, below=90.0)
+    yaw_limit = t.number("yaw_offset_limit_deg", 45.0, unit="degrees", positive=True, below=90.0)
+    if yaw is None and t.has("yaw_offset_limit_deg"):
+        raise t.error("yaw_offset_limit_deg", "only used with path.yaw")
     t.finish()
-    return PathSpec(type=kind, params=params, yaw=yaw, vertical_limit_deg=limit)
+    return PathSpec(
+        type=kind, params=params, yaw=yaw, vertical_limit_deg=limit, yaw_offset_limit_deg=yaw_limit
+    )
 
 
 def _parse_reference(t: _Table) -> ReferenceSpec:
@@ -961,7 +971,35 @@ def build_path(spec: PathSpec, source: str = "scenario.toml"):
         paths.check_vertical_tangent(path, spec.vertical_limit_deg)
     except ValueError as exc:
         raise _reraise(exc, source, "path", keys) from None
+    if path.has_yaw_reference:
+        _check_yaw_frame(path, spec.yaw_offset_limit_deg, source)
     return path
+
+
+def _check_yaw_frame(path, limit_deg: float, source: str, samples: int = 4001) -> None:
+    """Remark 2's frame needs the lateral axis h = (-sin phi_ref, cos phi_ref, 0) transverse to
+    the tangent t: n1 = (h - (h.t) t)/|h - (h.t) t| is undefined where h is parallel to t (e.g.
+    a constant yaw reference on a closed horizontal loop), and b becomes singular before that
+    (seen: a state-feedback flight with h 15 degrees from t). Refuse a yaw reference whose
+    offset from the tangent, 90 deg - angle(h, t) (= |phi_ref - alpha| on a level path), exceeds
+    ``limit_deg`` (path.yaw_offset_limit_deg)."""
+    import numpy as np
+
+    a, b = path.s_range
+    grid = np.linspace(a, b, samples)
+    d1 = path.jet(grid)[:, 1, :]
+    t = d1 / np.linalg.norm(d1, axis=1, keepdims=True)
+    phi = np.array([path.yaw_jet(float(si))[0] for si in grid])
+    cos_angle = np.abs(-np.sin(phi) * t[:, 0] + np.cos(phi) * t[:, 1])
+    i = int(np.argmax(cos_angle))
+    offset = 90.0 - math.degrees(math.acos(min(1.0, float(cos_angle[i]))))
+    if offset > limit_deg:
+        raise ScenarioError(
+            f"{source}: path.yaw: at s = {grid[i]:.6g} the yaw reference is {offset:.3g} deg off "
+            f"the tangent (limit path.yaw_offset_limit_deg = {limit_deg:g}): its lateral axis "
+            "h = (-sin phi_ref, cos phi_ref, 0) nears the tangent, where the deviation frame of "
+            "Remark 2 and b degenerate; let phi_ref follow the heading more closely"
+        )
 
 
 def build_vehicles(scenario: Scenario):

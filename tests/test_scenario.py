@@ -305,3 +305,22 @@ def test_surface_range_must_contain_the_start():
         }
     )
     assert _error(data).startswith("scenario.toml: path.s_range: expected [a, b] with a <= 0 <= b")
+
+
+def test_yaw_reference_far_from_the_heading_is_refused():
+    """A constant yaw on a horizontal loop turns h parallel to the tangent somewhere: Remark 2's
+    frame degenerates (b singular), so the scenario is refused, naming path.yaw."""
+    loop = {
+        "x": "2.5*cos(s)",
+        "y": "2.0*sin(s)",
+        "z": "1.5",
+        "s_range": [0, 2 * math.pi],
+        "closed": True,
+    }
+    sc = parse_scenario(_with(path={**loop, "yaw": "0.5"}))
+    with pytest.raises(ScenarioError, match=r"^scenario\.toml: path\.yaw: .* off the tangent"):
+        build_path(sc.path, "scenario.toml")
+    ok = build_path(parse_scenario(_with(path={**loop, "yaw": "s + pi/2"})).path)
+    assert ok.has_yaw_reference
+    message = _error(_with(path={"yaw_offset_limit_deg": 30.0}))
+    assert message.startswith("scenario.toml: path.yaw_offset_limit_deg: only used with path.yaw")
