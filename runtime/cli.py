@@ -225,7 +225,10 @@ def _codegen_curve(args: argparse.Namespace) -> int:
     try:
         written = module.emit_curve(path, out)
     except ValueError as exc:
-        raise ScenarioError(f"{scenario.source}: path: {str(exc).splitlines()[0]}") from None
+        message = str(exc).splitlines()[0]
+        if not message.startswith("path"):
+            message = f"path: {message}"
+        raise ScenarioError(f"{scenario.source}: {message}") from None
     if written:
         for f in written if isinstance(written, (list, tuple)) else [written]:
             print(f"wrote {f}")

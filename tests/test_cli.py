@@ -203,6 +203,10 @@ def test_codegen_curve_reports_or_writes(capsys, tmp_path):
         return
     assert status == 0
     assert any((tmp_path / "c").iterdir())
+    circle = tmp_path / "circle.toml"
+    circle.write_text(SHORT)
+    line = _bad_input(capsys, ["codegen-curve", str(circle), "--out", str(tmp_path / "c2")])
+    assert line.startswith(f"quadpath: error: {circle}: path: expected an expression curve")
 
 
 # ---------------------------------------------------------------------------------------------
