@@ -1,0 +1,297 @@
+"""Controller building blocks and the observer-based step of docs/architecture.md."""
+
+from __future__ import annotations
+
+import math
+
+import casadi as ca
+import numpy as np
+import pytest
+import quadpath
+from quadpath.controllers import (
+    STATUS_BAD_MEASUREMENT,
+    STATUS_NOT_INITIALISED,
+    STATUS_OK,
+    STATUS_PROJECTION_FAILED,
+    ObserverController,
+    StateFeedbackController,
+    arc_increment,
+    fast_function,
+    global_search,
+    lu_solve4,
+    newton_projection,
+    python_from_sx,
+    wrap_angle,
+)
+from quadpath.normal_form import deviations as nf_deviations
+from quadpath.normal_form import generated_function
+from quadpath.normal_form import nominal_b as nf_nominal_b
+from quadpath.observer import discretize
+from quadpath.paths import Circle, FigureEight, Helix
+from quadpath.plant import Plant
+from quadpath.simulation import initial_state
+from quadpath.tuning import default_gains
+from quadpath.vehicle import controls_to_forces, crazyflie, one_kg
+
+G = 9.81
+
+
+# --------------------------------------------------------------------------- generated functions
+@pytest.mark.parametrize("name", ["deviations", "nominal_b", "normal_form", "deviations_yawref",
+                                  "nominal_b_yawref", "normal_form_yawref"])
+def test_fast_functions_equal_the_casadi_functions(name):
+    f = generated_function(name)
+    fast = fast_function(name)
+    rng = np.random.default_rng(5)
+    for _ in range(20):
+        args = []
+        for i in range(f.n_in()):
+            n = f.nnz_in(i)
+            v = rng.normal(size=n) * 0.3
+            if f.name_in(i) == "params":
+                v = np.array([G, 0.5])
+            if f.name_in(i) == "jet":
+                v[3:6] += [1.0, 0.5, 0.2]  # a regular tangent
+            args.append(float(v[0]) if n == 1 else v.tolist())
+        expected = f(*args)
+        expected = expected if isinstance(expected, tuple) else (expected,)
+        got = fast(*args)
+        for e, g in zip(expected, got):
+            e = np.array(e).ravel(order="F")
+            assert np.allclose(g, e, rtol=1e-14, atol=1e-14 * (1 + np.max(np.abs(e))))
+
+
+def test_python_from_sx_rejects_non_sx():
+    x = ca.MX.sym("x")
+    with pytest.raises(ValueError, match="SXFunction"):
+        python_from_sx(ca.Function("f", [x], [ca.sin(x)]))
+
+
+# --------------------------------------------------------------------------- small helpers
+def test_wrap_angle_is_in_half_open_interval():
+    assert wrap_angle(math.pi) == math.pi
+    assert wrap_angle(-math.pi) == math.pi
+    assert wrap_angle(3 * math.pi) == pytest.approx(math.pi)
+    for a in np.random.default_rng(0).uniform(-50, 50, 1000):
+        w = wrap_angle(float(a))
+        assert -math.pi < w <= math.pi
+        assert abs(math.remainder(a - w, 2 * math.pi)) < 1e-12
+
+
+def test_lu_solve4_with_pivoting_and_singular():
+    rng = np.random.default_rng(3)
+    for _ in range(200):
+        B = rng.normal(size=(4, 4))
+        w = rng.normal(size=4)
+        x = lu_solve4(B.ravel(order="F").tolist(), w.tolist())
+        assert np.allclose(B @ x, w, atol=1e-10 * np.linalg.cond(B))
+    B = np.array([[0.0, 1, 0, 0], [1, 0, 0, 0], [0, 0, 0, 2], [0, 0, 3, 0]])  # needs pivoting
+    assert np.allclose(lu_solve4(B.ravel(order="F").tolist(), [1, 2, 3, 4]), np.linalg.solve(B, [1, 2, 3, 4]))
+    S = np.ones((4, 4))
+    assert lu_solve4(S.ravel(order="F").tolist(), [1, 2, 3, 4]) is None
+
+
+def test_projection_helpers_on_a_circle_and_a_helix():
+    c = Circle(2.0, (0.0, 0.0, 1.0))
+    P = [2.5 * math.cos(1.0), 2.5 * math.sin(1.0), 1.3]
+    s = newton_projection(c, P, 0.9)
+    assert s == pytest.approx(1.0, abs=1e-12)
+    assert newton_projection(c, [0.0, 0.0, 1.0], 0.5) is None  # the centre: g' = 0, outside the tube
+    assert global_search(c, P) == pytest.approx(1.0, abs=1e-12)
+    # across the seam: s is not wrapped, Newton continues past 2 pi
+    P2 = [2.2 * math.cos(0.05), 2.2 * math.sin(0.05), 1.0]
+    assert newton_projection(c, P2, 2 * math.pi - 0.05) == pytest.approx(2 * math.pi + 0.05, abs=1e-12)
+    h = Helix(1.0, 0.5, turns=4.0)
+    P3 = h.jet(3 * 2 * math.pi + 0.4)[0] + np.array([0.05, 0.0, 0.0])
+    s3 = global_search(h, P3.tolist())
+    s_brute, d_brute = h_proj(h, P3)
+    assert abs(s3 - s_brute) < 1e-3  # the right turn of the helix
+    assert np.linalg.norm(h.jet(s3)[0] - P3) <= d_brute + 1e-12
+    assert arc_increment(c, 0.3, 0.7) == pytest.approx(2.0 * 0.4, rel=1e-14)
+    assert arc_increment(c, 0.7, 0.3) == pytest.approx(-2.0 * 0.4, rel=1e-14)
+
+
+def h_proj(path, P):
+    s = np.linspace(*path.s_range, 200001)
+    d = np.linalg.norm(path.jet(s)[:, 0, :] - P, axis=1)
+    return s[np.argmin(d)], float(np.min(d))
+
+
+# --------------------------------------------------------------------------- reference step
+class ReferenceStep:
+    """docs/architecture.md "Observer-based controller step", written out independently with
+    numpy, scipy and the CasADi functions behind quadpath.normal_form (no shared code with
+    quadpath.controllers except the path)."""
+
+    def __init__(self, path, vehicle, gains, V, dt):
+        self.path, self.vehicle, self.gains, self.V, self.dt = path, vehicle, gains, V, dt
+        self.Ad, self.By, self.Bu = discretize(gains.a, gains.k, dt)
+        self.init = False
+
+    def project(self, P, s):
+        for _ in range(20):
+            J = self.path.jet(s)
+            r = P - J[0]
+            g, gp = r @ J[1], r @ J[2] - J[1] @ J[1]
+            assert gp < 0
+            ds = -g / gp
+            s += ds
+            if abs(ds) < 1e-12 * (1 + abs(s)):
+                return s
+        raise AssertionError("no convergence")
+
+    def arc(self, a, b):
+        x, w = np.polynomial.legendre.leggauss(4)
+        u = 0.5 * (a + b) + 0.5 * (b - a) * x
+        return 0.5 * (b - a) * np.sum(w * np.linalg.norm(self.path.jet(u)[:, 1, :], axis=1))
+
+    def step(self, t, P, yaw):
+        P = np.asarray(P, dtype=float)
+        if not self.init:
+            s_grid = np.linspace(*self.path.s_range, 512, endpoint=not self.path.closed)
+            s0 = s_grid[np.argmin(np.sum((self.path.jet(s_grid)[:, 0] - P) ** 2, axis=1))]
+            self.s_prev = self.project(P, s0)
+        s = self.project(P, self.s_prev)
+        sigma = 0.0 if not self.init else self.sigma + self.arc(self.s_prev, s)
+        jet = self.path.jet(s)
+        xi1 = nf_deviations(P, yaw, sigma, jet)
+        if not self.init:
+            self.t0 = t
+        y = np.array([xi1[0] - self.V * (t - self.t0), xi1[1], xi1[2],
+                      (xi1[3] + math.pi) % (2 * math.pi) - math.pi])
+        if not self.init:
+            self.z = np.zeros((4, 5))
+            self.z[:, 0] = y
+            self.z[0, 1] = -self.V
+            self.ext = np.zeros(4)
+            self.init = True
+        self.sigma = sigma
+        b0 = nf_nominal_b(yaw, jet)
+        g1, g2, g3, g4 = self.gains.gamma
+        z = self.z
+        w = -z[:, 4] - g1 * y - g2 * z[:, 1] - g3 * z[:, 2] - g4 * z[:, 3]
+        N = np.array(self.gains.N)
+        U = N * np.tanh(np.linalg.solve(b0, w) / N)
+        lg = 0.5 * G
+        u = [lg * math.tanh(self.ext[0] / lg), self.ext[2], U[2], U[3]]
+        F = np.clip(controls_to_forces(self.vehicle, u, G), 0.0, self.vehicle.Fmax)
+        self.z = z @ self.Ad.T + np.outer(y, self.By) + np.outer(b0 @ U, self.Bu)
+        dt = self.dt
+        self.ext = self.ext + [self.ext[1] * dt + U[0] * dt**2 / 2, U[0] * dt,
+                               self.ext[3] * dt + U[1] * dt**2 / 2, U[1] * dt]
+        self.s_prev = s
+        return F
+
+
+def test_observer_step_matches_an_independent_reference_over_a_flight():
+    path = FigureEight(2.0, 2.0, 0.5, (0.0, 0.0, 1.5))
+    vehicle = crazyflie()
+    gains = default_gains()
+    dt = 0.002
+    ctrl = ObserverController(path, vehicle, gains, 1.0, dt)
+    ref = ReferenceStep(path, vehicle, gains, 1.0, dt)
+    plant = Plant(vehicle)
+    x = initial_state(path, 0.4, 0.3)
+    worst = 0.0
+    for k in range(750):  # 1.5 s of flight, through the transient
+        t = k * dt
+        F, status = ctrl.step(t, x[0], x[1], x[2], wrap_angle(x[6]))
+        assert status == STATUS_OK
+        F_ref = ref.step(t, x[0:3], wrap_angle(x[6]))
+        worst = max(worst, float(np.max(np.abs(np.array(F) - F_ref)) / np.max(np.abs(F_ref))))
+        x = plant.steps(t, x, F, dt / 2, 2)
+    assert worst < 1e-9, worst
+
+
+# --------------------------------------------------------------------------- status handling
+def _circle_controller(**kwargs):
+    path = Circle(1.5, (0.0, 0.0, 1.0))
+    return path, ObserverController(path, crazyflie(), default_gains(), 1.0, 0.002, **kwargs)
+
+
+def test_first_sample_initialises_from_a_global_search():
+    _, c = _circle_controller()
+    P = [1.8 * math.cos(2.0), 1.8 * math.sin(2.0), 1.1]
+    F, status = c.step(0.5, *P, 2.0 + math.pi / 2)
+    assert status == STATUS_OK and c.initialised
+    assert c.s_prev == pytest.approx(2.0, abs=1e-12)
+    assert c.t0 == 0.5 and c.sigma_acc == 0.0
+    assert c.ext_sample == [0.0] * 4
+    # z was set to (xi~1, 0, 0, 0, 0) with z_sigma[1] = -V*, then propagated one sample
+    assert np.all(np.isfinite(c.observer.z))
+    assert all(0.0 <= f <= crazyflie().Fmax for f in F)
+
+
+def test_invalid_samples_before_and_after_initialisation():
+    _, c = _circle_controller(pos_limit=100.0)
+    hover = crazyflie().hover_force()
+    F, status = c.step(0.0, math.nan, 0.0, 1.0, 0.0)
+    assert status == STATUS_NOT_INITIALISED and F == pytest.approx((hover,) * 4)
+    F, status = c.step(0.0, 500.0, 0.0, 1.0, 0.0)  # beyond pos_limit
+    assert status == STATUS_NOT_INITIALISED and not c.initialised
+    # valid samples on the path
+    for k in range(10):
+        t = 0.002 * k
+        F, status = c.step(t, 1.5 * math.cos(0.1), 1.5 * math.sin(0.1), 1.0, 0.1 + math.pi / 2)
+        assert status == STATUS_OK
+    s_prev = c.s_prev
+    z_before = c.observer.z.copy()
+    F, status = c.step(0.02, math.inf, 0.0, 1.0, 0.0)
+    assert status == STATUS_BAD_MEASUREMENT
+    assert c.s_prev == s_prev
+    # zero innovation: the observer propagated with y = z[:, 0]
+    Ad, By, Bu = c.observer.Ad, c.observer.By, c.observer.Bu
+    b0 = np.array(c.b0).reshape(4, 4, order="F")
+    expected = z_before @ Ad.T + np.outer(z_before[:, 0], By) + np.outer(b0 @ c.U, Bu)
+    assert np.allclose(c.observer.z, expected, rtol=1e-12, atol=1e-12)
+    assert all(0.0 <= f <= crazyflie().Fmax for f in F)
+    # the centre of the circle has no regular closest point: projection failure
+    F, status = c.step(0.022, 0.0, 0.0, 1.0, 0.0)
+    assert status == STATUS_PROJECTION_FAILED and c.s_prev == s_prev
+    assert all(0.0 <= f <= crazyflie().Fmax for f in F)
+    # recovery
+    F, status = c.step(0.024, 1.5 * math.cos(0.1), 1.5 * math.sin(0.1), 1.0, 0.1 + math.pi / 2)
+    assert status == STATUS_OK
+
+
+def test_controllers_reject_bad_arguments():
+    path = Circle(1.5)
+    v = crazyflie()
+    gains = default_gains()
+    with pytest.raises(ValueError, match="dt"):
+        ObserverController(path, v, gains, 1.0, 0.0)
+    with pytest.raises(ValueError, match="speed"):
+        ObserverController(path, v, gains, math.nan, 0.002)
+    with pytest.raises(ValueError, match="gains"):
+        ObserverController(path, v, (1, 2, 3, 4), 1.0, 0.002)
+    with pytest.raises(ValueError, match="vehicle"):
+        ObserverController(path, "crazyflie", gains, 1.0, 0.002)
+    with pytest.raises(ValueError, match="l"):
+        ObserverController(path, v, gains, 1.0, 0.002, l=1.5)
+    with pytest.raises(ValueError, match="hold"):
+        ObserverController(path, v, gains, 1.0, 0.002, hold="foh")
+    with pytest.raises(ValueError, match="gains"):
+        StateFeedbackController(path, v, (1.0, -2.0, 3.0, 4.0), 1.0)
+    with pytest.raises(ValueError, match="dt"):
+        StateFeedbackController(path, v, gains, 1.0).step(0.0, initial_state(path))
+
+
+def test_state_feedback_cancels_q_exactly():
+    """Eq. 21: b U + q = -(g1 xi~1 + ... + g4 xi~4) at an arbitrary state near the path."""
+    path = FigureEight(2.0, 2.0, 0.5, (0.0, 0.0, 1.5))
+    c = StateFeedbackController(path, one_kg(), default_gains(), 1.0, 0.002)
+    rng = np.random.default_rng(1)
+    x16 = np.array(initial_state(path, 0.2, -0.1, s=0.7) + [0.0] * 4)
+    x16[3:16] += rng.normal(size=13) * 0.1
+    c.start(0.0, x16[0:3])
+    s = c.s_prev
+    U = np.array(c.control(0.3, x16, s, 0.4))
+    xi, _, b = c.deviations(0.3, x16, s, 0.4)
+    nf = quadpath.normal_form(x16, s, 0.4, path.jet(s))
+    assert np.allclose(np.array(b).reshape(4, 4, order="F"), nf.b, rtol=1e-13)
+    lhs = nf.q + nf.b @ U
+    g1, g2, g3, g4 = default_gains().gamma
+    xi = np.array(xi)
+    assert np.allclose(lhs, -(g1 * xi[0] + g2 * xi[1] + g3 * xi[2] + g4 * xi[3]), rtol=1e-10, atol=1e-10)
+    assert xi[0, 0] == pytest.approx(nf.xi[0, 0] - 1.0 * 0.3)
+    assert xi[1, 0] == pytest.approx(nf.xi[1, 0] - 1.0)
