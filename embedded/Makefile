@@ -4,7 +4,7 @@
 #                               qemu-system-arm (mps2-an386) and check it against the host double
 #                               run; check the image has no double helpers; print sizes and stack
 #   make -C embedded callgrind  host instructions per qp_step (double), valgrind callgrind
-#   make -C embedded fuzz       ASan + UBSan fuzz of qp_step (FUZZ_N random inputs)
+#   make -C embedded fuzz       ASan + UBSan fuzz of qp_step, double and float (FUZZ_N random inputs each)
 #   make -C embedded clean
 #
 # The controller sources come from generated/ when `make derive` rendered them there, otherwise
@@ -144,8 +144,16 @@ $(BUILD)/san/model_double.o: $(MODEL_HOST)
 $(BUILD)/fuzz_double: fuzz_host.c $(CURVE) $(DEPS) $(BUILD)/san/model_double.o
 	$(CC) $(STRICT) $(SAN) $(INC_HOST) $(CONTROLLER) $(CURVE) fuzz_host.c $(BUILD)/san/model_double.o -lm -o $@
 
-fuzz: $(BUILD)/fuzz_double
+$(BUILD)/san/model_float.o: $(MODEL_F32)
+	@mkdir -p $(BUILD)/san
+	$(CC) $(GENERATED) $(FLOAT) $(SAN) -I$(QP_SRC)/embedded -c $< -o $@
+
+$(BUILD)/fuzz_float: fuzz_host.c $(CURVE) $(DEPS) $(BUILD)/san/model_float.o
+	$(CC) $(STRICT) $(FLOAT) $(SAN) $(INC_F32) $(CONTROLLER) $(CURVE) fuzz_host.c $(BUILD)/san/model_float.o -lm -o $@
+
+fuzz: $(BUILD)/fuzz_double $(BUILD)/fuzz_float
 	./$(BUILD)/fuzz_double $(FUZZ_N) $(FUZZ_SEED)
+	./$(BUILD)/fuzz_float $(FUZZ_N) $(FUZZ_SEED)
 
 clean:
 	rm -rf $(BUILD)

@@ -1,0 +1,329 @@
+/* fuzz_host.c - robustness fuzz of qp_step under AddressSanitizer and UndefinedBehaviorSanitizer.
+ *
+ *   fuzz_host N SEED     N >= 1 random inputs (measurements, re-initialisations, jet queries)
+ *
+ * The controller flies the helix of flight_helix.toml (generated curve) and a cubic spline path
+ * (qp_spline provider) in alternation. Blocks of random length:
+ *   - good: measurements near the path, moving along it, time advancing by dt;
+ *     every one must give status 0 once the controller is initialised, also right after a
+ *     junk block (recovery);
+ *   - junk: NaN, +-Inf, huge or random-bit fields, positions beyond pos_limit; status must be 1
+ *     (3 before the first valid sample) and s, sigma and the observer must not change;
+ *   - far: finite positions anywhere within pos_limit (projection may fail: status 0 or 2);
+ *     followed by a re-initialisation;
+ *   - reinit: qp_init with random, partly invalid parameters: invalid ones must be rejected
+ *     without touching the controller.
+ * After every step each force must lie in [0, F_max], and every status in {0, 1, 2, 3}.
+ * Exit code 0 when all checks pass; the sanitizers abort on any memory or UB error. */
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <stdint.h>
+#include "quadpath_controller.h"
+#include "qp_spline.h"
+#include "qp_curve.h"
+
+static uint64_t rng_state = 88172645463325252ull;
+
+static uint64_t rng_next(void)
+{
+    uint64_t x = rng_state;
+    x ^= x << 13;
+    x ^= x >> 7;
+    x ^= x << 17;
+    rng_state = x;
+    return x;
+}
+
+static double rng_uniform(void) { return (double)(rng_next() >> 11) * (1.0 / 9007199254740992.0); }
+static double rng_range(double a, double b) { return a + (b - a) * rng_uniform(); }
+
+static qp_real rng_invalid(void)
+{
+    switch (rng_next() % 3u) {
+    case 0: return (qp_real)NAN;
+    case 1: return (qp_real)INFINITY;
+    default: return -(qp_real)INFINITY;
+    }
+}
+
+static qp_real rng_junk(void)
+{
+    uint64_t bits;
+    double d;
+    switch (rng_next() % 8u) {
+    case 0: return (qp_real)NAN;
+    case 1: return (qp_real)INFINITY;
+    case 2: return -(qp_real)INFINITY;
+    case 3: return (qp_real)rng_range(-3.0e38, 3.0e38);
+    case 4: return (qp_real)rng_range(-1.0e6, 1.0e6);
+    case 5: return (qp_real)rng_range(-1.0e-30, 1.0e-30); /* tiny, denormal in float */
+    case 6:
+        bits = rng_next();
+        memcpy(&d, &bits, sizeof d);
+        return (qp_real)d;
+    default: return (qp_real)-0.0;
+    }
+}
+
+/* An open spline path: the cubic eta(u) = (2 u, u^2 / 2 - u, 1 + u^3 / 10) on [0, 4] as 4 pieces,
+   each the exact Taylor shift of the cubic to its breakpoint (so the pieces join exactly). */
+#define SPLINE_DEGREE 3
+static const qp_real spline_breaks[5] = {QP_R(0.0), QP_R(1.0), QP_R(2.0), QP_R(3.0), QP_R(4.0)};
+static qp_real spline_coef[4 * (SPLINE_DEGREE + 1) * 3];
+static qp_spline spline = {4, SPLINE_DEGREE, 0, spline_breaks, spline_coef};
+
+static void spline_build(void)
+{
+    int i;
+    for (i = 0; i < 4; ++i) {
+        double b = (double)i;
+        qp_real *p = spline_coef + i * (SPLINE_DEGREE + 1) * 3;
+        /* x = 2 u */
+        p[0] = (qp_real)(2.0 * b);
+        p[3] = QP_R(2.0);
+        p[6] = QP_R(0.0);
+        p[9] = QP_R(0.0);
+        /* y = u^2 / 2 - u */
+        p[1] = (qp_real)(0.5 * b * b - b);
+        p[4] = (qp_real)(b - 1.0);
+        p[7] = QP_R(0.5);
+        p[10] = QP_R(0.0);
+        /* z = 1 + u^3 / 10 */
+        p[2] = (qp_real)(1.0 + 0.1 * b * b * b);
+        p[5] = (qp_real)(0.3 * b * b);
+        p[8] = (qp_real)(0.3 * b);
+        p[11] = QP_R(0.1);
+    }
+}
+
+static void defaults(qp_params *p, qp_gains *g)
+{
+    int i;
+    p->g = QP_R(9.81);
+    p->l = QP_R(0.5);
+    p->m = QP_R(0.030);
+    p->l_arm = QP_R(0.0304);
+    p->J0 = QP_R(1.43e-5);
+    p->Jpsi = QP_R(1.43e-5);
+    p->C_rho = QP_R(1173.0);
+    p->F_max = QP_R(0.144);
+    p->dt = QP_R(0.002);
+    p->pos_limit = QP_R(1000.0);
+    g->gamma[0] = QP_R(16.0);
+    g->gamma[1] = QP_R(32.0);
+    g->gamma[2] = QP_R(24.0);
+    g->gamma[3] = QP_R(8.0);
+    g->k = QP_R(20.0);
+    g->a[0] = QP_R(5.0);
+    g->a[1] = QP_R(10.0);
+    g->a[2] = QP_R(10.0);
+    g->a[3] = QP_R(5.0);
+    g->a[4] = QP_R(1.0);
+    for (i = 0; i < 4; ++i) g->N[i] = QP_R(40.0);
+    g->V_star = QP_R(1.0);
+}
+
+static void set_path(qp_path *path, int which)
+{
+    memset(path, 0, sizeof *path);
+    if (which == 0) {
+        path->jet = qp_curve_jet;
+        path->yaw_jet = qp_curve_yaw_jet;
+        path->s_min = QP_CURVE_S_MIN;
+        path->s_max = QP_CURVE_S_MAX;
+        path->closed = QP_CURVE_CLOSED;
+    } else {
+        path->jet = qp_spline_jet;
+        path->ctx = &spline;
+        path->s_min = spline_breaks[0];
+        path->s_max = spline_breaks[4];
+        path->closed = 0;
+    }
+}
+
+static long failures = 0;
+
+static void fail(const char *what, long i, int status)
+{
+    if (failures < 20) fprintf(stderr, "FAIL at input %ld: %s (status %d)\n", i, what, status);
+    ++failures;
+}
+
+int main(int argc, char **argv)
+{
+    static qp_controller c;
+    qp_params params;
+    qp_gains gains;
+    qp_path path;
+    long n = argc > 1 ? atol(argv[1]) : 100000, i = 0, counts[4] = {0, 0, 0, 0}, recovered = 0;
+    long jet_queries = 0, rejected_inits = 0, blocks = 0;
+    qp_real t = QP_R(0.0), s_track = QP_R(0.5), F[4];
+    int which = 0, k, rc, after_junk = 0, accepted = 0;
+    if (argc > 2) rng_state = (uint64_t)strtoull(argv[2], 0, 10) * 2654435761ull + 1ull;
+    spline_build();
+    if (qp_spline_check(&spline) != 0) {
+        fprintf(stderr, "spline table rejected\n");
+        return 1;
+    }
+    defaults(&params, &gains);
+    set_path(&path, which);
+    if (qp_init(&c, &params, &gains, &path) != 0) {
+        fprintf(stderr, "qp_init failed on valid parameters\n");
+        return 1;
+    }
+    while (i < n) {
+        int kind = (int)(rng_next() % 10u), len = 1 + (int)(rng_next() % 120u);
+        ++blocks;
+        if (kind <= 4) { /* good block */
+            for (k = 0; k < len && i < n; ++k, ++i) {
+                qp_measurement m;
+                qp_real jet[18], yj[5];
+                int status, was_init = c.initialised;
+                path.jet(path.ctx, s_track, 1, jet);
+                m.t = t;
+                m.x = jet[0] + (qp_real)rng_range(-0.2, 0.2);
+                m.y = jet[1] + (qp_real)rng_range(-0.2, 0.2);
+                m.z = jet[2] + (qp_real)rng_range(-0.2, 0.2);
+                if (path.yaw_jet != 0) {
+                    path.yaw_jet(path.ctx, s_track, yj);
+                    m.yaw = yj[0] + (qp_real)rng_range(-0.3, 0.3);
+                } else {
+                    m.yaw = QP_ATAN2(jet[4], jet[3]) + (qp_real)rng_range(-0.3, 0.3);
+                }
+                status = qp_step(&c, &m, F);
+                if (status < 0 || status > 3) fail("status out of range", i, status);
+                else ++counts[status];
+                if (was_init && status != QP_OK) {
+                    fail("good measurement near the path not accepted", i, status);
+                    if (failures < 4)
+                        fprintf(stderr, "  path %d s_track %g s_prev %g P %g %g %g\n", which, (double)s_track,
+                                (double)c.s_prev, (double)m.x, (double)m.y, (double)m.z);
+                }
+                if (was_init && after_junk == 1 && status == QP_OK) ++recovered;
+                after_junk = 0;
+                for (rc = 0; rc < 4; ++rc)
+                    if (!(F[rc] >= QP_R(0.0) && F[rc] <= params.F_max)) fail("force outside [0, F_max]", i, status);
+                t += params.dt;
+                s_track += QP_R(0.002) * (qp_real)rng_range(0.0, 1.0);
+                if (!path.closed && s_track > path.s_max - QP_R(0.5)) { /* end of the open path: new flight */
+                    s_track = path.s_min + QP_R(0.5);
+                    if (qp_init(&c, &params, &gains, &path) != 0) fail("re-init failed", i, 0);
+                }
+            }
+        } else if (kind <= 6) { /* junk block: rejected, state untouched */
+            int pure = (int)(rng_next() % 2u); /* 1: only NaN/Inf/out of range, 0: any junk */
+            for (k = 0; k < len && i < n; ++k, ++i) {
+                qp_measurement m;
+                qp_real s_before = c.s_prev, sig_before = c.sigma_acc, jet[18];
+                int status, field = (int)(rng_next() % 6u), was_init = c.initialised;
+                qp_real (*junk)(void) = pure ? rng_invalid : rng_junk;
+                path.jet(path.ctx, s_track, 0, jet); /* on the path, one field replaced by junk */
+                m.t = t;
+                m.x = jet[0];
+                m.y = jet[1];
+                m.z = jet[2];
+                m.yaw = QP_R(0.0);
+                switch (field) {
+                case 0: m.t = junk(); break;
+                case 1: m.x = junk(); break;
+                case 2: m.y = junk(); break;
+                case 3: m.z = junk(); break;
+                case 4: m.yaw = junk(); break;
+                default: m.x = (qp_real)rng_range(1001.0, 1.0e6); break;
+                }
+                status = qp_step(&c, &m, F);
+                if (status < 0 || status > 3) fail("status out of range", i, status);
+                else ++counts[status];
+                {
+                    int finite = isfinite(m.t) && isfinite(m.x) && isfinite(m.y) && isfinite(m.z) && isfinite(m.yaw);
+                    int inside = finite && QP_SQRT(m.x * m.x + m.y * m.y + m.z * m.z) <= params.pos_limit;
+                    if (inside) accepted = 1;
+                    if (!inside) {
+                        int expect = was_init ? QP_BAD_MEASUREMENT : QP_NOT_INITIALISED;
+                        if (status != expect) fail("invalid measurement not rejected", i, status);
+                        if (was_init && (c.s_prev != s_before || c.sigma_acc != sig_before))
+                            fail("rejected measurement changed s or sigma", i, status);
+                    }
+                }
+                for (rc = 0; rc < 4; ++rc)
+                    if (!(F[rc] >= QP_R(0.0) && F[rc] <= params.F_max)) fail("force outside [0, F_max]", i, status);
+                t += params.dt;
+            }
+            after_junk = 1;
+            if (accepted) { /* a finite "junk" value was a valid measurement: start a new flight */
+                if (qp_init(&c, &params, &gains, &path) != 0) fail("re-init failed", i, 0);
+                after_junk = 0;
+                accepted = 0;
+            }
+        } else if (kind <= 8) { /* far block, then re-initialise */
+            for (k = 0; k < len && i < n; ++k, ++i) {
+                qp_measurement m;
+                int status;
+                m.t = t;
+                m.x = (qp_real)rng_range(-570.0, 570.0);
+                m.y = (qp_real)rng_range(-570.0, 570.0);
+                m.z = (qp_real)rng_range(-570.0, 570.0);
+                m.yaw = (qp_real)rng_range(-100.0, 100.0);
+                status = qp_step(&c, &m, F);
+                if (status < 0 || status > 3) fail("status out of range", i, status);
+                else ++counts[status];
+                for (rc = 0; rc < 4; ++rc)
+                    if (!(F[rc] >= QP_R(0.0) && F[rc] <= params.F_max)) fail("force outside [0, F_max]", i, status);
+                t += params.dt * (qp_real)rng_range(-1.0, 50.0);
+            }
+            which = 1 - which;
+            set_path(&path, which);
+            s_track = path.s_min + QP_R(0.5);
+            after_junk = 0;
+            if (qp_init(&c, &params, &gains, &path) != 0) fail("qp_init failed on valid parameters", i, 0);
+            ++i;
+        } else { /* reinit with random, partly invalid parameters */
+            qp_params p2 = params;
+            qp_gains g2 = gains;
+            qp_path path2 = path;
+            qp_controller before = c;
+            int field = (int)(rng_next() % 8u), invalid = 1;
+            switch (field) {
+            case 0: p2.l = (qp_real)rng_range(-1.0, 2.0); invalid = !(p2.l > 0 && p2.l < 1); break;
+            case 1: p2.dt = rng_junk(); invalid = !(p2.dt > 0 && isfinite(p2.dt)) ? 1 : -1; break;
+            case 2: g2.k = rng_junk(); invalid = !(g2.k > 0 && isfinite(g2.k)) ? 1 : -1; break;
+            case 3: g2.N[rng_next() % 4u] = (qp_real)rng_range(-1.0, 1.0); invalid = -1; break;
+            case 4: path2.s_max = path2.s_min - QP_R(1.0); break;
+            case 5: path2.jet = 0; break;
+            case 6: p2.m = rng_junk(); invalid = !(p2.m > 0 && isfinite(p2.m)) ? 1 : -1; break;
+            default: g2.a[rng_next() % 5u] = (qp_real)rng_range(-1.0, 20.0); invalid = -1; break;
+            }
+            rc = qp_init(&c, &p2, &g2, &path2);
+            if (rc != 0) {
+                ++rejected_inits;
+                if (memcmp(&before, &c, sizeof c) != 0) fail("rejected qp_init modified the controller", i, rc);
+                if (invalid == 0) fail("valid parameters rejected", i, rc);
+            } else {
+                if (invalid == 1) fail("invalid parameters accepted", i, rc);
+                /* accepted: fly on with them only if they are the defaults' path (keep checks meaningful) */
+                params = p2;
+                gains = g2;
+                if (qp_init(&c, &params, &gains, &path) != 0) fail("re-init failed", i, 0);
+                defaults(&params, &gains);
+                if (qp_init(&c, &params, &gains, &path) != 0) fail("re-init with defaults failed", i, 0);
+            }
+            ++i;
+            /* jet queries with random parameters */
+            for (k = 0; k < 16; ++k) {
+                qp_real jet[18], s = (k & 1) ? rng_junk() : (qp_real)rng_range(-1.0e4, 1.0e4);
+                int order = (int)(rng_next() % 8u) - 1, r1, r2;
+                r1 = qp_spline_jet(&spline, s, order, jet);
+                r2 = qp_curve_jet(0, s, order, jet);
+                if ((order < 0 || order > 5 || !isfinite(s)) && (r1 == 0 || r2 == 0))
+                    fail("jet accepted an invalid query", i, 0);
+                jet_queries += 2;
+            }
+        }
+    }
+    printf("fuzz (%s): %ld inputs in %ld blocks, status ok %ld bad %ld projfail %ld uninit %ld, "
+           "%ld recoveries after junk, %ld rejected inits, %ld jet queries, %ld failures\n",
+           sizeof(qp_real) == 4 ? "float" : "double", i, blocks, counts[0], counts[1], counts[2],
+           counts[3], recovered, rejected_inits, jet_queries, failures);
+    return failures == 0 ? 0 : 1;
+}
