@@ -193,7 +193,7 @@ def test_every_example_scenario_parses_and_covers_every_path_type():
 def test_default_scenario_is_observer_on_a_nontrivial_path_with_half_metre_offset():
     sc = load_scenario(default_scenario_path())
     assert sc.controller.type == "observer"
-    assert sc.path.type in ("figure-eight", "helix", "viviani", "spline")
+    assert sc.path.type in ("figure-eight", "helix", "viviani", "spline", "surface")
     assert math.hypot(sc.initial.offset_e1, sc.initial.offset_e2) == pytest.approx(0.5)
 
 
