@@ -1136,6 +1136,30 @@ def build_controller(scenario: Scenario, path, model):
         raise _reraise(exc, scenario.source, "controller") from None
 
 
+def _check_initial_projection(path, init: InitialSpec, P0, source: str, samples: int = 4001):
+    """The start point is eta(s0) + offset_e1 n1 + offset_e2 n2; its closest point on the path
+    must be eta(s0) itself, otherwise the controller's global search (architecture step 2)
+    locks onto another part of the path (e.g. the next coil of a helix) or the start is outside
+    the tube 1 - kappa e > 0. Refuse such a start, naming initial.offset_e1/e2."""
+    import numpy as np
+
+    offset = math.hypot(init.offset_e1, init.offset_e2)
+    if offset == 0.0:
+        return
+    a, b = path.s_range
+    grid = np.linspace(a, b, samples)
+    d = np.linalg.norm(path.position(grid) - np.asarray(P0, dtype=float), axis=1)
+    i = int(np.argmin(d))
+    if d[i] < offset * (1.0 - 1e-6):
+        s0 = a if init.s is None else init.s
+        raise ScenarioError(
+            f"{source}: initial.offset_e1, initial.offset_e2: the start point, {offset:.3g} m "
+            f"from the path at s = {s0:.6g}, is {d[i]:.3g} m from the path at s = {grid[i]:.6g}: "
+            "its closest point is elsewhere (another part of the path, or beyond the local "
+            "radius of curvature); use a smaller offset or another initial.s"
+        )
+
+
 @dataclass
 class Flight:
     """One simulated scenario: the :class:`quadpath.simulation.SimulationResult`, its objective
@@ -1188,6 +1212,7 @@ def run_scenario(scenario: Scenario, progress: bool = False) -> Flight:
         raise _reraise(
             exc, source, "initial", {"s", "offset_e1", "offset_e2", "yaw_offset"}
         ) from None
+    _check_initial_projection(path, init, state0[:3], source)
     sim = scenario.simulation
     steps = sim.duration * (scenario.controller.rate if sim.mode == "sampled" else 1.0 / sim.dt)
     result = simulate(

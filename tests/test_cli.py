@@ -231,3 +231,19 @@ def test_objective_thresholds_from_the_scenario_reach_the_summary():
     flight = run_scenario(scenario, progress=False)
     assert flight.summary["thresholds"]["dist_max"] == 0.5
     assert flight.summary["transient_s"] == 0.5
+
+
+def test_start_closer_to_another_coil_is_bad_input(capsys, tmp_path):
+    """0.3 m up from a helix whose coils are 0.5 m apart, 0.4 m out: the next coil is nearer
+    (0.45 m) than the path point the offset was measured from, so the global search would lock
+    onto the wrong coil. Refused before flying."""
+    f = tmp_path / "coils.toml"
+    f.write_text(
+        SHORT.replace(
+            'type = "circle"\nradius = 1.5\ncenter = [0.0, 0.0, 1.0]',
+            'type = "helix"\nradius = 1.5\npitch = 0.5\nturns = 4',
+        ).replace("offset_e1 = 0.1\noffset_e2 = 0.0", "offset_e1 = 0.4\noffset_e2 = 0.3")
+    )
+    line = _bad_input(capsys, ["simulate", str(f), "--out", str(tmp_path / "o")])
+    assert "initial.offset_e1, initial.offset_e2: the start point, 0.5 m from the path" in line
+    assert not (tmp_path / "o" / "timeseries.csv").exists()
