@@ -11,6 +11,7 @@ observer-based controller on the 3D figure-eight from a 0.5 m offset) and writes
 - ``DIR/summary.json``: the metrics of objective (5) with the thresholds used
   (:data:`quadpath.scenario.SUMMARY_KEYS`);
 - ``DIR/path_3d.png``, ``deviations.png``, ``speed_attitude.png``, ``rotor_forces.png``;
+- ``DIR/scenario.toml``: a copy of the scenario flown;
 
 and prints the summary. ``codegen-curve`` emits the C jet function of the scenario's curve
 (:func:`quadpath.codegen_curve.emit_curve`, issue 4).
@@ -181,6 +182,7 @@ def _simulate(args: argparse.Namespace) -> int:
         raise _RunError(f"{file}: simulation failed: {str(exc).splitlines()[0]}") from None
     write_timeseries(flight.timeseries, out / "timeseries.csv")
     write_summary(flight.summary, out / "summary.json")
+    (out / "scenario.toml").write_text(file.read_text(encoding="utf-8"), encoding="utf-8")
     if not args.no_plots:
         from .plots import write_plots
 
@@ -198,8 +200,13 @@ def _simulate(args: argparse.Namespace) -> int:
             title=f"{scenario.name}: {scenario.path.type}, V* = {scenario.reference.speed:g} m/s",
         )
     if not args.quiet:
+        meta = flight.result.meta
         print(f"scenario {scenario.name} ({file})")
         print(format_summary(flight.summary))
+        wall = meta.get("wall_time_s")
+        if wall:
+            sim_s = scenario.simulation.duration
+            print(f"simulated {sim_s:g} s in {wall:.2f} s wall ({sim_s / wall:.1f}x real time)")
         print(
             f"wrote {out / 'timeseries.csv'}, {out / 'summary.json'}"
             + ("" if args.no_plots else " and plots")

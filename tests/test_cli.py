@@ -149,6 +149,7 @@ def test_simulate_writes_timeseries_summary_and_plots(capsys, tmp_path):
     for png in ("path_3d.png", "deviations.png", "speed_attitude.png", "rotor_forces.png"):
         data = (out / png).read_bytes()
         assert data[:8] == b"\x89PNG\r\n\x1a\n" and len(data) > 10_000, png
+    assert (out / "scenario.toml").read_text() == SHORT
     assert capsys.readouterr().out == ""
 
 
