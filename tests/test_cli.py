@@ -12,7 +12,6 @@ import sys
 from pathlib import Path
 
 import pytest
-
 from quadpath import cli
 from quadpath.scenario import (
     SUMMARY_KEYS,
@@ -180,7 +179,9 @@ def test_console_script_is_installed_and_reports_bad_flags(tmp_path):
     script = shutil.which("quadpath") or str(Path(sys.executable).with_name("quadpath"))
     if not Path(script).exists():
         pytest.skip("the quadpath console script is not installed in this environment")
-    done = subprocess.run([script, "simulate", "--bogus"], capture_output=True, text=True)
+    done = subprocess.run(
+        [script, "simulate", "--bogus"], check=False, capture_output=True, text=True
+    )
     assert done.returncode == 2
     assert done.stderr.count("\n") == 1 and done.stderr.startswith("quadpath: error: ")
 
@@ -248,3 +249,16 @@ def test_start_closer_to_another_coil_is_bad_input(capsys, tmp_path):
     line = _bad_input(capsys, ["simulate", str(f), "--out", str(tmp_path / "o")])
     assert "initial.offset_e1, initial.offset_e2: the start point, 0.5 m from the path" in line
     assert not (tmp_path / "o" / "timeseries.csv").exists()
+
+
+def test_continuous_state_feedback_scenario_runs(tmp_path):
+    """simulation.mode = "continuous" (eq. 21 inside the integrator) goes through the same
+    pipeline; rows are plant steps (dt), the linear deviation dynamics shrink the offset."""
+    text = SHORT.replace('type = "observer"', 'type = "state"').replace(
+        "duration = 1.0", 'duration = 1.0\ndt = 0.002\nmode = "continuous"'
+    )
+    flight = run_scenario(parse_scenario(text), progress=False)
+    t = flight.timeseries["t"]
+    assert len(t) == 501 and t[1] == pytest.approx(0.002)
+    assert flight.timeseries["dist"][-1] < 0.1
+    assert flight.result.meta["mode"] == "continuous"
