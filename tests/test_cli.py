@@ -76,7 +76,9 @@ def test_invalid_field_names_the_field(capsys, tmp_path):
     f = tmp_path / "bad.toml"
     f.write_text(SHORT.replace("speed = 1.0", "speed = -1"))
     line = _bad_input(capsys, ["simulate", str(f), "--out", str(tmp_path / "o")])
-    assert line == f"quadpath: error: {f}: reference.speed: expected a positive number in m/s, got -1"
+    assert (
+        line == f"quadpath: error: {f}: reference.speed: expected a positive number in m/s, got -1"
+    )
 
 
 def test_unknown_key_is_bad_input(capsys, tmp_path):
