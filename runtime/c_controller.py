@@ -214,9 +214,10 @@ class CController:
         dt: sample time (s).
         g, l: gravity and the thrust saturation level of ``u1 = l g tanh(ubar1 / (l g))``.
         pos_limit: measurements farther than this from the origin are rejected (m).
+        limit_forces: clip the output to [0, vehicle.Fmax] (when the vehicle has Fmax).
         precision: ``"double"`` (host variant) or ``"float"`` (embedded variant on the host).
         provider: ``"auto"``, ``"callback"``, ``"spline"`` or ``"curve"`` (module docstring).
-        n_search: samples of the first-sample global search (0: the C default, 512).
+        search_samples: samples of the first-sample global search (step 2).
         observer_matrices: ``None`` keeps the matrices qp_init computes in C (Pade 13 with
             scaling and squaring); ``"python"`` installs ``quadpath.observer.discretize``'s
             (what the Python controller uses); or an explicit ``(Ad, By, Bu)``.
@@ -232,10 +233,11 @@ class CController:
         *,
         g: float = G,
         l: float = 0.5,
-        pos_limit: float = 1.0e3,
+        pos_limit: float = 1.0e4,
+        limit_forces: bool = True,
         precision: str = "double",
         provider: str = "auto",
-        n_search: int = 0,
+        search_samples: int = 512,
         observer_matrices: Any = None,
     ) -> None:
         if precision not in VARIANT_DIRS:
@@ -292,8 +294,10 @@ class CController:
         lib.qp_step.argtypes = [ctypes.POINTER(T["Controller"]), ctypes.POINTER(T["Measurement"]),
                                 ctypes.POINTER(self._real)]
 
+        if int(search_samples) < 2:
+            raise ValueError(f"search_samples: expected an integer >= 2, got {search_samples!r}")
         s_min, s_max = (float(v) for v in path.s_range)
-        cpath = T["Path"](None, None, None, s_min, s_max, int(bool(path.closed)), int(n_search))
+        cpath = T["Path"](None, None, None, s_min, s_max, int(bool(path.closed)), int(search_samples))
         self._keep: list[Any] = []
         has_yaw = bool(getattr(path, "has_yaw_reference", False))
         if provider == "callback" or (provider == "spline" and has_yaw):
@@ -308,7 +312,8 @@ class CController:
 
         params = T["Params"](
             _finite("g", g), _finite("l", l), vehicle.m, vehicle.l_arm, vehicle.J0, vehicle.Jpsi,
-            vehicle.C_rho, 0.0 if vehicle.Fmax is None else vehicle.Fmax, _finite("dt", dt),
+            vehicle.C_rho, vehicle.Fmax if (limit_forces and vehicle.Fmax is not None) else 0.0,
+            _finite("dt", dt),
             float(pos_limit),
         )
         cg = T["Gains"]((self._real * 4)(*gains.gamma), float(gains.k), (self._real * 5)(*gains.a),
@@ -317,14 +322,19 @@ class CController:
         self._c = T["Controller"]()
         self._meas = T["Measurement"]()
         self._F = (self._real * 4)()
-        rc = lib.qp_init(ctypes.byref(self._c), ctypes.byref(params), ctypes.byref(cg),
-                         ctypes.byref(cpath))
+        self._observer_matrices = observer_matrices
+        self.reset()
+
+    def reset(self) -> None:
+        """Back to the uninitialised state (qp_init again; status 3 until the first valid sample)."""
+        rc = self._lib.qp_init(ctypes.byref(self._c), ctypes.byref(self._params),
+                               ctypes.byref(self._gains), ctypes.byref(self._cpath))
         if rc != 0:
             what = {-1: "params (vehicle, g, l, dt, pos_limit)", -2: "gains", -3: "path",
                     -4: "observer discretization (k, a, dt)"}.get(rc, "arguments")
             raise ValueError(f"{what}: rejected by qp_init (code {rc})")
-        if observer_matrices is not None:
-            self.set_observer_matrices(observer_matrices)
+        if self._observer_matrices is not None:
+            self.set_observer_matrices(self._observer_matrices)
 
     def set_observer_matrices(self, matrices: Any) -> None:
         """Install (Ad (5, 5), By (5,), Bu (5,)), or ``"python"`` for quadpath.observer.discretize's."""
@@ -415,6 +425,11 @@ class CController:
     @property
     def initialised(self) -> bool:
         return bool(self._c.initialised)
+
+    @property
+    def s_prev(self) -> float:
+        """Closest-point parameter of the last accepted sample (the Newton warm start)."""
+        return float(self._c.s_prev)
 
     @property
     def s(self) -> float:

@@ -1,0 +1,368 @@
+"""The C controller (issue 4) on the host: rendering, building, equivalence with the Python
+ObserverController inside the Python simulator, the float build, the jet providers, robustness.
+
+Needs only the host C compiler (the README's baseline); builds go to a per-module cache folder.
+"""
+
+from __future__ import annotations
+
+import ctypes
+import math
+import os
+import shutil
+import subprocess
+
+import numpy as np
+import pytest
+import scipy.linalg
+from quadpath.c_controller import CController, build_library, controller_source_dir
+from quadpath.codegen_curve import emit_curve
+from quadpath.controllers import ObserverController
+from quadpath.derive.render_controller import render_controller
+from quadpath.expression_path import ExpressionPath
+from quadpath.observer import discretize
+from quadpath.paths import Circle, Helix
+from quadpath.simulation import initial_state, simulate
+from quadpath.spline import SplinePath
+from quadpath.tuning import default_gains
+from quadpath.vehicle import crazyflie
+
+DT = 0.002
+SPEED = 1.0
+
+
+@pytest.fixture(scope="module", autouse=True)
+def _cache(tmp_path_factory):
+    old = os.environ.get("QUADPATH_CACHE_DIR")
+    os.environ["QUADPATH_CACHE_DIR"] = str(tmp_path_factory.mktemp("qp_cache"))
+    yield
+    if old is None:
+        del os.environ["QUADPATH_CACHE_DIR"]
+    else:
+        os.environ["QUADPATH_CACHE_DIR"] = old
+
+
+def helix() -> Helix:
+    return Helix(radius=1.5, pitch=2.0, turns=4.0, center=(0.0, 0.0, 1.0))
+
+
+class Shadow(ObserverController):
+    """The Python ObserverController flying in quadpath.simulation with a CController stepped
+    on the same measurements; ``drive`` says whose forces reach the plant."""
+
+    def __init__(self, path, *, drive: str = "python", precision: str = "double",
+                 provider: str = "callback", **kw) -> None:
+        super().__init__(path, crazyflie(), default_gains(), SPEED, DT, **kw)
+        self.c = CController(path, crazyflie(), default_gains(), SPEED, DT, precision=precision,
+                             provider=provider, observer_matrices="python")
+        self.drive = drive
+        self.records: list[tuple] = []
+
+    def reset(self) -> None:
+        super().reset()
+        if hasattr(self, "c"):
+            self.c.reset()
+            self.records = []
+
+    def step(self, t, x, y, z, yaw):
+        Fp, sp = super().step(t, x, y, z, yaw)
+        Fc, sc = self.c.step(t, x, y, z, yaw)
+        self.records.append((np.array(Fp, dtype=float), sp, Fc, sc))
+        if self.drive == "c":
+            self.F, self.status = tuple(Fc.tolist()), sc
+            return self.F, sc
+        return Fp, sp
+
+
+def max_relative_force_gap(records) -> float:
+    gap = 0.0
+    for Fp, _sp, Fc, _sc in records:
+        gap = max(gap, float(np.max(np.abs(Fc - Fp)) / np.max(np.abs(Fp))))
+    return gap
+
+
+class DropoutNoise:
+    """Seeded position/yaw noise, and NaN yaw for the calls in [first, last)."""
+
+    def __init__(self, first: int, last: int, position: float = 0.0, seed: int = 1) -> None:
+        self.first, self.last, self.position, self.seed = first, last, position, seed
+        self.reset()
+
+    def reset(self) -> None:
+        self.n = 0
+        self.rng = np.random.default_rng(self.seed)
+
+    def __call__(self, x, y, z, yaw):
+        k = self.n
+        self.n += 1
+        nx, ny, nz = self.rng.standard_normal(3) * self.position
+        if self.first <= k < self.last:
+            yaw = math.nan
+        return x + nx, y + ny, z + nz, yaw
+
+
+# --------------------------------------------------------------------------- rendering
+def _manifest():
+    import json
+
+    from quadpath.c_controller import GENERATED_DIR
+
+    return json.loads((GENERATED_DIR / "manifest.json").read_text())
+
+
+def test_render_is_deterministic_and_names_bad_input(tmp_path):
+    m = _manifest()
+    a = render_controller(tmp_path / "a", m["functions"], m["c_variants"])
+    b = render_controller(tmp_path / "b", m["functions"], m["c_variants"])
+    assert [p.name for p in a] == [p.name for p in b]
+    for pa, pb in zip(a, b):
+        assert pa.read_bytes() == pb.read_bytes(), pa.name
+    assert "qp_deviations_yawref" in (tmp_path / "a" / "quadpath_controller.c").read_text()
+    without = [f for f in m["functions"] if f["name"] != "nominal_b"]
+    with pytest.raises(ValueError, match="nominal_b"):
+        render_controller(tmp_path / "c", without, m["c_variants"])
+    broken = [dict(f) for f in m["functions"]]
+    for f in broken:
+        if f["name"] == "deviations":
+            f["inputs"] = f["inputs"][:2]
+    with pytest.raises(ValueError, match=r"functions\['deviations'\]\.inputs"):
+        render_controller(tmp_path / "d", broken, m["c_variants"])
+    with pytest.raises(ValueError, match="variants"):
+        render_controller(tmp_path / "e", m["functions"], {"host": m["c_variants"]["host"]})
+
+
+def test_rendered_sources_compile_strictly_in_float_and_double(tmp_path):
+    src = controller_source_dir()
+    cc = os.environ.get("CC", "cc")
+    for defines, variant in (([], "host"), (["-DQP_SINGLE", "-fsingle-precision-constant"], "embedded")):
+        for f in ("quadpath_controller.c", "qp_spline.c"):
+            cmd = [cc, "-std=c99", "-O2", "-Wall", "-Wextra", "-Werror", "-pedantic",
+                   "-Wdouble-promotion", *defines, f"-I{src}", f"-I{src / variant}", "-c",
+                   str(src / f), "-o", str(tmp_path / f"{variant}_{f}.o")]
+            proc = subprocess.run(cmd, capture_output=True, text=True, check=False)
+            assert proc.returncode == 0, proc.stderr
+
+
+# --------------------------------------------------------------------------- numerics in C
+@pytest.mark.parametrize(("k", "dt"), [(20.0, 0.002), (250.0, 0.002), (50.0, 0.01)])
+def test_observer_matrices_in_c_match_python(k, dt):
+    gains = default_gains(k=k)
+    c = CController(Circle(radius=1.5), crazyflie(), gains, SPEED, dt)
+    Ad, By, Bu = c.observer_matrices
+    Ad_p, By_p, Bu_p = discretize(gains.a, k, dt)
+    for got, want in ((Ad, Ad_p), (By, By_p), (Bu, Bu_p)):
+        scale = np.maximum(np.abs(want), 1e-300)
+        assert np.max(np.abs(got - want) / scale) < 1e-12
+    cf = CController(Circle(radius=1.5), crazyflie(), gains, SPEED, dt, precision="float")
+    Ad_f = cf.observer_matrices[0]
+    assert np.max(np.abs(Ad_f - Ad_p)) < 2e-5 * np.max(np.abs(Ad_p))
+
+
+def test_expm_in_c_matches_scipy():
+    lib = ctypes.CDLL(str(build_library("double")))
+    Mat = (ctypes.c_double * 7) * 7
+    rng = np.random.default_rng(3)
+    for scale in (1e-3, 0.5, 3.0, 20.0, 200.0):
+        for n in (1, 3, 7):
+            A = rng.standard_normal((n, n)) * scale / n
+            cA, cE = Mat(), Mat()
+            for i in range(n):
+                for j in range(n):
+                    cA[i][j] = A[i, j]
+            assert lib.qp_expm(n, cA, cE) == 0
+            E = np.array([[cE[i][j] for j in range(n)] for i in range(n)])
+            want = scipy.linalg.expm(A)
+            assert np.max(np.abs(E - want)) <= 1e-12 * max(1.0, np.max(np.abs(want))) * max(1.0, scale)
+    bad = Mat()
+    bad[0][0] = math.nan
+    assert lib.qp_expm(2, bad, Mat()) != 0
+
+
+# --------------------------------------------------------------------------- equivalence
+@pytest.mark.parametrize("drive", ["python", "c"])
+def test_double_build_reproduces_python_forces_over_a_flight(drive):
+    """Issue 4: the C controller in double, stepped inside quadpath.simulation, gives the Python
+    controller's rotor forces to <= 1e-9 relative over a whole flight (20 s at 500 Hz, 0.5 m
+    initial offset, 2 mm measurement noise and a 20 ms NaN dropout)."""
+    path = helix()
+    ctrl = Shadow(path, drive=drive)
+    noise = DropoutNoise(first=6000, last=6010, position=0.002)
+    res = simulate(path, ctrl, 20.0, initial_state(path, offset_e1=0.3, offset_e2=0.4), noise=noise)
+    assert len(ctrl.records) == 10001
+    statuses = [(sp, sc) for _Fp, sp, _Fc, sc in ctrl.records]
+    assert all(sp == sc for sp, sc in statuses)
+    assert sum(sp == 1 for sp, _ in statuses) == 10
+    gap = max_relative_force_gap(ctrl.records)
+    print(f"drive={drive}: max relative force difference C vs Python {gap:.2e}")
+    assert gap <= 1e-9
+    assert np.max(res["dist"][res["t"] > 10.0]) < 0.2  # a sane flight (noise, dropout)
+
+
+def test_yaw_reference_and_curve_provider_match_python():
+    """Remark 2 frame (deviations_yawref, nominal_b_yawref) through the generated C curve."""
+    path = ExpressionPath("1.5*cos(s)", "1.5*sin(s)", "1.0 + 0.2*s", (0.0, 18.0),
+                          yaw="s + pi/2 + 0.1*sin(s)")
+    for provider in ("callback", "curve"):
+        ctrl = Shadow(path, provider=provider)
+        simulate(path, ctrl, 8.0, initial_state(path, offset_e1=0.3))
+        gap = max_relative_force_gap(ctrl.records)
+        print(f"yaw reference, {provider}: max relative force difference {gap:.2e}")
+        assert gap <= 1e-9
+        assert all(sp == sc == 0 for _Fp, sp, _Fc, sc in ctrl.records)
+
+
+def test_float_build_meets_objective_within_1mm_of_double():
+    """Issue 4: the float build (embedded variant) meets objective (5) and its path error stays
+    within 1 mm of the double run."""
+    path = helix()
+    x0 = initial_state(path, offset_e1=0.3, offset_e2=0.4)
+    runs = {}
+    for precision in ("double", "float"):
+        ctrl = Shadow(path, drive="c", precision=precision)
+        runs[precision] = simulate(path, ctrl, 20.0, x0)
+    d, f = runs["double"], runs["float"]
+    after = f["t"] > 10.0
+    max_dist = np.max(f["dist"][after])
+    max_speed = np.max(np.abs(f["speed_error"][after]))
+    max_yaw = np.degrees(np.max(np.abs(f["dyaw"][after])))
+    gap = np.max(np.abs(f["dist"] - d["dist"]))
+    print(f"float: max dist {max_dist:.2e} m, max |speed error| {max_speed:.2e} m/s, "
+          f"max |dyaw| {max_yaw:.2e} deg after 10 s; max |dist_float - dist_double| {gap:.2e} m")
+    assert np.max(f["dist"][after]) <= 0.02
+    assert np.max(np.abs(f["speed_error"][after])) <= 0.02 * SPEED
+    assert np.degrees(np.max(np.abs(f["dyaw"][after]))) <= 1.0
+    assert np.max(np.abs(f["dist"] - d["dist"])) <= 1e-3
+
+
+# --------------------------------------------------------------------------- jet providers
+def _jet_call(lib, name, ctx, real=ctypes.c_double):
+    fn = getattr(lib, name)
+    fn.argtypes = [ctypes.c_void_p, real, ctypes.c_int, ctypes.POINTER(real)]
+    fn.restype = ctypes.c_int
+
+    def jet(s, order=5):
+        out = (real * 18)()
+        rc = fn(ctx, s, order, out)
+        return rc, np.array(out[:]).reshape(6, 3)
+
+    return jet
+
+
+@pytest.mark.parametrize("closed", [False, True])
+def test_spline_provider_equals_python_spline(closed):
+    pts = [(0, 0, 1), (2, 0.5, 1.2), (3, 2, 1.5), (1.5, 3.5, 1.3), (-0.5, 2.5, 1.1)]
+    path = SplinePath(pts, closed=closed)
+    c = CController(path, crazyflie(), default_gains(), SPEED, DT, provider="spline")
+    jet = _jet_call(c._lib, "qp_spline_jet", c._cpath.ctx)
+    a, b = path.s_range
+    for s in np.concatenate([np.linspace(a - 2, b + 2, 101), path.breakpoints]):
+        rc, got = jet(float(s))
+        want = path.jet(float(s))
+        assert rc == 0
+        assert np.max(np.abs(got - want)) <= 1e-11 * (1 + np.max(np.abs(want))), s
+    assert jet(math.nan)[0] != 0
+    assert jet(0.5, order=6)[0] != 0
+
+
+def test_curve_provider_equals_python_expressions(tmp_path):
+    path = ExpressionPath("2*cos(s) + 0.1*sqrt(2 + sin(s))", "1.2*sin(s)*exp(0.1*cos(s))",
+                          "1.5 + 0.3*atan2(sin(3*s), 2) + 0.05*cos(s)**3", (0.0, 2 * math.pi),
+                          closed=True, yaw="s + pi/2 + 0.2*sin(2*s)")
+    written = emit_curve(path, tmp_path)
+    assert [p.name for p in written] == ["qp_curve.h", "qp_curve.c"]
+    for precision in ("double", "float"):
+        lib = ctypes.CDLL(str(build_library(precision, [tmp_path / "qp_curve.c"], [tmp_path])))
+        real = ctypes.c_float if precision == "float" else ctypes.c_double
+        jet = _jet_call(lib, "qp_curve_jet", None, real)
+        tol = 1e-12 if precision == "double" else 2e-5
+        for s in np.linspace(-7.0, 14.0, 97):
+            for order in (1, 2, 5):
+                rc, got = jet(float(s), order)
+                want = path.jet(float(s))
+                assert rc == 0
+                n = order + 1
+                err = np.max(np.abs(got[:n] - want[:n]))
+                assert err <= tol * (1 + np.max(np.abs(want[:n])) + abs(s)), (s, order, err)
+        yfn = lib.qp_curve_yaw_jet
+        yfn.argtypes = [ctypes.c_void_p, real, ctypes.POINTER(real)]
+        out = (real * 5)()
+        assert yfn(None, 1.3, out) == 0
+        assert np.allclose(out[:], path.yaw_jet(1.3), rtol=tol, atol=tol)
+
+
+def test_emit_curve_refuses_other_paths(tmp_path):
+    with pytest.raises(ValueError, match="parametric"):
+        emit_curve(Circle(radius=1.0), tmp_path)
+    path = ExpressionPath("cos(s)", "sin(s)", "0", (0.0, 1.0))
+    with pytest.raises(ValueError, match="name"):
+        emit_curve(path, tmp_path, name="bad name")
+
+
+# --------------------------------------------------------------------------- robustness
+def test_statuses_and_bounded_outputs():
+    veh = crazyflie()
+    path = helix()
+    c = CController(path, veh, default_gains(), SPEED, DT)
+    F, st = c.step(0.0, math.nan, 0.0, 1.0, 0.0)
+    assert st == 3
+    assert np.allclose(F, veh.m * 9.81 / 4)
+    x0 = initial_state(path, offset_e1=0.2)
+    F, st = c.step(0.0, x0[0], x0[1], x0[2], x0[6])
+    assert st == 0
+    s, sigma = c.s, c.sigma
+    bad = [(0.002, math.nan, 0, 1, 0), (0.002, 0, math.inf, 1, 0), (0.002, 0, 0, 1, -math.inf),
+           (math.nan, 1.5, 0, 1, 0), (0.002, 1e5, 0, 1, 0), (0.002, 1e300, 1e300, 1e300, 0)]
+    for m in bad:
+        F, st = c.step(*m)
+        assert st == 1, m
+        assert np.all((F >= 0) & (F <= veh.Fmax)), F
+        assert c.s_prev == s
+        assert c.sigma == sigma
+    # beyond the centre of curvature the closest point is not regular (g' >= 0): projection fails
+    F, st = c.step(0.004, -0.5 * x0[0], -0.5 * x0[1], x0[2], 0.0)
+    assert st == 2
+    assert np.all((F >= 0) & (F <= veh.Fmax))
+    F, st = c.step(0.006, x0[0], x0[1], x0[2], x0[6])
+    assert st == 0
+
+
+def test_recovers_after_a_long_dropout_in_closed_loop():
+    """0.2 s of NaN measurements at t = 4 s: status 1 meanwhile, forces within [0, Fmax], and
+    the objective (5) distance again from t = 15 s (the observer's transient after a dropout
+    this long is large, about 0.7 m here, in the Python controller alike)."""
+    path = helix()
+    ctrl = Shadow(path, drive="c")
+    noise = DropoutNoise(first=2000, last=2100)
+    res = simulate(path, ctrl, 20.0, initial_state(path, offset_e1=0.3), noise=noise)
+    st = res["status"]
+    assert np.all(st[2000:2100] == 1) and np.all(st[2100:] == 0)
+    F = np.stack([res[f"F{i}"] for i in range(1, 5)])
+    assert np.all((F >= 0) & (F <= crazyflie().Fmax))
+    after = res["t"] > 15.0
+    print(f"dropout: max dist {np.max(res['dist']):.3f} m, after 15 s {np.max(res['dist'][after]):.2e} m")
+    assert np.max(res["dist"][after]) < 0.02
+    assert max_relative_force_gap(ctrl.records) <= 1e-9
+
+
+def test_bad_arguments_raise_value_error():
+    path = helix()
+    veh, gains = crazyflie(), default_gains()
+    with pytest.raises(ValueError, match="precision"):
+        CController(path, veh, gains, SPEED, DT, precision="half")
+    with pytest.raises(ValueError, match="provider"):
+        CController(path, veh, gains, SPEED, DT, provider="spline")
+    with pytest.raises(ValueError, match="params"):
+        CController(path, veh, gains, SPEED, 0.0)
+    with pytest.raises(ValueError, match="params"):
+        CController(path, veh, gains, SPEED, DT, l=1.5)
+    with pytest.raises(ValueError, match="speed"):
+        CController(path, veh, gains, math.nan, DT)
+    with pytest.raises(ValueError, match="observer_matrices"):
+        CController(path, veh, gains, SPEED, DT, observer_matrices=(np.zeros((4, 4)), [0] * 5, [0] * 5))
+
+
+@pytest.mark.skipif(shutil.which(os.environ.get("CC", "cc")) is None, reason="no host C compiler")
+def test_cache_reuses_the_library():
+    a = build_library("double")
+    b = build_library("double")
+    assert a == b and a.is_file()
