@@ -324,3 +324,23 @@ def test_yaw_reference_far_from_the_heading_is_refused():
     assert ok.has_yaw_reference
     message = _error(_with(path={"yaw_offset_limit_deg": 30.0}))
     assert message.startswith("scenario.toml: path.yaw_offset_limit_deg: only used with path.yaw")
+
+
+def test_sinusoid_and_gust_winds():
+    data = _with(
+        disturbances={
+            "wind": [
+                {"type": "sinusoid", "force": [0.0, 0.0, 0.02], "frequency": 0.25},
+                {"type": "gust", "velocity": [0.5, 0.5, 0.0], "drag": 0.01, "seed": 3},
+            ]
+        }
+    )
+    sc = parse_scenario(data)
+    force = build_external_force(sc)
+    again = build_external_force(sc)
+    f1 = force(1.0, (0, 0, 0), (0, 0, 0))  # sin(2 pi 0.25 1) = 1 on z, gust on x, y
+    assert f1[2] == pytest.approx(0.02)
+    assert f1 == again(1.0, (0, 0, 0), (0, 0, 0))  # seeded: the same gust every build
+    assert f1[0] != 0.0 and f1[1] != 0.0
+    bad = _with(disturbances={"wind": {"type": "gust", "force": [-0.1, 0, 0]}})
+    assert _error(bad).startswith("scenario.toml: disturbances.wind[0].force: expected standard")
