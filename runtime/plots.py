@@ -93,7 +93,7 @@ def plot_deviations(
     ax1.set_ylabel("deviation [m]")
     ax1.legend(loc="upper right")
     ax2.plot(t, ts["dist"], color="tab:green", label="dist(P, S)")
-    ax3.semilogy(t, np.maximum(ts["dist"], 1e-9), color="tab:green", label="dist(P, S)")
+    ax3.semilogy(t, np.maximum(ts["dist"], 1e-12), color="tab:green", label="dist(P, S)")
     for ax in (ax2, ax3):
         if dist_max is not None:
             ax.axhline(dist_max, color="tab:red", linestyle="--", linewidth=1.0, label="e_max")
@@ -143,20 +143,24 @@ def plot_attitude_and_speed(
 def plot_rotor_forces(
     ts: Mapping[str, np.ndarray], file: str | FilePath, rotor_max: float | None = None
 ) -> FilePath:
-    """Rotor forces F1..F4 (N) with the limits [0, Fmax] when set."""
+    """Rotor forces F1..F4 (N): against the limits [0, Fmax] when set (top) and zoomed to the
+    forces flown (bottom)."""
     _check(ts, ("t", "F1", "F2", "F3", "F4"))
     t = ts["t"]
-    fig = Figure(figsize=(8.0, 4.5))
-    ax = fig.subplots()
-    for i in range(1, 5):
-        ax.plot(t, ts[f"F{i}"], linewidth=1.0, label=f"F{i}")
+    fig = Figure(figsize=(8.0, 6.5))
+    top, bottom = fig.subplots(2, 1, sharex=True)
+    for ax in (top, bottom):
+        for i in range(1, 5):
+            ax.plot(t, ts[f"F{i}"], linewidth=1.0, label=f"F{i}")
+        ax.set_ylabel("rotor force [N]")
     if rotor_max is not None:
-        ax.axhline(rotor_max, color="tab:red", linestyle="--", linewidth=1.0, label="Fmax")
-        ax.axhline(0.0, color="tab:red", linestyle="--", linewidth=1.0)
-    ax.set_xlabel("t [s]")
-    ax.set_ylabel("rotor force [N]")
-    ax.legend(loc="upper right", ncol=5)
-    ax.set_title("rotor forces")
+        top.axhline(rotor_max, color="tab:red", linestyle="--", linewidth=1.0, label="Fmax")
+        top.axhline(0.0, color="tab:red", linestyle="--", linewidth=1.0)
+    top.legend(loc="upper right", ncol=5)
+    top.set_title(
+        "rotor forces" + ("" if rotor_max is None else f" (limits 0 and {rotor_max:g} N)")
+    )
+    bottom.set_xlabel("t [s]")
     return _save(fig, FilePath(file))
 
 
