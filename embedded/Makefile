@@ -21,6 +21,7 @@ BUILD ?= build
 SCENARIO ?= flight_helix.toml
 FUZZ_N ?= 200000
 FUZZ_SEED ?= 12345
+REFERENCE ?= $(BUILD)/flight_reference.h
 
 QP_SRC := $(shell $(PYTHON) -c "from quadpath.c_controller import controller_source_dir; print(controller_source_dir())")
 ifeq ($(QP_SRC),)
@@ -75,10 +76,10 @@ $(BUILD)/flight_host_float: $(CURVE) $(DEPS) flight_host.c $(BUILD)/host/model_f
 	$(CC) $(STRICT) -g $(FLOAT) -Wdouble-promotion $(INC_F32) $(CONTROLLER) $(CURVE) $(HARNESS) flight_host.c $(BUILD)/host/model_float.o -lm -o $@
 
 $(BUILD)/flight_reference.h: $(BUILD)/flight_host_double
-	./$(BUILD)/flight_host_double $@
+	$(abspath $(BUILD))/flight_host_double $@
 
 host: $(BUILD)/flight_reference.h $(BUILD)/flight_host_float
-	./$(BUILD)/flight_host_float
+	$(abspath $(BUILD))/flight_host_float
 
 # ---- Cortex-M4F image (float)
 $(M4_OBJ)/quadpath_controller.o: $(QP_SRC)/quadpath_controller.c $(DEPS)
@@ -97,10 +98,10 @@ $(M4_OBJ)/quadpath_model_f32.o: $(MODEL_F32)
 	@mkdir -p $(M4_OBJ)
 	$(ARM_CC) $(M4) $(GENERATED) $(FLOAT) -fstack-usage -I$(QP_SRC)/embedded -c $< -o $@
 
-$(M4_OBJ)/%.o: %.c $(DEPS) $(BUILD)/flight_reference.h
+$(M4_OBJ)/%.o: %.c $(DEPS) $(REFERENCE)
 	@mkdir -p $(M4_OBJ)
 	$(ARM_CC) $(M4) $(STRICT) $(FLOAT) -Wdouble-promotion -fstack-usage $(INC_F32) \
-		-DQP_FLIGHT_REFERENCE='"$(abspath $(BUILD))/flight_reference.h"' -c $< -o $@
+		-DQP_FLIGHT_REFERENCE='"$(abspath $(REFERENCE))"' -c $< -o $@
 
 $(M4_OBJ)/startup.o: startup.c semihost.h
 	@mkdir -p $(M4_OBJ)
@@ -111,12 +112,12 @@ $(ELF): $(M4_OBJECTS) mps2_an386.ld
 
 # no double-precision helper (__aeabi_d*, conversions to/from double) and no double math call
 nm-check: $(ELF)
-	@bad=$$($(ARM_NM) $(ELF) | awk '{print $$NF}' | grep -E '^(__aeabi_(d[a-z0-9]+|[a-z0-9]+2d|f2d)|__[a-z]+df[0-9]?|__extendsfdf2|__truncdfsf2|(sin|cos|tan|asin|acos|atan|atan2|sinh|cosh|tanh|asinh|exp|log|pow|sqrt|fabs|floor|ceil|fmod|fmin|fmax)|__ieee754_[a-z0-9]+[^f])$$' || true); \
-	if [ -n "$$bad" ]; then echo "nm-check FAILED: double-precision symbols in $(ELF):"; echo "$$bad"; exit 1; fi; \
-	echo "nm-check passed: no __aeabi_d* / double math symbols in $(ELF)"
+	$(PYTHON) check_float_image.py --nm $(ARM_NM) $(ELF)
 
+# QEMU's exit code is the image's verdict (0 pass, 1 mismatch); timeout guards against a hang
 run: $(ELF)
-	$(QEMU) $(QEMU_FLAGS) -kernel $(ELF) | tee $(BUILD)/m4_run.txt
+	@timeout 300 $(QEMU) $(QEMU_FLAGS) -kernel $(ELF) > $(BUILD)/m4_run.txt 2>&1; rc=$$?; \
+	cat $(BUILD)/m4_run.txt; if [ $$rc -ne 0 ]; then echo "embedded run FAILED (exit code $$rc)"; fi; exit $$rc
 
 sizes: $(ELF)
 	@echo "linked into the image (after --gc-sections), bytes:"
@@ -130,7 +131,7 @@ sizes: $(ELF)
 # ---- host instruction count of qp_step (double build, callgrind)
 callgrind: $(BUILD)/flight_host_double
 	$(VALGRIND) --tool=callgrind --callgrind-out-file=$(BUILD)/callgrind.out --toggle-collect=qp_step \
-		./$(BUILD)/flight_host_double > /dev/null 2> $(BUILD)/callgrind.log
+		$(abspath $(BUILD))/flight_host_double > /dev/null 2> $(BUILD)/callgrind.log
 	@ir=$$(grep -E '^(summary|totals):' $(BUILD)/callgrind.out | tail -1 | awk '{print $$2}'); \
 	echo "host qp_step (double): $$ir instructions in 10000 steps (first one with the global search), $$((ir / 10000)) per step"
 
@@ -152,8 +153,8 @@ $(BUILD)/fuzz_float: fuzz_host.c $(CURVE) $(DEPS) $(BUILD)/san/model_float.o
 	$(CC) $(STRICT) $(FLOAT) $(SAN) $(INC_F32) $(CONTROLLER) $(CURVE) fuzz_host.c $(BUILD)/san/model_float.o -lm -o $@
 
 fuzz: $(BUILD)/fuzz_double $(BUILD)/fuzz_float
-	./$(BUILD)/fuzz_double $(FUZZ_N) $(FUZZ_SEED)
-	./$(BUILD)/fuzz_float $(FUZZ_N) $(FUZZ_SEED)
+	$(abspath $(BUILD))/fuzz_double $(FUZZ_N) $(FUZZ_SEED)
+	$(abspath $(BUILD))/fuzz_float $(FUZZ_N) $(FUZZ_SEED)
 
 clean:
 	rm -rf $(BUILD)

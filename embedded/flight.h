@@ -31,7 +31,8 @@ typedef struct {
     qp_real max_dist_after, max_speed_err_after, max_yaw_err_deg_after, final_sigma;
     int status_count[4];
     int init_rc;
-    unsigned long ticks_total, ticks_max; /* of qp_step, with a timer */
+    unsigned long ticks_total, ticks_max, ticks_first; /* of qp_step with a timer; max over the
+                                                         steps after the first (global search) */
     long timed_steps;
     qp_real V_star;
 } qp_flight_log;
