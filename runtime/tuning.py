@@ -6,8 +6,16 @@
   with the gain ``k`` the observer poles are ``k`` times the roots of a(p) (all at ``-k``).
 * ``N``: level of ``sat_N`` per channel (v1, v2, v3, v4).
 
-:func:`default_gains` gives values that work unchanged on every built-in path with both vehicle
-presets (tests/test_closed_loop.py): poles at -2 rad/s, observer at -k = -20 rad/s.
+:func:`default_gains` gives values that work unchanged on every built-in path
+(tests/test_closed_loop.py): closed-loop poles at -4 rad/s, observer poles at -k = -20 rad/s,
+``N = (100, 1000, 30, 30)`` for (v1 in m s^-4, v2 = 4th derivative of yaw in rad s^-4,
+v3 = theta'' and v4 = psi'' in rad s^-2), above the largest state-feedback inputs seen from a
+0.5 m offset on the built-in paths (v2 on the figure-eight needs several hundred).
+
+The trade-off behind k: a larger k tracks fast-varying lumped terms better (the heading of the
+figure-eight) but amplifies position noise roughly like k^4 in the estimate of xi4, and the
+sampled (zero-order-hold) observer loses accuracy as k dt grows; at 500 Hz, k = 20 keeps 0.5 mm
+of position noise below 5 mm of path error (figures in tests/test_closed_loop.py).
 """
 
 from __future__ import annotations
@@ -98,9 +106,9 @@ class Gains:
         object.__setattr__(self, "N", tuple(float(v) for v in N))
 
 
-DEFAULT_LAMBDA = 2.0
+DEFAULT_LAMBDA = 4.0
 DEFAULT_K = 20.0
-DEFAULT_N = (40.0, 40.0, 40.0, 40.0)
+DEFAULT_N = (100.0, 1000.0, 30.0, 30.0)
 
 
 def default_gains(lam: float = DEFAULT_LAMBDA, k: float = DEFAULT_K, N=DEFAULT_N) -> Gains:
