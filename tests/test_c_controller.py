@@ -366,3 +366,81 @@ def test_cache_reuses_the_library():
     a = build_library("double")
     b = build_library("double")
     assert a == b and a.is_file()
+
+
+# --------------------------------------------------------------------------- build lists
+FIRMWARE_MAIN = r"""
+#include <stdio.h>
+#include "quadpath_controller.h"
+#include "qp_spline.h"
+/* a straight spline segment from (0, 0, 1) to (10, 0, 1) */
+static const qp_real brk[2] = {QP_R(0.0), QP_R(10.0)};
+static const qp_real coef[6] = {QP_R(0.0), QP_R(0.0), QP_R(1.0), QP_R(1.0), QP_R(0.0), QP_R(0.0)};
+int main(void)
+{
+    qp_spline sp = {1, 1, 0, brk, coef};
+    qp_params p = {QP_R(9.81), QP_R(0.5), QP_R(1.2), QP_R(0.113), QP_R(0.0123), QP_R(0.0123),
+                   QP_R(0.68), QP_R(9.18), QP_R(0.002), QP_R(1000.0)};
+    qp_gains g = {{QP_R(16.0), QP_R(32.0), QP_R(24.0), QP_R(8.0)}, QP_R(20.0),
+                  {QP_R(5.0), QP_R(10.0), QP_R(10.0), QP_R(5.0), QP_R(1.0)},
+                  {QP_R(40.0), QP_R(40.0), QP_R(40.0), QP_R(40.0)}, QP_R(1.0)};
+    qp_path path = {qp_spline_jet, 0, &sp, QP_R(0.0), QP_R(10.0), 0, 64};
+    qp_measurement m = {QP_R(0.0), QP_R(1.0), QP_R(0.2), QP_R(1.0), QP_R(0.0)};
+    qp_controller c;
+    qp_real F[4];
+    int st;
+    if (qp_init(&c, &p, &g, &path) != 0) return 2;
+    st = qp_step(&c, &m, F);
+    printf("status %d s %.6f F %.6f\n", st, (double)c.s, (double)F[0]);
+    return st;
+}
+"""
+
+
+def _render_tree(tmp_path):
+    from quadpath.c_controller import GENERATED_DIR
+
+    m = _manifest()
+    out = tmp_path / "generated"
+    for variant in ("host", "embedded"):
+        shutil.copytree(GENERATED_DIR / variant, out / variant)
+    render_controller(out, m["functions"], m["c_variants"])
+    (tmp_path / "main.c").write_text(FIRMWARE_MAIN)
+    return out
+
+
+@pytest.mark.parametrize("variant", ["HOST", "EMBEDDED"])
+def test_sources_mk_names_everything_a_build_needs(tmp_path, variant):
+    if shutil.which("make") is None:
+        pytest.skip("make is missing")
+    _render_tree(tmp_path)
+    (tmp_path / "Makefile").write_text(
+        "include generated/sources.mk\n"
+        f"app: main.c $(QUADPATH_{variant}_SRCS)\n"
+        f"\t$(CC) -O2 $(QUADPATH_{variant}_CFLAGS) main.c $(QUADPATH_{variant}_SRCS) -lm -o app\n")
+    proc = subprocess.run(["make", "-C", str(tmp_path), "app"], capture_output=True, text=True,
+                          check=False)
+    assert proc.returncode == 0, proc.stderr
+    run = subprocess.run([str(tmp_path / "app")], capture_output=True, text=True, check=False)
+    assert run.returncode == 0, run.stdout
+    assert "status 0 s 1.000000" in run.stdout
+
+
+def test_cmake_snippet_builds_both_libraries(tmp_path):
+    if shutil.which("cmake") is None:
+        pytest.skip("cmake is missing")
+    _render_tree(tmp_path)
+    (tmp_path / "CMakeLists.txt").write_text(
+        "cmake_minimum_required(VERSION 3.13)\nproject(fw C)\n"
+        "include(generated/quadpath_controller.cmake)\n"
+        "add_executable(app_host main.c)\ntarget_link_libraries(app_host PRIVATE quadpath_controller_host)\n"
+        "add_executable(app_f32 main.c)\n"
+        "target_link_libraries(app_f32 PRIVATE quadpath_controller_embedded)\n")
+    build = tmp_path / "build"
+    for cmd in (["cmake", "-S", str(tmp_path), "-B", str(build)],
+                ["cmake", "--build", str(build), "-j", "2"]):
+        proc = subprocess.run(cmd, capture_output=True, text=True, check=False)
+        assert proc.returncode == 0, proc.stdout[-2000:] + proc.stderr[-2000:]
+    for app in ("app_host", "app_f32"):
+        run = subprocess.run([str(build / app)], capture_output=True, text=True, check=False)
+        assert run.returncode == 0 and "status 0 s 1.000000" in run.stdout, (app, run.stdout)
