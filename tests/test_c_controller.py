@@ -444,3 +444,41 @@ def test_cmake_snippet_builds_both_libraries(tmp_path):
     for app in ("app_host", "app_f32"):
         run = subprocess.run([str(build / app)], capture_output=True, text=True, check=False)
         assert run.returncode == 0 and "status 0 s 1.000000" in run.stdout, (app, run.stdout)
+
+
+# --------------------------------------------------------------------------- differential fuzz
+def test_random_measurement_sequences_match_python_step_by_step():
+    """Python and C controllers fed the same sequence of good, noisy, invalid (NaN, Inf, beyond
+    pos_limit), off-tube and time-jumping measurements: same status and forces at every step."""
+    path = helix()
+    py = ObserverController(path, crazyflie(), default_gains(), SPEED, DT)
+    c = CController(path, crazyflie(), default_gains(), SPEED, DT, observer_matrices="python")
+    rng = np.random.default_rng(11)
+    s, t = 0.3, 0.0
+    kinds = {k: 0 for k in ("good", "invalid", "off", "jump")}
+    worst = 0.0
+    for _ in range(3000):
+        r = rng.uniform()
+        eta = path.jet(s)[0]
+        m = [t, *(eta + rng.normal(0.0, 0.05, 3)), path.yaw_jet(s)[0] if path.has_yaw_reference
+             else math.atan2(path.jet(s)[1][1], path.jet(s)[1][0])]
+        if r < 0.15:
+            kinds["invalid"] += 1
+            m[int(rng.integers(0, 5))] = rng.choice([math.nan, math.inf, -math.inf, 1e6])
+        elif r < 0.2:
+            kinds["off"] += 1
+            m[1], m[2] = -0.5 * m[1], -0.5 * m[2]
+        elif r < 0.22:
+            kinds["jump"] += 1
+            t += rng.uniform(-0.5, 2.0)
+        else:
+            kinds["good"] += 1
+        Fp, sp = py.step(*m)
+        Fc, sc = c.step(*m)
+        assert sp == sc, (m, sp, sc)
+        worst = max(worst, float(np.max(np.abs(np.array(Fp) - Fc)) / max(1e-3, np.max(np.abs(Fp)))))
+        s += 0.002 * rng.uniform(0.5, 1.5)
+        t += DT
+    print(f"random sequences: {kinds}, max relative force difference {worst:.2e}")
+    assert min(kinds.values()) > 20
+    assert worst <= 1e-9
