@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import math
 import os
+from collections.abc import Mapping
 
 import numpy as np
 import pytest
@@ -171,3 +172,134 @@ def test_se3_baseline_tracks_the_timed_circle_without_wind():
     x = out["x"]
     dist = np.hypot(np.hypot(x[:, 0], x[:, 1]) - 1.5, x[:, 2] - 1.0)
     assert dist[out["t"] > 3.0].max() < 0.01
+
+
+# ------------------------------------------------------------------ closed loop on RotorPy
+class _GuardedState(Mapping):
+    """A RotorPy state that allows reading only 'x' (position) and 'q' (for the yaw): any other
+    key, and any bulk access (iteration, len, keys, items, values, copying), raises."""
+
+    def __init__(self, state, log):
+        self._state, self._log = state, log
+
+    def __getitem__(self, key):
+        if key not in ("x", "q"):
+            raise AssertionError(f"the adapter read the forbidden state key {key!r}")
+        self._log.add(key)
+        return self._state[key]
+
+    def __iter__(self):
+        raise AssertionError("the adapter iterated over the state")
+
+    def __len__(self):
+        raise AssertionError("the adapter took len() of the state")
+
+
+class _Forbidden:
+    """A flat output the quadpath controller must not touch (its reference is its own)."""
+
+    def __getitem__(self, key):
+        raise AssertionError(f"the adapter read the flat output {key!r}")
+
+    def __getattr__(self, name):
+        raise AssertionError(f"the adapter used the flat output ({name})")
+
+
+class _Guard:
+    def __init__(self, controller):
+        self.controller, self.read = controller, set()
+
+    def update(self, t, state, flat_output):
+        return self.controller.update(t, _GuardedState(state, self.read), _Forbidden())
+
+
+def _circle_flight(duration, implementation="python"):
+    path = Circle(1.5, center=(0, 0, 1))
+    traj = adapter.ArcLengthTrajectory(path, 1.5)
+    f = traj.update(0.0)
+    veh = Multirotor(QP, control_abstraction="cmd_ctbm", aero=True)
+    ctrl = adapter.QuadpathController(path, 1.5, QP, 0.002, gains=adapter.crazyflie_gains(),
+                                      implementation=implementation)
+    guard = _Guard(ctrl)
+    out = adapter.fly(veh, guard, traj, NoWind(), adapter.hover_state(f["x"], f["yaw"], QP),
+                      t_final=duration, dt=0.002)
+    return out, guard, ctrl
+
+
+def test_closed_loop_circle_on_rotorpy_measures_only_position_and_yaw():
+    """6 s on RotorPy's Crazyflie (motor lag, rotor drag) from rest on the circle R = 1.5 m at
+    1.5 m/s: no divergence, within 10 cm of the circle throughout (start from rest included),
+    within 5 cm and moving along it at 1.2..2.0 m/s over the last second (the along-path loop
+    is still catching up with sigma* = V* t then; it settles by about 8 s, docs/comparison.md). Every state read goes
+    through a guard that fails on anything but position and orientation; the flat output (the
+    timed reference SE3Control uses) is never touched."""
+    out, guard, ctrl = _circle_flight(6.0)
+    assert out["status"] == "ok"
+    assert guard.read == {"x", "q"}
+    x, v, t = out["x"], out["v"], out["t"]
+    dist = np.hypot(np.hypot(x[:, 0], x[:, 1]) - 1.5, x[:, 2] - 1.0)
+    assert dist.max() < 0.10, dist.max()
+    last = t >= 5.0
+    assert dist[last].max() < 0.05, dist[last].max()
+    tangent = np.stack([-x[:, 1], x[:, 0], np.zeros_like(t)], axis=1)
+    tangent /= np.linalg.norm(tangent, axis=1, keepdims=True)
+    along = np.sum(v * tangent, axis=1) * 1.5 / np.hypot(x[:, 0], x[:, 1])
+    assert np.all((along[last] > 1.2) & (along[last] < 2.0)), along[last]
+    # the reconstruction from the observer matches RotorPy's true velocity (read here, in the test)
+    assert np.linalg.norm(ctrl.y[0:3] - v[-1]) < 0.05
+
+
+def test_controller_dict_has_the_keys_rotorpy_environment_needs():
+    path = Circle(1.5, center=(0, 0, 1))
+    ctrl = adapter.QuadpathController(path, 1.5, QP, 0.002, gains=adapter.crazyflie_gains())
+    f = adapter.ArcLengthTrajectory(path, 1.5).update(0.0)
+    out = ctrl.update(0.0, adapter.hover_state(f["x"], f["yaw"], QP), None)
+    for key in ("cmd_thrust", "cmd_moment", "cmd_motor_speeds", "cmd_motor_thrusts", "cmd_q",
+                "cmd_w", "cmd_v", "cmd_acc"):
+        assert key in out
+    # first sample at rest on the path: hover thrust (ubar1 = 0), and the moment that realises
+    # the inner controller's first Euler accelerations from a level attitude at rest
+    from quadpath.vehicle import forces_to_controls
+
+    assert abs(out["cmd_thrust"] - QP["mass"] * 9.81) < 1e-12
+    u = forces_to_controls(ctrl.vehicle, ctrl.inner.F)
+    _, moment = adapter.virtual_to_ctbm(u, (f["yaw"], 0, 0), (0, 0, 0), QP["mass"], INERTIA)
+    np.testing.assert_allclose(out["cmd_moment"], moment, rtol=1e-12, atol=0)
+    assert np.linalg.norm(moment) > 0  # it starts pitching forward at once (sigma~2 = -V*)
+    # held between samples, refused when called less often than dt
+    held = ctrl.update(0.001, adapter.hover_state(f["x"], f["yaw"], QP), None)
+    assert held["cmd_thrust"] == out["cmd_thrust"]
+    ctrl.update(0.002, adapter.hover_state(f["x"], f["yaw"], QP), None)
+    with pytest.raises(ValueError, match="t"):
+        ctrl.update(0.010, adapter.hover_state(f["x"], f["yaw"], QP), None)
+    with pytest.raises(ValueError, match="attitude"):
+        adapter.QuadpathController(path, 1.5, QP, 0.002, attitude="true")
+    with pytest.raises(ValueError, match="implementation"):
+        adapter.QuadpathController(path, 1.5, QP, 0.002, implementation="rust")
+
+
+def test_reconstruction_inverts_the_normal_form():
+    """StateReconstruction recovers (V, theta, psi, Theta') from exact xi2..xi4 (random states
+    near a path that is not arc-length parameterised)."""
+    import quadpath
+
+    rng = np.random.default_rng(1)
+    rec = adapter.StateReconstruction(iterations=4)
+    path = FigureEight(center=(0, 0, 1.5))
+    for _ in range(20):
+        s = rng.uniform(0, 2 * np.pi)
+        jet = path.jet(s)
+        t = jet[1] / np.linalg.norm(jet[1])
+        n1 = np.array([-t[1], t[0], 0.0]) / np.hypot(t[0], t[1])
+        n2 = np.cross(t, n1)
+        x = np.zeros(16)
+        x[0:3] = jet[0] + 0.1 * rng.normal() * n1 + 0.1 * rng.normal() * n2
+        x[3:6] = 1.5 * t + 0.3 * rng.normal(size=3)
+        x[6] = math.atan2(t[1], t[0]) + 0.1 * rng.normal()
+        x[7:9] = 0.2 * rng.normal(size=2)
+        x[9:12] = 0.5 * rng.normal(size=3)
+        x[12:16] = 0.5 * rng.normal(size=4)
+        r = quadpath.normal_form(x, s, 0.0, jet)
+        y0 = np.concatenate([1.5 * t, np.zeros(5)])
+        y = rec.solve(x[0:3], x[6], x[12:16], 0.0, jet, r.xi, y0)
+        np.testing.assert_allclose(y, x[[3, 4, 5, 7, 8, 9, 10, 11]], atol=1e-9)

@@ -194,6 +194,87 @@ def inertia_matrix(quad_params: Mapping) -> np.ndarray:
         raise ValueError(f"quad_params: missing field {exc.args[0]!r}") from None
 
 
+# ------------------------------------------------------------ state reconstruction (x_hat)
+_UNKNOWN = (3, 4, 5, 7, 8, 9, 10, 11)  # vx, vy, vz, theta, psi, phi', theta', psi' in x (16)
+# (rows of the 12 equations xi2, xi3, xi4; columns of y): xi2 does not depend on the attitude,
+# xi3 not on the pitch and roll rates, so the Jacobian is block lower-triangular
+_BLOCKS = ((np.arange(0, 4), np.array([0, 1, 2, 5])), (np.arange(4, 8), np.array([3, 4])),
+           (np.arange(8, 12), np.array([6, 7])))
+_Y_LIMITS = np.array([20.0, 20.0, 20.0, math.radians(60.0), math.radians(60.0), 20.0, 20.0, 20.0])
+
+
+class StateReconstruction:
+    """The plant state the observer's estimates imply: solve ``normal_form(x).xi[1:4] = xi_hat``.
+
+    Known: the measured position P and yaw phi, the controller's extension state
+    (ubar1, rho1, u2, rho2), the closest point (s, sigma, jet). Unknown:
+    ``y = (V, theta, psi, phi', theta', psi')`` (8). The 12 equations are the generated
+    ``xi2, xi3, xi4`` (eq. 12, exact) against the estimates. They are block triangular: ``xi2``
+    (kinematic) fixes V and phi' exactly (4 equations, 4 unknowns); ``xi3`` then fixes the
+    thrust direction (theta, psi) in the least-squares sense (the thrust magnitude is the
+    controller's own u1), ``xi4`` its rate (theta', psi'). Solving block by block keeps an
+    acceleration the model cannot explain (wind drag, 4 equations for 2 unknowns) from leaking
+    into the velocity, which one joint least-squares fit does (seen in RotorPy under a wind step:
+    velocity errors near 1 m/s). Newton steps use the exact Jacobian (CasADi over the generated
+    expression graph, built once), warm-started from the previous solution; each update is
+    clipped to ``_Y_LIMITS`` (|V| <= 20 m/s, |theta|, |psi| <= 60 deg, rates <= 20 rad/s) so that
+    a peaking observer cannot command absurd attitudes.
+    """
+
+    def __init__(self, g: float = G, l: float = 0.5, yaw_reference: bool = False,
+                 iterations: int = 2) -> None:
+        import casadi as ca
+        from quadpath.normal_form import generated_function
+
+        if iterations < 1:
+            raise ValueError(f"iterations: expected >= 1, got {iterations!r}")
+        f = generated_function("normal_form_yawref" if yaw_reference else "normal_form")
+        x = ca.SX.sym("x", 16)
+        sigma = ca.SX.sym("sigma")
+        jet = ca.SX.sym("jet", 18)
+        params = ca.SX.sym("params", 2)
+        extra = [ca.SX.sym("yaw_jet", 5)] if yaw_reference else []
+        xi = f(x, sigma, jet, params, *extra)[0]
+        jac = ca.jacobian(xi, x)[:, list(_UNKNOWN)]
+        self._f = ca.Function("xi_and_jacobian", [x, sigma, jet, params, *extra], [xi, jac],
+                              {"cse": True})
+        self._params = np.array([float(g), float(l)])
+        self.iterations = int(iterations)
+        self.yaw_reference = bool(yaw_reference)
+        self.residual = float("nan")
+        """Residual norm of the last solve (12 equations, mixed units)."""
+
+    def solve(self, position: np.ndarray, yaw: float, extension: np.ndarray, sigma: float,
+              jet: np.ndarray, xi_hat: np.ndarray, y0: np.ndarray,
+              yaw_jet: np.ndarray | None = None) -> np.ndarray:
+        """``y = (vx, vy, vz, theta, psi, phi', theta', psi')`` for ``xi_hat`` (4, 4), rows 1..3
+        used (``xi_hat[k] = xi_{k+1}``, columns sigma, e1, e2, dphi)."""
+        x = np.zeros(16)
+        x[0:3] = position
+        x[6] = yaw
+        x[12:16] = extension
+        y = np.clip(np.asarray(y0, dtype=float), -_Y_LIMITS, _Y_LIMITS)
+        target = np.asarray(xi_hat, dtype=float).reshape(16)[4:]
+        extra = [] if yaw_jet is None else [yaw_jet]
+        jet_flat = np.asarray(jet, dtype=float).reshape(18)
+        for _ in range(self.iterations):
+            x[list(_UNKNOWN)] = y
+            xi, jac = self._f(x, sigma, jet_flat, self._params, *extra)
+            r = np.asarray(xi).reshape(16)[4:] - target
+            J = np.asarray(jac)[4:, :]
+            # block lower-triangular Newton step: xi2 -> (V, phi') exactly, then xi3 -> (theta,
+            # psi) and xi4 -> (theta', psi') in the least-squares sense given the blocks above
+            dy = np.zeros(8)
+            for rows, cols in _BLOCKS:
+                rhs = -(r[rows] + J[rows] @ dy)
+                dy[cols] = np.linalg.lstsq(J[np.ix_(rows, cols)], rhs, rcond=None)[0]
+            y = np.clip(y + dy, -_Y_LIMITS, _Y_LIMITS)
+        x[list(_UNKNOWN)] = y
+        xi = np.asarray(self._f(x, sigma, jet_flat, self._params, *extra)[0]).reshape(16)[4:]
+        self.residual = float(np.linalg.norm(xi - target))
+        return y
+
+
 # ------------------------------------------------------------------ arc-length timed reference
 def _time_derivatives(jet: np.ndarray, speed: float) -> tuple[np.ndarray, ...]:
     """Position and its first four time derivatives along ``eta(s(t))`` with ``sigma' = speed``.
@@ -291,6 +372,189 @@ class ArcLengthTrajectory:
         yaw_ddot = (n_dot * d - n * d_dot) / (d * d)
         return {"x": x, "x_dot": x1, "x_ddot": x2, "x_dddot": x3, "x_ddddot": x4,
                 "yaw": yaw, "yaw_dot": yaw_dot, "yaw_ddot": yaw_ddot}
+
+
+# ------------------------------------------------------------------------ the controller
+CRAZYFLIE_LAMBDA = 1.5
+"""Closed-loop poles (all at -lambda, rad/s) used on RotorPy's Crazyflie (docs/comparison.md)."""
+CRAZYFLIE_K = 20.0
+"""Observer gain (poles at -k, rad/s) used on RotorPy's Crazyflie (docs/comparison.md)."""
+
+
+def crazyflie_gains() -> Any:
+    """``default_gains(lam=1.5, k=20)``: the simplified tuning re-done for RotorPy's Crazyflie.
+
+    quadpath's defaults (lambda = 2, k = 20) diverge on RotorPy within about 8 s: its 72 ms motor
+    lag, unmodelled, destabilises them. One channel, four integrators behind the lag, the exact
+    ZOH observer and the sampled law at 500 Hz predict exactly that (slowest mode growing at
+    +0.1 1/s) and a small stable region (lambda <= ~1.75 with k ~ 15..25; docs/comparison.md);
+    lambda = 1.5, k = 20 has the widest margin there (-0.44 1/s, and stays stable for lags of
+    0.05..0.09 s). Lower k fails on the real (coupled, nonlinear) plant, higher k or lambda
+    with the lag.
+    """
+    from quadpath.tuning import default_gains
+
+    return default_gains(lam=CRAZYFLIE_LAMBDA, k=CRAZYFLIE_K)
+
+
+_ALLOWED_STATE_KEYS = ("x", "q")
+
+
+def rotorpy_vehicle(quad_params: Mapping) -> Any:
+    """The paper's vehicle model (eq. 4) of a RotorPy parameter dict, without rotor limits.
+
+    Only the force <-> virtual-control round trip (Statement 2 and eq. 4) uses it here, which is
+    exact for any positive parameters; ``Fmax = None`` so that quadpath does not clip forces
+    with the paper's mixing (RotorPy clips rotor speeds with its own allocation instead).
+    """
+    from quadpath.vehicle import Vehicle
+
+    try:
+        arm = float(abs(np.asarray(quad_params["rotor_pos"]["r1"], dtype=float)[0]))
+        c_rho = quad_params["k_m"] / quad_params["k_eta"] / quad_params["Izz"]
+        return Vehicle(m=quad_params["mass"], l_arm=arm, J0=quad_params["Iyy"],
+                       Jpsi=quad_params["Ixx"], C_rho=c_rho, Fmax=None, name="rotorpy")
+    except (KeyError, TypeError, IndexError) as exc:
+        raise ValueError(f"quad_params: expected a RotorPy parameter dict ({exc})") from None
+
+
+class QuadpathController:
+    """quadpath's observer-based controller with RotorPy's controller interface.
+
+    ``update(t, state, flat_output)`` reads ``state["x"]`` and ``state["q"]`` (the latter only for
+    the yaw, :func:`yaw_from_quaternion`) and nothing else; ``flat_output`` is ignored (the path
+    and V* are given here, the reference is quadpath's ``sigma* = sigma(0) + V* t``). It runs one
+    step of the inner controller (docs/architecture.md, "Observer-based controller step"), turns
+    its rotor forces back into the virtual controls (eq. 4, exact: no force limits), reconstructs
+    the attitude the mapping needs (:class:`StateReconstruction`, module docstring) and returns
+    RotorPy's control dict for ``control_abstraction="cmd_ctbm"``: ``cmd_thrust`` (N),
+    ``cmd_moment`` (N m, body), plus ``cmd_motor_speeds`` and ``cmd_motor_thrusts`` from RotorPy's
+    own allocation and ``cmd_q``, ``cmd_w``, ``cmd_v``, ``cmd_acc`` from the estimates (RotorPy's
+    ``Environment`` expects these keys); ``quadpath_status`` is the inner status code.
+
+    The controller samples every ``dt``: calls in between return the held command (zero-order
+    hold, e.g. a RotorPy step shorter than dt); a gap longer than dt raises ValueError.
+
+    Args:
+        path: a quadpath Path; speed: V* (m/s); quad_params: RotorPy parameter dict (mass,
+            inertia, allocation); dt: controller sample time (s).
+        gains: ``quadpath.tuning.Gains`` (default ``default_gains()``).
+        attitude: ``"estimate"`` (default, observer-consistent reconstruction) or ``"level"``
+            (Theta = (yaw, 0, 0), Theta' = 0; an ablation).
+        implementation: ``"python"`` (``quadpath.controllers.ObserverController``) or ``"c"``
+            (``quadpath.c_controller.CController``, the generated C in double).
+        g, l: gravity and thrust saturation level; further keyword arguments go to the inner
+            controller.
+    """
+
+    def __init__(self, path: Any, speed: float, quad_params: Mapping, dt: float,
+                 gains: Any = None, *, attitude: str = "estimate", implementation: str = "python",
+                 g: float = G, l: float = 0.5, **inner_kwargs: Any) -> None:
+        if attitude not in ("estimate", "level"):
+            raise ValueError(f"attitude: expected 'estimate' or 'level', got {attitude!r}")
+        if not (math.isfinite(dt) and dt > 0.0):
+            raise ValueError(f"dt: expected a positive finite sample time (s), got {dt!r}")
+        if gains is None:
+            from quadpath.tuning import default_gains
+
+            gains = default_gains()
+        self.vehicle = rotorpy_vehicle(quad_params)
+        if implementation == "python":
+            from quadpath.controllers import ObserverController
+
+            self.inner = ObserverController(path, self.vehicle, gains, speed, dt, g=g, l=l,
+                                            **inner_kwargs)
+        elif implementation == "c":
+            from quadpath.c_controller import CController
+
+            self.inner = CController(path, self.vehicle, gains, speed, dt, g=g, l=l,
+                                     **inner_kwargs)
+        else:
+            raise ValueError(f"implementation: expected 'python' or 'c', got {implementation!r}")
+        self._c = implementation == "c"
+        self.path = path
+        self.speed = float(speed)
+        self.dt = float(dt)
+        self.g = float(g)
+        self.attitude = attitude
+        self.mass = float(quad_params["mass"])
+        self.inertia = inertia_matrix(quad_params)
+        k = quad_params["k_m"] / quad_params["k_eta"]
+        rotors = [np.asarray(quad_params["rotor_pos"][key], dtype=float)
+                  for key in quad_params["rotor_pos"]]
+        f_to_tm = np.vstack((
+            np.ones((1, len(rotors))),
+            np.array([np.cross(r, [0.0, 0.0, 1.0])[0:2] for r in rotors]).T,
+            k * np.asarray(quad_params["rotor_directions"], dtype=float).reshape(1, -1),
+        ))
+        self._tm_to_f = np.linalg.inv(f_to_tm)
+        self._k_eta = float(quad_params["k_eta"])
+        self._recon = (StateReconstruction(g=g, l=l,
+                                           yaw_reference=bool(getattr(path, "has_yaw_reference",
+                                                                      False)))
+                       if attitude == "estimate" else None)
+        self.y = np.zeros(8)
+        """Last reconstruction (vx, vy, vz, theta, psi, phi', theta', psi')."""
+        self._t_next: float | None = None
+        self._last: dict | None = None
+
+    def _observer_and_extension(self) -> tuple[np.ndarray, np.ndarray]:
+        """Observer state z (4, 5) and extension (ubar1, rho1, u2, rho2) *before* the next step
+        (the estimates at the current sample, the extension the forces will come from)."""
+        if self._c:
+            return self.inner.z, self.inner.extension
+        return np.array(self.inner.observer.z, dtype=float), np.array(self.inner.ext, dtype=float)
+
+    def update(self, t: float, state: Mapping, flat_output: Any = None) -> dict:
+        t = float(t)
+        if self._last is not None and self._t_next is not None:
+            if t < self._t_next - 1e-6 * self.dt:
+                return dict(self._last)
+            if t > self._t_next + 0.5 * self.dt:
+                raise ValueError(f"t: controller sampled every dt = {self.dt} s but called at "
+                                 f"{t} after {self._t_next - self.dt}; use a RotorPy step <= dt")
+        position = np.array(state["x"], dtype=float)
+        yaw = yaw_from_quaternion(state["q"])
+        inner = self.inner
+        was_initialised = bool(inner.initialised)
+        z, extension = self._observer_and_extension()
+        F, status = inner.step(t, float(position[0]), float(position[1]), float(position[2]),
+                               yaw)
+        from quadpath.vehicle import forces_to_controls
+
+        u = forces_to_controls(self.vehicle, F, self.g)
+        if self._recon is not None and was_initialised and status == 0:
+            xi_hat = z[:, 0:4].T.copy()
+            xi_hat[1, 0] += self.speed
+            s = float(inner.s)
+            jet = self.path.jet(s)
+            yaw_jet = self.path.yaw_jet(s) if self._recon.yaw_reference else None
+            sigma = float(inner.sigma if self._c else inner.sigma_acc)
+            self.y = self._recon.solve(position, yaw, extension, sigma, jet, xi_hat, self.y,
+                                       yaw_jet)
+        Theta = np.array([yaw, self.y[3], self.y[4]])
+        Theta_dot = self.y[5:8] if self._recon is not None else np.zeros(3)
+        if self._recon is None:
+            Theta[1:] = 0.0
+        thrust, moment = virtual_to_ctbm(u, Theta, Theta_dot, self.mass, self.inertia, self.g)
+        rotor_thrusts = self._tm_to_f @ np.concatenate(([thrust], moment))
+        speeds = rotor_thrusts / self._k_eta
+        from scipy.spatial.transform import Rotation
+
+        rot = Rotation.from_euler("ZYX", Theta)
+        self._last = {
+            "cmd_thrust": thrust,
+            "cmd_moment": moment,
+            "cmd_motor_thrusts": rotor_thrusts,
+            "cmd_motor_speeds": np.sign(speeds) * np.sqrt(np.abs(speeds)),
+            "cmd_q": rot.as_quat(),
+            "cmd_w": euler_rate_matrix(Theta) @ Theta_dot,
+            "cmd_v": self.y[0:3].copy(),
+            "cmd_acc": rot.as_matrix()[:, 2] * (u[0] + self.g),
+            "quadpath_status": int(status),
+        }
+        self._t_next = (t if self._t_next is None else self._t_next) + self.dt
+        return dict(self._last)
 
 
 # ------------------------------------------------------------------------------ flight loop
