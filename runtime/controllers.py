@@ -311,6 +311,13 @@ class ObserverController:
         pos_limit: measurements with ``|(x, y, z)| > pos_limit`` (m) are rejected (status 1).
         limit_forces: clip the output to [0, vehicle.Fmax] (when the vehicle has Fmax).
         search_samples: samples of the first-sample global search (step 2).
+        hold: ``"zoh"`` (default) is the architecture's step 8 exactly: after the control, the
+            observer is propagated over the coming sample with the current ``xi~1`` held.
+            ``"ramp"`` (Python only, not in the C controller) instead propagates at the start
+            of each sample from the previous one with the measurement ramping linearly from
+            the previous ``xi~1`` to the current one (:func:`quadpath.observer.discretize_ramp`)
+            and the previous ``b0 U`` held, so that steps 6-7 use estimates that have seen the
+            current measurement; it tolerates a several times larger ``k`` at a given rate.
 
     ``step(t, x, y, z, yaw) -> (F, status)``; the state is public for inspection: ``s_prev``,
     ``sigma_acc``, ``t0``, ``observer.z`` (4, 5), ``ext`` (ubar1, rho1, u2, rho2; after the

@@ -240,3 +240,21 @@ def test_yaw_reference_frame_remark_2():
     sf = StateFeedbackController(path, crazyflie(), GAINS, 1.0, dt=0.002)
     r = simulate(path, sf, 6.0, initial_state(path, 0.3, 0.0), record_every=5)
     assert summarize(r, transient=4.0)["objective_5_met"]
+
+
+def test_ramp_hold_tolerates_a_larger_observer_gain():
+    """Python-only option hold="ramp" (not the architecture's step): the observer propagates
+    to the current sample with the measurement ramping from the previous one, so the control
+    uses estimates that have seen the current measurement. At 500 Hz on the figure-eight at
+    V* = 1 m/s it works with k = 60, where the zero-order-hold step of the architecture
+    diverges."""
+    path = FIG8
+    x0 = initial_state(path, 0.4, 0.3)
+    out = {}
+    for hold in ("zoh", "ramp"):
+        ctrl = ObserverController(path, crazyflie(), default_gains(k=60.0), 1.0, 0.002, hold=hold)
+        r = simulate(path, ctrl, 14.0, x0, record_every=5)
+        out[hold] = summarize(r, transient=8.0)
+    assert out["zoh"]["max_dist_after_transient"] > 1.0
+    assert out["ramp"]["max_dist_after_transient"] < 0.01
+    assert out["ramp"]["max_speed_error_after_transient"] < 0.01

@@ -146,3 +146,34 @@ def test_observer_coefficients_and_gains():
         Gains(gamma=g.gamma, a=g.a, k=1.0, N=(1, 2))
     with pytest.raises(ValueError, match="k"):
         Gains(gamma=g.gamma, a=g.a, k=0.0, N=1.0)
+
+
+@pytest.mark.parametrize("kdt", [0.04, 0.5])
+def test_ramp_matrices_are_exact_for_a_linearly_moving_measurement(kdt):
+    """discretize_ramp: y moving linearly from y0 to y1 over the sample, bu held."""
+    from quadpath.observer import discretize_ramp
+
+    k = 100.0
+    dt = kdt / k
+    Ad, By0, By1, Bu = discretize_ramp(A5, k, dt)
+    Ad_z, By_z, Bu_z = discretize(A5, k, dt)
+    assert np.allclose(Ad, Ad_z, rtol=1e-13, atol=0) and np.allclose(Bu, Bu_z, rtol=1e-13)
+    assert np.allclose(By0 + By1, By_z, rtol=1e-12)
+    Ao, L, e4 = continuous_matrices(A5, k)
+    rng = np.random.default_rng(4)
+    z0 = rng.normal(size=5) * k ** np.arange(5)
+    y0, y1, bu = 0.2, -0.4, 3.0 * k**3
+    n = 4000
+    h = dt / n
+    z = z0.copy()
+    for i in range(n):
+        t = i * h
+        def f(z, t):
+            return Ao @ z + L * (y0 + (y1 - y0) * t / dt) + e4 * bu
+        k1 = f(z, t)
+        k2 = f(z + 0.5 * h * k1, t + 0.5 * h)
+        k3 = f(z + 0.5 * h * k2, t + 0.5 * h)
+        k4 = f(z + h * k3, t + h)
+        z = z + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+    disc = Ad @ z0 + By0 * y0 + By1 * y1 + Bu * bu
+    assert np.max(np.abs(disc - z) / k ** np.arange(5)) < 1e-9
