@@ -1,0 +1,67 @@
+"""Closed-loop simulation speed (issue 3, "Performance"): a 20 s flight of the observer-based
+controller at 500 Hz (plant RK4 at 1 ms) in Python, target <= 1 s wall (>= 20x real time).
+
+    /work/venv/bin/python bench/bench_simulation.py            # default: 5 repetitions
+    /work/venv/bin/python bench/bench_simulation.py --repeat 9 --path helix
+
+Prints the wall time of each run (the whole ``simulate`` call: controller and plant loop plus
+the post-processing of the recorded states), the median, the real-time factor, the loop alone,
+and the microseconds per controller sample. A first short run warms up the generated functions
+(their one-time translation to Python) and is not counted. Wall time depends on the machine's
+load; run it on an otherwise idle machine.
+"""
+
+from __future__ import annotations
+
+import argparse
+import statistics
+import time
+
+from quadpath.controllers import ObserverController
+from quadpath.paths import Circle, FigureEight, Helix
+from quadpath.simulation import initial_state, simulate
+from quadpath.tuning import default_gains
+from quadpath.vehicle import crazyflie
+
+PATHS = {
+    "figure-eight": lambda: (FigureEight(2.0, 2.0, 0.5, (0.0, 0.0, 1.5)), 0.3),
+    "helix": lambda: (Helix(1.5, 1.5, 3.0, (0.0, 0.0, 1.0)), 1.0),
+    "circle": lambda: (Circle(1.5, (0.0, 0.0, 1.0)), 1.0),
+}
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--repeat", type=int, default=5)
+    ap.add_argument("--duration", type=float, default=20.0)
+    ap.add_argument("--rate", type=float, default=500.0, help="controller rate, Hz")
+    ap.add_argument("--path", choices=sorted(PATHS), default="figure-eight")
+    args = ap.parse_args()
+    path, speed = PATHS[args.path]()
+    dt = 1.0 / args.rate
+    x0 = initial_state(path, 0.4, 0.3)
+
+    def run(duration: float):
+        ctrl = ObserverController(path, crazyflie(), default_gains(), speed, dt)
+        t = time.perf_counter()
+        result = simulate(path, ctrl, duration, x0, dt=min(0.001, dt))
+        return time.perf_counter() - t, result
+
+    run(0.5)  # warm-up
+    walls, loops = [], []
+    for i in range(args.repeat):
+        wall, result = run(args.duration)
+        walls.append(wall)
+        loops.append(result.meta["wall_time_loop_s"])
+        print(f"run {i + 1}: {wall:.3f} s wall ({args.duration / wall:.1f}x real time), "
+              f"loop {result.meta['wall_time_loop_s']:.3f} s")
+    med = statistics.median(walls)
+    samples = round(args.duration * args.rate)
+    print(f"{args.path}, {args.duration:g} s flight, observer controller at {args.rate:g} Hz, "
+          f"plant RK4 1 ms: median {med:.3f} s wall = {args.duration / med:.1f}x real time "
+          f"(loop {statistics.median(loops):.3f} s; "
+          f"{1e6 * statistics.median(loops) / samples:.0f} us per controller sample incl. plant)")
+
+
+if __name__ == "__main__":
+    main()
