@@ -1136,6 +1136,22 @@ def build_controller(scenario: Scenario, path, model):
         raise _reraise(exc, scenario.source, "controller") from None
 
 
+def _check_path_length(path, scenario: Scenario) -> None:
+    """An open path must be long enough for the flight: V* x duration of arc length from the
+    start, otherwise the reference runs past the end, where the path only extrapolates."""
+    if path.closed:
+        return
+    s0 = path.s_range[0] if scenario.initial.s is None else scenario.initial.s
+    remaining = path.length - float(path.arc_length(s0))
+    needed = scenario.reference.speed * scenario.simulation.duration
+    if needed > remaining:
+        raise ScenarioError(
+            f"{scenario.source}: simulation.duration: the flight needs reference.speed x "
+            f"duration = {needed:.3g} m of path, the open path has {remaining:.3g} m from the "
+            "start; shorten the flight or lengthen the path"
+        )
+
+
 def _check_initial_projection(path, init: InitialSpec, P0, source: str, samples: int = 4001):
     """The start point is eta(s0) + offset_e1 n1 + offset_e2 n2; its closest point on the path
     must be eta(s0) itself, otherwise the controller's global search (architecture step 2)
@@ -1213,6 +1229,7 @@ def run_scenario(scenario: Scenario, progress: bool = False) -> Flight:
             exc, source, "initial", {"s", "offset_e1", "offset_e2", "yaw_offset"}
         ) from None
     _check_initial_projection(path, init, state0[:3], source)
+    _check_path_length(path, scenario)
     sim = scenario.simulation
     steps = sim.duration * (scenario.controller.rate if sim.mode == "sampled" else 1.0 / sim.dt)
     result = simulate(
@@ -1227,7 +1244,13 @@ def run_scenario(scenario: Scenario, progress: bool = False) -> Flight:
         progress=bool(progress) and steps > 2000,
     )
     obj = scenario.objective
-    summary = metrics.summarize(
+    summary = {
+        "scenario": scenario.name,
+        "path": scenario.path.type,
+        "controller": scenario.controller.type,
+        "reference_speed": scenario.reference.speed,
+    }
+    summary |= metrics.summarize(
         result,
         transient=obj.transient,
         dist_max=obj.dist_max,

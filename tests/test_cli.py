@@ -264,3 +264,17 @@ def test_continuous_state_feedback_scenario_runs(tmp_path):
     assert len(t) == 501 and t[1] == pytest.approx(0.002)
     assert flight.timeseries["dist"][-1] < 0.1
     assert flight.result.meta["mode"] == "continuous"
+
+
+def test_open_path_too_short_for_the_flight_is_bad_input(capsys, tmp_path):
+    f = tmp_path / "short_line.toml"
+    f.write_text(
+        SHORT.replace(
+            'type = "circle"\nradius = 1.5\ncenter = [0.0, 0.0, 1.0]',
+            'type = "line"\nstart = [0, 0, 1]\nend = [0.8, 0, 1]',
+        )
+    )
+    line = _bad_input(capsys, ["simulate", str(f), "--out", str(tmp_path / "o")])
+    assert "simulation.duration: the flight needs reference.speed x duration = 1 m of path" in line
+    summary_keys = run_scenario(parse_scenario(SHORT), progress=False).summary
+    assert summary_keys["scenario"] == "short" and summary_keys["controller"] == "observer"
