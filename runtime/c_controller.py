@@ -136,17 +136,35 @@ def build_library(
     lib = target / "libquadpath_controller.so"
     if lib.is_file():
         return lib
+    objects = [_compile_cached(cc, [*STRICT_FLAGS, "-fPIC", *defines, *includes, *extra_flags], f,
+                               headers) for f in own]
+    # the model only sees its own variant folder, so its object is shared by every library
+    objects.append(_compile_cached(
+        cc, [*GENERATED_FLAGS, "-fPIC", *defines, f"-I{src / variant_dir}", *extra_flags], model,
+        sorted((src / variant_dir).glob("*.h"))))
     tmp = pathlib.Path(tempfile.mkdtemp(prefix="build-", dir=_mkdir(_cache_root())))
-    objects = []
-    jobs = [(f, STRICT_FLAGS) for f in own] + [(model, GENERATED_FLAGS)]
-    for i, (source, flags) in enumerate(jobs):
-        obj = tmp / f"{i}_{source.stem}.o"
-        cmd = [cc, *flags, "-fPIC", *defines, *includes, *extra_flags, "-c", str(source), "-o", str(obj)]
-        _run(cmd)
-        objects.append(str(obj))
-    _run([cc, "-shared", *extra_flags, "-o", str(tmp / lib.name), *objects, "-lm"])
+    _run([cc, "-shared", *extra_flags, "-o", str(tmp / lib.name), *map(str, objects), "-lm"])
     _publish(tmp, target)
     return lib
+
+
+def _compile_cached(cc: str, flags: list[str], source: pathlib.Path,
+                    headers: Sequence[pathlib.Path]) -> pathlib.Path:
+    """Compile one source to an object in the cache (reused across libraries, e.g. the model);
+    the key covers the compiler, the flags, the source and the headers it may include."""
+    digest = hashlib.sha256(json.dumps([cc, flags]).encode())
+    digest.update(source.read_bytes())
+    for f in headers:
+        digest.update(f.name.encode())
+        digest.update(f.read_bytes())
+    target = _cache_root() / "objects" / f"{source.stem}-{digest.hexdigest()[:16]}"
+    obj = target / f"{source.stem}.o"
+    if obj.is_file():
+        return obj
+    tmp = pathlib.Path(tempfile.mkdtemp(prefix="obj-", dir=_mkdir(_cache_root() / "objects")))
+    _run([cc, *flags, "-c", str(source), "-o", str(tmp / obj.name)])
+    _publish(tmp, target)
+    return obj
 
 
 def _run(cmd: list[str]) -> None:

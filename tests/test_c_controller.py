@@ -417,7 +417,7 @@ def test_sources_mk_names_everything_a_build_needs(tmp_path, variant):
     (tmp_path / "Makefile").write_text(
         "include generated/sources.mk\n"
         f"app: main.c $(QUADPATH_{variant}_SRCS)\n"
-        f"\t$(CC) -O2 $(QUADPATH_{variant}_CFLAGS) main.c $(QUADPATH_{variant}_SRCS) -lm -o app\n")
+        f"\t$(CC) -O0 $(QUADPATH_{variant}_CFLAGS) main.c $(QUADPATH_{variant}_SRCS) -lm -o app\n")
     proc = subprocess.run(["make", "-C", str(tmp_path), "app"], capture_output=True, text=True,
                           check=False)
     assert proc.returncode == 0, proc.stderr
