@@ -225,9 +225,14 @@ def test_example_scenario_meets_objective_5(file):
     flight = run_scenario(scenario, progress=False)
     s = flight.summary
     assert s["objective_5_met"], {k: s[k] for k in SUMMARY_KEYS}
-    assert s["max_dist_after_transient"] <= scenario.objective.dist_max
+    assert s["max_dist_after_transient"] <= 0.02  # objective (5) as the issue states it
     assert s["max_speed_error_after_transient"] <= 0.02 * scenario.reference.speed
     assert s["max_yaw_error_after_transient"] <= math.radians(1.0)
+    # ... from a 0.5 m start offset, with a transient of at most 10 s and at least 5 s after it.
+    assert math.hypot(scenario.initial.offset_e1, scenario.initial.offset_e2) == pytest.approx(0.5)
+    assert s["max_dist"] >= 0.5 - 1e-9
+    assert s["transient_s"] <= 10.0
+    assert scenario.simulation.duration - s["transient_s"] >= 5.0
 
 
 def test_objective_thresholds_from_the_scenario_reach_the_summary():
