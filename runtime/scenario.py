@@ -398,24 +398,24 @@ PATH_PARAMETERS: dict[str, dict[str, tuple[str, Any, str]]] = {
         "end": ("point", (30.0, 0.0, 1.0), "end point [x, y, z], m"),
     },
     "circle": {
-        "radius": ("positive", 1.5, "radius, m"),
+        "radius": ("length", 1.5, "radius, m"),
         "center": ("point", (0.0, 0.0, 1.0), "centre [x, y, z], m"),
         "normal": ("point", (0.0, 0.0, 1.0), "plane normal; travel counter-clockwise about it"),
     },
     "helix": {
-        "radius": ("positive", 1.5, "radius, m"),
-        "pitch": ("number", 0.5, "climb per turn, m (negative: descending)"),
+        "radius": ("length", 1.5, "radius, m"),
+        "pitch": ("signed_length", 0.5, "climb per turn, m (negative: descending)"),
         "turns": ("positive", 4.0, "number of turns"),
         "center": ("point", (0.0, 0.0, 1.0), "centre of the start of the helix [x, y, z], m"),
     },
     "figure-eight": {
-        "a": ("positive", 2.0, "half-width along x, m"),
-        "b": ("positive", 2.0, "width along y, m (y = (b/2) sin 2s)"),
-        "height": ("positive", 0.5, "altitude amplitude, m (the lobes cross at different heights)"),
+        "a": ("length", 2.0, "half-width along x, m"),
+        "b": ("length", 2.0, "width along y, m (y = (b/2) sin 2s)"),
+        "height": ("length", 0.5, "altitude amplitude, m (the lobes cross at different heights)"),
         "center": ("point", (0.0, 0.0, 1.5), "centre [x, y, z], m"),
     },
     "viviani": {
-        "a": ("positive", 1.0, "cylinder radius, m (sphere radius 2a)"),
+        "a": ("length", 1.0, "cylinder radius, m (sphere radius 2a)"),
         "center": ("point", (0.0, 0.0, 1.0), "centre of the sphere [x, y, z], m"),
     },
     "spline": {
@@ -619,8 +619,10 @@ def _read_param(t: _Table, key: str, kind: str, default: Any) -> Any:
         return t.vector(key, 3, d, unit="m")
     if kind == "positive":
         return t.number(key, d, positive=True)
-    if kind == "number":
-        return t.number(key, d)
+    if kind == "length":
+        return t.number(key, d, unit="m", positive=True)
+    if kind == "signed_length":
+        return t.number(key, d, unit="m")
     if kind == "bool":
         return t.boolean(key, d)
     if kind == "points":
