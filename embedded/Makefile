@@ -38,7 +38,9 @@ DEPS = $(wildcard $(QP_SRC)/*.h $(QP_SRC)/*.c $(QP_SRC)/host/* $(QP_SRC)/embedde
 
 STRICT = -std=c99 -O2 -Wall -Wextra -Werror -pedantic
 GENERATED = -std=c99 -O2 -Wall -Wextra -Wno-unused-parameter
-FLOAT = -DQP_SINGLE -fsingle-precision-constant
+# own float code writes every literal QP_R(...); only CasADi's model needs -fsingle-precision-constant
+FLOAT = -DQP_SINGLE
+FLOAT_MODEL = -DQP_SINGLE -fsingle-precision-constant
 INC_HOST = -I$(QP_SRC) -I$(QP_SRC)/host -I$(CURVE_DIR) -I.
 INC_F32 = -I$(QP_SRC) -I$(QP_SRC)/embedded -I$(CURVE_DIR) -I.
 M4 = -mcpu=cortex-m4 -mthumb -mfloat-abi=hard -mfpu=fpv4-sp-d16 -O2 -ffunction-sections -fdata-sections
@@ -67,7 +69,7 @@ $(BUILD)/host/model_double.o: $(MODEL_HOST)
 
 $(BUILD)/host/model_float.o: $(MODEL_F32)
 	@mkdir -p $(BUILD)/host
-	$(CC) $(GENERATED) $(FLOAT) -I$(QP_SRC)/embedded -c $< -o $@
+	$(CC) $(GENERATED) $(FLOAT_MODEL) -I$(QP_SRC)/embedded -c $< -o $@
 
 $(BUILD)/flight_host_double: $(CURVE) $(DEPS) flight_host.c $(BUILD)/host/model_double.o
 	$(CC) $(STRICT) -g $(INC_HOST) $(CONTROLLER) $(CURVE) $(HARNESS) flight_host.c $(BUILD)/host/model_double.o -lm -o $@
@@ -96,7 +98,7 @@ $(M4_OBJ)/qp_curve.o: $(CURVE) $(DEPS)
 
 $(M4_OBJ)/quadpath_model_f32.o: $(MODEL_F32)
 	@mkdir -p $(M4_OBJ)
-	$(ARM_CC) $(M4) $(GENERATED) $(FLOAT) -fstack-usage -I$(QP_SRC)/embedded -c $< -o $@
+	$(ARM_CC) $(M4) $(GENERATED) $(FLOAT_MODEL) -fstack-usage -I$(QP_SRC)/embedded -c $< -o $@
 
 $(M4_OBJ)/%.o: %.c $(DEPS) $(REFERENCE)
 	@mkdir -p $(M4_OBJ)
@@ -147,7 +149,7 @@ $(BUILD)/fuzz_double: fuzz_host.c $(CURVE) $(DEPS) $(BUILD)/san/model_double.o
 
 $(BUILD)/san/model_float.o: $(MODEL_F32)
 	@mkdir -p $(BUILD)/san
-	$(CC) $(GENERATED) $(FLOAT) $(SAN) -I$(QP_SRC)/embedded -c $< -o $@
+	$(CC) $(GENERATED) $(FLOAT_MODEL) $(SAN) -I$(QP_SRC)/embedded -c $< -o $@
 
 $(BUILD)/fuzz_float: fuzz_host.c $(CURVE) $(DEPS) $(BUILD)/san/model_float.o
 	$(CC) $(STRICT) $(FLOAT) $(SAN) $(INC_F32) $(CONTROLLER) $(CURVE) fuzz_host.c $(BUILD)/san/model_float.o -lm -o $@

@@ -123,7 +123,9 @@ def build_library(
     variant_dir, model_c = VARIANT_DIRS[precision]
     own = [src / "quadpath_controller.c", src / "qp_spline.c", *map(pathlib.Path, extra_sources)]
     model = src / variant_dir / model_c
-    defines = ("-DQP_SINGLE", "-fsingle-precision-constant") if precision == "float" else ()
+    defines = ("-DQP_SINGLE",) if precision == "float" else ()
+    # CasADi prints double literals ("2."); gcc can make them float (peers.md); clang cannot
+    model_defines = (*defines, "-fsingle-precision-constant") if precision == "float" and _is_gcc(cc) else defines
     includes = [f"-I{src}", f"-I{src / variant_dir}", *(f"-I{d}" for d in extra_include_dirs)]
     headers = sorted(src.glob("*.h")) + sorted((src / variant_dir).glob("*.h"))
     for d in extra_include_dirs:
@@ -140,12 +142,17 @@ def build_library(
                                headers) for f in own]
     # the model only sees its own variant folder, so its object is shared by every library
     objects.append(_compile_cached(
-        cc, [*GENERATED_FLAGS, "-fPIC", *defines, f"-I{src / variant_dir}", *extra_flags], model,
+        cc, [*GENERATED_FLAGS, "-fPIC", *model_defines, f"-I{src / variant_dir}", *extra_flags], model,
         sorted((src / variant_dir).glob("*.h"))))
     tmp = pathlib.Path(tempfile.mkdtemp(prefix="build-", dir=_mkdir(_cache_root())))
     _run([cc, "-shared", *extra_flags, "-o", str(tmp / lib.name), *map(str, objects), "-lm"])
     _publish(tmp, target)
     return lib
+
+
+def _is_gcc(cc: str) -> bool:
+    proc = subprocess.run([cc, "--version"], capture_output=True, text=True, check=False)
+    return proc.returncode == 0 and "Free Software Foundation" in proc.stdout and "clang" not in proc.stdout
 
 
 def _compile_cached(cc: str, flags: list[str], source: pathlib.Path,

@@ -134,7 +134,8 @@ def test_render_is_deterministic_and_names_bad_input(tmp_path):
 def test_rendered_sources_compile_strictly_in_float_and_double(tmp_path):
     src = controller_source_dir()
     cc = os.environ.get("CC", "cc")
-    for defines, variant in (([], "host"), (["-DQP_SINGLE", "-fsingle-precision-constant"], "embedded")):
+    # float without -fsingle-precision-constant: every literal must already be QP_R(...) float
+    for defines, variant in (([], "host"), (["-DQP_SINGLE"], "embedded")):
         for f in ("quadpath_controller.c", "qp_spline.c"):
             cmd = [cc, "-std=c99", "-O2", "-Wall", "-Wextra", "-Werror", "-pedantic",
                    "-Wdouble-promotion", *defines, f"-I{src}", f"-I{src / variant}", "-c",
