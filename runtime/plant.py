@@ -110,7 +110,67 @@ class Plant:
     def steps(self, t: float, state: Sequence[float], F: Sequence[float], h: float,
               n: int) -> list[float]:
         """``n`` RK4 steps of length h from time t with the rotor forces F held (zero-order
-        hold; clipped once)."""
+        hold; clipped once).
+
+        The classical RK4 written out for eqs. 4 and 8: with F held the angular accelerations
+        (u2, u3, u4) are constant, so the stage angles and rates are explicit and only the
+        thrust direction is evaluated per stage (same stages as :meth:`derivative` would give).
+        """
+        d, u2, u3, u4 = self.accelerations(self.clip(F))
+        g = self.g
+        ext = self.external_force
+        inv_m = self._inv_m
+        cos, sin = math.cos, math.sin
+        h2 = 0.5 * h
+        h6 = h / 6.0
+        x, y, z, vx, vy, vz, ph, th, ps, wph, wth, wps = state
+
+        def acc(ph, th, ps):
+            cph, sph, cth, sth, cps, sps = cos(ph), sin(ph), cos(th), sin(th), cos(ps), sin(ps)
+            return ((cph * sth * cps + sph * sps) * d, (sph * sth * cps - cph * sps) * d,
+                    cth * cps * d - g)
+
+        for i in range(n):
+            ti = t + i * h
+            # stage rates (constant angular accelerations): w2 = w3 = w + h/2 u, w4 = w + h u
+            wph2, wth2, wps2 = wph + h2 * u2, wth + h2 * u3, wps + h2 * u4
+            ax1, ay1, az1 = acc(ph, th, ps)
+            ax2, ay2, az2 = acc(ph + h2 * wph, th + h2 * wth, ps + h2 * wps)
+            ax3, ay3, az3 = acc(ph + h2 * wph2, th + h2 * wth2, ps + h2 * wps2)
+            ax4, ay4, az4 = acc(ph + h * wph2, th + h * wth2, ps + h * wps2)
+            if ext is not None:
+                fx, fy, fz = ext(ti, (x, y, z), (vx, vy, vz))
+                ax1, ay1, az1 = ax1 + fx * inv_m, ay1 + fy * inv_m, az1 + fz * inv_m
+                vx2, vy2, vz2 = vx + h2 * ax1, vy + h2 * ay1, vz + h2 * az1
+                fx, fy, fz = ext(ti + h2, (x + h2 * vx, y + h2 * vy, z + h2 * vz), (vx2, vy2, vz2))
+                ax2, ay2, az2 = ax2 + fx * inv_m, ay2 + fy * inv_m, az2 + fz * inv_m
+                vx3, vy3, vz3 = vx + h2 * ax2, vy + h2 * ay2, vz + h2 * az2
+                fx, fy, fz = ext(ti + h2, (x + h2 * vx2, y + h2 * vy2, z + h2 * vz2), (vx3, vy3, vz3))
+                ax3, ay3, az3 = ax3 + fx * inv_m, ay3 + fy * inv_m, az3 + fz * inv_m
+                vx4, vy4, vz4 = vx + h * ax3, vy + h * ay3, vz + h * az3
+                fx, fy, fz = ext(ti + h, (x + h * vx3, y + h * vy3, z + h * vz3), (vx4, vy4, vz4))
+                ax4, ay4, az4 = ax4 + fx * inv_m, ay4 + fy * inv_m, az4 + fz * inv_m
+            else:
+                vx2, vy2, vz2 = vx + h2 * ax1, vy + h2 * ay1, vz + h2 * az1
+                vx3, vy3, vz3 = vx + h2 * ax2, vy + h2 * ay2, vz + h2 * az2
+                vx4, vy4, vz4 = vx + h * ax3, vy + h * ay3, vz + h * az3
+            x += h6 * (vx + 2.0 * (vx2 + vx3) + vx4)
+            y += h6 * (vy + 2.0 * (vy2 + vy3) + vy4)
+            z += h6 * (vz + 2.0 * (vz2 + vz3) + vz4)
+            vx += h6 * (ax1 + 2.0 * (ax2 + ax3) + ax4)
+            vy += h6 * (ay1 + 2.0 * (ay2 + ay3) + ay4)
+            vz += h6 * (az1 + 2.0 * (az2 + az3) + az4)
+            ph += h6 * (wph + 2.0 * (wph2 + wph2) + (wph + h * u2))
+            th += h6 * (wth + 2.0 * (wth2 + wth2) + (wth + h * u3))
+            ps += h6 * (wps + 2.0 * (wps2 + wps2) + (wps + h * u4))
+            wph += h6 * (u2 + 2.0 * (u2 + u2) + u2)
+            wth += h6 * (u3 + 2.0 * (u3 + u3) + u3)
+            wps += h6 * (u4 + 2.0 * (u4 + u4) + u4)
+        return [x, y, z, vx, vy, vz, ph, th, ps, wph, wth, wps]
+
+    def steps_generic(self, t: float, state: Sequence[float], F: Sequence[float], h: float,
+                      n: int) -> list[float]:
+        """:meth:`steps` through the generic :meth:`derivative` (reference for tests)."""
         acc = self.accelerations(self.clip(F))
         f = self._derivative
         h2 = 0.5 * h

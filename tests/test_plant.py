@@ -217,3 +217,14 @@ def test_parameter_mismatch_and_noise():
     assert np.allclose(a.std(axis=0), [0.01, 0.01, 0.01, 0.002], rtol=0.05)
     with pytest.raises(ValueError, match="position"):
         dist.MeasurementNoise(position=-1.0)
+
+
+@pytest.mark.parametrize("wind", [False, True])
+def test_specialised_rk4_equals_the_generic_one(wind):
+    ext = dist.Wind(dist.Sinusoid([1.0, 2.0, 0.5], 0.3), drag=0.01) if wind else None
+    plant = Plant(crazyflie(), limit_forces=False, external_force=ext)
+    x = [0.1, 0.2, 1.0, 0.3, -0.2, 0.1, 0.4, 0.1, -0.05, 0.2, -0.3, 0.1]
+    F = (0.07, 0.075, 0.072, 0.071)
+    a = plant.steps(0.3, x, F, 1e-3, 50)
+    b = plant.steps_generic(0.3, x, F, 1e-3, 50)
+    assert np.allclose(a, b, rtol=1e-15, atol=1e-15)
