@@ -1,4 +1,4 @@
-"""C jet function of an analytic curve from its scenario expressions (issue 4).
+"""C jet function of a scenario's curve (issue 4): analytic from its expressions, or a spline table.
 
 ``emit_curve(path, out_dir)`` takes a :class:`quadpath.expression_path.ExpressionPath` (the
 ``path.type = "parametric"`` scenario curve, ``x, y, z`` in ``s``) and writes ``<name>.h`` and
@@ -14,7 +14,9 @@ d^k eta_i / ds^k`` (docs/architecture.md "Path jet"). The derivatives are the Sy
 derivative. A closed curve wraps ``s`` as the Python path does (``a + (s - a) % period``); the
 yaw reference is not wrapped (as in Python). Every literal is printed ``QP_R(...)`` and every
 function as a ``QP_`` macro of ``qp_real.h``, so the same file builds in float and double.
-The CLI is ``quadpath codegen-curve SCENARIO --out DIR``.
+A :class:`quadpath.spline.SplinePath` (``path.type = "spline"``) gives the same two files with
+its piecewise-polynomial table as constants and ``<name>_jet`` calling the ``qp_spline``
+provider (link ``qp_spline.c``). The CLI is ``quadpath codegen-curve SCENARIO --out DIR``.
 """
 
 from __future__ import annotations
@@ -31,6 +33,9 @@ from .derive.render_controller import BANNER, environment
 __all__ = ["CurvePrinter", "emit_curve"]
 
 ORDER_BLOCKS = (1, 2, 5)
+
+_BANNER = BANNER.replace("`make derive` (derive/render_controller.py)",
+                         "`quadpath codegen-curve` (quadpath.codegen_curve)")
 
 _FUNCTIONS = {
     "sin": "QP_SIN", "cos": "QP_COS", "tan": "QP_TAN", "asin": "QP_ASIN", "acos": "QP_ACOS",
@@ -124,15 +129,17 @@ def emit_curve(path: Any, out_dir: pathlib.Path | str, name: str = "qp_curve") -
     Returns:
         The two paths written (header first).
     """
-    jet = getattr(path, "jet_expressions", None)
-    if jet is None:
-        raise ValueError(
-            f"path: expected an expression curve (path.type = 'parametric'), got {type(path).__name__}; "
-            "other curves reach C through the spline table or a jet callback")
-    if len(jet) != 6 or any(len(row) != 3 for row in jet):
-        raise ValueError("path.jet_expressions: expected 6 x 3 expressions")
     if not re.fullmatch(r"[A-Za-z_][A-Za-z0-9_]*", name):
         raise ValueError(f"name: expected a C identifier, got {name!r}")
+    jet = getattr(path, "jet_expressions", None)
+    if jet is None and hasattr(path, "breakpoints") and hasattr(path, "coefficients"):
+        return _emit_spline(path, pathlib.Path(out_dir), name)
+    if jet is None:
+        raise ValueError(
+            "path: expected an expression curve (path.type = 'parametric') or a spline, got "
+            f"{type(path).__name__}; other curves reach C through a jet callback")
+    if len(jet) != 6 or any(len(row) != 3 for row in jet):
+        raise ValueError("path.jet_expressions: expected 6 x 3 expressions")
     symbols = set().union(*(sp.sympify(e).free_symbols for row in jet for e in row))
     yaw_jet = getattr(path, "yaw_jet_expressions", None)
     if yaw_jet is not None:
@@ -155,8 +162,7 @@ def emit_curve(path: Any, out_dir: pathlib.Path | str, name: str = "qp_curve") -
     expressions = [(axis, str(e)) for axis, e in zip("xyz", source)] if source is not None else []
     yaw_expr = getattr(path, "yaw_expression", None)
     context = {
-        "banner": BANNER.replace("`make derive` (derive/render_controller.py)",
-                                 "`quadpath codegen-curve` (quadpath.codegen_curve)"),
+        "banner": _BANNER,
         "name": name,
         "guard": name.upper() + "_H",
         "expressions": expressions,
@@ -172,6 +178,47 @@ def emit_curve(path: Any, out_dir: pathlib.Path | str, name: str = "qp_curve") -
     out.mkdir(parents=True, exist_ok=True)
     written = []
     for template, suffix in (("curve.h.jinja", ".h"), ("curve.c.jinja", ".c")):
+        target = out / f"{name}{suffix}"
+        target.write_text(env.get_template(template).render(**context), encoding="utf-8")
+        written.append(target)
+    return written
+
+
+def _emit_spline(path: Any, out: pathlib.Path, name: str) -> list[pathlib.Path]:
+    """The spline's table as C constants and a qp_jet_fn over the qp_spline provider."""
+    import numpy as np
+
+    if getattr(path, "has_yaw_reference", False):
+        raise ValueError("path.yaw: a yaw reference on a spline path is not emitted to C; "
+                         "give it through a qp_yaw_jet_fn")
+    brk = np.asarray(path.breakpoints, dtype=float)
+    coef = np.asarray(path.coefficients, dtype=float)
+    if coef.ndim != 3 or coef.shape[2] != 3 or brk.shape != (coef.shape[0] + 1,):
+        raise ValueError(f"path.coefficients: expected (m, degree + 1, 3) with m + 1 breakpoints, "
+                         f"got {coef.shape} and {brk.shape}")
+    if not (np.all(np.isfinite(brk)) and np.all(np.isfinite(coef)) and np.all(np.diff(brk) > 0)):
+        raise ValueError("path.breakpoints: expected finite, strictly increasing breakpoints")
+    rows = [", ".join(_literal(v) for v in coef[i, j]) for i in range(coef.shape[0])
+            for j in range(coef.shape[1])]
+    context = {
+        "banner": _BANNER,
+        "name": name,
+        "guard": name.upper() + "_H",
+        "expressions": [],
+        "yaw_text": None,
+        "s_min": _literal(brk[0])[5:-1],
+        "s_max": _literal(brk[-1])[5:-1],
+        "closed": bool(path.closed),
+        "n_pieces": coef.shape[0],
+        "degree": coef.shape[1] - 1,
+        "breakpoints": [_literal(v) for v in brk],
+        "coefficients": [0] * coef.size,
+        "coefficient_rows": rows,
+    }
+    env = environment()
+    out.mkdir(parents=True, exist_ok=True)
+    written = []
+    for template, suffix in (("curve.h.jinja", ".h"), ("spline_curve.c.jinja", ".c")):
         target = out / f"{name}{suffix}"
         target.write_text(env.get_template(template).render(**context), encoding="utf-8")
         written.append(target)

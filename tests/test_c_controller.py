@@ -483,3 +483,16 @@ def test_random_measurement_sequences_match_python_step_by_step():
     print(f"random sequences: {kinds}, max relative force difference {worst:.2e}")
     assert min(kinds.values()) > 20
     assert worst <= 1e-9
+
+
+def test_codegen_curve_emits_spline_tables(tmp_path):
+    pts = [(2.0, 0.0, 1.0), (1.0, 1.7, 1.4), (-1.0, 1.7, 1.8), (-2.0, 0.0, 1.5), (0.5, -1.5, 1.2)]
+    path = SplinePath(pts, closed=True)
+    emit_curve(path, tmp_path)
+    assert "qp_spline_jet" in (tmp_path / "qp_curve.c").read_text()
+    lib = ctypes.CDLL(str(build_library("double", [tmp_path / "qp_curve.c"], [tmp_path])))
+    jet = _jet_call(lib, "qp_curve_jet", None)
+    for s in np.linspace(-3.0, 20.0, 61):
+        rc, got = jet(float(s))
+        want = path.jet(float(s))
+        assert rc == 0 and np.max(np.abs(got - want)) <= 1e-11 * (1 + np.max(np.abs(want)))
