@@ -28,8 +28,9 @@ architecture leaves open, fixed here and in the C identically:
   gives hover with status 3. Hover forces are ``m g / 4`` per rotor.
 * step 3: each Newton iteration evaluates the jet at the current ``s``, fails unless
   ``g' < 0``, updates ``s += -g/g'`` and stops when ``|ds| < 1e-12 (1 + |s_new|)``; the jet
-  used by steps 5 and 6 is then evaluated at the final ``s``. ``s`` is never wrapped on closed
-  paths (paths accept any real ``s``), so the arc length of step 4 stays continuous.
+  used by steps 5 and 6 is then evaluated at the final ``s`` (the next sample's first Newton
+  iteration reuses it: same ``s``, same numbers). ``s`` is never wrapped on closed paths
+  (paths accept any real ``s``), so the arc length of step 4 stays continuous.
 * step 5: ``wrap(a) = a - 2 pi ceil((a - pi) / (2 pi))`` in (-pi, pi]; non-finite outputs of
   the generated ``deviations`` count as a failed projection (status 2).
 * step 6: ``b0`` is taken at the measured yaw; a singular ``b0`` (zero pivot in the LU with
@@ -160,13 +161,18 @@ def _finite(*values: float) -> bool:
     return all(math.isfinite(v) for v in values)
 
 
-def newton_projection(path, P: Sequence[float], s: float) -> float | None:
+def newton_projection(path, P: Sequence[float], s: float,
+                      jet_at_s: Sequence[float] | None = None) -> float | None:
     """Step 3: Newton on ``g(s) = (P - eta(s)).eta'(s)`` from ``s``; None when ``g' >= 0``
-    (outside the tube), on a non-finite value or without convergence in 20 iterations."""
+    (outside the tube), on a non-finite value or without convergence in 20 iterations.
+    ``jet_at_s``: the flat (18,) jet at the starting ``s`` when the caller has it already."""
     px, py, pz = P
     jet = path.jet
-    for _ in range(NEWTON_MAX_ITER):
-        e, d1, d2 = jet(s)[0:3].tolist()
+    for it in range(NEWTON_MAX_ITER):
+        if it == 0 and jet_at_s is not None:
+            e, d1, d2 = jet_at_s[0:3], jet_at_s[3:6], jet_at_s[6:9]
+        else:
+            e, d1, d2 = jet(s)[0:3].tolist()
         d0x, d0y, d0z = px - e[0], py - e[1], pz - e[2]
         g = d0x * d1[0] + d0y * d1[1] + d0z * d1[2]
         gp = (d0x * d2[0] + d0y * d2[1] + d0z * d2[2]
@@ -281,7 +287,9 @@ class _ForceMixer:
         fmax = self.fmax
         if fmax is None:
             return F
-        return tuple(min(f, fmax) if f >= 0.0 else 0.0 for f in F)  # type: ignore[return-value]
+        f1, f2, f3, f4 = F
+        return (min(f1, fmax) if f1 >= 0.0 else 0.0, min(f2, fmax) if f2 >= 0.0 else 0.0,
+                min(f3, fmax) if f3 >= 0.0 else 0.0, min(f4, fmax) if f4 >= 0.0 else 0.0)
 
     def from_extension(self, ext: Sequence[float], u3: float, u4: float) -> tuple:
         """Forces from the extension state (ubar1, rho1, u2, rho2) and u3 = v3, u4 = v4."""
@@ -373,6 +381,7 @@ class ObserverController:
         self.U = [0.0] * 4
         self.b0 = [0.0] * 16
         self.status = STATUS_NOT_INITIALISED
+        self._jet_cache: tuple[float | None, list[float]] = (None, [])
 
     def _hover(self, status: int) -> tuple[tuple, int]:
         self.F = self._mixer.forces(0.0, 0.0, 0.0, 0.0)
@@ -401,7 +410,9 @@ class ObserverController:
         # 1. validate the measurement
         try:
             t, x, y, z, yaw = float(t), float(x), float(y), float(z), float(yaw)
-            valid = _finite(t, x, y, z, yaw) and math.sqrt(x * x + y * y + z * z) <= self.pos_limit
+            isfinite = math.isfinite
+            valid = (isfinite(t) and isfinite(x) and isfinite(y) and isfinite(z) and isfinite(yaw)
+                     and math.sqrt(x * x + y * y + z * z) <= self.pos_limit)
         except (TypeError, ValueError, OverflowError):
             valid = False
         if not valid:
@@ -419,7 +430,9 @@ class ObserverController:
             first = True
         if status == STATUS_OK:
             # 3. projection warm-started at s_prev; 4. arc length increment
-            s_new = newton_projection(path, P, self.s_prev)
+            cache = self._jet_cache
+            s_new = newton_projection(path, P, self.s_prev,
+                                      cache[1] if cache[0] == self.s_prev else None)
             xi1 = None
             if s_new is not None:
                 s = s_new
@@ -434,11 +447,13 @@ class ObserverController:
                         self.t0 = t
                     xi1[0] = xi1[0] - self.speed * (t - self.t0)
                     xi1[3] = wrap_angle(xi1[3])
-                    if not _finite(*xi1):
+                    if not (math.isfinite(xi1[0]) and math.isfinite(xi1[1])
+                            and math.isfinite(xi1[2]) and math.isfinite(xi1[3])):
                         xi1 = None
             if xi1 is None:
                 status = STATUS_PROJECTION_FAILED
             else:
+                self._jet_cache = (s, jet)
                 self.sigma_acc = sigma
                 if first:
                     self.initialised = True
@@ -462,7 +477,8 @@ class ObserverController:
             # 9. zero innovation, frame at s_prev
             s = self.s_prev
             xi1 = [Z[i][0] for i in range(4)]
-            jet = path.jet(s).ravel().tolist()
+            cache = self._jet_cache
+            jet = cache[1] if cache[0] == s else path.jet(s).ravel().tolist()
             yaw_jet = self._yaw_jet(s)
             heading = yaw_jet[0] if yaw_jet is not None else math.atan2(jet[4], jet[3])
             yaw_b0 = heading + Z[3][0]
