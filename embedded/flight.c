@@ -15,7 +15,6 @@ int qp_flight_init(qp_controller *c)
     qp_params p;
     qp_gains g;
     qp_path path;
-    int i;
     p.g = qp_vehicle.g;
     p.l = QP_R(0.5);
     p.m = qp_vehicle.m;
@@ -26,18 +25,22 @@ int qp_flight_init(qp_controller *c)
     p.F_max = qp_vehicle.F_max;
     p.dt = QP_DT;
     p.pos_limit = QP_R(1000.0);
-    /* quadpath.tuning.default_gains(): (p + 2)^4, observer (p + 1)^5 with k = 20, N = 40 */
-    g.gamma[0] = QP_R(16.0);
-    g.gamma[1] = QP_R(32.0);
-    g.gamma[2] = QP_R(24.0);
-    g.gamma[3] = QP_R(8.0);
+    /* quadpath.tuning.default_gains(): (p + 4)^4, observer (p + 1)^5 with k = 20,
+       N = (100, 1000, 30, 30) */
+    g.gamma[0] = QP_R(256.0);
+    g.gamma[1] = QP_R(256.0);
+    g.gamma[2] = QP_R(96.0);
+    g.gamma[3] = QP_R(16.0);
     g.k = QP_R(20.0);
     g.a[0] = QP_R(5.0);
     g.a[1] = QP_R(10.0);
     g.a[2] = QP_R(10.0);
     g.a[3] = QP_R(5.0);
     g.a[4] = QP_R(1.0);
-    for (i = 0; i < 4; ++i) g.N[i] = QP_R(40.0);
+    g.N[0] = QP_R(100.0);
+    g.N[1] = QP_R(1000.0);
+    g.N[2] = QP_R(30.0);
+    g.N[3] = QP_R(30.0);
     g.V_star = QP_V_STAR;
     path.jet = qp_curve_jet;
     path.yaw_jet = qp_curve_yaw_jet;
