@@ -8,7 +8,7 @@ Prints the wall time of each run (the whole ``simulate`` call: controller and pl
 the post-processing of the recorded states), the median, the real-time factor, the loop alone,
 and the microseconds per controller sample. A first short run warms up the generated functions
 (their one-time translation to Python) and is not counted. Wall time depends on the machine's
-load; run it on an otherwise idle machine.
+load (other processes on the 2 cores): the CPU time of the process is printed too.
 """
 
 from __future__ import annotations
@@ -43,23 +43,24 @@ def main() -> None:
 
     def run(duration: float):
         ctrl = ObserverController(path, crazyflie(), default_gains(), speed, dt)
-        t = time.perf_counter()
+        t, c = time.perf_counter(), time.process_time()
         result = simulate(path, ctrl, duration, x0, dt=min(0.001, dt))
-        return time.perf_counter() - t, result
+        return time.perf_counter() - t, time.process_time() - c, result
 
     run(0.5)  # warm-up
-    walls, loops = [], []
+    walls, cpus, loops = [], [], []
     for i in range(args.repeat):
-        wall, result = run(args.duration)
+        wall, cpu, result = run(args.duration)
         walls.append(wall)
+        cpus.append(cpu)
         loops.append(result.meta["wall_time_loop_s"])
         print(f"run {i + 1}: {wall:.3f} s wall ({args.duration / wall:.1f}x real time), "
-              f"loop {result.meta['wall_time_loop_s']:.3f} s")
+              f"{cpu:.3f} s CPU, loop {result.meta['wall_time_loop_s']:.3f} s wall")
     med = statistics.median(walls)
     samples = round(args.duration * args.rate)
     print(f"{args.path}, {args.duration:g} s flight, observer controller at {args.rate:g} Hz, "
           f"plant RK4 1 ms: median {med:.3f} s wall = {args.duration / med:.1f}x real time "
-          f"(loop {statistics.median(loops):.3f} s; "
+          f"({statistics.median(cpus):.3f} s CPU; loop {statistics.median(loops):.3f} s; "
           f"{1e6 * statistics.median(loops) / samples:.0f} us per controller sample incl. plant)")
 
 

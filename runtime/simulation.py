@@ -29,8 +29,9 @@ the forces applied from it: ``t, x, y, z, vx, vy, vz, yaw, pitch, roll, yaw_rate
 roll_rate, ubar1, rho1, u2, rho2, F1..F4, status, s_controller`` and, computed afterwards from
 the *true* state (independently of the generated code): ``s`` (closest-point parameter,
 continued along the flight, unwrapped on closed paths), ``sigma`` (arc length from the point
-closest to the start, so ``sigma(0) = 0``), ``sigma_ref = V* t``, ``sigma_error``, ``e1``,
-``e2`` (eq. 7 rows 2, 3, or the yaw-reference frame of Remark 2), ``dyaw`` (yaw minus the
+closest to the start, so ``sigma(0) = 0``, by 4-point Gauss-Legendre between samples),
+``sigma_ref = V* t``, ``sigma_error``, ``e1``, ``e2`` (eq. 7 rows 2, 3, or the
+yaw-reference frame of Remark 2), ``dyaw`` (yaw minus the
 tangent heading or yaw reference, wrapped), ``dist = |P - eta(s)|``, ``sigma_dot =
 |eta'| (eta'.V) / (|eta'|^2 - (P - eta).eta'')``, ``speed_error = sigma_dot - V*``,
 ``tube_ok`` (1 where the closest point is regular, g' < 0).
@@ -176,10 +177,9 @@ def _derived(path, cols: dict[str, np.ndarray], speed: float) -> None:
     d1, d2 = jets[:, 1, :], jets[:, 2, :]
     speed_sq = np.sum(d1 * d1, axis=1)
     s_dot = np.sum(d1 * V, axis=1) / (speed_sq - np.sum(r * d2, axis=1))
-    sigma_abs = np.asarray(path.arc_length(s), dtype=float)
     t = cols["t"]
     cols["s"] = s
-    cols["sigma"] = sigma_abs - sigma_abs[0]
+    cols["sigma"] = _arc_lengths(path, s)
     cols["sigma_ref"] = speed * (t - t[0])
     cols["sigma_error"] = cols["sigma"] - cols["sigma_ref"]
     cols["e1"] = np.sum(n1 * r, axis=1)
@@ -190,6 +190,20 @@ def _derived(path, cols: dict[str, np.ndarray], speed: float) -> None:
     cols["sigma_dot"] = np.sqrt(speed_sq) * s_dot
     cols["speed_error"] = cols["sigma_dot"] - speed
     cols["tube_ok"] = tube_ok.astype(float)
+
+
+def _arc_lengths(path, s: np.ndarray) -> np.ndarray:
+    """Arc length from s[0] to every s[i], accumulated over consecutive samples by the
+    4-point Gauss-Legendre rule (the controller's step 4), vectorized."""
+    if s.size < 2:
+        return np.zeros_like(s)
+    x, w = np.polynomial.legendre.leggauss(4)
+    half = 0.5 * np.diff(s)
+    mid = 0.5 * (s[1:] + s[:-1])
+    nodes = mid[:, None] + half[:, None] * x[None, :]
+    d1 = path.jet(nodes.ravel())[:, 1, :]
+    speed = np.sqrt(np.sum(d1 * d1, axis=1)).reshape(nodes.shape)
+    return np.concatenate(([0.0], np.cumsum(half * (speed @ w))))
 
 
 def _plant_substeps(controller_dt: float, dt: float | None) -> tuple[int, float]:
