@@ -258,3 +258,33 @@ def test_ramp_hold_tolerates_a_larger_observer_gain():
     assert out["zoh"]["max_dist_after_transient"] > 1.0
     assert out["ramp"]["max_dist_after_transient"] < 0.01
     assert out["ramp"]["max_speed_error_after_transient"] < 0.01
+
+
+def test_summary_of_a_synthetic_flight():
+    from quadpath.simulation import SimulationResult
+
+    t = np.arange(0.0, 10.0001, 0.01)
+    dist_col = 0.5 * np.exp(-t)  # <= 2 cm from t = ln(25) = 3.22 s
+    cols = {"t": t, "dist": dist_col, "sigma_dot": np.full_like(t, 1.0),
+            "dyaw": np.zeros_like(t)}
+    for i in range(1, 5):
+        cols[f"F{i}"] = np.full_like(t, 0.07)
+    cols["F3"][(t >= 2.0) & (t < 2.5)] = 0.144  # at Fmax for 0.5 s
+    r = SimulationResult(columns=cols, meta={"speed": 1.0, "Fmax": 0.144})
+    m = summarize(r, transient=5.0)
+    assert m["settling_time"] == pytest.approx(3.22, abs=0.01)
+    assert m["objective_5_met"] and m["transient_s"] == 5.0
+    assert m["max_dist"] == 0.5 and m["max_dist_after_transient"] == pytest.approx(0.5 * math.exp(-5))
+    assert m["rotor_saturation_time"] == pytest.approx(0.5, abs=1e-9)
+    assert m["thresholds"]["dist_max"] == 0.02
+    cols["dyaw"][-1] = math.radians(2.0)  # a yaw excursion at the very end
+    m = summarize(r, transient=5.0)
+    assert not m["objective_5_met"] and m["settling_time"] is None
+    m = summarize(r, transient=5.0, yaw_error_max_deg=3.0)
+    assert m["objective_5_met"]
+    r.meta["Fmax"] = None
+    assert summarize(r)["rotor_saturation_time"] == 0.0
+    with pytest.raises(ValueError, match="transient"):
+        summarize(r, transient=20.0)
+    with pytest.raises(ValueError, match="dist_max"):
+        summarize(r, dist_max=0.0)
