@@ -40,6 +40,7 @@ from typing import Any
 
 import numpy as np
 
+from . import generated as _generated
 from .vehicle import G, Vehicle
 
 __all__ = [
@@ -51,7 +52,8 @@ __all__ = [
 
 STATUS_NAMES = {0: "ok", 1: "bad measurement", 2: "projection failed", 3: "not initialised"}
 
-GENERATED_DIR = pathlib.Path(__file__).resolve().parent.parent / "generated"
+GENERATED_DIR = pathlib.Path(_generated.__file__).resolve().parent
+"""The quadpath.generated package folder (generated/ in a source checkout)."""
 
 STRICT_FLAGS = ("-std=c99", "-O2", "-Wall", "-Wextra", "-Werror", "-pedantic")
 # CasADi's generated code only fails the strict set on unused parameters (peers.md).
