@@ -35,6 +35,9 @@ architecture leaves open, fixed here and in the C identically:
   the generated ``deviations`` count as a failed projection (status 2).
 * step 6: ``b0`` is taken at the measured yaw; a singular ``b0`` (zero pivot in the LU with
   partial pivoting) gives ``U = 0``; ``U`` entries that are not finite are set to 0.
+* step 7: with rotor limits, a force below 0 (or NaN) becomes 0 and one above Fmax becomes Fmax.
+* step 8: ``Ad, By, Bu`` come from :func:`quadpath.observer.discretize`, which evaluates the
+  step's ``expm`` in scaled coordinates (algebraically the same matrix, accurate for large k).
 * step 9: on status 1 or 2 the jet and ``b0`` are taken at ``s_prev`` with yaw
   ``alpha(s_prev) + z[3][0]`` (``phi_ref(s_prev) + z[3][0]`` with a yaw reference); the
   observer and extension still propagate with zero innovation; ``s_prev`` is kept.
