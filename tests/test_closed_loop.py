@@ -288,3 +288,15 @@ def test_summary_of_a_synthetic_flight():
         summarize(r, transient=20.0)
     with pytest.raises(ValueError, match="dist_max"):
         summarize(r, dist_max=0.0)
+
+
+def test_ramp_hold_closed_loop_at_k_dt_one_half():
+    """k = 250 at 500 Hz (k dt = 0.5): with hold="ramp" the circle meets objective (5); the
+    architecture's zero-order-hold step already diverges at k = 60 (k dt = 0.12) here."""
+    path, speed, x0 = _start("circle")
+    ramp = ObserverController(path, crazyflie(), default_gains(k=250.0), speed, 0.002, hold="ramp")
+    m = summarize(simulate(path, ramp, 12.0, x0, record_every=5), transient=6.0)
+    assert m["objective_5_met"], m
+    zoh = ObserverController(path, crazyflie(), default_gains(k=60.0), speed, 0.002)
+    m = summarize(simulate(path, zoh, 12.0, x0, record_every=5), transient=6.0)
+    assert m["max_dist_after_transient"] > 1.0
