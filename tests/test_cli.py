@@ -207,7 +207,7 @@ def test_codegen_curve_reports_or_writes(capsys, tmp_path):
         return
     assert status == 0
     assert any((tmp_path / "c").iterdir())
-    spline = [f for f in example_scenario_paths() if f.stem == "spline"][0]
+    spline = next(f for f in example_scenario_paths() if f.stem == "spline")
     assert cli.main(["codegen-curve", str(spline), "--out", str(tmp_path / "sp")]) == 0
     assert sorted(p.suffix for p in (tmp_path / "sp").iterdir()) == [".c", ".h"]
     capsys.readouterr()
