@@ -24,6 +24,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import sys
 import time
 from concurrent.futures import ProcessPoolExecutor, as_completed
@@ -37,20 +38,22 @@ DOCS = ROOT / "docs"
 SPEED = 1.5  # V*, m/s
 DT = 0.002  # plant step and controller sample time, s
 DURATION = 18.0  # s
-TRANSIENT = 4.0  # s, start of the "settled" window
+TRANSIENT = 8.0  # s, start of the "settled" window (after quadpath's start transient)
 STEP_WIND = (2.5, 0.0, 0.0)  # m/s, from t = STEP_TIME
 STEP_TIME = 5.0
 GUST_AMPLITUDE = (2.0, 1.0, 0.5)  # m/s
 GUST_FREQUENCY = (0.5, 0.3, 0.2)  # Hz
 
-PATH_NAMES = ("circle", "helix", "figure-eight")
+PATH_NAMES = ("circle", "helix", "ellipse", "figure-eight")
 CONDITIONS = ("calm", "step wind", "sinusoidal gust")
 CONTROLLERS = ("quadpath", "SE3Control")
 
 
 def make_path(name: str):
-    """The three paths: circle R = 1.5 m; helix R = 1.5 m climbing 0.5 m per turn; a 3D
-    figure-eight (curvature from 0 at the crossing to 0.5 1/m at the lobes, altitude +-0.5 m)."""
+    """The paths: circle R = 1.5 m; helix R = 1.5 m climbing 0.5 m per turn (3 turns); two of
+    varying curvature: an ellipse 3 m x 2 m with altitude +-0.3 m (radius of curvature 1.33 to
+    4.5 m, an expression path) and a 3D figure-eight 8 m x 3 m with altitude +-0.5 m (radius from
+    1.0 m at the lobes to infinity at the crossing, where the curvature changes sign)."""
     from quadpath.paths import Circle, FigureEight, Helix
 
     if name == "circle":
@@ -58,7 +61,12 @@ def make_path(name: str):
     if name == "helix":
         return Helix(1.5, pitch=0.5, turns=3.0, center=(0.0, 0.0, 0.5))
     if name == "figure-eight":
-        return FigureEight(a=2.0, b=2.0, height=0.5, center=(0.0, 0.0, 1.5))
+        return FigureEight(a=4.0, b=3.0, height=0.5, center=(0.0, 0.0, 1.5))
+    if name == "ellipse":
+        from quadpath.expression_path import ExpressionPath
+
+        return ExpressionPath("3*cos(s)", "2*sin(s)", "1 + 0.3*sin(2*s)", (0.0, 2.0 * math.pi),
+                              closed=True)
     raise ValueError(f"path: expected one of {PATH_NAMES}, got {name!r}")
 
 
@@ -126,6 +134,10 @@ def path_errors(path, t: np.ndarray, x: np.ndarray, v: np.ndarray, speed: float)
 def summarize(t: np.ndarray, err: dict, speed: float) -> dict:
     out = {}
     for window, mask in (("all", np.ones_like(t, dtype=bool)), ("settled", t >= TRANSIENT)):
+        if not np.any(mask):  # the flight ended (diverged) before the window opened
+            out[window] = dict.fromkeys(("max_dist", "rms_dist", "max_speed_error",
+                                         "rms_speed_error", "max_along_error"), float("nan"))
+            continue
         dist = err["dist"][mask]
         se = np.abs(err["sigma_dot"][mask] - speed)
         out[window] = {
@@ -136,6 +148,50 @@ def summarize(t: np.ndarray, err: dict, speed: float) -> dict:
             "max_along_error": float(np.max(np.abs(err["sigma_error"][mask]))),
         }
     return out
+
+
+# ------------------------------------------------------------- gain choice under motor lag
+def lag_growth_rate(lam: float, k: float, dt: float, tau: float) -> float:
+    """Slowest-mode rate (1/s, > 0 unstable) of one channel of the sampled loop with a motor lag.
+
+    Plant: four integrators behind a first-order lag ``1/(tau p + 1)`` (the nominal b = b0 = 1),
+    zero-order hold ``dt``; controller: quadpath's exact ZOH observer ((p+1)^5 scaled by k) and
+    ``U = -z5 - g1 y - g2 z2 - g3 z3 - g4 z4`` with poles at -lam (docs/architecture.md step 6-8).
+    Returns ``log(spectral radius) / dt``.
+    """
+    from quadpath.observer import discretize
+    from quadpath.tuning import gamma_from_poles, observer_coefficients
+    from scipy.linalg import expm
+
+    g1, g2, g3, g4 = gamma_from_poles(lam=lam)
+    Ad, By, Bu = discretize(observer_coefficients(), k, dt)
+    A = np.zeros((5, 5))
+    A[0, 1] = A[1, 2] = A[2, 3] = A[3, 4] = 1.0
+    A[4, 4] = -1.0 / tau
+    big = np.zeros((6, 6))
+    big[:5, :5] = A * dt
+    big[4, 5] = dt / tau
+    E = expm(big)
+    Phi, Gam = E[:5, :5], E[:5, 5]
+    kz = np.array([0.0, -g2, -g3, -g4, -1.0])
+    ky = np.array([-g1, 0.0, 0.0, 0.0, 0.0])
+    e1 = np.array([1.0, 0.0, 0.0, 0.0, 0.0])
+    cl = np.block([[Phi + np.outer(Gam, ky), np.outer(Gam, kz)],
+                   [np.outer(By, e1) + np.outer(Bu, ky), Ad + np.outer(Bu, kz)]])
+    return float(np.log(np.max(np.abs(np.linalg.eigvals(cl)))) / dt)
+
+
+MARGIN_LAMBDAS = (1.0, 1.25, 1.5, 1.75, 2.0, 2.5)
+MARGIN_KS = (10.0, 15.0, 20.0, 25.0, 30.0, 40.0)
+
+
+def margin_table(dt: float, tau: float) -> list[str]:
+    lines = ["| lambda \\ k | " + " | ".join(f"{k:g}" for k in MARGIN_KS) + " |",
+             "|---|" + "---:|" * len(MARGIN_KS)]
+    for lam in MARGIN_LAMBDAS:
+        cells = [f"{lag_growth_rate(lam, k, dt, tau):+.2f}" for k in MARGIN_KS]
+        lines.append(f"| {lam:g} | " + " | ".join(cells) + " |")
+    return lines
 
 
 # ------------------------------------------------------------------------------- flights
@@ -185,7 +241,7 @@ def plot(results: list[dict], out_dir: FsPath) -> list[str]:
 
     files = []
     colors = {"quadpath": "tab:blue", "SE3Control": "tab:red"}
-    for path_name in PATH_NAMES:
+    for path_name in [p for p in PATH_NAMES if any(r["path"] == p for r in results)]:
         path = make_path(path_name)
         a, b = path.s_range
         curve = path.jet(np.linspace(a, b, 2000))[:, 0, :]
@@ -276,7 +332,27 @@ def write_report(results: list[dict], plots: list[str], out_dir: FsPath, command
                     f"{_fmt(m['max_speed_error'], '')} | {_fmt(m['rms_speed_error'], '')} | "
                     f"{_fmt(m['max_along_error'], '')} | {status} |"
                 )
-    lines += ["", "Who is closer to the path (RMS distance, settled window):", ""]
+    lines += [
+        "",
+        "## Gains: the simplified tuning re-done for the motor lag",
+        "",
+        ("quadpath's defaults (all poles at -2, observer at -20) diverge on this plant within about "
+        "8 s. The unmodelled 72 ms motor lag is the reason: one channel (four integrators behind the "
+        "lag, the exact ZOH observer, the sampled law) gives the slowest-mode rate below (1/s; "
+        "positive = unstable) at dt = 2 ms (`lag_growth_rate` in bench/compare.py):"),
+        "",
+        *margin_table(DT, 0.072),
+        "",
+        ("lambda = 1.5, k = 20 (`quadpath.adapters.rotorpy.crazyflie_gains()`) has about the widest "
+        "margin; the same model predicted the divergence of the defaults and of lambda = 1.5 at "
+        "dt = 4 ms, both seen on RotorPy. With tau = 0.05 s and 0.09 s it gives "
+        f"{lag_growth_rate(1.5, 20.0, DT, 0.05):+.2f} and {lag_growth_rate(1.5, 20.0, DT, 0.09):+.2f} 1/s. "
+        "Lower k (10) diverges on RotorPy although this one-channel model calls it stable: the "
+        "observer must also dominate the coupling and b - b0, which the model leaves out."),
+        "",
+        "Who is closer to the path (RMS distance, settled window):",
+        "",
+    ]
     wins = 0
     total = 0
     for p in PATH_NAMES:

@@ -8,6 +8,8 @@ Public API (``pip install quadpath[rotorpy]``; RotorPy is imported only when nee
 - :class:`ArcLengthTrajectory` - RotorPy trajectory (``update(t) -> flat outputs``) that moves along
   a quadpath :class:`~quadpath.paths.Path` at constant speed (arc-length timing), yaw along the
   tangent: the reference for RotorPy's ``SE3Control`` baseline.
+- :func:`crazyflie_gains` - the gains used on RotorPy's Crazyflie (lambda = 1.5, k = 20);
+  :class:`StateReconstruction` - the observer-consistent state estimate the mapping uses.
 - :func:`virtual_to_ctbm`, :func:`euler_rate_matrix`, :func:`euler_rate_matrix_dot`,
   :func:`yaw_from_quaternion` - the exact mapping below; :func:`fly` - a fixed-step flight loop
   with RotorPy's own ``Multirotor.step`` (the same order of operations as
@@ -48,10 +50,13 @@ knowledge: the state estimate ``x_hat`` that is consistent with the observer. Be
 normal form is a diffeomorphism (total relative degree 16 = state dimension), the observer's
 estimates ``xi_hat_k = z[:, k-1] + xi_k*`` (k = 2..4) together with the measured position and yaw
 and the controller's own extension state (ubar1, rho1, u2, rho2) determine the remaining plant
-state (V, theta, psi, Theta'). :class:`QuadpathController` solves
-``normal_form(x_hat).xi[1:4] = xi_hat[1:4]`` by Gauss-Newton (forward-difference Jacobian, one
-batched call of :func:`quadpath.normal_form_batch` per iteration, warm-started from the previous
-sample; pitch and roll clipped to +-60 deg and rates to +-20 rad/s against observer peaking).
+state (V, theta, psi, Theta'). :class:`StateReconstruction` solves
+``normal_form(x_hat).xi[1:4] = xi_hat[1:4]`` block by block (xi2 -> V, phi'; xi3 -> theta, psi;
+xi4 -> theta', psi') with Newton steps on the generated expression graph (exact Jacobian),
+warm-started from the previous sample; pitch and roll clipped to +-60 deg and rates to
++-20 rad/s against observer peaking. In calm air on RotorPy it matches the true velocity to
+about 0.01 m/s and pitch/roll to about 0.03 rad (the rest is the rotor-drag tilt the model does
+not know).
 The alternatives were rejected: integrating the commanded Euler accelerations open loop drifts
 without bound under any unmodelled moment (RotorPy's rotor drag acts at the hubs and produces
 one), and a level attitude ignores the bank of about 9 deg needed on a 1.5 m circle at 1.5 m/s.
