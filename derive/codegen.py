@@ -120,11 +120,11 @@ def generate(out_dir: Path) -> list[Path]:
     manifest_path = out_dir / "manifest.json"
     manifest_path.write_text(json.dumps(manifest, indent=2, sort_keys=True) + "\n")
     written.append(manifest_path)
-    written += _render_controller(out_dir, functions)
+    written += _render_controller(out_dir, {entry["name"]: entry for entry in manifest["functions"]})
     return written
 
 
-def _render_controller(out_dir: Path, functions: dict[str, ca.Function]) -> list[Path]:
+def _render_controller(out_dir: Path, functions: dict[str, dict]) -> list[Path]:
     """The C controller around the generated functions (derive/render_controller.py), when present."""
     try:
         from .render_controller import render_controller

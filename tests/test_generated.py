@@ -1,0 +1,82 @@
+"""generated/ is what `make derive` writes now, reproducibly, and the C compiles strictly."""
+
+import json
+import os
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+GENERATED = ROOT / "generated"
+
+
+def _files(directory: Path) -> dict[str, bytes]:
+    return {p.relative_to(directory).as_posix(): p.read_bytes() for p in sorted(directory.rglob("*"))
+            if p.is_file() and "__pycache__" not in p.parts and p.name != "__init__.py"}
+
+
+def _derive(out_dir: Path, seed: str) -> dict[str, bytes]:
+    env = dict(os.environ, PYTHONHASHSEED=seed)
+    subprocess.run([sys.executable, "-m", "quadpath.derive.codegen", "--clean", str(out_dir)],
+                   check=True, env=env, capture_output=True)
+    return _files(out_dir)
+
+
+@pytest.fixture(scope="module")
+def fresh(tmp_path_factory):
+    return _derive(tmp_path_factory.mktemp("derive_a"), "0")
+
+
+def test_committed_generated_files_are_current(fresh):
+    committed = _files(GENERATED)
+    assert sorted(committed) == sorted(fresh), "generated/ file list is stale: run `make derive`"
+    stale = [name for name in fresh if committed[name] != fresh[name]]
+    assert not stale, f"generated/ is stale (run `make derive`): {stale}"
+
+
+def test_derive_is_byte_reproducible_across_hash_seeds(fresh, tmp_path):
+    again = _derive(tmp_path / "b", "4242")
+    assert again == fresh
+
+
+def test_manifest_lists_functions_with_shapes_counts_and_versions():
+    manifest = json.loads((GENERATED / "manifest.json").read_text())
+    functions = {f["name"]: f for f in manifest["functions"]}
+    for name in ("normal_form", "nominal_b", "deviations", "normal_form_yawref", "nominal_b_yawref",
+                 "deviations_yawref"):
+        assert name in functions
+        assert functions[name]["n_instructions"] > 0
+    nf = functions["normal_form"]
+    assert [i["name"] for i in nf["inputs"]] == ["x", "sigma", "jet", "params"]
+    assert [i["shape"] for i in nf["inputs"]] == [[16, 1], [1, 1], [18, 1], [2, 1]]
+    assert [o["shape"] for o in nf["outputs"]] == [[16, 1], [4, 1], [4, 4]]
+    assert set(manifest["tools"]) == {"casadi", "sympy", "jinja2"}
+    assert len(manifest["derive_sources_sha256"]) == 64
+    assert "time" not in json.dumps(manifest).lower()
+
+
+def test_normal_form_is_within_1_5x_of_the_automatic_differentiation_baseline():
+    manifest = json.loads((GENERATED / "manifest.json").read_text())
+    counts = {f["name"]: f["n_instructions"] for f in manifest["functions"]}
+    for name, baseline in manifest["ad_baseline_n_instructions"].items():
+        assert counts[name] <= 1.5 * baseline, f"{name}: {counts[name]} vs AD {baseline}"
+
+
+@pytest.mark.skipif(shutil.which("gcc") is None, reason="gcc not installed")
+@pytest.mark.parametrize("variant, source, flags", [
+    ("host", "host/quadpath_model.c", []),
+    ("embedded", "embedded/quadpath_model_f32.c", ["-fsingle-precision-constant", "-Wdouble-promotion"]),
+])
+def test_generated_c_compiles_strictly(tmp_path, variant, source, flags):
+    """C99 -Wall -Wextra -Werror -pedantic; CasADi's unused work-array parameters are the only waiver."""
+    command = ["gcc", "-std=c99", "-O2", "-Wall", "-Wextra", "-Werror", "-pedantic", "-Wno-unused-parameter",
+               *flags, "-c", str(GENERATED / source), "-o", str(tmp_path / f"{variant}.o")]
+    subprocess.run(command, check=True, capture_output=True, text=True)
+    if variant == "embedded":
+        symbols = subprocess.run(["nm", "-u", str(tmp_path / f"{variant}.o")], check=True, capture_output=True,
+                                 text=True).stdout.split()
+        math = [s for s in symbols if s in {"sin", "cos", "tan", "sqrt", "atan2", "tanh", "exp", "log", "pow"}]
+        assert not math, f"double math in the float build: {math}"
