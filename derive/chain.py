@@ -73,7 +73,7 @@ class Chain:
         return sp.Matrix(matrix.rows, matrix.cols,
                          lambda i, j: self.define(f"{name}_{i}_{j}", matrix[i, j]))
 
-    def derivative(self, op: "Derivation", expr: sp.Expr) -> sp.Expr:
+    def derivative(self, op: Derivation, expr: sp.Expr) -> sp.Expr:
         """D(expr) by the chain rule through the named intermediates."""
         total = sp.Integer(0)
         for z in _sorted_symbols(sp.sympify(expr)):
@@ -82,7 +82,7 @@ class Chain:
                 total += sp.diff(expr, z) * dz
         return total
 
-    def symbol_derivative(self, op: "Derivation", z: sp.Symbol) -> sp.Expr:
+    def symbol_derivative(self, op: Derivation, z: sp.Symbol) -> sp.Expr:
         """D(z): given for base symbols, a memoised named intermediate for intermediates."""
         if z in op.base:
             return op.base[z]

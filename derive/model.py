@@ -64,7 +64,7 @@ def build_model() -> Model:
     x = sp.Matrix(sp.symbols(STATE_NAMES, real=True))
     v = sp.Matrix(sp.symbols(INPUT_NAMES, real=True))
     g, l = sp.symbols("g l", positive=True)
-    (px, py, pz, vx, vy, vz, phi, theta, psi, phid, thetad, psid, ubar1, rho1, u2, rho2) = x
+    (_px, _py, _pz, vx, vy, vz, phi, theta, psi, phid, thetad, psid, ubar1, rho1, u2, rho2) = x
     d = sat_lg(ubar1, g, l) + g
     acc = thrust_direction(phi, theta, psi) * d - sp.Matrix([0, 0, g])
     drift = sp.Matrix([vx, vy, vz, *acc, phid, thetad, psid, u2, 0, 0, rho1, 0, rho2, 0])

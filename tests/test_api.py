@@ -5,7 +5,6 @@ import sys
 
 import numpy as np
 import pytest
-
 import quadpath
 from curves import random_states
 
@@ -56,14 +55,14 @@ def test_deviations_and_nominal_b_match_normal_form(sample):
 ])
 def test_bad_input_raises_value_error_naming_the_argument(sample, change, argument):
     x, s, jets = sample
-    arguments = dict(x=x[0], s=s[0], sigma=0.0, jet=jets[0])
+    arguments = {"x": x[0], "s": s[0], "sigma": 0.0, "jet": jets[0]}
     change(arguments)
     with pytest.raises(ValueError, match=rf"^{argument}:"):
         quadpath.normal_form(**arguments)
 
 
 def test_geometry_errors(sample):
-    x, s, jets = sample
+    _x, _s, _jets = sample
     vertical = np.zeros((6, 3))
     vertical[1] = (0, 0, 1)
     state = np.zeros(16)

@@ -2,7 +2,6 @@
 
 import numpy as np
 import pytest
-
 from curves import CURVES, random_states
 from quadpath import normal_form_batch
 from quadpath.derive import ad_reference
