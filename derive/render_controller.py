@@ -83,13 +83,13 @@ def _entries(functions: Mapping[str, Any] | Sequence[Mapping[str, Any]]) -> dict
         items = []
         for name, entry in functions.items():
             if not isinstance(entry, Mapping):
-                raise ValueError(  # noqa: TRY004 - project rule: bad input is ValueError
+                raise ValueError(
                     f"functions[{name!r}]: expected a manifest entry (mapping), got {entry!r}")
             items.append({"name": name, **entry})
     elif isinstance(functions, Sequence) and not isinstance(functions, str):
         items = [dict(e) for e in functions]
     else:
-        raise ValueError(  # noqa: TRY004 - project rule: bad input is ValueError
+        raise ValueError(
             f"functions: expected the manifest's function list or a dict, got {functions!r}")
     out = {}
     for entry in items:
