@@ -33,14 +33,16 @@ architecture leaves open, fixed here and in the C identically:
   (paths accept any real ``s``), so the arc length of step 4 stays continuous.
 * step 5: ``wrap(a) = a - 2 pi ceil((a - pi) / (2 pi))`` in (-pi, pi]; non-finite outputs of
   the generated ``deviations`` count as a failed projection (status 2).
-* step 6: ``b0`` is taken at the measured yaw; a singular ``b0`` (zero pivot in the LU with
+* step 6: ``Ad, By0, By1, Bu`` come from :func:`quadpath.observer.discretize_foh`, which
+  evaluates the step's ``expm`` in scaled coordinates (algebraically the same matrices,
+  accurate for large k); ``T, c`` of the zero-innovation case from
+  :func:`quadpath.observer.open_loop_matrices`.
+* step 7: ``b0`` is taken at the measured yaw; a singular ``b0`` (zero pivot in the LU with
   partial pivoting) gives ``U = 0``; ``U`` entries that are not finite are set to 0.
-* step 7: with rotor limits, a force below 0 (or NaN) becomes 0 and one above Fmax becomes Fmax.
-* step 8: ``Ad, By, Bu`` come from :func:`quadpath.observer.discretize`, which evaluates the
-  step's ``expm`` in scaled coordinates (algebraically the same matrix, accurate for large k).
-* step 9: on status 1 or 2 the jet and ``b0`` are taken at ``s_prev`` with yaw
-  ``alpha(s_prev) + z[3][0]`` (``phi_ref(s_prev) + z[3][0]`` with a yaw reference); the
-  observer and extension still propagate with zero innovation; ``s_prev`` is kept.
+* step 8: with rotor limits, a force below 0 (or NaN) becomes 0 and one above Fmax becomes Fmax.
+* step 10: on status 1 or 2 the jet and ``b0`` are taken at ``s_prev`` with yaw
+  ``alpha(s_prev) + z[3][0]`` (``phi_ref(s_prev) + z[3][0]`` with a yaw reference), after the
+  zero-innovation propagation of step 6; ``s_prev`` is kept.
 
 The generated ``deviations`` and ``nominal_b`` (and ``normal_form``) are evaluated here through
 :func:`fast_function`, which turns the serialized CasADi SX graph (generated/functions/*.casadi)
@@ -255,7 +257,7 @@ def _check_common(path, vehicle, speed, g, l):
     if not (hasattr(path, "jet") and hasattr(path, "s_range")):
         raise ValueError("path: expected a quadpath.paths.Path")
     if not isinstance(vehicle, Vehicle):
-        raise ValueError(f"vehicle: expected a quadpath.vehicle.Vehicle, got {type(vehicle)}")  # noqa: TRY004
+        raise ValueError(f"vehicle: expected a quadpath.vehicle.Vehicle, got {type(vehicle)}")
     speed = float(speed)
     if not math.isfinite(speed):
         raise ValueError(f"speed: expected a finite V* in m/s, got {speed!r}")
@@ -300,7 +302,7 @@ class _ForceMixer:
 
 
 def _propagate_extension(ext: list[float], v1: float, v2: float, dt: float) -> None:
-    """Exact zero-order-hold update of the double integrators of eq. 10 (step 8)."""
+    """Exact zero-order-hold update of the double integrators of eq. 10 (step 9)."""
     ext[0] += ext[1] * dt + v1 * dt * dt / 2.0
     ext[1] += v1 * dt
     ext[2] += ext[3] * dt + v2 * dt * dt / 2.0
@@ -322,29 +324,29 @@ class ObserverController:
         pos_limit: measurements with ``|(x, y, z)| > pos_limit`` (m) are rejected (status 1).
         limit_forces: clip the output to [0, vehicle.Fmax] (when the vehicle has Fmax).
         search_samples: samples of the first-sample global search (step 2).
-        hold: ``"zoh"`` (default) is the architecture's step 8 exactly: after the control, the
-            observer is propagated over the coming sample with the current ``xi~1`` held.
-            ``"ramp"`` (Python only, not in the C controller) instead propagates at the start
-            of each sample from the previous one with the measurement ramping linearly from
-            the previous ``xi~1`` to the current one (:func:`quadpath.observer.discretize_ramp`)
-            and the previous ``b0 U`` held, so that steps 6-7 use estimates that have seen the
-            current measurement; it tolerates a several times larger ``k`` at a given rate.
+
+    The observer is propagated at the start of each sample over the previous one, with the
+    measurement ramping linearly from the previous ``xi~1`` to the current one and the previous
+    ``b0 U`` held (first-order hold, :func:`quadpath.observer.discretize_foh`), so the control
+    uses estimates that have seen the current measurement; it is exact for any ``k dt`` and
+    closes the loop up to ``k dt`` of about 0.5 (tests/test_closed_loop.py).
 
     ``step(t, x, y, z, yaw) -> (F, status)``; the state is public for inspection: ``s_prev``,
     ``sigma_acc``, ``t0``, ``observer.z`` (4, 5), ``ext`` (ubar1, rho1, u2, rho2; after the
     last update), ``ext_sample`` (the extension the last forces came from), ``F``,
-    ``xi1`` (the innovation input used), ``U``, ``b0`` (column-major 16), ``status``.
+    ``xi1`` (the measurement used, or the estimate ``z[:, 0]`` on a bad sample; the next step's
+    ``y_prev``), ``U``, ``b0`` (column-major 16; ``b0 U`` is the next step's ``bu_prev``),
+    ``status``.
     """
 
     measures = "position_yaw"
 
     def __init__(self, path, vehicle: Vehicle, gains: Gains, speed: float, dt: float, *,
                  g: float = G, l: float = 0.5, pos_limit: float = 1.0e4,
-                 limit_forces: bool = True, search_samples: int = SEARCH_SAMPLES,
-                 hold: str = "zoh") -> None:
+                 limit_forces: bool = True, search_samples: int = SEARCH_SAMPLES) -> None:
         self.speed, self.g, self.l = _check_common(path, vehicle, speed, g, l)
         if not isinstance(gains, Gains):
-            raise ValueError(f"gains: expected quadpath.tuning.Gains, got {type(gains)}")  # noqa: TRY004
+            raise ValueError(f"gains: expected quadpath.tuning.Gains, got {type(gains)}")
         dt = float(dt)
         if not (math.isfinite(dt) and dt > 0):
             raise ValueError(f"dt: expected a positive sample time in s, got {dt!r}")
@@ -364,12 +366,6 @@ class ObserverController:
         self._params = (self.g, self.l)
         self._mixer = _ForceMixer(vehicle, self.g, self.l, self.limit_forces)
         self.observer = ObserverBank(gains.a, gains.k, dt)
-        if hold not in ("zoh", "ramp"):
-            raise ValueError(f'hold: expected "zoh" or "ramp", got {hold!r}')
-        self.hold = hold
-        if hold == "ramp":
-            from .observer import discretize_ramp
-            self._ramp = discretize_ramp(gains.a, gains.k, dt)
         self.reset()
 
     def reset(self) -> None:
@@ -383,6 +379,8 @@ class ObserverController:
         self.xi1 = [0.0] * 4
         self.U = [0.0] * 4
         self.b0 = [0.0] * 16
+        self._y_prev = [0.0] * 4
+        self._bu_prev = [0.0] * 4
         self.status = STATUS_NOT_INITIALISED
         self._jet_cache: tuple[float | None, list[float]] = (None, [])
 
@@ -467,17 +465,18 @@ class ObserverController:
                     self.ext = [0.0, 0.0, 0.0, 0.0]
             if first and status != STATUS_OK:
                 return self._hover(status)
-        if self.hold == "ramp" and not first:
-            # measurement ramping from the previous sample to this one (see ``hold``)
-            y_k = xi1 if status == STATUS_OK else self._y_prev
-            Ad, By0, By1, Bu = self._ramp
-            self.observer.z = (self.observer.z @ Ad.T + np.outer(self._y_prev, By0)
-                               + np.outer(y_k, By1) + np.outer(self._bu_prev, Bu))
+        # 6. observer over [t_{k-1}, t_k]: measurement ramping from y_prev to xi~1 (first-order
+        #    hold), b0 U of the previous sample held; zero innovation on a bad sample
+        if not first:
+            if status == STATUS_OK:
+                self.observer.update(self._y_prev, xi1, self._bu_prev)
+            else:
+                self.observer.update_open_loop(self._bu_prev)
         Z = self.observer.z.tolist()
         if status == STATUS_OK:
             yaw_b0 = yaw
         else:
-            # 9. zero innovation, frame at s_prev
+            # 10. bad sample: the estimate stands in for the measurement, frame at s_prev
             s = self.s_prev
             xi1 = [Z[i][0] for i in range(4)]
             cache = self._jet_cache
@@ -485,7 +484,7 @@ class ObserverController:
             yaw_jet = self._yaw_jet(s)
             heading = yaw_jet[0] if yaw_jet is not None else math.atan2(jet[4], jet[3])
             yaw_b0 = heading + Z[3][0]
-        # 6. control U = sat_N(b0^-1 w)
+        # 7. control U = sat_N(b0^-1 w)
         g1, g2, g3, g4 = gains.gamma
         w = [-Z[i][4] - g1 * xi1[i] - g2 * Z[i][1] - g3 * Z[i][2] - g4 * Z[i][3] for i in range(4)]
         try:
@@ -501,15 +500,12 @@ class ObserverController:
         for i in range(4):
             ui = N[i] * math.tanh(v[i] / N[i])
             U.append(ui if math.isfinite(ui) else 0.0)
-        # 7. forces from the extension state before its update
+        # 8. forces from the extension state before its update
         F = self._mixer.from_extension(self.ext, U[2], U[3])
-        # 8. propagate over dt: observer (exact ZOH) and extension
+        # 9. extension over [t_k, t_{k+1}] (exact ZOH); store y_prev and bu_prev for step 6
         bu = [b0[i] * U[0] + b0[i + 4] * U[1] + b0[i + 8] * U[2] + b0[i + 12] * U[3]
               for i in range(4)]
-        if self.hold == "ramp":
-            self._y_prev, self._bu_prev = list(xi1), bu
-        else:
-            self.observer.update(np.array(xi1), np.array(bu))
+        self._y_prev, self._bu_prev = list(xi1), bu
         self.ext_sample = list(self.ext)
         _propagate_extension(self.ext, U[0], U[1], self.dt)
         if status == STATUS_OK:

@@ -1,24 +1,43 @@
 """Extended high-gain observer of order 5 per channel (the paper's observer under eq. U_sat),
-discretized exactly with zero-order hold.
+discretized exactly with a first-order hold on the measurement.
 
 Continuous observer for one channel, state ``z = (xi^1, xi^2, xi^3, xi^4, sigma^)``, measured
 input ``y = xi~1`` and known input ``bu = (b0 U)_j``:
 
     z' = Ao z + L y + e4 bu,   Ao = [-L | shift],   L = (k a1, k^2 a2, k^3 a3, k^4 a4, k^5 a5),
 
-``shift`` the upper shift (z_i' gets z_{i+1}) and e4 the 4th unit vector (the xi^4 row). With y
-and bu held over a sample of length dt this is exactly
+``shift`` the upper shift (z_i' gets z_{i+1}) and e4 the 4th unit vector (the xi^4 row).
 
-    z <- Ad z + By y + Bu bu,   [Ad, [By Bu]] = expm([[Ao, [L e4]], [0, 0]] dt)
+Discretization (docs/architecture.md, controller step 6): over ``[t_{k-1}, t_k]`` the
+measurement ramps linearly from ``y_{k-1}`` to ``y_k`` (first-order hold: the sampled outputs
+are smooth, so the ramp is second-order accurate where a held value is first-order) and the
+known input is held at ``bu_{k-1}`` (the control computed at ``t_{k-1}`` and applied over the
+sample). This is solved exactly by the expm of the augmented system with states
+``(z, y, delta, bu)``, ``y' = delta / dt``, ``delta' = bu' = 0``:
 
-(docs/architecture.md, controller step 8). Numerically the matrices are computed in the scaled
-coordinates ``w_i = z_i / k^(i-1)`` and time ``k t``, where the system matrix is the k-free
-``Aa = [-a | shift]``: ``Ad = D expm(Aa h) D^-1``, ``By = D Gamma(h) a``,
-``Bu = D Gamma(h) e4 / k^4`` with ``h = k dt``, ``D = diag(1, k, ..., k^4)`` and
-``Gamma(h) = int_0^h expm(Aa u) du``. This is algebraically the expression above and stays
-accurate for large k (k^5 a5 is 1e12 at k = 250), unlike expm of the raw matrix. The
-eigenvalues of Ad are exp(k dt lambda_i(Aa)), so the discrete observer is stable for every
-k dt > 0 when a(p) is Hurwitz.
+    [Ad, By0 + By1, By1, Bu] = first row block of expm([[Ao, L, 0, e4],
+                                                       [0,  0, 1/dt, 0],
+                                                       [0,  0, 0,  0],
+                                                       [0,  0, 0,  0]] dt)
+
+(``delta = y_k - y_{k-1}``), so that
+
+    z_k = Ad z_{k-1} + By0 y_{k-1} + By1 y_k + Bu bu_{k-1}.
+
+The estimate used by the control at ``t_k`` has then seen ``y_k`` (no one-sample delay).
+Numerically the matrices are computed in the scaled coordinates ``w_i = z_i / k^(i-1)`` and time
+``k t``, where the observer matrix is the k-free ``Aa = [-a | shift]`` and the exponent is
+``Mh = [[Aa h, a h, 0, e4 h], [0, 0, 1, 0], [0, 0, 0, 0], [0, 0, 0, 0]]`` with ``h = k dt``:
+``Ad = D E_zz D^-1``, ``By1 = D E_zd``, ``By0 = D (E_zy - E_zd)``, ``Bu = D E_zu / k^4``,
+``D = diag(1, k, ..., k^4)``, E = expm(Mh). This is algebraically the expression above and stays
+accurate for large k (k^5 a5 is 1e12 at k = 250), unlike expm of the raw matrix. The eigenvalues
+of Ad are exp(k dt lambda_i(Aa)), so the discrete observer is stable for every k dt > 0 when a(p)
+is Hurwitz; the error of a sample is that of the ramp against the true y, O(dt^2 y'').
+
+Zero innovation (a bad measurement, step 6): ``y(t) = z_1(t)`` over the sample, i.e. the chain
+of integrators ``z' = shift z + e4 bu``, exactly ``z_k = T z_{k-1} + c bu_{k-1}`` with
+``T_il = dt^(l-i) / (l-i)!`` (l >= i) and ``c = (dt^4/24, dt^3/6, dt^2/2, dt, 0)``
+(:func:`open_loop_matrices`).
 """
 
 from __future__ import annotations
@@ -65,43 +84,70 @@ def continuous_matrices(a, k: float) -> tuple[np.ndarray, np.ndarray, np.ndarray
     return Ao, L, e4
 
 
-def discretize(a, k: float, dt: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Exact zero-order-hold matrices (Ad (5,5), By (5,), Bu (5,)), see the module docstring."""
+def discretize_foh(a, k: float, dt: float) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Exact first-order-hold matrices ``(Ad (5,5), By0 (5,), By1 (5,), Bu (5,))`` of
+    ``z_k = Ad z_{k-1} + By0 y_{k-1} + By1 y_k + Bu bu_{k-1}`` (module docstring), from the
+    expm of the 8x8 augmented system in scaled coordinates."""
     a = _check_a(a)
     k = _check_positive("k", k)
     dt = _check_positive("dt", dt)
     h = k * dt
-    Aa = np.zeros((ORDER, ORDER))
-    Aa[:, 0] = -a
-    Aa[np.arange(ORDER - 1), np.arange(1, ORDER)] = 1.0
-    big = np.zeros((2 * ORDER, 2 * ORDER))
-    big[:ORDER, :ORDER] = Aa * h
-    big[:ORDER, ORDER:] = np.eye(ORDER) * h
-    E = expm(big)
-    Phi = E[:ORDER, :ORDER]
-    Gamma = E[:ORDER, ORDER:]
-    D = k ** np.arange(ORDER, dtype=float)
-    Ad = (D[:, None] * Phi) / D[None, :]
-    By = D * (Gamma @ a)
-    Bu = D * Gamma[:, 3] / k**4
-    return Ad, By, Bu
+    n = ORDER
+    M = np.zeros((n + 3, n + 3))
+    M[:n, 0] = -a * h
+    M[np.arange(n - 1), np.arange(1, n)] = h
+    M[:n, n] = a * h  # y
+    M[3, n + 2] = h  # bu / k^4 enters the xi^4 row
+    M[n, n + 1] = 1.0  # y' = delta / dt, i.e. d y / d(t/dt) = delta
+    E = expm(M)
+    D = k ** np.arange(n, dtype=float)
+    Ad = (D[:, None] * E[:n, :n]) / D[None, :]
+    By1 = D * E[:n, n + 1]
+    By0 = D * (E[:n, n] - E[:n, n + 1])
+    Bu = D * E[:n, n + 2] / k**4
+    return Ad, By0, By1, Bu
 
 
-def discretize_direct(a, k: float, dt: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """The same matrices from expm of the raw 7x7 augmented matrix (architecture step 8 as
-    written); for comparison only, it loses accuracy for large k."""
+def discretize_foh_direct(a, k: float, dt: float):
+    """The same matrices from expm of the raw (unscaled) 8x8 augmented matrix, as written in
+    docs/architecture.md; for comparison only, it loses accuracy for large k."""
     Ao, L, e4 = continuous_matrices(a, k)
     dt = _check_positive("dt", dt)
-    big = np.zeros((ORDER + 2, ORDER + 2))
-    big[:ORDER, :ORDER] = Ao
-    big[:ORDER, ORDER] = L
-    big[:ORDER, ORDER + 1] = e4
-    E = expm(big * dt)
-    return E[:ORDER, :ORDER], E[:ORDER, ORDER], E[:ORDER, ORDER + 1]
+    n = ORDER
+    M = np.zeros((n + 3, n + 3))
+    M[:n, :n] = Ao
+    M[:n, n] = L
+    M[:n, n + 2] = e4
+    M[n, n + 1] = 1.0 / dt
+    E = expm(M * dt)
+    return E[:n, :n], E[:n, n] - E[:n, n + 1], E[:n, n + 1], E[:n, n + 2]
+
+
+def open_loop_matrices(dt: float) -> tuple[np.ndarray, np.ndarray]:
+    """``(T (5,5), c (5,))`` of the zero-innovation propagation ``z_k = T z_{k-1} + c bu_{k-1}``
+    (the chain of integrators ``z' = shift z + e4 bu``): ``T_il = dt^(l-i)/(l-i)!`` for l >= i,
+    ``c = (dt^4/24, dt^3/6, dt^2/2, dt, 0)``."""
+    dt = _check_positive("dt", dt)
+    T = np.zeros((ORDER, ORDER))
+    for i in range(ORDER):
+        for j in range(i, ORDER):
+            T[i, j] = dt ** (j - i) / math.factorial(j - i)
+    c = np.array([dt**4 / 24.0, dt**3 / 6.0, dt**2 / 2.0, dt, 0.0])
+    return T, c
+
+
+def discretize(a, k: float, dt: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Zero-order-hold matrices ``(Ad, By, Bu)`` of ``z_k = Ad z_{k-1} + By y + Bu bu`` with
+    ``y`` and ``bu`` held over the sample (``By = By0 + By1`` of :func:`discretize_foh`; Ad and
+    Bu are the same). Not used by :class:`quadpath.controllers.ObserverController` (which
+    uses the first-order hold); kept for the C controller build that still installs them."""
+    Ad, By0, By1, Bu = discretize_foh(a, k, dt)
+    return Ad, By0 + By1, Bu
 
 
 class ObserverBank:
-    """Four identical extended observers (one per channel sigma, e1, e2, dphi).
+    """Four identical extended observers (one per channel sigma, e1, e2, dphi), first-order
+    hold on the measurement (module docstring).
 
     ``z`` is a (4, 5) array: ``z[j] = (xi^1_j, xi^2_j, xi^3_j, xi^4_j, sigma^_j)``.
     """
@@ -110,9 +156,11 @@ class ObserverBank:
         self.a = _check_a(a)
         self.k = _check_positive("k", k)
         self.dt = _check_positive("dt", dt)
-        self.Ad, self.By, self.Bu = discretize(self.a, self.k, self.dt)
+        self.Ad, self.By0, self.By1, self.Bu = discretize_foh(self.a, self.k, self.dt)
+        self.T, self.c = open_loop_matrices(self.dt)
         self._AdT = np.ascontiguousarray(self.Ad.T)
-        self._B = np.array([self.By, self.Bu])
+        self._B = np.array([self.By0, self.By1, self.Bu])
+        self._TT = np.ascontiguousarray(self.T.T)
         self.z = np.zeros((CHANNELS, ORDER))
 
     def reset(self, z0) -> None:
@@ -122,34 +170,11 @@ class ObserverBank:
             raise ValueError(f"z0: expected a finite (4, 5) array, got shape {z0.shape}")
         self.z = z0.copy()
 
-    def update(self, y: np.ndarray, bu: np.ndarray) -> None:
-        """One sample: ``z_j <- Ad z_j + By y_j + Bu bu_j`` for the four channels."""
-        self.z = self.z @ self._AdT + np.array([y, bu]).T @ self._B
+    def update(self, y_prev, y, bu_prev) -> None:
+        """One sample with the measurement ramping from ``y_prev`` to ``y`` and ``bu_prev``
+        held: ``z_j <- Ad z_j + By0 y_prev_j + By1 y_j + Bu bu_prev_j`` (4 channels)."""
+        self.z = self.z @ self._AdT + np.array([y_prev, y, bu_prev]).T @ self._B
 
-
-def discretize_ramp(a, k: float, dt: float) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """Exact matrices for a measurement that ramps linearly between samples (first-order hold)
-    and a held known input: ``z_k = Ad z_{k-1} + By0 y_{k-1} + By1 y_k + Bu bu_{k-1}``.
-
-    Same scaled computation as :func:`discretize`; ``By0 + By1`` equals its ``By``.
-    """
-    a = _check_a(a)
-    k = _check_positive("k", k)
-    dt = _check_positive("dt", dt)
-    h = k * dt
-    Aa = np.zeros((ORDER, ORDER))
-    Aa[:, 0] = -a
-    Aa[np.arange(ORDER - 1), np.arange(1, ORDER)] = 1.0
-    n = ORDER
-    big = np.zeros((3 * n, 3 * n))
-    big[:n, :n] = Aa * h
-    big[:n, n:2 * n] = np.eye(n) * h
-    big[n:2 * n, 2 * n:] = np.eye(n)
-    E = expm(big)
-    Phi, Gamma0, Gamma1 = E[:n, :n], E[:n, n:2 * n], E[:n, 2 * n:]
-    D = k ** np.arange(ORDER, dtype=float)
-    Ad = (D[:, None] * Phi) / D[None, :]
-    By1 = D * (Gamma1 @ a)
-    By0 = D * ((Gamma0 - Gamma1) @ a)
-    Bu = D * Gamma0[:, 3] / k**4
-    return Ad, By0, By1, Bu
+    def update_open_loop(self, bu_prev) -> None:
+        """One sample with zero innovation: ``z_j <- T z_j + c bu_prev_j``."""
+        self.z = self.z @ self._TT + np.outer(bu_prev, self.c)

@@ -76,23 +76,37 @@ def test_zero_order_hold_at_1khz_is_close_to_the_linear_design():
     assert np.max(gaps) < 0.2
 
 
+def _scenario_path(stem):
+    """The path of scenarios/<stem>.toml (the spline, expression and surface examples)."""
+    from quadpath.scenario import build_path, example_scenario_paths, load_scenario
+
+    file = next(f for f in example_scenario_paths() if f.stem == stem)
+    return build_path(load_scenario(file).path)
+
+
 BUILT_IN = {
-    # name: (path, V*, (offset_e1, offset_e2), s0) -- the scenario defaults of each built-in
-    # curve, 0.5 m off the path at rest. The figure-eight flies at 0.3 m/s: its heading turns
+    # name: (path, V*, (offset_e1, offset_e2), s0) -- the example scenario of each built-in
+    # curve, 0.5 m off the path at rest. The figure-eight flies at 0.35 m/s: its heading turns
     # fast (radius of curvature down to 0.45 m) and the 1 degree yaw objective needs the
-    # observer to track the 4th derivative of the heading. The helix starts 0.5 m towards its
-    # axis (its turns are 0.5 m apart, so a vertical offset would be closer to the next turn);
-    # Viviani's curve starts at its top, s = pi (s = 0 is its double point).
-    "line": (Line((0.0, 0.0, 1.0), (30.0, 0.0, 1.0)), 1.0, (0.4, 0.3), None),
-    "circle": (Circle(1.5, (0.0, 0.0, 1.0)), 1.0, (0.4, 0.3), None),
-    "helix": (Helix(1.5, 0.5, 4.0, (0.0, 0.0, 1.0)), 1.0, (0.5, 0.0), None),
-    "figure-eight": (FIG8, 0.3, (0.4, 0.3), None),
-    "viviani": (Viviani(1.0, (0.0, 0.0, 1.0)), 1.0, (0.4, 0.3), math.pi),
+    # observer to track the heading's lumped term (scenarios/figure-eight.toml; a faster
+    # observer that flies it at 1 m/s is in test_faster_observer_flies_the_figure_eight_at_1_m_s).
+    # The helix starts 0.5 m towards its axis (its turns are 0.5 m apart, so a vertical offset
+    # would be closer to the next turn); Viviani's curve starts at its top, s = pi (s = 0 is
+    # its double point). "expression" has a designer yaw reference (Remark 2).
+    "line": (lambda: Line((0.0, 0.0, 1.0), (30.0, 0.0, 1.0)), 1.0, (0.4, 0.3), None),
+    "circle": (lambda: Circle(1.5, (0.0, 0.0, 1.0)), 1.0, (0.4, 0.3), None),
+    "helix": (lambda: Helix(1.5, 0.5, 4.0, (0.0, 0.0, 1.0)), 1.0, (0.5, 0.0), None),
+    "figure-eight": (lambda: FIG8, 0.35, (0.4, 0.3), None),
+    "viviani": (lambda: Viviani(1.0, (0.0, 0.0, 1.0)), 1.0, (0.4, 0.3), math.pi),
+    "spline": (lambda: _scenario_path("spline"), 1.0, (0.4, 0.3), None),
+    "expression": (lambda: _scenario_path("parametric"), 1.0, (0.0, -0.5), None),
+    "surface": (lambda: _scenario_path("surface"), 1.0, (0.5, 0.0), None),
 }
 
 
 def _start(name):
-    path, speed, (e1, e2), s0 = BUILT_IN[name]
+    make, speed, (e1, e2), s0 = BUILT_IN[name]
+    path = make()
     return path, speed, initial_state(path, e1, e2, s=s0)
 
 
@@ -117,14 +131,14 @@ def test_observer_controller_meets_objective_5_on_every_built_in_path(name):
 
 
 # Robustness: bounds reached with the default gains on the circle (V* = 1 m/s) and the
-# figure-eight (V* = 0.3 m/s), from the 0.5 m offset, Crazyflie with rotor limits.
+# figure-eight (V* = 0.35 m/s), from the 0.5 m offset, Crazyflie with rotor limits.
 ROBUST_BOUNDS = {
-    ("circle", "noise"): (0.007, 0.011, 0.07),  # reached: 0.47 cm, 0.73 %, 0.044 deg
-    ("circle", "wind"): (0.0011, 0.001, 0.05),  # 0.072 cm, 0.047 %, 0.028 deg
-    ("circle", "mass+20%"): (0.0002, 0.0002, 0.01),  # 0.005 cm, 0.004 %, 0.000 deg
+    ("circle", "noise"): (0.007, 0.011, 0.07),  # reached: 0.47 cm, 0.73 %, 0.043 deg
+    ("circle", "wind"): (0.0011, 0.001, 0.05),  # 0.071 cm, 0.047 %, 0.027 deg
+    ("circle", "mass+20%"): (0.0002, 0.0002, 0.01),  # 0.006 cm, 0.004 %, 0.000 deg
     ("circle", "mass-20%"): (0.0002, 0.0002, 0.01),  # 0.000 cm, 0.000 %, 0.000 deg
     ("circle", "all"): (0.0075, 0.011, 0.075),  # 0.49 cm, 0.70 %, 0.049 deg
-    ("figure-eight", "all"): (0.007, 0.04, 0.65),  # 0.46 cm, 2.6 % (of 0.3 m/s), 0.43 deg
+    ("figure-eight", "all"): (0.0075, 0.03, 0.9),  # 0.50 cm, 2.0 % (of 0.35 m/s), 0.76 deg
 }
 """(path, case) -> bounds asserted after the 10 s transient: (max dist in m, max |sigma' - V*| / V*,
 max |yaw error| in degrees). Cases: 0.5 mm / 0.5 mrad measurement noise (seed 1); a 2.5 m/s wind
@@ -242,24 +256,6 @@ def test_yaw_reference_frame_remark_2():
     assert summarize(r, transient=4.0)["objective_5_met"]
 
 
-def test_ramp_hold_tolerates_a_larger_observer_gain():
-    """Python-only option hold="ramp" (not the architecture's step): the observer propagates
-    to the current sample with the measurement ramping from the previous one, so the control
-    uses estimates that have seen the current measurement. At 500 Hz on the figure-eight at
-    V* = 1 m/s it works with k = 60, where the zero-order-hold step of the architecture
-    diverges."""
-    path = FIG8
-    x0 = initial_state(path, 0.4, 0.3)
-    out = {}
-    for hold in ("zoh", "ramp"):
-        ctrl = ObserverController(path, crazyflie(), default_gains(k=60.0), 1.0, 0.002, hold=hold)
-        r = simulate(path, ctrl, 14.0, x0, record_every=5)
-        out[hold] = summarize(r, transient=8.0)
-    assert out["zoh"]["max_dist_after_transient"] > 1.0
-    assert out["ramp"]["max_dist_after_transient"] < 0.01
-    assert out["ramp"]["max_speed_error_after_transient"] < 0.01
-
-
 def test_summary_of_a_synthetic_flight():
     from quadpath.simulation import SimulationResult
 
@@ -290,13 +286,30 @@ def test_summary_of_a_synthetic_flight():
         summarize(r, dist_max=0.0)
 
 
-def test_ramp_hold_closed_loop_at_k_dt_one_half():
-    """k = 250 at 500 Hz (k dt = 0.5): with hold="ramp" the circle meets objective (5); the
-    architecture's zero-order-hold step already diverges at k = 60 (k dt = 0.12) here."""
+def test_first_order_hold_closes_the_loop_at_k_dt_one_half():
+    """k = 250 at 500 Hz (k dt = 0.5), exact measurements: the circle meets objective (5)."""
     path, speed, x0 = _start("circle")
-    ramp = ObserverController(path, crazyflie(), default_gains(k=250.0), speed, 0.002, hold="ramp")
-    m = summarize(simulate(path, ramp, 12.0, x0, record_every=5), transient=6.0)
+    ctrl = ObserverController(path, crazyflie(), default_gains(k=250.0), speed, 0.002)
+    m = summarize(simulate(path, ctrl, 12.0, x0, record_every=5), transient=6.0)
+    print(f"circle, k = 250: dist <= {100 * m['max_dist_after_transient']:.4f} cm")
     assert m["objective_5_met"], m
-    zoh = ObserverController(path, crazyflie(), default_gains(k=60.0), speed, 0.002)
-    m = summarize(simulate(path, zoh, 12.0, x0, record_every=5), transient=6.0)
-    assert m["max_dist_after_transient"] > 1.0
+
+
+def test_faster_observer_flies_the_figure_eight_at_1_m_s():
+    """The default k = 20 leaves about 10 degrees of yaw error on the figure-eight at 1 m/s (the
+    heading's lumped term changes too fast for it); k = 250 (k dt = 0.5) meets objective (5)
+    there with exact measurements, but 20 micrometres of position noise already destabilise
+    it: measurement noise is what keeps the default at k = 20 (test_robustness_bounds)."""
+    x0 = initial_state(FIG8, 0.4, 0.3)
+    out = {}
+    for k, noise in ((20.0, None), (250.0, None), (250.0, 2e-5)):
+        ctrl = ObserverController(FIG8, crazyflie(), default_gains(k=k), 1.0, 0.002)
+        nz = None if noise is None else dist.MeasurementNoise(position=noise, yaw=noise, seed=1)
+        r = simulate(FIG8, ctrl, 16.0, x0, noise=nz, record_every=5)
+        out[k, noise] = m = summarize(r, transient=8.0)
+        print(f"figure-eight 1 m/s, k = {k:g}, noise {noise}: dist <= "
+              f"{100 * m['max_dist_after_transient']:.3f} cm, yaw <= "
+              f"{math.degrees(m['max_yaw_error_after_transient']):.3f} deg")
+    assert out[20.0, None]["max_yaw_error_after_transient"] > math.radians(5.0)
+    assert out[250.0, None]["objective_5_met"], out[250.0, None]
+    assert out[250.0, 2e-5]["max_dist_after_transient"] > 1.0

@@ -26,7 +26,7 @@ from quadpath.controllers import (
 from quadpath.normal_form import deviations as nf_deviations
 from quadpath.normal_form import generated_function
 from quadpath.normal_form import nominal_b as nf_nominal_b
-from quadpath.observer import discretize
+from quadpath.observer import discretize_foh, open_loop_matrices
 from quadpath.paths import Circle, FigureEight, Helix
 from quadpath.plant import Plant
 from quadpath.simulation import initial_state
@@ -125,7 +125,7 @@ class ReferenceStep:
 
     def __init__(self, path, vehicle, gains, V, dt):
         self.path, self.vehicle, self.gains, self.V, self.dt = path, vehicle, gains, V, dt
-        self.Ad, self.By, self.Bu = discretize(gains.a, gains.k, dt)
+        self.Ad, self.By0, self.By1, self.Bu = discretize_foh(gains.a, gains.k, dt)
         self.init = False
 
     def project(self, P, s):
@@ -165,6 +165,9 @@ class ReferenceStep:
             self.z[0, 1] = -self.V
             self.ext = np.zeros(4)
             self.init = True
+        else:  # first-order hold on y from the previous sample, previous b0 U held
+            self.z = (self.z @ self.Ad.T + np.outer(self.y_prev, self.By0)
+                      + np.outer(y, self.By1) + np.outer(self.bu_prev, self.Bu))
         self.sigma = sigma
         b0 = nf_nominal_b(yaw, jet)
         g1, g2, g3, g4 = self.gains.gamma
@@ -175,7 +178,7 @@ class ReferenceStep:
         lg = 0.5 * G
         u = [lg * math.tanh(self.ext[0] / lg), self.ext[2], U[2], U[3]]
         F = np.clip(controls_to_forces(self.vehicle, u, G), 0.0, self.vehicle.Fmax)
-        self.z = z @ self.Ad.T + np.outer(y, self.By) + np.outer(b0 @ U, self.Bu)
+        self.y_prev, self.bu_prev = y, b0 @ U
         dt = self.dt
         self.ext = self.ext + [self.ext[1] * dt + U[0] * dt**2 / 2, U[0] * dt,
                                self.ext[3] * dt + U[1] * dt**2 / 2, U[1] * dt]
@@ -217,8 +220,11 @@ def test_first_sample_initialises_from_a_global_search():
     assert c.s_prev == pytest.approx(2.0, abs=1e-12)
     assert c.t0 == 0.5 and c.sigma_acc == 0.0
     assert c.ext_sample == [0.0] * 4
-    # z was set to (xi~1, 0, 0, 0, 0) with z_sigma[1] = -V*, then propagated one sample
-    assert np.all(np.isfinite(c.observer.z))
+    # z was set to (xi~1, 0, 0, 0, 0) with z_sigma[1] = -V*, not propagated yet
+    z = c.observer.z
+    assert np.array_equal(z[:, 0], c.xi1) and z[0, 1] == -1.0
+    assert np.all(z[1:, 1:] == 0.0) and np.all(z[0, 2:] == 0.0)
+    assert c.xi1[1] == pytest.approx(-0.3, abs=1e-12) and c.xi1[2] == pytest.approx(0.1, abs=1e-12)
     assert all(0.0 <= f <= crazyflie().Fmax for f in F)
 
 
@@ -236,14 +242,16 @@ def test_invalid_samples_before_and_after_initialisation():
         assert status == STATUS_OK
     s_prev = c.s_prev
     z_before = c.observer.z.copy()
+    bu_before = np.array(c.b0).reshape(4, 4, order="F") @ c.U
     F, status = c.step(0.02, math.inf, 0.0, 1.0, 0.0)
     assert status == STATUS_BAD_MEASUREMENT
     assert c.s_prev == s_prev
-    # zero innovation: the observer propagated with y = z[:, 0]
-    Ad, By, Bu = c.observer.Ad, c.observer.By, c.observer.Bu
-    b0 = np.array(c.b0).reshape(4, 4, order="F")
-    expected = z_before @ Ad.T + np.outer(z_before[:, 0], By) + np.outer(b0 @ c.U, Bu)
+    # zero innovation: the chain of integrators driven by the previous b0 U; the estimate
+    # stands in for the measurement
+    T, cvec = open_loop_matrices(0.002)
+    expected = z_before @ T.T + np.outer(bu_before, cvec)
     assert np.allclose(c.observer.z, expected, rtol=1e-12, atol=1e-12)
+    assert c.xi1 == c.observer.z[:, 0].tolist()
     assert all(0.0 <= f <= crazyflie().Fmax for f in F)
     # the centre of the circle has no regular closest point: projection failure
     F, status = c.step(0.022, 0.0, 0.0, 1.0, 0.0)
@@ -268,8 +276,6 @@ def test_controllers_reject_bad_arguments():
         ObserverController(path, "crazyflie", gains, 1.0, 0.002)
     with pytest.raises(ValueError, match="l"):
         ObserverController(path, v, gains, 1.0, 0.002, l=1.5)
-    with pytest.raises(ValueError, match="hold"):
-        ObserverController(path, v, gains, 1.0, 0.002, hold="foh")
     with pytest.raises(ValueError, match="gains"):
         StateFeedbackController(path, v, (1.0, -2.0, 3.0, 4.0), 1.0)
     with pytest.raises(ValueError, match="dt"):

@@ -1,5 +1,5 @@
-"""Extended high-gain observer: exact ZOH discretization, stability and accuracy up to k dt = 0.5,
-and the tuning helpers."""
+"""Extended high-gain observer: exact first-order-hold discretization, stability and accuracy up
+to k dt = 0.5, the zero-innovation propagation, and the tuning helpers."""
 
 from __future__ import annotations
 
@@ -7,48 +7,93 @@ import math
 
 import numpy as np
 import pytest
-from quadpath.observer import ObserverBank, continuous_matrices, discretize, discretize_direct
+from quadpath.observer import (
+    ObserverBank,
+    continuous_matrices,
+    discretize,
+    discretize_foh,
+    discretize_foh_direct,
+    open_loop_matrices,
+)
 from quadpath.tuning import Gains, default_gains, gamma_from_poles, observer_coefficients
 
 A5 = observer_coefficients()
 
 
-def _rk4_observer(a, k, dt, z, y, bu, n=2000):
-    """Continuous observer with y and bu held, integrated over dt by fine RK4."""
+def _rk4_observer(a, k, dt, z, y, bu, n=2000, y1=None):
+    """Continuous observer over dt by fine RK4, bu held, y held (y1 None) or ramping linearly
+    from y to y1."""
     Ao, L, e4 = continuous_matrices(a, k)
     h = dt / n
-    f = lambda z: Ao @ z + L * y + e4 * bu
-    for _ in range(n):
-        k1 = f(z)
-        k2 = f(z + 0.5 * h * k1)
-        k3 = f(z + 0.5 * h * k2)
-        k4 = f(z + h * k3)
+    y1 = y if y1 is None else y1
+
+    def f(z, t):
+        return Ao @ z + L * (y + (y1 - y) * t / dt) + e4 * bu
+
+    for i in range(n):
+        t = i * h
+        k1 = f(z, t)
+        k2 = f(z + 0.5 * h * k1, t + 0.5 * h)
+        k3 = f(z + 0.5 * h * k2, t + 0.5 * h)
+        k4 = f(z + h * k3, t + h)
         z = z + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
     return z
 
 
 @pytest.mark.parametrize("k,dt", [(20.0, 0.002), (100.0, 0.002), (250.0, 0.002), (500.0, 0.001)])
-def test_zoh_matrices_are_the_exact_solution(k, dt):
-    """One sample of the discrete observer equals the continuous observer with held inputs."""
-    Ad, By, Bu = discretize(A5, k, dt)
+def test_foh_matrices_are_the_exact_solution(k, dt):
+    """One sample of the discrete observer equals the continuous observer with the measurement
+    ramping from y0 to y1 and bu held (architecture step 6), up to k dt = 0.5."""
+    Ad, By0, By1, Bu = discretize_foh(A5, k, dt)
     rng = np.random.default_rng(0)
     z0 = rng.normal(size=5) * k ** np.arange(5)  # derivatives scale with k
-    y, bu = 0.3, 2.0
-    exact = _rk4_observer(A5, k, dt, z0, y, bu)
-    disc = Ad @ z0 + By * y + Bu * bu
+    y0, y1, bu = 0.3, -0.2, 2.0 * k**3
+    exact = _rk4_observer(A5, k, dt, z0, y0, bu, y1=y1)
+    disc = Ad @ z0 + By0 * y0 + By1 * y1 + Bu * bu
     scale = np.abs(z0) + np.abs(exact) + k ** np.arange(5)
     assert np.max(np.abs(disc - exact) / scale) < 1e-10
 
 
+def test_zoh_matrices_are_the_sum_of_the_foh_ones_and_exact_for_a_held_y():
+    k, dt = 250.0, 0.002
+    Ad, By, Bu = discretize(A5, k, dt)
+    Ad_f, By0, By1, Bu_f = discretize_foh(A5, k, dt)
+    assert np.array_equal(Ad, Ad_f) and np.array_equal(Bu, Bu_f)
+    assert np.allclose(By, By0 + By1, rtol=1e-15)
+    z0 = np.arange(5.0) * k ** np.arange(5)
+    exact = _rk4_observer(A5, k, dt, z0, 0.3, 2.0)
+    scale = np.abs(z0) + np.abs(exact) + k ** np.arange(5)
+    assert np.max(np.abs(Ad @ z0 + By * 0.3 + Bu * 2.0 - exact) / scale) < 1e-10
+
+
 def test_scaled_discretization_agrees_with_the_raw_expm():
     for k, dt in [(20.0, 0.002), (50.0, 0.002)]:
-        for a, b in zip(discretize(A5, k, dt), discretize_direct(A5, k, dt)):
+        for a, b in zip(discretize_foh(A5, k, dt), discretize_foh_direct(A5, k, dt)):
             assert np.allclose(a, b, rtol=1e-8, atol=1e-12 * np.max(np.abs(a)))
+
+
+def test_open_loop_matrices_are_the_chain_of_integrators():
+    """Zero innovation (a bad sample): z' = shift z + e4 bu, exactly."""
+    from scipy.linalg import expm
+
+    dt = 0.002
+    T, c = open_loop_matrices(dt)
+    M = np.zeros((6, 6))
+    M[np.arange(4), np.arange(1, 5)] = 1.0
+    M[3, 5] = 1.0
+    E = expm(M * dt)
+    assert np.allclose(T, E[:5, :5], rtol=1e-14, atol=1e-18)
+    assert np.allclose(c, E[:5, 5], rtol=1e-12, atol=1e-20)
+    bank = ObserverBank(A5, 20.0, dt)
+    z = np.arange(20.0).reshape(4, 5)
+    bank.reset(z)
+    bank.update_open_loop(np.ones(4))
+    assert np.allclose(bank.z, z @ T.T + np.outer(np.ones(4), c))
 
 
 @pytest.mark.parametrize("kdt", [0.01, 0.1, 0.5, 1.0, 3.0])
 def test_discrete_observer_is_stable(kdt):
-    Ad, _, _ = discretize(A5, 100.0, kdt / 100.0)
+    Ad = discretize_foh(A5, 100.0, kdt / 100.0)[0]
     # poles of (p+1)^5 at -k: a 5-fold eigenvalue exp(-k dt); the spectral radius must be < 1.
     rho = np.max(np.abs(np.linalg.eigvals(Ad)))
     assert rho < 1.0
@@ -59,9 +104,9 @@ def test_discrete_observer_is_stable(kdt):
 
 
 @pytest.mark.parametrize("kdt", [0.04, 0.5])
-def test_many_samples_equal_the_continuous_observer_on_held_inputs(kdt):
-    """200 samples with random held (y, bu): the discrete bank equals the continuous observer
-    driven by the staircase inputs (no accumulation of discretization error)."""
+def test_many_samples_equal_the_continuous_observer_on_piecewise_linear_inputs(kdt):
+    """200 samples with random measurements (linear between samples) and held bu: the discrete
+    bank equals the continuous observer (no accumulation of discretization error)."""
     k = 100.0
     dt = kdt / k
     bank = ObserverBank(A5, k, dt)
@@ -69,10 +114,12 @@ def test_many_samples_equal_the_continuous_observer_on_held_inputs(kdt):
     z = rng.normal(size=(4, 5))
     bank.reset(z)
     z_cont = z[1].copy()
+    y_prev = rng.normal(size=4)
     for _ in range(200):
         y, bu = rng.normal(size=4), rng.normal(size=4) * k**3
-        bank.update(y, bu)
-        z_cont = _rk4_observer(A5, k, dt, z_cont, y[1], bu[1], n=200)
+        bank.update(y_prev, y, bu)
+        z_cont = _rk4_observer(A5, k, dt, z_cont, y_prev[1], bu[1], n=200, y1=y[1])
+        y_prev = y
     scale = k ** np.arange(5)
     assert np.max(np.abs(bank.z[1] - z_cont) / scale) < 1e-9
 
@@ -81,40 +128,50 @@ def _sine_errors(k, dt, w=0.5, t_end=8.0):
     bank = ObserverBank(A5, k, dt)
     bank.reset(np.zeros((4, 5)))
     errs = np.zeros(5)
-    for i in range(int(t_end / dt)):
+    y_prev, bu_prev = np.zeros(4), np.full(4, 0.01)
+    for i in range(1, int(t_end / dt) + 1):
         t = i * dt
+        y = np.full(4, math.sin(w * t))
+        bank.update(y_prev, y, bu_prev)
         bu = 0.01 * math.cos(t)  # a known input: sigma^ must converge to y^(4) - bu
-        bank.update(np.full(4, math.sin(w * t)), np.full(4, bu))
-        t1 = t + dt
-        truth = [math.sin(w * t1), w * math.cos(w * t1), -(w**2) * math.sin(w * t1),
-                 -(w**3) * math.cos(w * t1), w**4 * math.sin(w * t1) - 0.01 * math.cos(t1)]
-        if t1 > 4.0:
+        y_prev, bu_prev = y, np.full(4, bu)
+        truth = [math.sin(w * t), w * math.cos(w * t), -(w**2) * math.sin(w * t),
+                 -(w**3) * math.cos(w * t), w**4 * math.sin(w * t) - 0.01 * math.cos(t)]
+        if t > 4.0:
             errs = np.maximum(errs, np.abs(bank.z[2] - truth))
     return errs
 
 
 def test_observer_estimates_derivatives_and_the_lumped_term():
-    """y = sin(t/2) sampled: with a fast sample (k dt = 0.002) the estimates of y', y'', y^(3)
-    and of the lumped sigma = y^(4) - bu are close to the continuous observer's; at k dt = 0.04
-    (500 Hz, k = 20) the held measurement's intra-sample ramp biases the high derivatives,
-    an error proportional to the rate of the measured signal that shrinks with dt."""
-    fine = _sine_errors(20.0, 1e-4)
-    assert np.all(fine < [1e-4, 1e-4, 1e-3, 5e-3, 0.02]), fine
-    coarse = _sine_errors(20.0, 2e-3)
-    mid = _sine_errors(20.0, 5e-4)
-    assert np.all(mid < coarse) and np.all(fine[1:] < mid[1:])
-    assert np.all(coarse < [1e-3, 2e-3, 0.03, 0.3, 1.0]), coarse
+    """y = sin(t/2) sampled at 500 Hz. k = 20 (k dt = 0.04): the estimates of y, y', y'', y^(3)
+    and the lumped sigma = y^(4) - bu are as good as at 5 kHz (what is left is the continuous
+    observer's own lag). k = 250 (k dt = 0.5): y and y' are still estimated to 1e-7 and 5e-6,
+    but the high-gain estimates of y^(3) and sigma see the kinks of the sampled ramp (its
+    deviation from y, dt^2 y''/8, amplified roughly like k^5 dt); at k dt = 0.05 (5 kHz) they
+    are accurate again."""
+    errs = _sine_errors(20.0, 2e-3)
+    fine = _sine_errors(20.0, 2e-4)
+    print(f"k = 20: errors at 500 Hz {errs}, at 5 kHz {fine}")
+    assert np.all(errs < [1e-7, 2e-6, 1e-4, 2e-3, 0.02]), errs
+    assert np.all(np.abs(errs[1:] - fine[1:]) <= 0.05 * fine[1:])
+    errs = _sine_errors(250.0, 2e-3)
+    fine = _sine_errors(250.0, 2e-4)
+    print(f"k = 250: errors at 500 Hz {errs}, at 5 kHz {fine}")
+    assert np.all(errs[:2] < [1e-7, 5e-6]) and errs[4] < 10.0
+    assert np.all(fine < [1e-8, 1e-8, 1e-6, 1e-4, 2e-3]), fine
 
 
 def test_observer_rejects_bad_input():
     with pytest.raises(ValueError, match="a"):
-        discretize([1, 2, 3], 10.0, 0.01)
+        discretize_foh([1, 2, 3], 10.0, 0.01)
     with pytest.raises(ValueError, match="Hurwitz"):
-        discretize([-5, 10, 10, 5, 1], 10.0, 0.01)
+        discretize_foh([-5, 10, 10, 5, 1], 10.0, 0.01)
     with pytest.raises(ValueError, match="k"):
-        discretize(A5, -1.0, 0.01)
+        discretize_foh(A5, -1.0, 0.01)
     with pytest.raises(ValueError, match="dt"):
-        discretize(A5, 10.0, 0.0)
+        discretize_foh(A5, 10.0, 0.0)
+    with pytest.raises(ValueError, match="dt"):
+        open_loop_matrices(math.nan)
     bank = ObserverBank(A5, 10.0, 0.01)
     with pytest.raises(ValueError, match="z0"):
         bank.reset(np.zeros((4, 4)))
@@ -146,34 +203,3 @@ def test_observer_coefficients_and_gains():
         Gains(gamma=g.gamma, a=g.a, k=1.0, N=(1, 2))
     with pytest.raises(ValueError, match="k"):
         Gains(gamma=g.gamma, a=g.a, k=0.0, N=1.0)
-
-
-@pytest.mark.parametrize("kdt", [0.04, 0.5])
-def test_ramp_matrices_are_exact_for_a_linearly_moving_measurement(kdt):
-    """discretize_ramp: y moving linearly from y0 to y1 over the sample, bu held."""
-    from quadpath.observer import discretize_ramp
-
-    k = 100.0
-    dt = kdt / k
-    Ad, By0, By1, Bu = discretize_ramp(A5, k, dt)
-    Ad_z, By_z, Bu_z = discretize(A5, k, dt)
-    assert np.allclose(Ad, Ad_z, rtol=1e-13, atol=0) and np.allclose(Bu, Bu_z, rtol=1e-13)
-    assert np.allclose(By0 + By1, By_z, rtol=1e-12)
-    Ao, L, e4 = continuous_matrices(A5, k)
-    rng = np.random.default_rng(4)
-    z0 = rng.normal(size=5) * k ** np.arange(5)
-    y0, y1, bu = 0.2, -0.4, 3.0 * k**3
-    n = 4000
-    h = dt / n
-    z = z0.copy()
-    for i in range(n):
-        t = i * h
-        def f(z, t):
-            return Ao @ z + L * (y0 + (y1 - y0) * t / dt) + e4 * bu
-        k1 = f(z, t)
-        k2 = f(z + 0.5 * h * k1, t + 0.5 * h)
-        k3 = f(z + 0.5 * h * k2, t + 0.5 * h)
-        k4 = f(z + h * k3, t + h)
-        z = z + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
-    disc = Ad @ z0 + By0 * y0 + By1 * y1 + Bu * bu
-    assert np.max(np.abs(disc - z) / k ** np.arange(5)) < 1e-9
