@@ -25,6 +25,7 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import shlex
 import sys
 import time
 from concurrent.futures import ProcessPoolExecutor, as_completed
@@ -47,6 +48,7 @@ GUST_FREQUENCY = (0.5, 0.3, 0.2)  # Hz
 PATH_NAMES = ("circle", "helix", "ellipse", "figure-eight")
 CONDITIONS = ("calm", "step wind", "sinusoidal gust")
 CONTROLLERS = ("quadpath", "SE3Control")
+ABLATIONS = ("quadpath-level",)  # quadpath with Theta = (yaw, 0, 0), Theta' = 0 in the mapping
 
 
 def make_path(name: str):
@@ -206,12 +208,15 @@ def run_case(path_name: str, condition: str, controller_name: str, duration: flo
     traj = adapter.ArcLengthTrajectory(path, SPEED)
     f0 = traj.update(0.0)
     vehicle = Multirotor(qp, control_abstraction="cmd_ctbm", aero=True)
-    if controller_name == "quadpath":
-        controller = adapter.QuadpathController(path, SPEED, qp, DT, gains=adapter.crazyflie_gains())
+    if controller_name in ("quadpath", "quadpath-level"):
+        controller = adapter.QuadpathController(
+            path, SPEED, qp, DT, gains=adapter.crazyflie_gains(),
+            attitude="level" if controller_name == "quadpath-level" else "estimate")
     elif controller_name == "SE3Control":
         controller = SE3Control(qp)
     else:
-        raise ValueError(f"controller: expected one of {CONTROLLERS}, got {controller_name!r}")
+        raise ValueError(f"controller: expected one of {CONTROLLERS + ABLATIONS}, "
+                         f"got {controller_name!r}")
     wall = time.perf_counter()
     out = adapter.fly(vehicle, controller, traj, make_wind(condition),
                       adapter.hover_state(f0["x"], f0["yaw"], qp), duration, DT)
@@ -240,7 +245,7 @@ def plot(results: list[dict], out_dir: FsPath) -> list[str]:
     import matplotlib.pyplot as plt
 
     files = []
-    colors = {"quadpath": "tab:blue", "SE3Control": "tab:red"}
+    colors = {"quadpath": "tab:blue", "SE3Control": "tab:red", "quadpath-level": "tab:green"}
     for path_name in [p for p in PATH_NAMES if any(r["path"] == p for r in results)]:
         path = make_path(path_name)
         a, b = path.s_range
@@ -320,7 +325,7 @@ def write_report(results: list[dict], plots: list[str], out_dir: FsPath, command
     ]
     for p in PATH_NAMES:
         for c in CONDITIONS:
-            for k in CONTROLLERS:
+            for k in CONTROLLERS + ABLATIONS:
                 r = by.get((p, c, k))
                 if r is None:
                     continue
@@ -344,8 +349,10 @@ def write_report(results: list[dict], plots: list[str], out_dir: FsPath, command
         *margin_table(DT, 0.072),
         "",
         ("lambda = 1.5, k = 20 (`quadpath.adapters.rotorpy.crazyflie_gains()`) has about the widest "
-        "margin; the same model predicted the divergence of the defaults and of lambda = 1.5 at "
-        "dt = 4 ms, both seen on RotorPy. With tau = 0.05 s and 0.09 s it gives "
+        "margin. The same model predicts the divergence of the defaults, seen on RotorPy, and that "
+        "lambda = 1.5, k = 20 loses its margin at dt = 4 ms "
+        f"({lag_growth_rate(1.5, 20.0, 0.004, 0.072):+.2f} 1/s; on RotorPy that flight ended far "
+        "off the path, seen while tuning). With tau = 0.05 s and 0.09 s it gives "
         f"{lag_growth_rate(1.5, 20.0, DT, 0.05):+.2f} and {lag_growth_rate(1.5, 20.0, DT, 0.09):+.2f} 1/s. "
         "Lower k (10) diverges on RotorPy although this one-channel model calls it stable: the "
         "observer must also dominate the coupling and b - b0, which the model leaves out."),
@@ -363,12 +370,17 @@ def write_report(results: list[dict], plots: list[str], out_dir: FsPath, command
             ra, rb = a["metrics"]["settled"]["rms_dist"], b["metrics"]["settled"]["rms_dist"]
             total += 1
             wins += ra < rb
+            if a["status"] != "ok" or b["status"] != "ok":
+                lines.append(f"- {p}, {c}: quadpath {a['status']}, SE3Control {b['status']} "
+                             f"(SE3Control {1000 * rb:.1f} mm)")
+                continue
             lines.append(f"- {p}, {c}: quadpath {1000 * ra:.1f} mm, SE3Control {1000 * rb:.1f} mm "
                          f"(ratio quadpath/SE3 {ra / rb:.2f})")
     lines += ["", f"quadpath is closer in {wins} of {total} cases.", ""]
     lines += ["Plots (top view, distance, speed error per condition):", ""]
     lines += [f"![{name}]({name})" for name in plots]
-    lines += ["", "Wall time per flight (s): " + ", ".join(
+    lines += ["", "Wall time per flight (s, 2 flights at a time on a shared 2-core machine): "
+              + ", ".join(
         f"{r['path']}/{r['condition']}/{r['controller']} {r['wall_s']:.1f}" for r in results), ""]
     old = (out_dir / "comparison.md").read_text() if (out_dir / "comparison.md").exists() else ""
     if DISCUSSION_START in old and DISCUSSION_END in old:
@@ -385,6 +397,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--out", default=str(DOCS), help="output folder (default docs/)")
     ap.add_argument("--paths", default=",".join(PATH_NAMES))
     ap.add_argument("--conditions", default=",".join(CONDITIONS))
+    ap.add_argument("--controllers", default=",".join(CONTROLLERS),
+                    help=f"any of {CONTROLLERS + ABLATIONS}")
     args = ap.parse_args(argv)
     try:
         import rotorpy  # noqa: F401
@@ -404,7 +418,16 @@ def main(argv: list[str] | None = None) -> int:
         make_path(p)
     for c in conditions:
         make_wind(c)
-    cases = [(p, c, k) for p in paths for c in conditions for k in CONTROLLERS]
+    controllers = [k for k in args.controllers.split(",") if k]
+    for k in controllers:
+        if k not in CONTROLLERS + ABLATIONS:
+            print(f"compare: --controllers: unknown {k!r}, expected {CONTROLLERS + ABLATIONS}",
+                  file=sys.stderr)
+            return 2
+    cases = [(p, c, k) for p in paths for c in conditions for k in controllers]
+    if args.controllers == ",".join(CONTROLLERS) and "circle" in paths:
+        # ablation of the attitude reconstruction, on the circle only
+        cases += [("circle", c, "quadpath-level") for c in conditions]
     results = []
     with ProcessPoolExecutor(max_workers=max(1, args.jobs)) as pool:
         futures = [pool.submit(run_case, p, c, k, duration) for p, c, k in cases]
@@ -414,7 +437,7 @@ def main(argv: list[str] | None = None) -> int:
     results.sort(key=lambda r: order[(r["path"], r["condition"], r["controller"])])
     plots = plot(results, out_dir)
     versions = {name: version(name) for name in ("rotorpy", "numpy", "scipy", "casadi")}
-    command = "python bench/compare.py" + (" --quick" if args.quick else "")
+    command = shlex.join(["python", "bench/compare.py", *(sys.argv[1:] if argv is None else argv)])
     write_report(results, plots, out_dir, command, duration, versions)
     slim = [{k: v for k, v in r.items() if k != "trace"} for r in results]
     (out_dir / "comparison.json").write_text(json.dumps(

@@ -303,3 +303,26 @@ def test_reconstruction_inverts_the_normal_form():
         y0 = np.concatenate([1.5 * t, np.zeros(5)])
         y = rec.solve(x[0:3], x[6], x[12:16], 0.0, jet, r.xi, y0)
         np.testing.assert_allclose(y, x[[3, 4, 5, 7, 8, 9, 10, 11]], atol=1e-9)
+
+
+def test_runs_inside_rotorpy_environment():
+    """RotorPy's own Environment/simulate loop accepts the controller (its control dict has every
+    key simulate merges); 1 s at 500 Hz, guard on the state keys as above."""
+    from rotorpy.environments import Environment
+    from rotorpy.simulate import ExitStatus
+
+    path = Circle(1.5, center=(0, 0, 1))
+    traj = adapter.ArcLengthTrajectory(path, 1.5)
+    f = traj.update(0.0)
+    veh = Multirotor(QP, initial_state=adapter.hover_state(f["x"], f["yaw"], QP),
+                     control_abstraction="cmd_ctbm", aero=True)
+    guard = _Guard(adapter.QuadpathController(path, 1.5, QP, 0.002,
+                                              gains=adapter.crazyflie_gains()))
+    env = Environment(vehicle=veh, controller=guard, trajectory=traj, sim_rate=500)
+    result = env.run(t_final=1.0, use_mocap=False, terminate=False, plot=False)
+    assert result["exit"] == ExitStatus.TIMEOUT
+    assert guard.read == {"x", "q"}
+    x = result["state"]["x"]
+    dist = np.hypot(np.hypot(x[:, 0], x[:, 1]) - 1.5, x[:, 2] - 1.0)
+    assert dist.max() < 0.05, dist.max()
+    assert np.all(result["control"]["quadpath_status"][1:] == 0)
