@@ -3,7 +3,7 @@ VENV   := .venv
 PYTHON := $(VENV)/bin/python
 STAMP  := $(VENV)/.installed
 
-.PHONY: setup derive test lint run bench clean
+.PHONY: setup derive test lint run bench embedded embedded-bench fuzz clean
 
 $(STAMP): pyproject.toml constraints.txt
 	python3 -m venv $(VENV)
@@ -20,7 +20,7 @@ test: $(STAMP)    ## the full test suite
 	$(PYTHON) -m pytest -q
 
 lint: $(STAMP)
-	$(PYTHON) -m ruff check derive runtime tests bench
+	$(PYTHON) -m ruff check derive runtime tests bench embedded
 
 run: $(STAMP)     ## the main job: the default scenario with the observer-based controller
 	$(VENV)/bin/quadpath simulate --out out/default
@@ -28,5 +28,15 @@ run: $(STAMP)     ## the main job: the default scenario with the observer-based 
 bench: $(STAMP)   ## benchmarks: figures printed (and recorded in README / docs)
 	$(PYTHON) bench/bench_derive.py
 
+embedded: $(STAMP)  ## cross-compile the float controller for Cortex-M4F, fly it under QEMU, check against the host
+	$(MAKE) -C embedded check PYTHON=$(abspath $(PYTHON))
+
+embedded-bench: $(STAMP)  ## host instructions per controller step (callgrind)
+	$(MAKE) -C embedded callgrind PYTHON=$(abspath $(PYTHON))
+
+fuzz: $(STAMP)  ## ASan+UBSan fuzz of the C controller, double and float
+	$(MAKE) -C embedded fuzz PYTHON=$(abspath $(PYTHON))
+
 clean:
 	rm -rf out build .pytest_cache
+	$(MAKE) -C embedded clean
