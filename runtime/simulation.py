@@ -258,7 +258,7 @@ def simulate(
     if mode not in ("sampled", "continuous"):
         raise ValueError(f'mode: expected "sampled" or "continuous", got {mode!r}')
     if not isinstance(controller, (ObserverController, StateFeedbackController)):
-        raise ValueError("controller: expected an ObserverController or StateFeedbackController")  # noqa: TRY004
+        raise ValueError("controller: expected an ObserverController or StateFeedbackController")
     if controller.path is not path:
         raise ValueError("controller: was built for another path object")
     if plant is None:

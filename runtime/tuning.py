@@ -7,15 +7,26 @@
 * ``N``: level of ``sat_N`` per channel (v1, v2, v3, v4).
 
 :func:`default_gains` gives values that work unchanged on every built-in path
-(tests/test_closed_loop.py): closed-loop poles at -4 rad/s, observer poles at -k = -20 rad/s,
-``N = (100, 1000, 30, 30)`` for (v1 in m s^-4, v2 = 4th derivative of yaw in rad s^-4,
-v3 = theta'' and v4 = psi'' in rad s^-2), above the largest state-feedback inputs seen from a
-0.5 m offset on the built-in paths (v2 on the figure-eight needs several hundred).
+(tests/test_closed_loop.py): closed-loop poles at -4 rad/s, observer poles at -k = -30 rad/s
+(k dt = 0.06 at 500 Hz), ``N = (1e4, 1e4, 1e3, 1e3)`` for (v1 in m s^-4, v2 = 4th derivative of
+yaw in rad s^-4, v3 = theta'' and v4 = psi'' in rad s^-2).
 
-The trade-off behind k: a larger k tracks fast-varying lumped terms better (the heading of the
-figure-eight) but amplifies position noise roughly like k^4 in the estimate of xi4, and the
-sampled (zero-order-hold) observer loses accuracy as k dt grows; at 500 Hz, k = 20 keeps 0.5 mm
-of position noise below 5 mm of path error (figures in tests/test_closed_loop.py).
+Why these values (figures in tests/test_closed_loop.py and scenarios/figure-eight.toml):
+
+* ``N`` sits well above what the law needs on the built-in paths (|v1| < 100, |v2| < 800,
+  |v3|, |v4| < 10 from the 0.5 m offset) *and* above the noise the observer passes to U (with
+  0.5 mm / 0.5 mrad of measurement noise at k = 30: standard deviations about 165, 170, 17, 17,
+  peaks 600, 600, 70, 70). A level inside the noise band (the earlier N = (100, 1000, 30, 30))
+  clips the noise asymmetrically and turns it into a bias: 0.5 mm of noise then gave 4.7 mm
+  of path error at k = 20 and destabilised k = 40, against 0.5 mm of path error with these
+  levels. Observer peaking is small here because the observer starts at the measured
+  deviations with the vehicle at rest, so sat_N seldom acts.
+* ``k``: a faster observer tracks fast-varying lumped terms better (the heading of the
+  figure-eight: with exact measurements k = 250, k dt = 0.5, flies it at 1 m/s), but the
+  estimates of the higher derivatives amplify position noise roughly like k^4 to k^5 and the
+  rotor forces with them: at 0.5 mm of noise the forces swing by +-20 % of hover at k = 30,
+  +-40 % at k = 40 and saturate at k = 60. k = 30 keeps objective (5) with up to 1 mm of noise
+  and flies the figure-eight at 0.45 m/s.
 """
 
 from __future__ import annotations
@@ -107,8 +118,8 @@ class Gains:
 
 
 DEFAULT_LAMBDA = 4.0
-DEFAULT_K = 20.0
-DEFAULT_N = (100.0, 1000.0, 30.0, 30.0)
+DEFAULT_K = 30.0
+DEFAULT_N = (1.0e4, 1.0e4, 1.0e3, 1.0e3)
 
 
 def default_gains(lam: float = DEFAULT_LAMBDA, k: float = DEFAULT_K, N=DEFAULT_N) -> Gains:

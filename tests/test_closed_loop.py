@@ -86,7 +86,7 @@ def _scenario_path(stem):
 
 BUILT_IN = {
     # name: (path, V*, (offset_e1, offset_e2), s0) -- the example scenario of each built-in
-    # curve, 0.5 m off the path at rest. The figure-eight flies at 0.35 m/s: its heading turns
+    # curve, 0.5 m off the path at rest. The figure-eight flies at 0.45 m/s: its heading turns
     # fast (radius of curvature down to 0.45 m) and the 1 degree yaw objective needs the
     # observer to track the heading's lumped term (scenarios/figure-eight.toml; a faster
     # observer that flies it at 1 m/s is in test_faster_observer_flies_the_figure_eight_at_1_m_s).
@@ -96,7 +96,7 @@ BUILT_IN = {
     "line": (lambda: Line((0.0, 0.0, 1.0), (30.0, 0.0, 1.0)), 1.0, (0.4, 0.3), None),
     "circle": (lambda: Circle(1.5, (0.0, 0.0, 1.0)), 1.0, (0.4, 0.3), None),
     "helix": (lambda: Helix(1.5, 0.5, 4.0, (0.0, 0.0, 1.0)), 1.0, (0.5, 0.0), None),
-    "figure-eight": (lambda: FIG8, 0.35, (0.4, 0.3), None),
+    "figure-eight": (lambda: FIG8, 0.45, (0.4, 0.3), None),
     "viviani": (lambda: Viviani(1.0, (0.0, 0.0, 1.0)), 1.0, (0.4, 0.3), math.pi),
     "spline": (lambda: _scenario_path("spline"), 1.0, (0.4, 0.3), None),
     "expression": (lambda: _scenario_path("parametric"), 1.0, (0.0, -0.5), None),
@@ -131,19 +131,20 @@ def test_observer_controller_meets_objective_5_on_every_built_in_path(name):
 
 
 # Robustness: bounds reached with the default gains on the circle (V* = 1 m/s) and the
-# figure-eight (V* = 0.35 m/s), from the 0.5 m offset, Crazyflie with rotor limits.
+# figure-eight (V* = 0.45 m/s), from the 0.5 m offset, Crazyflie with rotor limits.
 ROBUST_BOUNDS = {
-    ("circle", "noise"): (0.007, 0.011, 0.07),  # reached: 0.47 cm, 0.73 %, 0.043 deg
-    ("circle", "wind"): (0.0011, 0.001, 0.05),  # 0.071 cm, 0.047 %, 0.027 deg
-    ("circle", "mass+20%"): (0.0002, 0.0002, 0.01),  # 0.006 cm, 0.004 %, 0.000 deg
+    ("circle", "noise"): (0.0008, 0.011, 0.05),  # reached: 0.049 cm, 0.73 %, 0.030 deg
+    ("circle", "noise 1 mm"): (0.0015, 0.019, 0.1),  # 0.096 cm, 1.45 %, 0.061 deg
+    ("circle", "wind"): (0.0006, 0.0005, 0.02),  # 0.035 cm, 0.023 %, 0.013 deg
+    ("circle", "mass+20%"): (0.0002, 0.0002, 0.01),  # 0.000 cm, 0.000 %, 0.000 deg
     ("circle", "mass-20%"): (0.0002, 0.0002, 0.01),  # 0.000 cm, 0.000 %, 0.000 deg
-    ("circle", "all"): (0.0075, 0.011, 0.075),  # 0.49 cm, 0.70 %, 0.049 deg
-    ("figure-eight", "all"): (0.0075, 0.03, 0.9),  # 0.50 cm, 2.0 % (of 0.35 m/s), 0.76 deg
+    ("circle", "all"): (0.0011, 0.011, 0.045),  # 0.070 cm, 0.70 %, 0.028 deg
+    ("figure-eight", "all"): (0.0035, 0.025, 0.9),  # 0.22 cm, 1.6 % (of 0.45 m/s), 0.75 deg
 }
 """(path, case) -> bounds asserted after the 10 s transient: (max dist in m, max |sigma' - V*| / V*,
-max |yaw error| in degrees). Cases: 0.5 mm / 0.5 mrad measurement noise (seed 1); a 2.5 m/s wind
-step at t = 5 s through linear drag 0.01 N s/m (0.025 N, 8.5 % of the weight); plant mass +-20 %
-of the controller's model; "all" = noise + wind + 20 % heavier."""
+max |yaw error| in degrees). Cases: 0.5 mm / 0.5 mrad measurement noise (seed 1), or 1 mm / 1 mrad;
+a 2.5 m/s wind step at t = 5 s through linear drag 0.01 N s/m (0.025 N, 8.5 % of the weight);
+plant mass +-20 % of the controller's model; "all" = 0.5 mm noise + wind + 20 % heavier."""
 
 
 def _robust_setup(case, vehicle):
@@ -151,6 +152,8 @@ def _robust_setup(case, vehicle):
     wind = dist.Wind(dist.Step([2.5, 0.0, 0.0], t_step=5.0), drag=0.01)  # 2.5 m/s from t = 5 s
     if case in ("noise", "all"):
         noise = dist.MeasurementNoise(position=0.0005, yaw=0.0005, seed=1)
+    if case == "noise 1 mm":
+        noise = dist.MeasurementNoise(position=0.001, yaw=0.001, seed=1)
     if case == "wind":
         plant = Plant(vehicle, external_force=wind)
     if case == "mass+20%":
@@ -183,17 +186,35 @@ def test_robustness_bounds(key):
 
 
 def test_noise_is_what_limits_the_observer_gain():
-    """The same noise with k = 40 instead of 20 gives a much larger path error: the estimates
-    of the higher derivatives amplify noise roughly like k^4 (peers.md, Khalil)."""
+    """The same noise with k = 60 instead of the default 30 gives a much larger path error: the
+    estimates of the higher derivatives amplify noise roughly like k^4 (peers.md, Khalil), and
+    the rotor forces swing into their limits."""
     path, speed, _ = _start("circle")
     errors = []
-    for k in (20.0, 40.0):
+    for k in (30.0, 60.0):
         gains = default_gains(k=k)
         ctrl = ObserverController(path, crazyflie(), gains, speed, 0.002)
         noise = dist.MeasurementNoise(position=0.0005, yaw=0.0005, seed=1)
         r = simulate(path, ctrl, 12.0, initial_state(path, 0.0, 0.0), noise=noise, record_every=5)
         errors.append(summarize(r, transient=6.0)["rms_dist_after_transient"])
+    print(f"rms path error with 0.5 mm noise: k = 30 {100 * errors[0]:.3f} cm, "
+          f"k = 60 {100 * errors[1]:.3f} cm")
     assert errors[1] > 3.0 * errors[0]
+
+
+def test_saturation_levels_inside_the_noise_band_turn_noise_into_error():
+    """sat_N levels that clip the noise-driven part of U (the earlier N = (100, 1000, 30, 30))
+    bias the loop: 0.5 mm of noise then costs several times the path error of the defaults."""
+    path, speed, _ = _start("circle")
+    errors = []
+    for N in (default_gains().N, (100.0, 1000.0, 30.0, 30.0)):
+        ctrl = ObserverController(path, crazyflie(), default_gains(N=N), speed, 0.002)
+        noise = dist.MeasurementNoise(position=0.0005, yaw=0.0005, seed=1)
+        r = simulate(path, ctrl, 12.0, initial_state(path, 0.0, 0.0), noise=noise, record_every=5)
+        errors.append(summarize(r, transient=6.0)["max_dist_after_transient"])
+    print(f"max path error with 0.5 mm noise: default N {100 * errors[0]:.3f} cm, "
+          f"N = (100, 1000, 30, 30) {100 * errors[1]:.3f} cm")
+    assert errors[1] > 5.0 * errors[0]
 
 
 def test_simulation_rejects_bad_input():
@@ -296,13 +317,13 @@ def test_first_order_hold_closes_the_loop_at_k_dt_one_half():
 
 
 def test_faster_observer_flies_the_figure_eight_at_1_m_s():
-    """The default k = 20 leaves about 10 degrees of yaw error on the figure-eight at 1 m/s (the
+    """The default k = 30 leaves about 5 degrees of yaw error on the figure-eight at 1 m/s (the
     heading's lumped term changes too fast for it); k = 250 (k dt = 0.5) meets objective (5)
     there with exact measurements, but 20 micrometres of position noise already destabilise
-    it: measurement noise is what keeps the default at k = 20 (test_robustness_bounds)."""
+    it: measurement noise is what keeps the default at k = 30 (test_robustness_bounds)."""
     x0 = initial_state(FIG8, 0.4, 0.3)
     out = {}
-    for k, noise in ((20.0, None), (250.0, None), (250.0, 2e-5)):
+    for k, noise in ((30.0, None), (250.0, None), (250.0, 2e-5)):
         ctrl = ObserverController(FIG8, crazyflie(), default_gains(k=k), 1.0, 0.002)
         nz = None if noise is None else dist.MeasurementNoise(position=noise, yaw=noise, seed=1)
         r = simulate(FIG8, ctrl, 16.0, x0, noise=nz, record_every=5)
@@ -310,6 +331,6 @@ def test_faster_observer_flies_the_figure_eight_at_1_m_s():
         print(f"figure-eight 1 m/s, k = {k:g}, noise {noise}: dist <= "
               f"{100 * m['max_dist_after_transient']:.3f} cm, yaw <= "
               f"{math.degrees(m['max_yaw_error_after_transient']):.3f} deg")
-    assert out[20.0, None]["max_yaw_error_after_transient"] > math.radians(5.0)
+    assert out[30.0, None]["max_yaw_error_after_transient"] > math.radians(3.0)
     assert out[250.0, None]["objective_5_met"], out[250.0, None]
     assert out[250.0, 2e-5]["max_dist_after_transient"] > 1.0
