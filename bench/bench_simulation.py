@@ -24,7 +24,7 @@ from quadpath.tuning import default_gains
 from quadpath.vehicle import crazyflie
 
 PATHS = {
-    "figure-eight": lambda: (FigureEight(2.0, 2.0, 0.5, (0.0, 0.0, 1.5)), 0.3),
+    "figure-eight": lambda: (FigureEight(2.0, 2.0, 0.5, (0.0, 0.0, 1.5)), 0.45),
     "helix": lambda: (Helix(1.5, 1.5, 3.0, (0.0, 0.0, 1.0)), 1.0),
     "circle": lambda: (Circle(1.5, (0.0, 0.0, 1.0)), 1.0),
 }

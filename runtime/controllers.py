@@ -172,12 +172,12 @@ def newton_projection(path, P: Sequence[float], s: float,
     (outside the tube), on a non-finite value or without convergence in 20 iterations.
     ``jet_at_s``: the flat (18,) jet at the starting ``s`` when the caller has it already."""
     px, py, pz = P
-    jet = path.jet
+    jet2 = path.jet2  # rows eta, eta', eta'' of the jet as lists (the same numbers)
     for it in range(NEWTON_MAX_ITER):
         if it == 0 and jet_at_s is not None:
             e, d1, d2 = jet_at_s[0:3], jet_at_s[3:6], jet_at_s[6:9]
         else:
-            e, d1, d2 = jet(s)[0:3].tolist()
+            e, d1, d2 = jet2(s)
         d0x, d0y, d0z = px - e[0], py - e[1], pz - e[2]
         g = d0x * d1[0] + d0y * d1[1] + d0z * d1[2]
         gp = (d0x * d2[0] + d0y * d2[1] + d0z * d2[2]
@@ -206,9 +206,9 @@ def arc_increment(path, a: float, b: float) -> float:
     half = 0.5 * (b - a)
     mid = 0.5 * (a + b)
     acc = 0.0
-    jet = path.jet
+    jet2 = path.jet2
     for x, w in zip(GL4_NODES, GL4_WEIGHTS):
-        dx, dy, dz = jet(mid + half * x)[1].tolist()
+        dx, dy, dz = jet2(mid + half * x)[1]
         acc += w * math.sqrt(dx * dx + dy * dy + dz * dz)
     return acc * half
 
