@@ -133,11 +133,26 @@ def _render_controller(out_dir: Path, functions: dict[str, dict]) -> list[Path]:
     return list(render_controller(out_dir, functions))
 
 
+def pinned_version_mismatches() -> list[str]:
+    """Generator tools whose installed version differs from the pin in constraints.txt (output may then differ)."""
+    constraints = DERIVE_DIR.parent / "constraints.txt"
+    if not constraints.is_file():
+        return []
+    pins = dict(line.strip().lower().split("==", 1) for line in constraints.read_text().splitlines() if "==" in line)
+    return [f"{name} {importlib.metadata.version(name)} (pinned {pins[name]})"
+            for name in ("casadi", "sympy", "jinja2") if pins.get(name, importlib.metadata.version(name))
+            != importlib.metadata.version(name)]
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description="Derive the normal form and generate code into OUT_DIR.")
     parser.add_argument("out_dir", nargs="?", type=Path, default=DERIVE_DIR.parent / "generated")
     parser.add_argument("--clean", action="store_true", help="remove generated files first")
     args = parser.parse_args(argv)
+    mismatches = pinned_version_mismatches()
+    if mismatches:
+        print("warning: generated files may differ from the committed ones: " + ", ".join(mismatches),
+              file=sys.stderr)
     start = time.perf_counter()
     if args.clean:
         for child in args.out_dir.glob("*"):
