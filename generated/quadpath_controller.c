@@ -231,13 +231,15 @@ int qp_expm(int n, qp_real A[QP_EXPM_MAX][QP_EXPM_MAX], qp_real E[QP_EXPM_MAX][Q
     return 0;
 }
 
-/* Step 8 matrices. Computed, as in quadpath.observer.discretize, in the scaled coordinates
-   w_i = z_i / k^(i-1) and time h = k dt, where the system matrix Aa = [-a | shift] is k-free:
-   Ad = D expm(Aa h) D^-1, By = D Gamma(h) a, Bu = D Gamma(h) e4 / k^4, D = diag(1, k, ..., k^4),
-   Gamma(h) = int_0^h expm(Aa u) du, taken from expm([[Aa h, a h, e4 h], [0, 0, 0]]). This is
-   algebraically expm([[Ao, [L e4]], [0, 0]] dt) and stays accurate for large k. */
-int qp_observer_matrices(qp_real k, const qp_real a[5], qp_real dt,
-                         qp_real Ad[5][5], qp_real By[5], qp_real Bu[5])
+/* Step 6 matrices (docs/architecture.md "Constant matrices"), as quadpath.observer.discretize_foh:
+   the first 5 rows of expm of the 8x8 augmented system with states (z, y, delta, bu), y ramping
+   from y_{k-1} to y_k = y_{k-1} + delta over the sample and bu held, evaluated in the scaled
+   coordinates w_i = z_i / k^(i-1) and time k t, h = k dt, where the observer matrix
+   Aa = [-a | shift] is k-free: E = expm([[Aa h, a h, 0, e4 h], [0, 0, 1, 0], 0, 0]), then
+   Ad = D E_zz D^-1, By1 = D E_zd, By0 = D (E_zy - E_zd), Bu = D E_zu / k^4,
+   D = diag(1, k, ..., k^4). Algebraically the raw expm(M dt); accurate for large k. */
+int qp_observer_matrices(qp_real k, const qp_real a[5], qp_real dt, qp_real Ad[5][5],
+                         qp_real By0[5], qp_real By1[5], qp_real Bu[5])
 {
     qp_real M[QP_EXPM_MAX][QP_EXPM_MAX], E[QP_EXPM_MAX][QP_EXPM_MAX], D[5];
     qp_real h = k * dt, k4;
@@ -247,33 +249,39 @@ int qp_observer_matrices(qp_real k, const qp_real a[5], qp_real dt,
     for (i = 0; i < 5; ++i) {
         M[i][0] = -a[i] * h;
         if (i < 4) M[i][i + 1] = h;
-        M[i][5] = a[i] * h;
+        M[i][5] = a[i] * h; /* y */
     }
-    M[3][6] = h;
-    if (qp_expm(7, M, E) != 0) return QP_EINVAL_OBSERVER;
+    M[3][7] = h;           /* bu / k^4 enters the xi^4 row */
+    M[5][6] = QP_R(1.0);   /* d y / d(t / dt) = delta */
+    if (qp_expm(8, M, E) != 0) return QP_EINVAL_OBSERVER;
     D[0] = QP_R(1.0);
     for (i = 1; i < 5; ++i) D[i] = D[i - 1] * k;
     k4 = D[4];
     for (i = 0; i < 5; ++i) {
-        for (j = 0; j < 5; ++j) Ad[i][j] = D[i] * E[i][j] / D[j];
-        By[i] = D[i] * E[i][5];
-        Bu[i] = D[i] * E[i][6] / k4;
-        if (!qp_finite(By[i]) || !qp_finite(Bu[i])) return QP_EINVAL_OBSERVER;
+        for (j = 0; j < 5; ++j) {
+            Ad[i][j] = D[i] * E[i][j] / D[j];
+            if (!qp_finite(Ad[i][j])) return QP_EINVAL_OBSERVER;
+        }
+        By1[i] = D[i] * E[i][6];
+        By0[i] = D[i] * (E[i][5] - E[i][6]);
+        Bu[i] = D[i] * E[i][7] / k4;
+        if (!qp_finite(By0[i]) || !qp_finite(By1[i]) || !qp_finite(Bu[i])) return QP_EINVAL_OBSERVER;
     }
     return 0;
 }
 
-int qp_set_observer_matrices(qp_controller *c, const qp_real Ad[5][5], const qp_real By[5],
-                             const qp_real Bu[5])
+int qp_set_observer_matrices(qp_controller *c, const qp_real Ad[5][5], const qp_real By0[5],
+                             const qp_real By1[5], const qp_real Bu[5])
 {
     int i, j;
     for (i = 0; i < 5; ++i) {
-        if (!qp_finite(By[i]) || !qp_finite(Bu[i])) return QP_EINVAL_OBSERVER;
+        if (!qp_finite(By0[i]) || !qp_finite(By1[i]) || !qp_finite(Bu[i])) return QP_EINVAL_OBSERVER;
         for (j = 0; j < 5; ++j)
             if (!qp_finite(Ad[i][j])) return QP_EINVAL_OBSERVER;
     }
     for (i = 0; i < 5; ++i) {
-        c->By[i] = By[i];
+        c->By0[i] = By0[i];
+        c->By1[i] = By1[i];
         c->Bu[i] = Bu[i];
         for (j = 0; j < 5; ++j) c->Ad[i][j] = Ad[i][j];
     }
@@ -363,7 +371,7 @@ static qp_real qp_frame_yaw(const qp_controller *c, const qp_real jet[18], const
 
 /* ---------------------------------------------------------------- forces */
 
-/* Step 7: F = A^T M^-1 (u1 + g, u2, u3, u4) / 4 (Statement 2), clipped to [0, F_max]. */
+/* Step 8: F = A^T M^-1 (u1 + g, u2, u3, u4) / 4 (Statement 2), clipped to [0, F_max]. */
 static void qp_forces(const qp_controller *c, qp_real u1, qp_real u2, qp_real u3, qp_real u4,
                       qp_real F[4])
 {
@@ -420,14 +428,21 @@ int qp_init(qp_controller *c, const qp_params *params, const qp_gains *gains, co
         || !(path->s_max > path->s_min) || path->n_search < 0)
         return QP_EINVAL_PATH;
     {
-        qp_real Ad[5][5], By[5], Bu[5];
-        i = qp_observer_matrices(gains->k, gains->a, params->dt, Ad, By, Bu);
+        qp_real Ad[5][5], By0[5], By1[5], Bu[5], dt = params->dt;
+        i = qp_observer_matrices(gains->k, gains->a, dt, Ad, By0, By1, Bu);
         if (i != 0) return i; /* c untouched on every error */
         for (i = 0; i < 5; ++i) {
-            c->By[i] = By[i];
+            c->By0[i] = By0[i];
+            c->By1[i] = By1[i];
             c->Bu[i] = Bu[i];
             for (j = 0; j < 5; ++j) c->Ad[i][j] = Ad[i][j];
         }
+        /* zero-innovation chain of integrators: dt^n / n!, as quadpath.observer.open_loop_matrices */
+        c->tz[0] = QP_R(1.0);
+        c->tz[1] = dt;
+        c->tz[2] = dt * dt / QP_R(2.0);
+        c->tz[3] = dt * dt * dt / QP_R(6.0);
+        c->tz[4] = dt * dt * dt * dt / QP_R(24.0);
     }
     c->params = *params;
     c->gains = *gains;
@@ -436,7 +451,7 @@ int qp_init(qp_controller *c, const qp_params *params, const qp_gains *gains, co
     c->s_prev = c->sigma_acc = c->t0 = c->s = QP_R(0.0);
     for (i = 0; i < 4; ++i) {
         for (j = 0; j < 5; ++j) c->z[i][j] = QP_R(0.0);
-        c->ext[i] = c->F[i] = c->xi1[i] = c->U[i] = QP_R(0.0);
+        c->ext[i] = c->F[i] = c->xi1[i] = c->U[i] = c->y_prev[i] = c->bu_prev[i] = QP_R(0.0);
     }
     for (i = 0; i < 16; ++i) c->b0[i] = QP_R(0.0);
     c->status = QP_NOT_INITIALISED;
@@ -449,7 +464,7 @@ int qp_step(qp_controller *c, const qp_measurement *meas, qp_real F_out[4])
 {
     const qp_params *p = &c->params;
     const qp_gains *gn = &c->gains;
-    qp_real P[3], jet[18], yaw_jet[5], xi1[4], w[4], U[4], bu[4], z_new[5];
+    qp_real P[3], jet[18], yaw_jet[5], xi1[4], w[4], U[4], z_new[5];
     qp_real LU[QP_EXPM_MAX][QP_EXPM_MAX], rhs[QP_EXPM_MAX][QP_EXPM_MAX];
     qp_real s = c->s_prev, yaw_b0, dt = p->dt;
     int status = QP_OK, first = 0, i, j;
@@ -511,10 +526,35 @@ int qp_step(qp_controller *c, const qp_measurement *meas, qp_real F_out[4])
         if (first && status != QP_OK) return qp_hover(c, F_out, status);
     }
 
+    /* 6. observer over [t_{k-1}, t_k] (none at the first valid sample: z set above) */
+    if (!first) {
+        for (j = 0; j < 4; ++j) {
+            if (status == QP_OK) {
+                /* measurement ramping from y_prev to xi~1 (first-order hold), b0 U held */
+                for (i = 0; i < 5; ++i) {
+                    qp_real acc = QP_R(0.0);
+                    int m;
+                    for (m = 0; m < 5; ++m) acc += c->Ad[i][m] * c->z[j][m];
+                    z_new[i] = acc + (c->By0[i] * c->y_prev[j] + c->By1[i] * xi1[j]
+                                      + c->Bu[i] * c->bu_prev[j]);
+                }
+            } else {
+                /* zero innovation: the chain of integrators z' = shift z + e4 bu */
+                for (i = 0; i < 5; ++i) {
+                    qp_real acc = QP_R(0.0);
+                    int m;
+                    for (m = i; m < 5; ++m) acc += c->tz[m - i] * c->z[j][m];
+                    z_new[i] = i < 4 ? acc + c->tz[4 - i] * c->bu_prev[j] : acc;
+                }
+            }
+            for (i = 0; i < 5; ++i) c->z[j][i] = z_new[i];
+        }
+    }
+
     if (status == QP_OK) {
         yaw_b0 = meas->yaw;
     } else {
-        /* 9. zero innovation, frame at s_prev */
+        /* bad sample: the propagated estimate stands in for xi~1, frame at s_prev */
         s = c->s_prev;
         for (i = 0; i < 4; ++i) xi1[i] = c->z[i][0];
         if (qp_jet(c, s, 5, jet) != 0
@@ -526,7 +566,7 @@ int qp_step(qp_controller *c, const qp_measurement *meas, qp_real F_out[4])
         }
     }
 
-    /* 6. control: U = sat_N(b0^-1 w) */
+    /* 7. control: U = sat_N(b0^-1 w), z after step 6 */
     for (i = 0; i < 4; ++i)
         w[i] = -c->z[i][4] - gn->gamma[0] * xi1[i] - gn->gamma[1] * c->z[i][1]
                - gn->gamma[2] * c->z[i][2] - gn->gamma[3] * c->z[i][3];
@@ -545,27 +585,19 @@ int qp_step(qp_controller *c, const qp_measurement *meas, qp_real F_out[4])
         if (!qp_finite(U[i])) U[i] = QP_R(0.0);
     }
 
-    /* 7. forces from the extension state before its update */
+    /* 8. forces from the extension state before its update */
     {
         qp_real lg = p->l * p->g;
         qp_real u1 = lg * QP_TANH(c->ext[0] / lg);
         qp_forces(c, u1, c->ext[2], U[2], U[3], c->F);
     }
 
-    /* 8. propagate over dt (zero-order hold) */
+    /* 9. extension over [t_k, t_{k+1}] (exact zero-order hold); y_prev and bu_prev for step 6 */
     for (i = 0; i < 4; ++i) {
         qp_real acc = QP_R(0.0);
         for (j = 0; j < 4; ++j) acc += c->b0[i + 4 * j] * U[j];
-        bu[i] = acc;
-    }
-    for (j = 0; j < 4; ++j) {
-        for (i = 0; i < 5; ++i) {
-            qp_real acc = QP_R(0.0);
-            int m;
-            for (m = 0; m < 5; ++m) acc += c->Ad[i][m] * c->z[j][m];
-            z_new[i] = acc + c->By[i] * xi1[j] + c->Bu[i] * bu[j];
-        }
-        for (i = 0; i < 5; ++i) c->z[j][i] = z_new[i];
+        c->bu_prev[i] = acc;
+        c->y_prev[i] = xi1[i];
     }
     c->ext[0] += c->ext[1] * dt + U[0] * dt * dt / QP_R(2.0);
     c->ext[1] += U[0] * dt;

@@ -75,13 +75,20 @@ typedef struct {
     qp_params params;
     qp_gains gains;
     qp_path path;
-    qp_real Ad[5][5], By[5], Bu[5];  /* exact zero-order-hold observer matrices (step 8) */
+    /* observer over one sample (step 6): z_k = Ad z_{k-1} + By0 y_{k-1} + By1 y_k + Bu bu_{k-1},
+       exact with the measurement ramping from y_{k-1} to y_k (first-order hold), bu held */
+    qp_real Ad[5][5], By0[5], By1[5], Bu[5];
+    /* zero innovation (bad sample): z_k = T z_{k-1} + c bu_{k-1}, T[i][l] = tz[l - i] (l >= i),
+       tz = (1, dt, dt^2/2, dt^3/6, dt^4/24), c = (dt^4/24, dt^3/6, dt^2/2, dt, 0) */
+    qp_real tz[5];
     int initialised;
     qp_real s_prev;      /* closest-point parameter of the last accepted sample */
     qp_real sigma_acc;   /* arc length flown since the first valid sample */
     qp_real t0;          /* time of the first valid sample */
     qp_real z[4][5];     /* observer per channel (sigma, e1, e2, dphi): xi^1..xi^4, sigma^ */
     qp_real ext[4];      /* dynamic extension (ubar1, rho1, u2, rho2) */
+    qp_real y_prev[4];   /* xi~1 used by the previous step (its measurement, or its estimate) */
+    qp_real bu_prev[4];  /* b0 U of the previous step */
     qp_real F[4];        /* last rotor forces */
     /* diagnostics of the last step */
     qp_real s, xi1[4], U[4], b0[16];
@@ -96,19 +103,20 @@ unsigned long qp_controller_size(void);
 int qp_real_size(void);
 
 /* Replace the observer matrices computed by qp_init with precomputed ones (e.g. those of
-   quadpath.observer.discretize, so that the Python and C controllers use identical numbers).
+   quadpath.observer.discretize_foh, so that the Python and C controllers use identical numbers).
    Returns 0, or QP_EINVAL_OBSERVER when an entry is not finite. */
-int qp_set_observer_matrices(qp_controller *c, const qp_real Ad[5][5], const qp_real By[5],
-                             const qp_real Bu[5]);
+int qp_set_observer_matrices(qp_controller *c, const qp_real Ad[5][5], const qp_real By0[5],
+                             const qp_real By1[5], const qp_real Bu[5]);
 
-/* Observer matrices alone (step 8), written into c->Ad, c->By, c->Bu; used by qp_init.
+/* Observer matrices alone (step 6, first-order hold on the measurement), from the expm of the
+   8x8 augmented system in scaled coordinates (docs/architecture.md; used by qp_init).
    Returns 0, or QP_EINVAL_OBSERVER when k dt or a give a non-finite result. */
-int qp_observer_matrices(qp_real k, const qp_real a[5], qp_real dt,
-                         qp_real Ad[5][5], qp_real By[5], qp_real Bu[5]);
+int qp_observer_matrices(qp_real k, const qp_real a[5], qp_real dt, qp_real Ad[5][5],
+                         qp_real By0[5], qp_real By1[5], qp_real Bu[5]);
 
 /* Matrix exponential of an n x n matrix (n <= QP_EXPM_MAX, row-major with leading dimension
    QP_EXPM_MAX) by scaling and squaring with the degree-13 Pade approximant; no recursion. */
-#define QP_EXPM_MAX 7
+#define QP_EXPM_MAX 8
 int qp_expm(int n, qp_real A[QP_EXPM_MAX][QP_EXPM_MAX], qp_real E[QP_EXPM_MAX][QP_EXPM_MAX]);
 
 /* Solve A x = b (n <= QP_EXPM_MAX, row-major, leading dimension QP_EXPM_MAX) by LU with partial

@@ -205,9 +205,11 @@ def _structs(real: Any) -> dict[str, Any]:
 
     class Controller(ctypes.Structure):
         _fields_ = [("params", Params), ("gains", Gains), ("path", PathStruct),
-                    ("Ad", real * 25), ("By", real * 5), ("Bu", real * 5),
+                    ("Ad", real * 25), ("By0", real * 5), ("By1", real * 5), ("Bu", real * 5),
+                    ("tz", real * 5),
                     ("initialised", ctypes.c_int), ("s_prev", real), ("sigma_acc", real),
-                    ("t0", real), ("z", real * 20), ("ext", real * 4), ("F", real * 4),
+                    ("t0", real), ("z", real * 20), ("ext", real * 4), ("y_prev", real * 4),
+                    ("bu_prev", real * 4), ("F", real * 4),
                     ("s", real), ("xi1", real * 4), ("U", real * 4), ("b0", real * 16),
                     ("status", ctypes.c_int)]
 
@@ -245,9 +247,10 @@ class CController:
         precision: ``"double"`` (host variant) or ``"float"`` (embedded variant on the host).
         provider: ``"auto"``, ``"callback"``, ``"spline"`` or ``"curve"`` (module docstring).
         search_samples: samples of the first-sample global search (step 2).
-        observer_matrices: ``None`` keeps the matrices qp_init computes in C (Pade 13 with
-            scaling and squaring); ``"python"`` installs ``quadpath.observer.discretize``'s
-            (what the Python controller uses); or an explicit ``(Ad, By, Bu)``.
+        observer_matrices: ``None`` keeps the first-order-hold matrices qp_init computes in C
+            (8x8 augmented expm, Pade 13 with scaling and squaring, scaled coordinates);
+            ``"python"`` installs ``quadpath.observer.discretize_foh``'s (what the Python
+            controller uses); or an explicit ``(Ad, By0, By1, Bu)``.
     """
 
     def __init__(
@@ -272,7 +275,7 @@ class CController:
         if provider not in ("auto", "callback", "spline", "curve"):
             raise ValueError(f"provider: expected auto, callback, spline or curve, got {provider!r}")
         if not isinstance(vehicle, Vehicle):
-            raise ValueError(f"vehicle: expected a quadpath.vehicle.Vehicle, got {type(vehicle)}")  # noqa: TRY004
+            raise ValueError(f"vehicle: expected a quadpath.vehicle.Vehicle, got {type(vehicle)}")
         for attr in ("jet", "s_range", "closed"):
             if not hasattr(path, attr):
                 raise ValueError(f"path: expected a quadpath Path (missing {attr!r}), got {type(path)}")
@@ -364,25 +367,28 @@ class CController:
             self.set_observer_matrices(self._observer_matrices)
 
     def set_observer_matrices(self, matrices: Any) -> None:
-        """Install (Ad (5, 5), By (5,), Bu (5,)), or ``"python"`` for quadpath.observer.discretize's."""
+        """Install ``(Ad (5, 5), By0 (5,), By1 (5,), Bu (5,))`` of the step-6 observer
+        ``z_k = Ad z_{k-1} + By0 y_{k-1} + By1 y_k + Bu bu_{k-1}``, or ``"python"`` for
+        :func:`quadpath.observer.discretize_foh`'s."""
         if isinstance(matrices, str):
             if matrices != "python":
-                raise ValueError(f"observer_matrices: expected 'python' or (Ad, By, Bu), got {matrices!r}")
-            from .observer import discretize
+                raise ValueError(
+                    f"observer_matrices: expected 'python' or (Ad, By0, By1, Bu), got {matrices!r}")
+            from .observer import discretize_foh
 
             g = self._gains
-            matrices = discretize(tuple(g.a), float(g.k), float(self._params.dt))
+            matrices = discretize_foh(tuple(g.a), float(g.k), float(self._params.dt))
         try:
-            Ad, By, Bu = (np.asarray(m, dtype=float) for m in matrices)
+            Ad, By0, By1, Bu = (np.asarray(m, dtype=float) for m in matrices)
         except (TypeError, ValueError):
-            raise ValueError("observer_matrices: expected (Ad (5, 5), By (5,), Bu (5,))") from None
-        if Ad.shape != (5, 5) or By.shape != (5,) or Bu.shape != (5,):
-            raise ValueError(f"observer_matrices: expected shapes (5, 5), (5,), (5,), got "
-                             f"{Ad.shape}, {By.shape}, {Bu.shape}")
+            raise ValueError("observer_matrices: expected (Ad (5, 5), By0 (5,), By1 (5,), Bu (5,))") from None
+        if Ad.shape != (5, 5) or By0.shape != (5,) or By1.shape != (5,) or Bu.shape != (5,):
+            raise ValueError(f"observer_matrices: expected shapes (5, 5), (5,), (5,), (5,), got "
+                             f"{Ad.shape}, {By0.shape}, {By1.shape}, {Bu.shape}")
         R = self._real
         cAd = ((R * 5) * 5)(*[(R * 5)(*row) for row in Ad.tolist()])
-        rc = self._lib.qp_set_observer_matrices(ctypes.byref(self._c), cAd, (R * 5)(*By.tolist()),
-                                                (R * 5)(*Bu.tolist()))
+        rc = self._lib.qp_set_observer_matrices(ctypes.byref(self._c), cAd, (R * 5)(*By0.tolist()),
+                                                (R * 5)(*By1.tolist()), (R * 5)(*Bu.tolist()))
         if rc != 0:
             raise ValueError("observer_matrices: entries must be finite")
 
@@ -494,8 +500,28 @@ class CController:
         return np.array(self._c.b0[:], dtype=float).reshape(4, 4, order="F")
 
     @property
-    def observer_matrices(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """(Ad (5, 5), By (5,), Bu (5,)) computed by qp_init."""
+    def y_prev(self) -> np.ndarray:
+        """xi~1 of the last step, the start of the next step's measurement ramp (step 6)."""
+        return np.array(self._c.y_prev[:], dtype=float)
+
+    @property
+    def bu_prev(self) -> np.ndarray:
+        """b0 U of the last step, held over the next sample (step 6)."""
+        return np.array(self._c.bu_prev[:], dtype=float)
+
+    @property
+    def observer_matrices(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """(Ad (5, 5), By0 (5,), By1 (5,), Bu (5,)) in use (computed by qp_init unless installed)."""
         c = self._c
-        return (np.array(c.Ad[:], dtype=float).reshape(5, 5), np.array(c.By[:], dtype=float),
-                np.array(c.Bu[:], dtype=float))
+        return (np.array(c.Ad[:], dtype=float).reshape(5, 5), np.array(c.By0[:], dtype=float),
+                np.array(c.By1[:], dtype=float), np.array(c.Bu[:], dtype=float))
+
+    @property
+    def zero_innovation_matrices(self) -> tuple[np.ndarray, np.ndarray]:
+        """(T (5, 5), c (5,)) of the bad-sample propagation ``z_k = T z_{k-1} + c bu_{k-1}``."""
+        tz = np.array(self._c.tz[:], dtype=float)
+        T = np.zeros((5, 5))
+        for i in range(5):
+            for j in range(i, 5):
+                T[i, j] = tz[j - i]
+        return T, np.array([tz[4], tz[3], tz[2], tz[1], 0.0])

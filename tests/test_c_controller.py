@@ -20,7 +20,7 @@ from quadpath.codegen_curve import emit_curve
 from quadpath.controllers import ObserverController
 from quadpath.derive.render_controller import render_controller
 from quadpath.expression_path import ExpressionPath
-from quadpath.observer import discretize
+from quadpath.observer import discretize_foh, open_loop_matrices
 from quadpath.paths import Circle, Helix
 from quadpath.simulation import initial_state, simulate
 from quadpath.spline import SplinePath
@@ -147,24 +147,27 @@ def test_rendered_sources_compile_strictly_in_float_and_double(tmp_path):
 # --------------------------------------------------------------------------- numerics in C
 @pytest.mark.parametrize(("k", "dt"), [(20.0, 0.002), (250.0, 0.002), (50.0, 0.01)])
 def test_observer_matrices_in_c_match_python(k, dt):
+    """qp_init's first-order-hold matrices (8x8 augmented expm in scaled coordinates, step 6)
+    and zero-innovation matrices equal quadpath.observer's."""
     gains = default_gains(k=k)
     c = CController(Circle(radius=1.5), crazyflie(), gains, SPEED, dt)
-    Ad, By, Bu = c.observer_matrices
-    Ad_p, By_p, Bu_p = discretize(gains.a, k, dt)
-    for got, want in ((Ad, Ad_p), (By, By_p), (Bu, Bu_p)):
+    want_all = discretize_foh(gains.a, k, dt)
+    for got, want in zip(c.observer_matrices, want_all):
         scale = np.maximum(np.abs(want), 1e-300)
         assert np.max(np.abs(got - want) / scale) < 1e-12
+    for got, want in zip(c.zero_innovation_matrices, open_loop_matrices(dt)):
+        assert np.max(np.abs(got - want)) <= 1e-15 * np.max(np.abs(want))
     cf = CController(Circle(radius=1.5), crazyflie(), gains, SPEED, dt, precision="float")
-    Ad_f = cf.observer_matrices[0]
-    assert np.max(np.abs(Ad_f - Ad_p)) < 2e-5 * np.max(np.abs(Ad_p))
+    for got, want in zip(cf.observer_matrices, want_all):
+        assert np.max(np.abs(got - want)) < 2e-5 * np.max(np.abs(want))
 
 
 def test_expm_in_c_matches_scipy():
     lib = ctypes.CDLL(str(build_library("double")))
-    Mat = (ctypes.c_double * 7) * 7
+    Mat = (ctypes.c_double * 8) * 8  # QP_EXPM_MAX
     rng = np.random.default_rng(3)
     for scale in (1e-3, 0.5, 3.0, 20.0, 200.0):
-        for n in (1, 3, 7):
+        for n in (1, 3, 8):
             A = rng.standard_normal((n, n)) * scale / n
             cA, cE = Mat(), Mat()
             for i in range(n):
@@ -359,7 +362,7 @@ def test_bad_arguments_raise_value_error():
     with pytest.raises(ValueError, match="speed"):
         CController(path, veh, gains, math.nan, DT)
     with pytest.raises(ValueError, match="observer_matrices"):
-        CController(path, veh, gains, SPEED, DT, observer_matrices=(np.zeros((4, 4)), [0] * 5, [0] * 5))
+        CController(path, veh, gains, SPEED, DT, observer_matrices=(np.zeros((4, 4)), [0] * 5, [0] * 5, [0] * 5))
 
 
 @pytest.mark.skipif(shutil.which(os.environ.get("CC", "cc")) is None, reason="no host C compiler")
