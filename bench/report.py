@@ -1,0 +1,509 @@
+"""Benchmark report (issue 5): every figure of `make bench`, each with the command that produced
+it, written to docs/benchmarks.md.
+
+    /work/venv/bin/python bench/report.py                     # `make bench`: all sections, writes docs/benchmarks.md
+    /work/venv/bin/python bench/report.py --only simulation   # one section, printed (not written)
+    /work/venv/bin/python bench/report.py --flights 20 --out /tmp/b.md
+
+Sections (``SECTIONS``):
+
+* ``derive``: ``make derive`` time (derivation + code generation into a clean temporary folder),
+  CasADi instruction counts of the generated functions against the automatic-differentiation
+  baseline recorded in generated/manifest.json, ``quadpath.normal_form`` call time single and
+  batched; all from the functions of bench/bench_derive.py.
+* ``simulation``: bench/bench_simulation.py's own figure (run as a subprocess), and the ratio to
+  RotorPy measured here in one process, back to back: quadpath's ``simulate`` with the
+  observer-based controller against ``rotorpy.simulate.simulate`` with RotorPy's ``SE3Control``,
+  the same path, flight length and control rate.
+* ``embedded``: instructions per controller step, host callgrind (double) and Cortex-M4 under QEMU
+  with ``-icount`` (float), from ``make -C embedded callgrind`` and ``make -C embedded run`` built
+  in a temporary folder (``BUILD=...``), or "not measured: toolchain missing".
+* ``monte-carlo``: the robustness batch of bench/monte_carlo.py (success rate of objective (5)).
+
+Nothing is hard-coded: gains come from ``quadpath.tuning.default_gains()`` when the flights are
+built, counts from the manifest, times and instruction counts from the runs.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib.util
+import math
+import os
+import platform
+import re
+import shlex
+import shutil
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+ROOT = Path(__file__).resolve().parents[1]
+BENCH = ROOT / "bench"
+DEFAULT_OUT = ROOT / "docs" / "benchmarks.md"
+PY = "/work/venv/bin/python"
+"""How the commands in the report spell the interpreter (the project venv; `make` uses .venv)."""
+
+SECTIONS = ("derive", "simulation", "embedded", "monte-carlo")
+
+
+@dataclass
+class Figure:
+    """One measured figure: what, its value (text, units included) and the command that produced it."""
+
+    name: str
+    value: str
+    command: str
+
+
+@dataclass
+class Section:
+    """A titled block of the report: a figure table and free text (markdown lines) after it."""
+
+    title: str
+    figures: list[Figure] = field(default_factory=list)
+    notes: list[str] = field(default_factory=list)
+
+
+def _load_bench_module(name: str):
+    """Import bench/<name>.py once (bench/ is not a package)."""
+    module_name = f"quadpath_bench_{name}"
+    if module_name in sys.modules:
+        return sys.modules[module_name]
+    path = BENCH / f"{name}.py"
+    spec = importlib.util.spec_from_file_location(module_name, path)
+    if spec is None or spec.loader is None:
+        raise ValueError(f"name: cannot load {path}")
+    module = importlib.util.module_from_spec(spec)
+    sys.modules[spec.name] = module
+    spec.loader.exec_module(module)
+    return module
+
+
+def _cmd(*parts: str) -> str:
+    return " ".join(parts)
+
+
+# ------------------------------------------------------------------------------------ derive
+def derive_section() -> Section:
+    """Figures of bench/bench_derive.py (derive time, instruction counts, call times)."""
+    import json
+
+    bd = _load_bench_module("bench_derive")
+    cmd = _cmd(PY, "bench/bench_derive.py")
+    sec = Section("Derivation, generated code, normal_form calls")
+    seconds = bd.derive_seconds()
+    sec.figures.append(Figure("`make derive` (SymPy derivation + CasADi code generation, clean output folder)",
+                              f"{seconds:.2f} s wall", cmd))
+    manifest = json.loads((ROOT / "generated" / "manifest.json").read_text())
+    counts = {f["name"]: f["n_instructions"] for f in manifest["functions"]}
+    for name, baseline in manifest.get("ad_baseline_n_instructions", {}).items():
+        sec.figures.append(Figure(
+            f"`{name}` CasADi instructions: generated vs automatic differentiation (jtimes + cse)",
+            f"{counts[name]} vs {baseline} (ratio {counts[name] / baseline:.2f})", cmd))
+    for name in ("nominal_b", "deviations"):
+        if name in counts:
+            sec.figures.append(Figure(f"`{name}` CasADi instructions", str(counts[name]), cmd))
+    single, batch = bd.call_times()
+    sec.figures.append(Figure("`quadpath.normal_form`, one state per call (validated)",
+                              f"{single * 1e6:.1f} us per call", cmd))
+    sec.figures.append(Figure("`quadpath.normal_form_batch`, 10000 states in one call",
+                              f"{batch * 1e6:.2f} us per state", cmd))
+    sec.notes.append("Instruction counts are `n_instructions` of generated/manifest.json (the AD baseline is "
+                     "recorded there by `make derive`); the times are wall clock on this machine.")
+    return sec
+
+
+# -------------------------------------------------------------------------------- simulation
+def _quadpath_flight(path, speed: float, rate: float, duration: float):
+    from quadpath.controllers import ObserverController
+    from quadpath.simulation import initial_state, simulate
+    from quadpath.tuning import default_gains
+    from quadpath.vehicle import crazyflie
+
+    dt = 1.0 / rate
+    ctrl = ObserverController(path, crazyflie(), default_gains(), speed, dt)
+    x0 = initial_state(path, 0.4, 0.3)
+
+    def run() -> Any:
+        return simulate(path, ctrl, duration, x0, dt=min(0.001, dt))
+
+    return run
+
+
+def _rotorpy_flight(path, speed: float, rate: float, duration: float):
+    import numpy as np
+    from quadpath.adapters import rotorpy as adapter
+    from rotorpy.controllers.quadrotor_control import SE3Control
+    from rotorpy.estimators.nullestimator import NullEstimator
+    from rotorpy.sensors.external_mocap import MotionCapture
+    from rotorpy.sensors.imu import Imu
+    from rotorpy.simulate import simulate
+    from rotorpy.vehicles.multirotor import Multirotor
+    from rotorpy.wind.default_winds import NoWind
+    from rotorpy.world import World
+
+    qp = adapter.crazyflie_params()
+    dt = 1.0 / rate
+
+    def run() -> Any:
+        # Fresh objects per run, set up as rotorpy.environments.Environment does by default.
+        traj = adapter.ArcLengthTrajectory(path, speed)
+        f0 = traj.update(0.0)
+        state0 = adapter.hover_state(f0["x"], f0["yaw"], qp)
+        vehicle = Multirotor(qp, initial_state=state0, control_abstraction="cmd_motor_speeds", aero=True)
+        imu = Imu(p_BS=np.zeros(3), R_BS=np.eye(3), sampling_rate=rate)
+        mocap = MotionCapture(sampling_rate=rate, with_artifacts=False)
+        world = World.empty((-10.0, 10.0, -10.0, 10.0, -10.0, 10.0))
+        out = simulate(world, state0, vehicle, SE3Control(qp), traj, NoWind(), imu, mocap, NullEstimator(),
+                       duration, dt, 0.25, False, terminate=False)
+        return out
+
+    return run
+
+
+def _timed(run: Callable[[], Any]) -> tuple[float, float, Any]:
+    w, c = time.perf_counter(), time.process_time()
+    out = run()
+    return time.perf_counter() - w, time.process_time() - c, out
+
+
+def speed_ratio(duration: float = 20.0, rate: float = 500.0, repeat: int = 3, speed: float = 1.0) -> dict[str, Any]:
+    """Wall and CPU time of a ``duration`` s flight on the circle R = 1.5 m at ``speed`` m/s, the
+    controller at ``rate`` Hz: quadpath (observer controller, RK4 plant at <= 1 ms) and RotorPy
+    (SE3Control, its Multirotor with RK45 over each control period), alternated ``repeat`` times
+    in this process after a short warm-up of each. Returns the medians and the ratio."""
+    if not (isinstance(repeat, int) and repeat >= 1):
+        raise ValueError(f"repeat: expected an integer >= 1, got {repeat!r}")
+    for name, v in (("duration", duration), ("rate", rate), ("speed", speed)):
+        if not (math.isfinite(v) and v > 0):
+            raise ValueError(f"{name}: expected a positive number, got {v!r}")
+    from quadpath.paths import Circle
+
+    path = Circle(1.5, (0.0, 0.0, 1.0))
+    qp_run = _quadpath_flight(path, speed, rate, duration)
+    rp_run = _rotorpy_flight(path, speed, rate, duration)
+    _quadpath_flight(path, speed, rate, min(0.5, duration))()  # warm-up (translation of generated functions)
+    _rotorpy_flight(path, speed, rate, min(0.5, duration))()
+    qp_wall, qp_cpu, rp_wall, rp_cpu = [], [], [], []
+    rp_samples = 0
+    for _ in range(repeat):
+        w, c, _result = _timed(qp_run)
+        qp_wall.append(w)
+        qp_cpu.append(c)
+        w, c, out = _timed(rp_run)
+        rp_wall.append(w)
+        rp_cpu.append(c)
+        rp_samples = len(out[0])
+    qw, rw = statistics.median(qp_wall), statistics.median(rp_wall)
+    qc, rc = statistics.median(qp_cpu), statistics.median(rp_cpu)
+    return {
+        "duration": duration, "rate": rate, "repeat": repeat, "speed": speed,
+        "quadpath_wall": qw, "quadpath_cpu": qc, "rotorpy_wall": rw, "rotorpy_cpu": rc,
+        "rotorpy_samples": rp_samples, "ratio_wall": rw / qw, "ratio_cpu": rc / qc,
+        "quadpath_walls": qp_wall, "rotorpy_walls": rp_wall,
+    }
+
+
+def simulation_section(duration: float = 20.0, rate: float = 500.0, repeat: int = 3,
+                       run_bench_simulation: bool = True) -> Section:
+    """bench/bench_simulation.py's figure and the quadpath / RotorPy ratio (:func:`speed_ratio`)."""
+    sec = Section("Closed-loop simulation speed")
+    if run_bench_simulation:
+        args = ["bench/bench_simulation.py", "--repeat", str(repeat), "--duration", f"{duration:g}",
+                "--rate", f"{rate:g}"]
+        proc = subprocess.run([sys.executable, *args], cwd=ROOT, capture_output=True, text=True, check=False)
+        lines = [ln for ln in proc.stdout.splitlines() if ln.strip()]
+        value = lines[-1] if proc.returncode == 0 and lines else f"failed (exit code {proc.returncode})"
+        sec.figures.append(Figure("quadpath `simulate`, observer controller (bench/bench_simulation.py, "
+                                  "figure-eight, median)", value, _cmd(PY, *args)))
+    cmd = _cmd(PY, "bench/report.py --only simulation"
+               + (f" --sim-duration {duration:g} --sim-rate {rate:g} --sim-repeat {repeat}"
+                  if (duration, rate, repeat) != (20.0, 500.0, 3) else ""))
+    try:
+        r = speed_ratio(duration, rate, repeat)
+    except ImportError as exc:
+        sec.figures.append(Figure("RotorPy comparison", f"not measured: {exc}", cmd))
+        return sec
+    rt_q = r["duration"] / r["quadpath_wall"]
+    rt_r = r["duration"] / r["rotorpy_wall"]
+    sec.figures.append(Figure(
+        f"quadpath `simulate`: observer controller at {rate:g} Hz, RK4 plant at 1 ms, {duration:g} s on the circle",
+        f"{r['quadpath_wall']:.3f} s wall ({rt_q:.1f}x real time), {r['quadpath_cpu']:.3f} s CPU", cmd))
+    sec.figures.append(Figure(
+        f"RotorPy `simulate()`: SE3Control at {rate:g} Hz (t_step {1e3 / rate:g} ms), {duration:g} s on the circle",
+        f"{r['rotorpy_wall']:.3f} s wall ({rt_r:.1f}x real time), {r['rotorpy_cpu']:.3f} s CPU", cmd))
+    sec.figures.append(Figure("ratio RotorPy / quadpath (same run, back to back, medians)",
+                              f"{r['ratio_wall']:.1f}x wall, {r['ratio_cpu']:.1f}x CPU", cmd))
+    sec.notes += [
+        (f"Both flights: circle R = 1.5 m at 1 m altitude, V* = {r['speed']:g} m/s, {duration:g} s, controller at "
+        f"{rate:g} Hz, Crazyflie; medians of {repeat} alternating runs in one process after a 0.5 s warm-up "
+        f"of each (individual walls: quadpath {', '.join(f'{v:.2f}' for v in r['quadpath_walls'])} s; "
+        f"RotorPy {', '.join(f'{v:.2f}' for v in r['rotorpy_walls'])} s)."),
+        ("quadpath: `quadpath.simulation.simulate` with `ObserverController(path, crazyflie(), default_gains(), "
+        "V*, 1/rate)` from a 0.5 m offset (the bench_simulation start), plant eqs. 4, 8 by RK4 at 1 ms, "
+        "whole call including the post-processing of the recorded states."),
+        ("RotorPy 3.0.0: `rotorpy.simulate.simulate(world, state0, Multirotor(crazyflie_params, "
+        "control_abstraction='cmd_motor_speeds', aero=True), SE3Control, ArcLengthTrajectory, NoWind, Imu, "
+        "MotionCapture, NullEstimator, t_final, 1/rate, 0.25, False, terminate=False)`, set up like "
+        "`rotorpy.environments.Environment`'s defaults (its IMU and motion-capture models run every step); "
+        f"starts on the path at hover; {r['rotorpy_samples']} samples recorded. Its plant is richer "
+        "(rotor lag, drag, full rigid body; scipy RK45 per step), so the ratio compares whole simulators, "
+        "not equal models."),
+    ]
+    return sec
+
+
+# ---------------------------------------------------------------------------------- embedded
+EMBEDDED_TOOLS = {"callgrind": ("cc", "valgrind"), "run": ("cc", "arm-none-eabi-gcc", "qemu-system-arm")}
+
+
+def _make_embedded(target: str, build: str) -> subprocess.CompletedProcess:
+    return subprocess.run(["make", "-C", "embedded", target, f"PYTHON={sys.executable}", f"BUILD={build}"],
+                          cwd=ROOT, capture_output=True, text=True, check=False)
+
+
+def parse_callgrind(text: str) -> dict[str, int] | None:
+    """``{"total", "steps", "per_step"}`` from `make -C embedded callgrind`'s summary line."""
+    m = re.search(r"host qp_step \(double\): (\d+) instructions in (\d+) steps.*?, (\d+) per step", text)
+    if m is None:
+        return None
+    return {"total": int(m.group(1)), "steps": int(m.group(2)), "per_step": int(m.group(3))}
+
+
+def parse_m4_run(text: str) -> dict[str, Any] | None:
+    """Instruction counts, stack and verdict from `make -C embedded run`'s output."""
+    m = re.search(r"m4 qp_step: instructions per step mean (\d+) max (\d+) first sample \(global search\) "
+                  r"(\d+) over (\d+) steps", text)
+    if m is None:
+        return None
+    out: dict[str, Any] = {"mean": int(m.group(1)), "max": int(m.group(2)), "first": int(m.group(3)),
+                           "steps": int(m.group(4)), "passed": "EMBEDDED CHECK PASSED" in text}
+    st = re.search(r"m4 qp_step stack: first sample (\d+) bytes, regular sample (\d+) bytes", text)
+    if st:
+        out["stack"] = int(st.group(2))
+    return out
+
+
+def _harness_gains() -> str:
+    """The gains compiled into embedded/flight.c (k and N), read from its source, for the notes."""
+    try:
+        src = (ROOT / "embedded" / "flight.c").read_text()
+    except OSError:
+        return "unknown"
+    k = re.search(r"g\.k\s*=\s*QP_R\(([^)]+)\)", src)
+    n = re.findall(r"g\.N\[\d\]\s*=\s*QP_R\(([^)]+)\)", src)
+    if k is None:
+        return "unknown"
+    return f"k = {k.group(1)}" + (f", N = ({', '.join(n)})" if n else "")
+
+
+def embedded_section() -> Section:
+    """Host callgrind (double) and M4 QEMU icount (float) instructions per ``qp_step``."""
+    from quadpath.tuning import default_gains
+
+    sec = Section("C controller step")
+    build = tempfile.mkdtemp(prefix="quadpath-bench-embedded-")
+    try:
+        for target, label in (("callgrind", "host instructions per `qp_step`, double (valgrind callgrind)"),
+                              ("run", "Cortex-M4 instructions per `qp_step`, float (QEMU mps2-an386, -icount shift=0)")):
+            cmd = f"make -C embedded {target}"
+            missing = [t for t in EMBEDDED_TOOLS[target] if shutil.which(t) is None]
+            if missing:
+                sec.figures.append(Figure(label, f"not measured: toolchain missing ({', '.join(missing)})", cmd))
+                continue
+            proc = _make_embedded(target, build)
+            text = proc.stdout + proc.stderr
+            if target == "callgrind":
+                r = parse_callgrind(text)
+                value = (f"{r['per_step']} per step ({r['total']:,} in {r['steps']:,} steps, first one with the "
+                         "global search)") if (r and proc.returncode == 0) else None
+            else:
+                r = parse_m4_run(text)
+                value = (f"{r['mean']} mean, {r['max']} max per step; {r['first']} on the first sample (global "
+                         f"search); {r['steps']:,} steps" + (f"; stack {r['stack']} B" if "stack" in r else "")
+                         + ("; embedded check passed" if r["passed"] else "; EMBEDDED CHECK FAILED")) if r else None
+            if value is None:
+                tail = " / ".join(text.strip().splitlines()[-2:])
+                value = f"not measured: `{cmd}` failed (exit code {proc.returncode}): {tail}"
+            sec.figures.append(Figure(label, value, cmd))
+    finally:
+        shutil.rmtree(build, ignore_errors=True)
+    g = default_gains()
+    sec.notes.append(
+        "Both counts come from the closed-loop helix flight of embedded/ (flight_helix.toml, 500 Hz, 20 s, "
+        f"10,000 steps with a 40 ms NaN dropout) built in a temporary folder (`BUILD=...`), with the gains "
+        f"compiled into embedded/flight.c ({_harness_gains()}); the Python default gains at the time of this "
+        f"report are k = {g.k:g}, N = {g.N}. The instruction count per step does not depend on the gain values.")
+    return sec
+
+
+# ------------------------------------------------------------------------------- monte carlo
+def monte_carlo_section(config: Any = None, processes: int = 2, progress: bool = True,
+                        thresholds: dict[str, dict[str, float]] | None = None) -> tuple[Section, list[dict]]:
+    """Run the batch of bench/monte_carlo.py and tabulate its success rates."""
+    mc = _load_bench_module("monte_carlo")
+    from quadpath.tuning import default_gains
+
+    config = mc.Config() if config is None else config
+    thresholds = mc.DEFAULT_THRESHOLDS if thresholds is None else thresholds
+    flights = mc.draw_flights(config)
+    start = time.perf_counter()
+    records = mc.run_batch(flights, thresholds=thresholds, processes=processes, progress=progress)
+    wall = time.perf_counter() - start
+    counts = mc.success_counts(records, group=lambda r: r["scenario"])
+    args = [] if config.flights == mc.Config.flights else ["--flights", str(config.flights)]
+    if config.seed != mc.Config.seed:
+        args += ["--seed", str(config.seed)]
+    if config.duration is not None:
+        args += ["--duration", f"{config.duration:g}"]
+    cmd = _cmd(PY, "bench/monte_carlo.py", *args, "--processes", str(processes))
+    sec = Section(f"Monte Carlo: {len(records)} flights, observer-based controller, built-in paths")
+    for name, th in thresholds.items():
+        ok, n = counts[name]["all"]
+        desc = (f"dist <= {100 * th['dist_max']:g} cm, |sigma' - V*| <= {100 * th['speed_error_max']:g} % V*, "
+                f"yaw error <= {th['yaw_error_max_deg']:g} deg after the transient")
+        sec.figures.append(Figure(f"success rate, {name}: {desc}", f"{ok}/{n} = {100.0 * ok / n:.1f} %", cmd))
+    errors = [r for r in records if r["error"]]
+    g = default_gains()
+    sec.notes.append(
+        f"Drawn with seed {config.seed} (numpy default_rng) in the parent, flown over {processes} processes in "
+        f"{wall:.0f} s wall. Gains: `quadpath.tuning.default_gains()` read at run time: gamma = "
+        f"({', '.join(f'{v:g}' for v in g.gamma)}), a = ({', '.join(f'{v:g}' for v in g.a)}), k = {g.k:g}, "
+        f"N = ({', '.join(f'{v:g}' for v in g.N)}).")
+    sec.notes.append(
+        f"Per flight: initial offset up to {config.max_offset:g} m in a uniform direction of the (n1, n2) plane; "
+        f"plant mass mismatch uniform in +-{100 * config.mass_mismatch:g} %; measurement noise "
+        f"{1e3 * config.noise_position:g} mm (x, y, z) and {1e3 * config.noise_yaw:g} mrad (yaw) standard "
+        f"deviation; a horizontal step wind up to {config.wind_max:g} m/s in a uniform direction from a time "
+        f"uniform in [{config.wind_start[0]:g}, {config.wind_start[1]:g}] s plus a random gust of "
+        f"{config.gust_std:g} m/s per axis, through linear drag {mc.DRAG_PER_KG:g} N s/m per kg of mass. "
+        "Duration, transient, speed and vehicle: those of each base scenario file"
+        + (f" (duration overridden to {config.duration:g} s, transient half of it)." if config.duration else "."))
+    names = list(thresholds)
+    sec.notes += ["", "| base scenario | flights | " + " | ".join(f"{n} met" for n in names)
+                  + " | median / worst max dist after transient (m) | worst speed error (% V*) | worst yaw error (deg) |",
+                  "|---|---|" + "---|" * len(names) + "---|---|---|"]
+    for scen in dict.fromkeys(r["scenario"] for r in records):
+        recs = [r for r in records if r["scenario"] == scen]
+        done = [r for r in recs if r["error"] is None]
+        first = names[0]
+
+        def worst(key: str, scale: float = 1.0, done=done, first=first) -> str:
+            vals = [r["scores"][first][key] * scale for r in done if math.isfinite(r["scores"][first][key])]
+            return f"{max(vals):.3g}" if vals else "-"
+
+        dists = [r["scores"][first]["max_dist"] for r in done if math.isfinite(r["scores"][first]["max_dist"])]
+        med = f"{statistics.median(dists):.3g}" if dists else "-"
+        cells = [f"{counts[n][scen][0]}/{counts[n][scen][1]}" for n in names]
+        sec.notes.append(f"| {scen} | {len(recs)} | " + " | ".join(cells)
+                         + f" | {med} / {worst('max_dist')} | {worst('max_speed_error', 100.0)} | "
+                         f"{worst('max_yaw_error_deg')} |")
+    failed = [r for r in records if not r["scores"][names[0]]["met"] and r["error"] is None]
+    if failed:
+        heavy = [r for r in failed if r["mass_mismatch"] > 0]
+        sec.notes += ["", (f"Of the {len(failed)} completed flights that miss {names[0]}, {len(heavy)} have a "
+                      "heavier plant than the model (mass mismatch > 0); the worst ones (largest max dist after "
+                      "the transient):"), "",
+                      "| # | scenario | offset (m) | mass mismatch | wind (m/s) from (s) | max dist (m) |",
+                      "|---|---|---|---|---|---|"]
+        for r in sorted(failed, key=lambda r: -r["scores"][names[0]]["max_dist"])[:8]:
+            sec.notes.append(f"| {r['index']} | {r['scenario']} | {r['offset']:.2f} | {r['mass_mismatch']:+.3f} | "
+                             f"{r['wind_speed']:.2f} at {r['wind_start']:.1f} | "
+                             f"{r['scores'][names[0]]['max_dist']:.3g} |")
+    if errors:
+        sec.notes += ["", (f"{len(errors)} flights raised (counted as failures), e.g. #{errors[0]['index']} "
+                      f"({errors[0]['scenario']}): {errors[0]['error']}")]
+    return sec, records
+
+
+# -------------------------------------------------------------------------------- the report
+def _cell(text: str) -> str:
+    return text.replace("|", "\\|").replace("\n", " ")
+
+
+def render(sections: Sequence[Section], command: str, elapsed: float | None = None) -> str:
+    """The markdown report: a header naming the command and the machine, then each section."""
+    cpu = platform.processor() or platform.machine()
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                cpu = line.split(":", 1)[1].strip()
+                break
+    except OSError:
+        pass
+    lines = [
+        "# Benchmarks",
+        "",
+        f"Written by `{command}` (`make bench`); do not edit by hand: run it again. "
+        f"Machine: {cpu}, {os.cpu_count()} cores, Python {platform.python_version()}, "
+        f"{time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())}"
+        + (f"; the whole report took {elapsed:.0f} s." if elapsed is not None else "."),
+        ("Wall times depend on the load of the machine (other processes on the cores); CPU times are given "
+        "where they matter."),
+    ]
+    for sec in sections:
+        lines += ["", f"## {sec.title}", ""]
+        if sec.figures:
+            lines += ["| figure | value | command |", "|---|---|---|"]
+            lines += [f"| {_cell(f.name)} | {_cell(f.value)} | `{_cell(f.command)}` |" for f in sec.figures]
+        if sec.notes:
+            lines += [""] + sec.notes
+    return "\n".join(lines) + "\n"
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--only", choices=SECTIONS, action="append",
+                    help="run only this section (repeatable); prints the markdown instead of writing --out")
+    ap.add_argument("--out", type=Path, default=None, help=f"output file (default {DEFAULT_OUT.relative_to(ROOT)})")
+    ap.add_argument("--flights", type=int, default=200)
+    ap.add_argument("--seed", type=int, default=None)
+    ap.add_argument("--processes", type=int, default=2)
+    ap.add_argument("--duration", type=float, default=None, help="Monte Carlo flight length override, s")
+    ap.add_argument("--sim-duration", type=float, default=20.0)
+    ap.add_argument("--sim-rate", type=float, default=500.0)
+    ap.add_argument("--sim-repeat", type=int, default=3)
+    ap.add_argument("--no-progress", action="store_true")
+    args = ap.parse_args(argv)
+    wanted = args.only or list(SECTIONS)
+    start = time.perf_counter()
+    sections: list[Section] = []
+    for name in SECTIONS:
+        if name not in wanted:
+            continue
+        print(f"[bench] {name} ...", file=sys.stderr, flush=True)
+        if name == "derive":
+            sections.append(derive_section())
+        elif name == "simulation":
+            sections.append(simulation_section(args.sim_duration, args.sim_rate, args.sim_repeat))
+        elif name == "embedded":
+            sections.append(embedded_section())
+        else:
+            mc = _load_bench_module("monte_carlo")
+            kw: dict[str, Any] = {"flights": args.flights, "duration": args.duration}
+            if args.seed is not None:
+                kw["seed"] = args.seed
+            sec, _ = monte_carlo_section(mc.Config(**kw), processes=args.processes, progress=not args.no_progress)
+            sections.append(sec)
+    given = sys.argv[1:] if argv is None else list(argv)
+    command = "python bench/report.py" + (" " + shlex.join(given) if given else "")
+    text = render(sections, command, time.perf_counter() - start)
+    if args.only and args.out is None:
+        print(text)
+        return 0
+    out = DEFAULT_OUT if args.out is None else args.out
+    out.parent.mkdir(parents=True, exist_ok=True)
+    out.write_text(text)
+    print(f"wrote {out}", file=sys.stderr)
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
