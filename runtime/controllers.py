@@ -328,8 +328,10 @@ class ObserverController:
     The observer is propagated at the start of each sample over the previous one, with the
     measurement ramping linearly from the previous ``xi~1`` to the current one and the previous
     ``b0 U`` held (first-order hold, :func:`quadpath.observer.discretize_foh`), so the control
-    uses estimates that have seen the current measurement; it is exact for any ``k dt`` and
-    closes the loop up to ``k dt`` of about 0.5 (tests/test_closed_loop.py).
+    uses estimates that have seen the current measurement (no one-sample delay). The update is
+    exact for a measurement that is linear between samples, stable for every ``k dt`` and
+    closes the loop up to ``k dt`` of about 0.5 (tests/test_closed_loop.py). A bad sample
+    propagates the observer with zero innovation (architecture step 6).
 
     ``step(t, x, y, z, yaw) -> (F, status)``; the state is public for inspection: ``s_prev``,
     ``sigma_acc``, ``t0``, ``observer.z`` (4, 5), ``ext`` (ubar1, rho1, u2, rho2; after the
