@@ -28,21 +28,25 @@ ifeq ($(QP_SRC),)
 $(error could not locate the rendered controller (is quadpath installed for $(PYTHON)?))
 endif
 
+# the flight's gains: quadpath.tuning.default_gains() written as a header (flight_gains.py)
+TUNING := $(shell $(PYTHON) -c "import quadpath.tuning as t; print(t.__file__)")
+GAINS = $(BUILD)/flight_gains.h
+
 CURVE_DIR = $(BUILD)/curve
 CURVE = $(CURVE_DIR)/qp_curve.c
 CONTROLLER = $(QP_SRC)/quadpath_controller.c $(QP_SRC)/qp_spline.c
 MODEL_HOST = $(QP_SRC)/host/quadpath_model.c
 MODEL_F32 = $(QP_SRC)/embedded/quadpath_model_f32.c
 HARNESS = flight.c plant.c
-DEPS = $(wildcard $(QP_SRC)/*.h $(QP_SRC)/*.c $(QP_SRC)/host/* $(QP_SRC)/embedded/*) flight.h plant.h $(HARNESS) Makefile
+DEPS = $(wildcard $(QP_SRC)/*.h $(QP_SRC)/*.c $(QP_SRC)/host/* $(QP_SRC)/embedded/*) flight.h plant.h $(HARNESS) Makefile $(GAINS)
 
 STRICT = -std=c99 -O2 -Wall -Wextra -Werror -pedantic
 GENERATED = -std=c99 -O2 -Wall -Wextra -Wno-unused-parameter
 # own float code writes every literal QP_R(...); only CasADi's model needs -fsingle-precision-constant
 FLOAT = -DQP_SINGLE
 FLOAT_MODEL = -DQP_SINGLE -fsingle-precision-constant
-INC_HOST = -I$(QP_SRC) -I$(QP_SRC)/host -I$(CURVE_DIR) -I.
-INC_F32 = -I$(QP_SRC) -I$(QP_SRC)/embedded -I$(CURVE_DIR) -I.
+INC_HOST = -I$(QP_SRC) -I$(QP_SRC)/host -I$(CURVE_DIR) -I$(BUILD) -I.
+INC_F32 = -I$(QP_SRC) -I$(QP_SRC)/embedded -I$(CURVE_DIR) -I$(BUILD) -I.
 M4 = -mcpu=cortex-m4 -mthumb -mfloat-abi=hard -mfpu=fpv4-sp-d16 -O2 -ffunction-sections -fdata-sections
 M4_OBJ = $(BUILD)/m4
 M4_OWN = quadpath_controller qp_spline qp_curve flight plant m4_main semihost
@@ -61,6 +65,11 @@ check: nm-check run sizes
 $(CURVE): $(SCENARIO) $(QP_SRC)/qp_real.h
 	@mkdir -p $(CURVE_DIR)
 	$(PYTHON) -c "import sys; from quadpath.cli import main; sys.exit(main(sys.argv[1:]))" codegen-curve $(SCENARIO) --out $(CURVE_DIR)
+
+$(GAINS): flight_gains.py $(TUNING)
+	@mkdir -p $(BUILD)
+	$(PYTHON) flight_gains.py $@
+	@touch $@
 
 # ---- host: double reference (and float) flights
 $(BUILD)/host/model_double.o: $(MODEL_HOST)

@@ -2,6 +2,7 @@
 #include "flight.h"
 #include "plant.h"
 #include "qp_curve.h"
+#include "flight_gains.h" /* build/: written by flight_gains.py from quadpath.tuning */
 
 #define QP_DT QP_R(0.002)
 #define QP_V_STAR QP_R(1.0)
@@ -25,22 +26,17 @@ int qp_flight_init(qp_controller *c)
     p.F_max = qp_vehicle.F_max;
     p.dt = QP_DT;
     p.pos_limit = QP_R(1000.0);
-    /* quadpath.tuning.default_gains(): (p + 4)^4, observer (p + 1)^5 with k = 20,
-       N = (100, 1000, 30, 30) */
-    g.gamma[0] = QP_R(256.0);
-    g.gamma[1] = QP_R(256.0);
-    g.gamma[2] = QP_R(96.0);
-    g.gamma[3] = QP_R(16.0);
-    g.k = QP_R(20.0);
-    g.a[0] = QP_R(5.0);
-    g.a[1] = QP_R(10.0);
-    g.a[2] = QP_R(10.0);
-    g.a[3] = QP_R(5.0);
-    g.a[4] = QP_R(1.0);
-    g.N[0] = QP_R(100.0);
-    g.N[1] = QP_R(1000.0);
-    g.N[2] = QP_R(30.0);
-    g.N[3] = QP_R(30.0);
+    /* quadpath.tuning.default_gains() (flight_gains.h) */
+    {
+        static const qp_real gamma[4] = QP_FLIGHT_GAMMA, a[5] = QP_FLIGHT_A, N[4] = QP_FLIGHT_N;
+        int i;
+        for (i = 0; i < 4; ++i) {
+            g.gamma[i] = gamma[i];
+            g.N[i] = N[i];
+        }
+        for (i = 0; i < 5; ++i) g.a[i] = a[i];
+        g.k = QP_FLIGHT_K;
+    }
     g.V_star = QP_V_STAR;
     path.jet = qp_curve_jet;
     path.yaw_jet = qp_curve_yaw_jet;

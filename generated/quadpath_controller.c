@@ -23,6 +23,23 @@ typedef char qp_check_casadi_real[(sizeof(casadi_real) == sizeof(qp_real)) ? 1 :
 
 #define QP_MAX1(n) ((n) > 0 ? (n) : 1)
 
+/* Step 6 in innovation form (default in float, QP_SINGLE): Ad e0 = e0 - By0 - By1 exactly (a
+   constant measurement matched by z = y e0 is a fixed point of the observer), so
+       Ad z + By0 y_prev + By1 y + Bu bu
+     = e0 z0 + sum_{m>=1} Ad[:,m] z_m + By0 (y_prev - z0) + By1 (y - z0) + Bu bu,
+   algebraically the same update. The entries of Ad[:,0], By0 and By1 reach k^4 a5 dt-sized
+   values (4e4 at k = 30) that cancel in the direct form; in float that cancellation costs
+   about 0.5 mm of path error in the transient, against a few micrometres in innovation form.
+   The double build keeps the direct form, the arithmetic of quadpath.observer.ObserverBank,
+   so that it reproduces the Python controller to rounding. */
+#ifndef QP_INNOVATION_FORM
+#ifdef QP_SINGLE
+#define QP_INNOVATION_FORM 1
+#else
+#define QP_INNOVATION_FORM 0
+#endif
+#endif
+
 /* 4-point Gauss-Legendre nodes and weights on [-1, 1] (step 4). */
 static const qp_real qp_gl_x[4] = {
     QP_R(-0.86113631159405257522), QP_R(-0.33998104358485626480),
@@ -531,6 +548,15 @@ int qp_step(qp_controller *c, const qp_measurement *meas, qp_real F_out[4])
         for (j = 0; j < 4; ++j) {
             if (status == QP_OK) {
                 /* measurement ramping from y_prev to xi~1 (first-order hold), b0 U held */
+#if QP_INNOVATION_FORM
+                qp_real z0 = c->z[j][0], iy0 = c->y_prev[j] - z0, iy1 = xi1[j] - z0;
+                for (i = 0; i < 5; ++i) {
+                    qp_real acc = i == 0 ? z0 : QP_R(0.0);
+                    int m;
+                    for (m = 1; m < 5; ++m) acc += c->Ad[i][m] * c->z[j][m];
+                    z_new[i] = acc + (c->By0[i] * iy0 + c->By1[i] * iy1 + c->Bu[i] * c->bu_prev[j]);
+                }
+#else
                 for (i = 0; i < 5; ++i) {
                     qp_real acc = QP_R(0.0);
                     int m;
@@ -538,6 +564,7 @@ int qp_step(qp_controller *c, const qp_measurement *meas, qp_real F_out[4])
                     z_new[i] = acc + (c->By0[i] * c->y_prev[j] + c->By1[i] * xi1[j]
                                       + c->Bu[i] * c->bu_prev[j]);
                 }
+#endif
             } else {
                 /* zero innovation: the chain of integrators z' = shift z + e4 bu */
                 for (i = 0; i < 5; ++i) {
