@@ -261,6 +261,29 @@ def success_counts(records: Iterable[dict[str, Any]], group: Callable[[dict], st
     return {name: {k: (v[0], v[1]) for k, v in table.items()} for name, table in out.items()}
 
 
+CRITERIA = (("dist", "max_dist", "dist_max"), ("speed", "max_speed_error", "speed_error_max"),
+            ("yaw", "max_yaw_error_deg", "yaw_error_max_deg"))
+"""(criterion, score field, threshold key) of objective (5)."""
+
+
+def criterion_failures(records: Iterable[dict[str, Any]], name: str, thresholds: dict[str, float]
+                       ) -> dict[str, int]:
+    """How many flights break each criterion of the threshold set ``name`` (``dist``, ``speed``,
+    ``yaw``: the maximum after the transient above its threshold; one flight can break several)
+    and how many raised (``error``)."""
+    out = {"dist": 0, "speed": 0, "yaw": 0, "error": 0}
+    for rec in records:
+        if rec["error"] is not None:
+            out["error"] += 1
+            continue
+        score = rec["scores"][name]
+        for crit, key, th in CRITERIA:
+            v = score[key]
+            if not (math.isfinite(v) and v <= thresholds[th]):
+                out[crit] += 1
+    return out
+
+
 def percentile(records: Sequence[dict[str, Any]], score: str, key: str, q: float) -> float:
     """The q-th percentile of one score field over the flights that completed."""
     values = [r["scores"][score][key] for r in records if r["error"] is None]

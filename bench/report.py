@@ -291,8 +291,19 @@ def parse_m4_run(text: str) -> dict[str, Any] | None:
     return out
 
 
-def _harness_gains() -> str:
-    """The gains compiled into embedded/flight.c (k and N), read from its source, for the notes."""
+def _harness_gains(build: str) -> str:
+    """The gains the embedded flight was compiled with: ``BUILD/flight_gains.h`` (written from
+    ``quadpath.tuning.default_gains()`` by embedded/flight_gains.py) or, in older harnesses,
+    the ``g.k = QP_R(...)`` literals of embedded/flight.c."""
+    header = Path(build) / "flight_gains.h"
+    if header.is_file():
+        src = header.read_text()
+        k = re.search(r"#define QP_FLIGHT_K QP_R\(([^)]+)\)", src)
+        n = re.search(r"#define QP_FLIGHT_N \{([^}]*)\}", src)
+        if k is not None:
+            levels = re.findall(r"QP_R\(([^)]+)\)", n.group(1)) if n else []
+            return (f"k = {float(k.group(1)):g}" + (f", N = ({', '.join(f'{float(v):g}' for v in levels)})"
+                                                     if levels else "") + ", from flight_gains.h")
     try:
         src = (ROOT / "embedded" / "flight.c").read_text()
     except OSError:
@@ -301,7 +312,7 @@ def _harness_gains() -> str:
     n = re.findall(r"g\.N\[\d\]\s*=\s*QP_R\(([^)]+)\)", src)
     if k is None:
         return "unknown"
-    return f"k = {k.group(1)}" + (f", N = ({', '.join(n)})" if n else "")
+    return f"k = {k.group(1)}" + (f", N = ({', '.join(n)})" if n else "") + ", literals in flight.c"
 
 
 def embedded_section() -> Section:
@@ -333,14 +344,15 @@ def embedded_section() -> Section:
                 tail = " / ".join(text.strip().splitlines()[-2:])
                 value = f"not measured: `{cmd}` failed (exit code {proc.returncode}): {tail}"
             sec.figures.append(Figure(label, value, cmd))
+        harness = _harness_gains(build)
     finally:
         shutil.rmtree(build, ignore_errors=True)
     g = default_gains()
     sec.notes.append(
-        "Both counts come from the closed-loop helix flight of embedded/ (flight_helix.toml, 500 Hz, 20 s, "
-        f"10,000 steps with a 40 ms NaN dropout) built in a temporary folder (`BUILD=...`), with the gains "
-        f"compiled into embedded/flight.c ({_harness_gains()}); the Python default gains at the time of this "
-        f"report are k = {g.k:g}, N = {g.N}. The instruction count per step does not depend on the gain values.")
+        "Both counts come from the closed-loop test flight of embedded/ (embedded/flight_helix.toml; see "
+        "embedded/README.md), built in a temporary folder (`BUILD=...` on the make command line), with the gains "
+        f"compiled into the harness ({harness}); the Python default gains at the time of this "
+        f"report are k = {g.k:g}, N = ({', '.join(f'{v:g}' for v in g.N)}). The instruction count per step does not depend on the gain values.")
     return sec
 
 
@@ -371,6 +383,11 @@ def monte_carlo_section(config: Any = None, processes: int = 2, progress: bool =
                 f"yaw error <= {th['yaw_error_max_deg']:g} deg after the transient")
         sec.figures.append(Figure(f"success rate, {name}: {desc}", f"{ok}/{n} = {100.0 * ok / n:.1f} %", cmd))
     errors = [r for r in records if r["error"]]
+    for name, th in thresholds.items():
+        f = mc.criterion_failures(records, name, th)
+        sec.figures.append(Figure(
+            f"flights breaking each criterion of {name} (one flight can break several)",
+            f"dist {f['dist']}, speed {f['speed']}, yaw {f['yaw']}; raised {f['error']}", cmd))
     g = default_gains()
     sec.notes.append(
         f"Drawn with seed {config.seed} (numpy default_rng) in the parent, flown over {processes} processes in "

@@ -50,6 +50,18 @@ def test_success_counts_by_threshold_and_group():
     assert mc.success_counts(records)["strict"] == {"all": (2, 4)}
 
 
+def test_criterion_failures_count_each_broken_threshold():
+    th = {"dist_max": 0.02, "speed_error_max": 0.02, "yaw_error_max_deg": 1.0}
+
+    def rec(d, v, y, error=None):
+        return {"error": error, "scores": {"s": {"met": False, "max_dist": d, "max_speed_error": v,
+                                                 "max_yaw_error_deg": y}}}
+
+    records = [rec(0.01, 0.01, 0.5), rec(0.03, 0.01, 0.5), rec(0.03, 0.05, 2.0), rec(0.01, 0.021, 0.5),
+               rec(float("nan"), 0.0, 0.0), rec(0.0, 0.0, 0.0, error="ValueError: x")]
+    assert mc.criterion_failures(records, "s", th) == {"dist": 3, "speed": 2, "yaw": 1, "error": 1}
+
+
 def test_draws_are_seeded_and_within_the_stated_ranges():
     config = mc.Config(flights=30, seed=7)
     a, b = mc.draw_flights(config), mc.draw_flights(config)
@@ -113,6 +125,7 @@ def test_report_writes_the_monte_carlo_section(tmp_path):
     assert "## Monte Carlo: 3 flights" in text
     assert "bench/monte_carlo.py --flights 3 --duration 3 --processes 2" in text
     assert "python bench/report.py --only monte-carlo --flights 3" in text
+    assert text.count("| flights breaking each criterion") == 2
     lines = [ln for ln in text.splitlines() if ln.startswith("| success rate")]
     assert len(lines) == 2
     for ln in lines:
