@@ -8,7 +8,8 @@
  *     every one must give status 0 once the controller is initialised, also right after a
  *     junk block (recovery);
  *   - junk: NaN, +-Inf, huge or random-bit fields, positions beyond pos_limit; status must be 1
- *     (3 before the first valid sample) and s, sigma and the observer must not change;
+ *     (3 before the first valid sample) and s and sigma must not change (the observer runs on
+ *     with zero innovation, docs/architecture.md step 6);
  *   - far: finite positions anywhere within pos_limit (projection may fail: status 0 or 2);
  *     followed by a re-initialisation;
  *   - reinit: qp_init with random, partly invalid parameters: invalid ones must be rejected
@@ -22,6 +23,7 @@
 #include "quadpath_controller.h"
 #include "qp_spline.h"
 #include "qp_curve.h"
+#include "flight_gains.h"
 
 static uint64_t rng_state = 88172645463325252ull;
 
@@ -110,17 +112,16 @@ static void defaults(qp_params *p, qp_gains *g)
     p->F_max = QP_R(0.144);
     p->dt = QP_R(0.002);
     p->pos_limit = QP_R(1000.0);
-    g->gamma[0] = QP_R(16.0);
-    g->gamma[1] = QP_R(32.0);
-    g->gamma[2] = QP_R(24.0);
-    g->gamma[3] = QP_R(8.0);
-    g->k = QP_R(20.0);
-    g->a[0] = QP_R(5.0);
-    g->a[1] = QP_R(10.0);
-    g->a[2] = QP_R(10.0);
-    g->a[3] = QP_R(5.0);
-    g->a[4] = QP_R(1.0);
-    for (i = 0; i < 4; ++i) g->N[i] = QP_R(40.0);
+    {
+        /* quadpath.tuning.default_gains() (build/flight_gains.h, flight_gains.py) */
+        static const qp_real gamma[4] = QP_FLIGHT_GAMMA, a[5] = QP_FLIGHT_A, N[4] = QP_FLIGHT_N;
+        for (i = 0; i < 4; ++i) {
+            g->gamma[i] = gamma[i];
+            g->N[i] = N[i];
+        }
+        for (i = 0; i < 5; ++i) g->a[i] = a[i];
+        g->k = QP_FLIGHT_K;
+    }
     g->V_star = QP_R(1.0);
 }
 

@@ -332,8 +332,9 @@ def test_statuses_and_bounded_outputs():
 
 def test_recovers_after_a_long_dropout_in_closed_loop():
     """0.2 s of NaN measurements at t = 4 s: status 1 meanwhile, forces within [0, Fmax], and
-    the objective (5) distance again from t = 15 s (the observer's transient after a dropout
-    this long is large, about 0.7 m here, in the Python controller alike)."""
+    the objective (5) distance again from t = 15 s. With the zero-innovation chain of integrators
+    (step 6) the estimate coasts through the dropout: the path error stays within the objective's
+    2 cm from t = 4 s on (0.2 mm here, as in the Python controller)."""
     path = helix()
     ctrl = Shadow(path, drive="c")
     noise = DropoutNoise(first=2000, last=2100)
@@ -343,7 +344,10 @@ def test_recovers_after_a_long_dropout_in_closed_loop():
     F = np.stack([res[f"F{i}"] for i in range(1, 5)])
     assert np.all((F >= 0) & (F <= crazyflie().Fmax))
     after = res["t"] > 15.0
-    print(f"dropout: max dist {np.max(res['dist']):.3f} m, after 15 s {np.max(res['dist'][after]):.2e} m")
+    during = res["t"] >= 4.0
+    print(f"dropout: max dist {np.max(res['dist']):.3f} m, from 4 s {np.max(res['dist'][during]):.2e} m, "
+          f"after 15 s {np.max(res['dist'][after]):.2e} m")
+    assert np.max(res["dist"][during]) < 0.02
     assert np.max(res["dist"][after]) < 0.02
     assert max_relative_force_gap(ctrl.records) <= 1e-9
 
