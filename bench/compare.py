@@ -157,16 +157,17 @@ def lag_growth_rate(lam: float, k: float, dt: float, tau: float) -> float:
     """Slowest-mode rate (1/s, > 0 unstable) of one channel of the sampled loop with a motor lag.
 
     Plant: four integrators behind a first-order lag ``1/(tau p + 1)`` (the nominal b = b0 = 1),
-    zero-order hold ``dt``; controller: quadpath's exact ZOH observer ((p+1)^5 scaled by k) and
-    ``U = -z5 - g1 y - g2 z2 - g3 z3 - g4 z4`` with poles at -lam (docs/architecture.md step 6-8).
-    Returns ``log(spectral radius) / dt``.
+    input held over each sample; controller: quadpath's observer step (docs/architecture.md
+    steps 6-9: first-order hold on the measurement, ``(p+1)^5`` scaled by k) and
+    ``U = -z5 - g1 y - g2 z2 - g3 z3 - g4 z4`` with poles at -lam. The loop state is
+    (plant 5, observer 5, y_prev, bu_prev); returns ``log(spectral radius) / dt``.
     """
-    from quadpath.observer import discretize
+    from quadpath.observer import discretize_foh
     from quadpath.tuning import gamma_from_poles, observer_coefficients
     from scipy.linalg import expm
 
     g1, g2, g3, g4 = gamma_from_poles(lam=lam)
-    Ad, By, Bu = discretize(observer_coefficients(), k, dt)
+    Ad, By0, By1, Bu = discretize_foh(observer_coefficients(), k, dt)
     A = np.zeros((5, 5))
     A[0, 1] = A[1, 2] = A[2, 3] = A[3, 4] = 1.0
     A[4, 4] = -1.0 / tau
@@ -175,16 +176,20 @@ def lag_growth_rate(lam: float, k: float, dt: float, tau: float) -> float:
     big[4, 5] = dt / tau
     E = expm(big)
     Phi, Gam = E[:5, :5], E[:5, 5]
-    kz = np.array([0.0, -g2, -g3, -g4, -1.0])
-    ky = np.array([-g1, 0.0, 0.0, 0.0, 0.0])
-    e1 = np.array([1.0, 0.0, 0.0, 0.0, 0.0])
-    cl = np.block([[Phi + np.outer(Gam, ky), np.outer(Gam, kz)],
-                   [np.outer(By, e1) + np.outer(Bu, ky), Ad + np.outer(Bu, kz)]])
+
+    def step(state: np.ndarray) -> np.ndarray:
+        x, z, y_prev, bu_prev = state[0:5], state[5:10], state[10], state[11]
+        y = x[0]
+        z = Ad @ z + By0 * y_prev + By1 * y + Bu * bu_prev
+        u = -z[4] - g1 * y - g2 * z[1] - g3 * z[2] - g4 * z[3]
+        return np.concatenate((Phi @ x + Gam * u, z, [y, u]))
+
+    cl = np.column_stack([step(e) for e in np.eye(12)])
     return float(np.log(np.max(np.abs(np.linalg.eigvals(cl)))) / dt)
 
 
 MARGIN_LAMBDAS = (1.0, 1.25, 1.5, 1.75, 2.0, 2.5)
-MARGIN_KS = (10.0, 15.0, 20.0, 25.0, 30.0, 40.0)
+MARGIN_KS = (10.0, 20.0, 30.0, 40.0, 60.0, 80.0)
 
 
 def margin_table(dt: float, tau: float) -> list[str]:
@@ -341,21 +346,23 @@ def write_report(results: list[dict], plots: list[str], out_dir: FsPath, command
         "",
         "## Gains: the simplified tuning re-done for the motor lag",
         "",
-        ("quadpath's defaults (all poles at -2, observer at -20) diverge on this plant within about "
-        "8 s. The unmodelled 72 ms motor lag is the reason: one channel (four integrators behind the "
-        "lag, the exact ZOH observer, the sampled law) gives the slowest-mode rate below (1/s; "
-        "positive = unstable) at dt = 2 ms (`lag_growth_rate` in bench/compare.py):"),
+        ("quadpath's default gains (all poles at -4, observer at -30) diverge on this plant. The "
+         "unmodelled 72 ms motor lag is the reason: one channel (four integrators behind the lag, "
+         "the observer step of docs/architecture.md, the sampled law) gives the slowest-mode rate "
+         "below (1/s; positive = unstable) at dt = 2 ms (`lag_growth_rate` in bench/compare.py); "
+         f"for the defaults it is {lag_growth_rate(4.0, 30.0, DT, 0.072):+.2f} 1/s, and "
+         f"{lag_growth_rate(4.0, 30.0, DT, 0.001):+.2f} 1/s without the lag:"),
         "",
         *margin_table(DT, 0.072),
         "",
-        ("lambda = 1.5, k = 20 (`quadpath.adapters.rotorpy.crazyflie_gains()`) has about the widest "
-        "margin. The same model predicts the divergence of the defaults, seen on RotorPy, and that "
-        "lambda = 1.5, k = 20 loses its margin at dt = 4 ms "
-        f"({lag_growth_rate(1.5, 20.0, 0.004, 0.072):+.2f} 1/s; on RotorPy that flight ended far "
-        "off the path, seen while tuning). With tau = 0.05 s and 0.09 s it gives "
-        f"{lag_growth_rate(1.5, 20.0, DT, 0.05):+.2f} and {lag_growth_rate(1.5, 20.0, DT, 0.09):+.2f} 1/s. "
-        "Lower k (10) diverges on RotorPy although this one-channel model calls it stable: the "
-        "observer must also dominate the coupling and b - b0, which the model leaves out."),
+        ("The lag bounds lambda (about 1.75 rad/s), not k. lambda = 1.5, k = 60 "
+         "(`quadpath.adapters.rotorpy.crazyflie_gains()`) was picked among lambda 1.25..1.75, "
+         "k 20..80 by short RotorPy flights (circle in the step wind, figure-eight in calm air); "
+         "in the model above it gives "
+         f"{lag_growth_rate(1.5, 60.0, DT, 0.072):+.2f} 1/s, and "
+         f"{lag_growth_rate(1.5, 60.0, DT, 0.05):+.2f} / {lag_growth_rate(1.5, 60.0, DT, 0.09):+.2f} "
+         "1/s for lags of 0.05 / 0.09 s. The poles at -1.5 rad/s make every transient slow (the "
+         "start from rest takes most of the first 8 s)."),
         "",
         "Who is closer to the path (RMS distance, settled window):",
         "",

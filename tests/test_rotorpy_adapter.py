@@ -228,9 +228,9 @@ def _circle_flight(duration, implementation="python"):
 
 def test_closed_loop_circle_on_rotorpy_measures_only_position_and_yaw():
     """6 s on RotorPy's Crazyflie (motor lag, rotor drag) from rest on the circle R = 1.5 m at
-    1.5 m/s: no divergence, within 10 cm of the circle throughout (start from rest included),
-    within 5 cm and moving along it at 1.2..2.0 m/s over the last second (the along-path loop
-    is still catching up with sigma* = V* t then; it settles by about 8 s, docs/comparison.md). Every state read goes
+    1.5 m/s: no divergence, within 3 cm of the circle throughout (start from rest included; 1.4 cm
+    seen), within 1 cm (0.3 cm seen) and moving along it at 1.3..1.8 m/s over the last second (the
+    along-path loop is still catching up with sigma* = V* t then; docs/comparison.md). Every state read goes
     through a guard that fails on anything but position and orientation; the flat output (the
     timed reference SE3Control uses) is never touched."""
     out, guard, ctrl = _circle_flight(6.0)
@@ -238,15 +238,15 @@ def test_closed_loop_circle_on_rotorpy_measures_only_position_and_yaw():
     assert guard.read == {"x", "q"}
     x, v, t = out["x"], out["v"], out["t"]
     dist = np.hypot(np.hypot(x[:, 0], x[:, 1]) - 1.5, x[:, 2] - 1.0)
-    assert dist.max() < 0.10, dist.max()
+    assert dist.max() < 0.03, dist.max()
     last = t >= 5.0
-    assert dist[last].max() < 0.05, dist[last].max()
+    assert dist[last].max() < 0.01, dist[last].max()
     tangent = np.stack([-x[:, 1], x[:, 0], np.zeros_like(t)], axis=1)
     tangent /= np.linalg.norm(tangent, axis=1, keepdims=True)
     along = np.sum(v * tangent, axis=1) * 1.5 / np.hypot(x[:, 0], x[:, 1])
-    assert np.all((along[last] > 1.2) & (along[last] < 2.0)), along[last]
+    assert np.all((along[last] > 1.3) & (along[last] < 1.8)), along[last]
     # the reconstruction from the observer matches RotorPy's true velocity (read here, in the test)
-    assert np.linalg.norm(ctrl.y[0:3] - v[-1]) < 0.05
+    assert np.linalg.norm(ctrl.y[0:3] - v[-1]) < 0.01
 
 
 def test_controller_dict_has_the_keys_rotorpy_environment_needs():

@@ -8,7 +8,7 @@ Public API (``pip install quadpath[rotorpy]``; RotorPy is imported only when nee
 - :class:`ArcLengthTrajectory` - RotorPy trajectory (``update(t) -> flat outputs``) that moves along
   a quadpath :class:`~quadpath.paths.Path` at constant speed (arc-length timing), yaw along the
   tangent: the reference for RotorPy's ``SE3Control`` baseline.
-- :func:`crazyflie_gains` - the gains used on RotorPy's Crazyflie (lambda = 1.5, k = 20);
+- :func:`crazyflie_gains` - the gains used on RotorPy's Crazyflie (lambda = 1.5, k = 60);
   :class:`StateReconstruction` - the observer-consistent state estimate the mapping uses.
 - :func:`virtual_to_ctbm`, :func:`euler_rate_matrix`, :func:`euler_rate_matrix_dot`,
   :func:`yaw_from_quaternion` - the exact mapping below; :func:`fly` - a fixed-step flight loop
@@ -46,7 +46,8 @@ What the adapter measures, and where the attitude for the mapping comes from
 the yaw ``phi = atan2(R[1,0], R[0,0])`` (the paper measures x, y, z and yaw); never velocity,
 attitude, body rates, wind or rotor speeds. The mapping above, though, needs ``Theta`` and
 ``Theta'`` (through E, E' and the gyroscopic term). They are taken from the controller's own
-knowledge: the state estimate ``x_hat`` that is consistent with the observer. Because the exact
+knowledge: the state estimate ``x_hat`` that is consistent with the observer (its state after
+the step, i.e. the estimates at this sample that the control law used). Because the exact
 normal form is a diffeomorphism (total relative degree 16 = state dimension), the observer's
 estimates ``xi_hat_k = z[:, k-1] + xi_k*`` (k = 2..4) together with the measured position and yaw
 and the controller's own extension state (ubar1, rho1, u2, rho2) determine the remaining plant
@@ -382,20 +383,20 @@ class ArcLengthTrajectory:
 # ------------------------------------------------------------------------ the controller
 CRAZYFLIE_LAMBDA = 1.5
 """Closed-loop poles (all at -lambda, rad/s) used on RotorPy's Crazyflie (docs/comparison.md)."""
-CRAZYFLIE_K = 20.0
+CRAZYFLIE_K = 60.0
 """Observer gain (poles at -k, rad/s) used on RotorPy's Crazyflie (docs/comparison.md)."""
 
 
 def crazyflie_gains() -> Any:
-    """``default_gains(lam=1.5, k=20)``: the simplified tuning re-done for RotorPy's Crazyflie.
+    """``default_gains(lam=1.5, k=60)``: the simplified tuning re-done for RotorPy's Crazyflie.
 
-    quadpath's defaults (lambda = 2, k = 20) diverge on RotorPy within about 8 s: its 72 ms motor
-    lag, unmodelled, destabilises them. One channel, four integrators behind the lag, the exact
-    ZOH observer and the sampled law at 500 Hz predict exactly that (slowest mode growing at
-    +0.1 1/s) and a small stable region (lambda <= ~1.75 with k ~ 15..25; docs/comparison.md);
-    lambda = 1.5, k = 20 has the widest margin there (-0.44 1/s, and stays stable for lags of
-    0.05..0.09 s). Lower k fails on the real (coupled, nonlinear) plant, higher k or lambda
-    with the lag.
+    quadpath's default closed-loop poles diverge on RotorPy: its 72 ms motor lag, unmodelled,
+    destabilises them. One channel (four integrators behind the lag, the observer step of
+    docs/architecture.md, the sampled law at 500 Hz) predicts that and a stable band of
+    lambda <= ~1.75 rad/s for any k (``lag_growth_rate`` in bench/compare.py, table in
+    docs/comparison.md). Within it, lambda = 1.5 and k = 60 were picked by short RotorPy flights
+    (circle in a step wind, figure-eight in calm air) among lambda 1.25..1.75, k 20..80; it stays
+    stable in that model for lags of 0.05..0.09 s. sat_N levels are quadpath's defaults.
     """
     from quadpath.tuning import default_gains
 
@@ -503,12 +504,15 @@ class QuadpathController:
         self._t_next: float | None = None
         self._last: dict | None = None
 
-    def _observer_and_extension(self) -> tuple[np.ndarray, np.ndarray]:
-        """Observer state z (4, 5) and extension (ubar1, rho1, u2, rho2) *before* the next step
-        (the estimates at the current sample, the extension the forces will come from)."""
-        if self._c:
-            return self.inner.z, self.inner.extension
-        return np.array(self.inner.observer.z, dtype=float), np.array(self.inner.ext, dtype=float)
+    def _extension(self) -> np.ndarray:
+        """Extension (ubar1, rho1, u2, rho2) before the step: the one this sample's forces come
+        from (architecture step 8; step 9 then advances it to the next sample)."""
+        return np.array(self.inner.extension if self._c else self.inner.ext, dtype=float)
+
+    def _observer(self) -> np.ndarray:
+        """Observer state z (4, 5) after the step: the estimates at this sample, updated with its
+        measurement, that the control law used (architecture steps 6 and 7)."""
+        return np.array(self.inner.z if self._c else self.inner.observer.z, dtype=float)
 
     def update(self, t: float, state: Mapping, flat_output: Any = None) -> dict:
         t = float(t)
@@ -522,9 +526,10 @@ class QuadpathController:
         yaw = yaw_from_quaternion(state["q"])
         inner = self.inner
         was_initialised = bool(inner.initialised)
-        z, extension = self._observer_and_extension()
+        extension = self._extension()
         F, status = inner.step(t, float(position[0]), float(position[1]), float(position[2]),
                                yaw)
+        z = self._observer()
         from quadpath.vehicle import forces_to_controls
 
         u = forces_to_controls(self.vehicle, F, self.g)
