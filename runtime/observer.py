@@ -159,7 +159,6 @@ class ObserverBank:
         self.Ad, self.By0, self.By1, self.Bu = discretize_foh(self.a, self.k, self.dt)
         self.T, self.c = open_loop_matrices(self.dt)
         self._AdT = np.ascontiguousarray(self.Ad.T)
-        self._B = np.array([self.By0, self.By1, self.Bu])
         self._TT = np.ascontiguousarray(self.T.T)
         self.z = np.zeros((CHANNELS, ORDER))
 
@@ -172,9 +171,16 @@ class ObserverBank:
 
     def update(self, y_prev, y, bu_prev) -> None:
         """One sample with the measurement ramping from ``y_prev`` to ``y`` and ``bu_prev``
-        held: ``z_j <- Ad z_j + By0 y_prev_j + By1 y_j + Bu bu_prev_j`` (4 channels)."""
-        self.z = self.z @ self._AdT + np.array([y_prev, y, bu_prev]).T @ self._B
+        held: ``z_j <- Ad z_j + By0 y_prev_j + By1 y_j + Bu bu_prev_j`` (4 channels).
+
+        Sums in a fixed order (not BLAS) so that the C controller reproduces it bit for bit."""
+        z, A = self.z, self._AdT
+        y_prev, y, bu_prev = (np.asarray(v, dtype=float)[:, None] for v in (y_prev, y, bu_prev))
+        self.z = ((z[:, 0:1] * A[0] + z[:, 1:2] * A[1] + z[:, 2:3] * A[2] + z[:, 3:4] * A[3] + z[:, 4:5] * A[4])
+                  + (y_prev * self.By0 + y * self.By1 + bu_prev * self.Bu))
 
     def update_open_loop(self, bu_prev) -> None:
-        """One sample with zero innovation: ``z_j <- T z_j + c bu_prev_j``."""
-        self.z = self.z @ self._TT + np.outer(bu_prev, self.c)
+        """One sample with zero innovation: ``z_j <- T z_j + c bu_prev_j`` (fixed summation order)."""
+        z, T = self.z, self._TT
+        self.z = ((z[:, 0:1] * T[0] + z[:, 1:2] * T[1] + z[:, 2:3] * T[2] + z[:, 3:4] * T[3] + z[:, 4:5] * T[4])
+                  + np.asarray(bu_prev, dtype=float)[:, None] * self.c)
