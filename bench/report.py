@@ -47,8 +47,17 @@ from typing import Any
 ROOT = Path(__file__).resolve().parents[1]
 BENCH = ROOT / "bench"
 DEFAULT_OUT = ROOT / "docs" / "benchmarks.md"
-PY = "/work/venv/bin/python"
-"""How the commands in the report spell the interpreter (the project venv; `make` uses .venv)."""
+def _interpreter() -> str:
+    exe = Path(sys.executable)
+    try:
+        return str(exe.relative_to(ROOT))
+    except ValueError:
+        return str(exe)
+
+
+PY = _interpreter()
+"""How the commands in the report spell the interpreter: the one running this script (relative to
+the repository when it lives there, e.g. .venv/bin/python under `make bench`)."""
 
 SECTIONS = ("derive", "simulation", "embedded", "monte-carlo")
 
@@ -91,17 +100,31 @@ def _cmd(*parts: str) -> str:
 
 
 # ------------------------------------------------------------------------------------ derive
-def derive_section() -> Section:
-    """Figures of bench/bench_derive.py (derive time, instruction counts, call times)."""
+def read_manifest(timeout: float = 120.0) -> dict[str, Any]:
+    """generated/manifest.json; waits up to ``timeout`` s while it is missing or half written
+    (another `make derive --clean` running in the same checkout)."""
     import json
 
+    path = ROOT / "generated" / "manifest.json"
+    deadline = time.monotonic() + timeout
+    while True:
+        try:
+            return json.loads(path.read_text())
+        except (OSError, ValueError):
+            if time.monotonic() > deadline:
+                raise
+            time.sleep(1.0)
+
+
+def derive_section() -> Section:
+    """Figures of bench/bench_derive.py (derive time, instruction counts, call times)."""
     bd = _load_bench_module("bench_derive")
     cmd = _cmd(PY, "bench/bench_derive.py")
     sec = Section("Derivation, generated code, normal_form calls")
     seconds = bd.derive_seconds()
     sec.figures.append(Figure("`make derive` (SymPy derivation + CasADi code generation, clean output folder)",
                               f"{seconds:.2f} s wall", cmd))
-    manifest = json.loads((ROOT / "generated" / "manifest.json").read_text())
+    manifest = read_manifest()
     counts = {f["name"]: f["n_instructions"] for f in manifest["functions"]}
     for name, baseline in manifest.get("ad_baseline_n_instructions", {}).items():
         sec.figures.append(Figure(
@@ -324,7 +347,7 @@ def embedded_section() -> Section:
     try:
         for target, label in (("callgrind", "host instructions per `qp_step`, double (valgrind callgrind)"),
                               ("run", "Cortex-M4 instructions per `qp_step`, float (QEMU mps2-an386, -icount shift=0)")):
-            cmd = f"make -C embedded {target}"
+            cmd = f"make -C embedded {target} PYTHON={PY} BUILD=<temporary folder>"
             missing = [t for t in EMBEDDED_TOOLS[target] if shutil.which(t) is None]
             if missing:
                 sec.figures.append(Figure(label, f"not measured: toolchain missing ({', '.join(missing)})", cmd))
@@ -422,18 +445,28 @@ def monte_carlo_section(config: Any = None, processes: int = 2, progress: bool =
         sec.notes.append(f"| {scen} | {len(recs)} | " + " | ".join(cells)
                          + f" | {med} / {worst('max_dist')} | {worst('max_speed_error', 100.0)} | "
                          f"{worst('max_yaw_error_deg')} |")
-    failed = [r for r in records if not r["scores"][names[0]]["met"] and r["error"] is None]
+    first, th0 = names[0], thresholds[names[0]]
+
+    def violation(r: dict) -> float:
+        """Largest ratio of a maximum after the transient to its threshold (> 1: broken)."""
+        sc = r["scores"][first]
+        ratios = [sc[key] / th0[t] for _, key, t in mc.CRITERIA]
+        return max((v for v in ratios if math.isfinite(v)), default=float("inf"))
+
+    failed = [r for r in records if not r["scores"][first]["met"] and r["error"] is None]
     if failed:
-        heavy = [r for r in failed if r["mass_mismatch"] > 0]
-        sec.notes += ["", (f"Of the {len(failed)} completed flights that miss {names[0]}, {len(heavy)} have a "
-                      "heavier plant than the model (mass mismatch > 0); the worst ones (largest max dist after "
-                      "the transient):"), "",
-                      "| # | scenario | offset (m) | mass mismatch | wind (m/s) from (s) | max dist (m) |",
-                      "|---|---|---|---|---|---|"]
-        for r in sorted(failed, key=lambda r: -r["scores"][names[0]]["max_dist"])[:8]:
+        sec.notes += ["", (f"The {min(8, len(failed))} worst of the {len(failed)} completed flights that miss {first} "
+                      "(largest ratio of a maximum after the transient to its threshold):"), "",
+                      ("| # | scenario | offset (m) | mass mismatch | step wind (m/s) at (s) | max dist (m) | "
+                      "max speed error (% V*) | max yaw error (deg) | broken |"),
+                      "|---|---|---|---|---|---|---|---|---|"]
+        for r in sorted(failed, key=violation, reverse=True)[:8]:
+            sc = r["scores"][first]
+            broken = [c for c, key, t in mc.CRITERIA if not (math.isfinite(sc[key]) and sc[key] <= th0[t])]
             sec.notes.append(f"| {r['index']} | {r['scenario']} | {r['offset']:.2f} | {r['mass_mismatch']:+.3f} | "
-                             f"{r['wind_speed']:.2f} at {r['wind_start']:.1f} | "
-                             f"{r['scores'][names[0]]['max_dist']:.3g} |")
+                             f"{r['wind_speed']:.2f} at {r['wind_start']:.1f} | {sc['max_dist']:.3g} | "
+                             f"{100 * sc['max_speed_error']:.3g} | {sc['max_yaw_error_deg']:.3g} | "
+                             f"{', '.join(broken)} |")
     if errors:
         sec.notes += ["", (f"{len(errors)} flights raised (counted as failures), e.g. #{errors[0]['index']} "
                       f"({errors[0]['scenario']}): {errors[0]['error']}")]
@@ -510,7 +543,7 @@ def main(argv: list[str] | None = None) -> int:
             sec, _ = monte_carlo_section(mc.Config(**kw), processes=args.processes, progress=not args.no_progress)
             sections.append(sec)
     given = sys.argv[1:] if argv is None else list(argv)
-    command = "python bench/report.py" + (" " + shlex.join(given) if given else "")
+    command = f"{PY} bench/report.py" + (" " + shlex.join(given) if given else "")
     text = render(sections, command, time.perf_counter() - start)
     if args.only and args.out is None:
         print(text)

@@ -124,7 +124,7 @@ def test_report_writes_the_monte_carlo_section(tmp_path):
     text = out.read_text()
     assert "## Monte Carlo: 3 flights" in text
     assert "bench/monte_carlo.py --flights 3 --duration 3 --processes 2" in text
-    assert "python bench/report.py --only monte-carlo --flights 3" in text
+    assert f"{report.PY} bench/report.py --only monte-carlo --flights 3" in text
     assert text.count("| flights breaking each criterion") == 2
     lines = [ln for ln in text.splitlines() if ln.startswith("| success rate")]
     assert len(lines) == 2
@@ -151,7 +151,8 @@ def test_embedded_parsers_and_missing_toolchain(monkeypatch):
     sec = report.embedded_section()
     assert len(sec.figures) == 2
     assert all(f.value.startswith("not measured: toolchain missing") for f in sec.figures)
-    assert [f.command for f in sec.figures] == ["make -C embedded callgrind", "make -C embedded run"]
+    assert [f.command.split(" PYTHON=")[0] for f in sec.figures] == ["make -C embedded callgrind",
+                                                                      "make -C embedded run"]
 
 
 def test_speed_ratio_runs_both_simulators():
