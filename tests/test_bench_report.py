@@ -163,3 +163,14 @@ def test_speed_ratio_runs_both_simulators():
         assert math.isfinite(r[key]) and r[key] > 0
     with pytest.raises(ValueError, match="repeat"):
         report.speed_ratio(repeat=0)
+
+
+def test_simulation_section_without_rotorpy(monkeypatch):
+    def missing(*args, **kwargs):
+        raise ImportError("No module named 'rotorpy'")
+
+    monkeypatch.setattr(report, "_rotorpy_flight", missing)
+    sec = report.simulation_section(duration=0.2, repeat=1, run_bench_simulation=False)
+    assert len(sec.figures) == 1
+    assert sec.figures[0].value == "not measured: No module named 'rotorpy'"
+    assert "--only simulation --sim-duration 0.2" in sec.figures[0].command
