@@ -20,7 +20,7 @@ on the number of processes):
   seed per flight;
 * wind: a horizontal step of speed uniform in [0, ``wind_max``] m/s, uniform direction, starting at a
   time uniform in ``wind_start`` s, acting through linear drag ``f = c (w - V)`` with
-  ``c = DRAG_PER_KG x model mass`` (0.34 N s/m per kg: 8.5 % of the weight at 2.5 m/s, the
+  ``c = DRAG_PER_KG x model mass`` (0.34 N s/m per kg: about 9 % of the weight at 2.5 m/s, the
   drag of scenarios/circle-disturbed.toml for the Crazyflie), plus a seeded random gust
   (Ornstein-Uhlenbeck, ``gust_std`` m/s per axis, 0.5 s correlation time) added to the wind through
   the same drag (given to the scenario as a force, c x gust velocity, so the -c V term is not
