@@ -326,3 +326,14 @@ def test_runs_inside_rotorpy_environment():
     dist = np.hypot(np.hypot(x[:, 0], x[:, 1]) - 1.5, x[:, 2] - 1.0)
     assert dist.max() < 0.05, dist.max()
     assert np.all(result["control"]["quadpath_status"][1:] == 0)
+
+
+def test_c_controller_flies_rotorpy_like_the_python_one():
+    """implementation="c" (the generated C controller in double, through ctypes) gives the same
+    flight as the Python controller on RotorPy (1 s, same plant)."""
+    pytest.importorskip("quadpath.c_controller")
+    py, _, _ = _circle_flight(1.0, implementation="python")
+    c, _, _ = _circle_flight(1.0, implementation="c")
+    assert py["status"] == c["status"] == "ok"
+    np.testing.assert_allclose(c["x"], py["x"], rtol=0, atol=1e-9)
+    np.testing.assert_allclose(c["cmd_moment"], py["cmd_moment"], rtol=1e-6, atol=1e-12)
