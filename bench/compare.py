@@ -444,6 +444,17 @@ def main(argv: list[str] | None = None) -> int:
     results.sort(key=lambda r: order[(r["path"], r["condition"], r["controller"])])
     plots = plot(results, out_dir)
     versions = {name: version(name) for name in ("rotorpy", "numpy", "scipy", "casadi")}
+    import subprocess
+
+    try:
+        head = subprocess.run(["git", "rev-parse", "--short", "HEAD"], cwd=ROOT, check=True,
+                              capture_output=True, text=True).stdout.strip()
+        dirty = subprocess.run(["git", "status", "--porcelain", "--", "runtime", "generated",
+                                "bench"], cwd=ROOT, check=True, capture_output=True,
+                               text=True).stdout.strip()
+        versions["quadpath"] = head + (" with uncommitted changes" if dirty else "")
+    except (OSError, subprocess.CalledProcessError):
+        versions["quadpath"] = "unknown commit"
     command = shlex.join(["python", "bench/compare.py", *(sys.argv[1:] if argv is None else argv)])
     write_report(results, plots, out_dir, command, duration, versions)
     slim = [{k: v for k, v in r.items() if k != "trace"} for r in results]

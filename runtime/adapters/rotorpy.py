@@ -385,6 +385,8 @@ CRAZYFLIE_LAMBDA = 1.5
 """Closed-loop poles (all at -lambda, rad/s) used on RotorPy's Crazyflie (docs/comparison.md)."""
 CRAZYFLIE_K = 60.0
 """Observer gain (poles at -k, rad/s) used on RotorPy's Crazyflie (docs/comparison.md)."""
+CRAZYFLIE_N = (1.0e4, 1.0e4, 1.0e3, 1.0e3)
+"""sat_N levels for (v1, v2, v3, v4) used on RotorPy's Crazyflie."""
 
 
 def crazyflie_gains() -> Any:
@@ -396,11 +398,12 @@ def crazyflie_gains() -> Any:
     lambda <= ~1.75 rad/s for any k (``lag_growth_rate`` in bench/compare.py, table in
     docs/comparison.md). Within it, lambda = 1.5 and k = 60 were picked by short RotorPy flights
     (circle in a step wind, figure-eight in calm air) among lambda 1.25..1.75, k 20..80; it stays
-    stable in that model for lags of 0.05..0.09 s. sat_N levels are quadpath's defaults.
+    stable in that model for lags of 0.05..0.09 s. sat_N levels ``CRAZYFLIE_N`` (quadpath's
+    defaults when this was tuned, pinned here so that the figures stay reproducible).
     """
     from quadpath.tuning import default_gains
 
-    return default_gains(lam=CRAZYFLIE_LAMBDA, k=CRAZYFLIE_K)
+    return default_gains(lam=CRAZYFLIE_LAMBDA, k=CRAZYFLIE_K, N=CRAZYFLIE_N)
 
 
 _ALLOWED_STATE_KEYS = ("x", "q")
