@@ -337,3 +337,26 @@ def test_c_controller_flies_rotorpy_like_the_python_one():
     assert py["status"] == c["status"] == "ok"
     np.testing.assert_allclose(c["x"], py["x"], rtol=0, atol=1e-9)
     np.testing.assert_allclose(c["cmd_moment"], py["cmd_moment"], rtol=1e-6, atol=1e-12)
+
+
+def test_arc_length_trajectory_on_an_open_path_holds_the_end():
+    from quadpath.paths import Helix
+
+    path = Helix(1.5, pitch=0.5, turns=1.0, center=(0, 0, 0.5))
+    traj = adapter.ArcLengthTrajectory(path, 1.5)
+    end = traj.update(2.0 * path.length / 1.5)
+    np.testing.assert_allclose(end["x"], path.jet(path.s_range[1])[0], atol=1e-12)
+    assert np.all(end["x_dot"] == 0) and end["yaw_dot"] == 0
+    mid = traj.update(0.5 * path.length / 1.5)
+    np.testing.assert_allclose(mid["x"], path.jet(0.5 * path.s_range[1])[0], atol=1e-9)
+
+
+def test_fly_rejects_bad_steps():
+    path = Circle(1.5, center=(0, 0, 1))
+    traj = adapter.ArcLengthTrajectory(path, 1.5)
+    veh = Multirotor(QP, control_abstraction="cmd_ctbm", aero=False)
+    st = adapter.hover_state(traj.update(0.0)["x"], 0.0, QP)
+    with pytest.raises(ValueError, match="dt"):
+        adapter.fly(veh, SE3Control(QP), traj, NoWind(), st, 1.0, 0.0)
+    with pytest.raises(ValueError, match="t_final"):
+        adapter.fly(veh, SE3Control(QP), traj, NoWind(), st, float("nan"), 0.01)
