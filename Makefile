@@ -3,7 +3,7 @@ VENV   := .venv
 PYTHON := $(VENV)/bin/python
 STAMP  := $(VENV)/.installed
 
-.PHONY: setup derive test lint run bench embedded embedded-bench fuzz clean
+.PHONY: setup derive test lint run bench compare embedded embedded-bench fuzz clean
 
 $(STAMP): pyproject.toml constraints.txt
 	python3 -m venv $(VENV)
@@ -27,6 +27,9 @@ run: $(STAMP)     ## the main job: the default scenario with the observer-based 
 
 bench: $(STAMP)   ## benchmarks: figures printed (and recorded in README / docs)
 	$(PYTHON) bench/bench_derive.py
+
+compare: $(STAMP)  ## quadpath vs RotorPy SE3Control on RotorPy's Crazyflie -> docs/comparison.md (~8 min)
+	$(PYTHON) bench/compare.py
 
 embedded: $(STAMP)  ## cross-compile the float controller for Cortex-M4F, fly it under QEMU, check against the host
 	$(MAKE) -C embedded check PYTHON=$(abspath $(PYTHON))
