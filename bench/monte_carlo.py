@@ -297,8 +297,9 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--seed", type=int, default=Config.seed)
     ap.add_argument("--processes", type=int, default=2)
     ap.add_argument("--duration", type=float, default=None, help="override every flight's length, s")
+    ap.add_argument("--gust-std", type=float, default=Config.gust_std, help="random gust, m/s per axis (0: none)")
     args = ap.parse_args(argv)
-    config = Config(flights=args.flights, seed=args.seed, duration=args.duration)
+    config = Config(flights=args.flights, seed=args.seed, duration=args.duration, gust_std=args.gust_std)
     records = run_batch(draw_flights(config), processes=args.processes)
     counts = success_counts(records, group=lambda r: r["scenario"])
     for name, table in counts.items():

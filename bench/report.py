@@ -18,7 +18,8 @@ Sections (``SECTIONS``):
 * ``embedded``: instructions per controller step, host callgrind (double) and Cortex-M4 under QEMU
   with ``-icount`` (float), from ``make -C embedded callgrind`` and ``make -C embedded run`` built
   in a temporary folder (``BUILD=...``), or "not measured: toolchain missing".
-* ``monte-carlo``: the robustness batch of bench/monte_carlo.py (success rate of objective (5)).
+* ``monte-carlo``: the robustness batch of bench/monte_carlo.py (success rate of objective (5)),
+  and the first ``--ablation-flights`` of the same draws flown again without the random gust.
 
 Nothing is hard-coded: gains come from ``quadpath.tuning.default_gains()`` when the flights are
 built, counts from the manifest, times and instruction counts from the runs.
@@ -27,6 +28,7 @@ built, counts from the manifest, times and instruction counts from the runs.
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import importlib.util
 import math
 import os
@@ -380,9 +382,24 @@ def embedded_section() -> Section:
 
 
 # ------------------------------------------------------------------------------- monte carlo
+def _mc_args(mc: Any, config: Any) -> list[str]:
+    """Command-line arguments of bench/monte_carlo.py that reproduce ``config``."""
+    args = [] if config.flights == mc.Config.flights else ["--flights", str(config.flights)]
+    if config.seed != mc.Config.seed:
+        args += ["--seed", str(config.seed)]
+    if config.duration is not None:
+        args += ["--duration", f"{config.duration:g}"]
+    if config.gust_std != mc.Config.gust_std:
+        args += ["--gust-std", f"{config.gust_std:g}"]
+    return args
+
+
 def monte_carlo_section(config: Any = None, processes: int = 2, progress: bool = True,
-                        thresholds: dict[str, dict[str, float]] | None = None) -> tuple[Section, list[dict]]:
-    """Run the batch of bench/monte_carlo.py and tabulate its success rates."""
+                        thresholds: dict[str, dict[str, float]] | None = None,
+                        ablation_flights: int = 54) -> tuple[Section, list[dict]]:
+    """Run the batch of bench/monte_carlo.py and tabulate its success rates; then, when
+    ``ablation_flights`` > 0, the first ``ablation_flights`` of the same draws again without the
+    random gust (everything else identical), to show what the gust alone costs."""
     mc = _load_bench_module("monte_carlo")
     from quadpath.tuning import default_gains
 
@@ -393,12 +410,7 @@ def monte_carlo_section(config: Any = None, processes: int = 2, progress: bool =
     records = mc.run_batch(flights, thresholds=thresholds, processes=processes, progress=progress)
     wall = time.perf_counter() - start
     counts = mc.success_counts(records, group=lambda r: r["scenario"])
-    args = [] if config.flights == mc.Config.flights else ["--flights", str(config.flights)]
-    if config.seed != mc.Config.seed:
-        args += ["--seed", str(config.seed)]
-    if config.duration is not None:
-        args += ["--duration", f"{config.duration:g}"]
-    cmd = _cmd(PY, "bench/monte_carlo.py", *args, "--processes", str(processes))
+    cmd = _cmd(PY, "bench/monte_carlo.py", *_mc_args(mc, config), "--processes", str(processes))
     sec = Section(f"Monte Carlo: {len(records)} flights, observer-based controller, built-in paths")
     for name, th in thresholds.items():
         ok, n = counts[name]["all"]
@@ -411,6 +423,21 @@ def monte_carlo_section(config: Any = None, processes: int = 2, progress: bool =
         sec.figures.append(Figure(
             f"flights breaking each criterion of {name} (one flight can break several)",
             f"dist {f['dist']}, speed {f['speed']}, yaw {f['yaw']}; raised {f['error']}", cmd))
+    if ablation_flights > 0 and config.gust_std > 0:
+        calm = dataclasses.replace(config, flights=min(ablation_flights, config.flights), gust_std=0.0)
+        calm_records = mc.run_batch(mc.draw_flights(calm), thresholds=thresholds, processes=processes,
+                                    progress=progress)
+        calm_counts = mc.success_counts(calm_records)
+        calm_cmd = _cmd(PY, "bench/monte_carlo.py", *_mc_args(mc, calm), "--processes", str(processes))
+        base_counts = mc.success_counts(records[:calm.flights])
+        for name, th in thresholds.items():
+            ok, n = calm_counts[name]["all"]
+            ok_g, _ = base_counts[name]["all"]
+            f = mc.criterion_failures(calm_records, name, th)
+            sec.figures.append(Figure(
+                f"the same first {n} flights without the random gust, {name}",
+                f"{ok}/{n} = {100.0 * ok / n:.1f} % (with the gust: {ok_g}/{n}); breaking dist {f['dist']}, "
+                f"speed {f['speed']}, yaw {f['yaw']}; raised {f['error']}", calm_cmd))
     g = default_gains()
     sec.notes.append(
         f"Drawn with seed {config.seed} (numpy default_rng) in the parent, flown over {processes} processes in "
@@ -517,6 +544,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--seed", type=int, default=None)
     ap.add_argument("--processes", type=int, default=2)
     ap.add_argument("--duration", type=float, default=None, help="Monte Carlo flight length override, s")
+    ap.add_argument("--ablation-flights", type=int, default=54,
+                    help="fly this many of the Monte Carlo draws again without the gust (0: skip)")
     ap.add_argument("--sim-duration", type=float, default=20.0)
     ap.add_argument("--sim-rate", type=float, default=500.0)
     ap.add_argument("--sim-repeat", type=int, default=3)
@@ -540,7 +569,8 @@ def main(argv: list[str] | None = None) -> int:
             kw: dict[str, Any] = {"flights": args.flights, "duration": args.duration}
             if args.seed is not None:
                 kw["seed"] = args.seed
-            sec, _ = monte_carlo_section(mc.Config(**kw), processes=args.processes, progress=not args.no_progress)
+            sec, _ = monte_carlo_section(mc.Config(**kw), processes=args.processes, progress=not args.no_progress,
+                                         ablation_flights=args.ablation_flights)
             sections.append(sec)
     given = sys.argv[1:] if argv is None else list(argv)
     command = f"{PY} bench/report.py" + (" " + shlex.join(given) if given else "")

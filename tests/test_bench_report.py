@@ -126,6 +126,8 @@ def test_report_writes_the_monte_carlo_section(tmp_path):
     assert "bench/monte_carlo.py --flights 3 --duration 3 --processes 2" in text
     assert f"{report.PY} bench/report.py --only monte-carlo --flights 3" in text
     assert text.count("| flights breaking each criterion") == 2
+    assert text.count("| the same first 3 flights without the random gust") == 2
+    assert "bench/monte_carlo.py --flights 3 --duration 3 --gust-std 0 --processes 2" in text
     lines = [ln for ln in text.splitlines() if ln.startswith("| success rate")]
     assert len(lines) == 2
     for ln in lines:
