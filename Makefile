@@ -25,8 +25,8 @@ lint: $(STAMP)
 run: $(STAMP)     ## the main job: the default scenario with the observer-based controller
 	$(VENV)/bin/quadpath simulate --out out/default
 
-bench: $(STAMP)   ## benchmarks: figures printed (and recorded in README / docs)
-	$(PYTHON) bench/bench_derive.py
+bench: $(STAMP)   ## the benchmark report: every figure with its command -> docs/benchmarks.md (~10 min)
+	$(PYTHON) bench/report.py
 
 compare: $(STAMP)  ## quadpath vs RotorPy SE3Control on RotorPy's Crazyflie -> docs/comparison.md (~8 min)
 	$(PYTHON) bench/compare.py
