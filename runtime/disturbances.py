@@ -133,7 +133,7 @@ class ForceDisturbance:
 
     def __init__(self, profile: Profile) -> None:
         if not callable(profile):
-            raise ValueError("profile: expected a callable t -> 3-vector")  # noqa: TRY004
+            raise ValueError("profile: expected a callable t -> 3-vector")
         self.profile = profile
 
     def __call__(self, t: float, P: Sequence[float], V: Sequence[float]) -> Vector3:
@@ -146,7 +146,7 @@ class Wind:
 
     def __init__(self, profile: Profile, drag: float) -> None:
         if not callable(profile):
-            raise ValueError("profile: expected a callable t -> 3-vector")  # noqa: TRY004
+            raise ValueError("profile: expected a callable t -> 3-vector")
         self.profile = profile
         self.drag = _nonneg("drag", drag)
 

@@ -1,4 +1,4 @@
-# ruff: noqa: TRY004  (the team rule: bad input raises ValueError naming the field)
+
 """Curves (and yaw references) from expression strings, parsed safely into SymPy.
 
 ``parse_expression(text, field, variables)`` turns a user string such as ``"1.5*cos(s)"`` into a

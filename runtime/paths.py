@@ -578,9 +578,9 @@ class YawReferencedPath(Path):
 
     def __init__(self, path: Path, yaw: Callable[[float], Any]) -> None:
         if not isinstance(path, Path):
-            raise ValueError(f"path: expected a quadpath Path, got {type(path).__name__}")  # noqa: TRY004
+            raise ValueError(f"path: expected a quadpath Path, got {type(path).__name__}")
         if not callable(yaw):
-            raise ValueError("yaw: expected a callable s -> (5,) yaw jet")  # noqa: TRY004
+            raise ValueError("yaw: expected a callable s -> (5,) yaw jet")
         probe = np.asarray(yaw(float(path.s_range[0])), dtype=float)
         if probe.shape != (5,) or not np.all(np.isfinite(probe)):
             raise ValueError("yaw: must return 5 finite numbers (d^k phi_ref/ds^k, k = 0..4)")

@@ -46,7 +46,7 @@ class Plant:
         external_force: ExternalForce | None = None,
     ) -> None:
         if not isinstance(vehicle, Vehicle):
-            raise ValueError(f"vehicle: expected a quadpath.vehicle.Vehicle, got {type(vehicle)}")  # noqa: TRY004
+            raise ValueError(f"vehicle: expected a quadpath.vehicle.Vehicle, got {type(vehicle)}")
         if not (isinstance(g, (int, float)) and math.isfinite(g) and g > 0):
             raise ValueError(f"g: expected a positive finite number, got {g!r}")
         if external_force is not None and not callable(external_force):

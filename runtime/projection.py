@@ -103,7 +103,7 @@ class Projector:
         max_iterations: int = 20,
     ) -> None:
         if not isinstance(path, Path):
-            raise ValueError(f"path: expected a quadpath Path, got {type(path).__name__}")  # noqa: TRY004
+            raise ValueError(f"path: expected a quadpath Path, got {type(path).__name__}")
         if int(samples) < 16:
             raise ValueError(f"samples: expected an integer >= 16, got {samples!r}")
         if not (tie_tolerance >= 0.0 and math.isfinite(tie_tolerance)):

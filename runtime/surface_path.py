@@ -1,4 +1,4 @@
-# ruff: noqa: TRY004  (the team rule: bad input raises ValueError naming the field)
+
 """A curve given as the intersection of two surfaces f1(P) = f2(P) = 0 (Remark 1).
 
 ``SurfacePath(surface1, surface2, start, s_range=None, direction=1)``: the surfaces are

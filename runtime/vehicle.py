@@ -74,7 +74,7 @@ class Vehicle:
         if self.Fmax is not None:
             object.__setattr__(self, "Fmax", _positive("Fmax", self.Fmax))
         if not isinstance(self.name, str):
-            raise ValueError(f"name: expected a string, got {self.name!r}")  # noqa: TRY004
+            raise ValueError(f"name: expected a string, got {self.name!r}")
 
     @property
     def M(self) -> np.ndarray:
