@@ -483,7 +483,24 @@ class Helix(Path):
         return float(out) if arr.ndim == 0 else out
 
 
-class FigureEight(Path):
+class _RowsPath(Path):
+    """A path whose jet rows come from one formula ``_rows(s, m)`` written for both ``math`` and ``numpy``."""
+
+    @abstractmethod
+    def _rows(self, s: Any, m: Any) -> list[tuple[Any, Any, Any]]:
+        """The six jet rows at ``s`` with the math module ``m``."""
+
+    def _jet_scalar(self, s: float) -> np.ndarray:
+        return np.array(self._rows(s, math))
+
+    def jet2(self, s: float) -> list[list[float]]:
+        return self._rows(s, math)[:3]
+
+    def _jet_array(self, s: np.ndarray) -> np.ndarray:
+        return _stack_rows(self._rows(s, np), s)
+
+
+class FigureEight(_RowsPath):
     """3D figure-eight (lemniscate of Gerono with varying altitude), closed, s in [0, 2 pi):
     eta(s) = center + (a sin s, (b/2) sin 2s, h cos s).
 
@@ -519,17 +536,8 @@ class FigureEight(Path):
             (a * c1, 32.0 * hb * c2, -h * s1),
         ]
 
-    def _jet_scalar(self, s: float) -> np.ndarray:
-        return np.array(self._rows(s, math))
 
-    def jet2(self, s: float) -> list[list[float]]:
-        return self._rows(s, math)[:3]
-
-    def _jet_array(self, s: np.ndarray) -> np.ndarray:
-        return _stack_rows(self._rows(s, np), s)
-
-
-class Viviani(Path):
+class Viviani(_RowsPath):
     """Viviani's curve, the intersection of the sphere |P - center| = 2a with the cylinder
     (x - cx - a)^2 + (y - cy)^2 = a^2: closed, s in [0, 4 pi),
     eta(s) = center + (a (1 + cos s), a sin s, 2 a sin(s / 2)).
@@ -557,15 +565,6 @@ class Viviani(Path):
             (a * c1, a * s1, 0.125 * a * sh),
             (-a * s1, a * c1, 0.0625 * a * ch),
         ]
-
-    def _jet_scalar(self, s: float) -> np.ndarray:
-        return np.array(self._rows(s, math))
-
-    def jet2(self, s: float) -> list[list[float]]:
-        return self._rows(s, math)[:3]
-
-    def _jet_array(self, s: np.ndarray) -> np.ndarray:
-        return _stack_rows(self._rows(s, np), s)
 
 
 # ------------------------------------------------------------ yaw reference
