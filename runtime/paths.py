@@ -80,24 +80,19 @@ def _as_point(value: Any, name: str) -> np.ndarray:
     return arr
 
 
+def _as_finite(value: Any, name: str, positive: bool = False) -> float:
+    expected = "a positive finite number" if positive else "a finite number"
+    try:
+        v = float(value)
+    except (TypeError, ValueError) as exc:
+        raise ValueError(f"{name}: expected {expected}, got {value!r}") from exc
+    if not math.isfinite(v) or (positive and v <= 0.0):
+        raise ValueError(f"{name}: expected {expected}, got {value!r}")
+    return v
+
+
 def _as_positive(value: Any, name: str) -> float:
-    try:
-        v = float(value)
-    except (TypeError, ValueError) as exc:
-        raise ValueError(f"{name}: expected a positive finite number, got {value!r}") from exc
-    if not (math.isfinite(v) and v > 0.0):
-        raise ValueError(f"{name}: expected a positive finite number, got {value!r}")
-    return v
-
-
-def _as_finite(value: Any, name: str) -> float:
-    try:
-        v = float(value)
-    except (TypeError, ValueError) as exc:
-        raise ValueError(f"{name}: expected a finite number, got {value!r}") from exc
-    if not math.isfinite(v):
-        raise ValueError(f"{name}: expected a finite number, got {value!r}")
-    return v
+    return _as_finite(value, name, positive=True)
 
 
 def _as_s_range(value: Any, name: str = "s_range") -> tuple[float, float]:
