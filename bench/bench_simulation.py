@@ -17,11 +17,11 @@ import argparse
 import statistics
 import time
 
-from quadpath.controllers import ObserverController
-from quadpath.paths import Circle, FigureEight, Helix
-from quadpath.simulation import initial_state, simulate
-from quadpath.tuning import default_gains
-from quadpath.vehicle import crazyflie
+from quadpath.control.controllers import ObserverController
+from quadpath.paths.curves import Circle, FigureEight, Helix
+from quadpath.simulate import initial_state, simulate
+from quadpath.control.tuning import default_gains
+from quadpath.flight.vehicle import crazyflie
 
 PATHS = {
     "figure-eight": lambda: (FigureEight(2.0, 2.0, 0.5, (0.0, 0.0, 1.5)), 0.45),

@@ -56,7 +56,7 @@ def make_path(name: str):
     varying curvature: an ellipse 3 m x 2 m with altitude +-0.3 m (radius of curvature 1.33 to
     4.5 m, an expression path) and a 3D figure-eight 8 m x 3 m with altitude +-0.5 m (radius from
     1.0 m at the lobes to infinity at the crossing, where the curvature changes sign)."""
-    from quadpath.paths import Circle, FigureEight, Helix
+    from quadpath.paths.curves import Circle, FigureEight, Helix
 
     if name == "circle":
         return Circle(1.5, center=(0.0, 0.0, 1.0))
@@ -65,7 +65,7 @@ def make_path(name: str):
     if name == "figure-eight":
         return FigureEight(a=4.0, b=3.0, height=0.5, center=(0.0, 0.0, 1.5))
     if name == "ellipse":
-        from quadpath.expression_path import ExpressionPath
+        from quadpath.paths.expression import ExpressionPath
 
         return ExpressionPath("3*cos(s)", "2*sin(s)", "1 + 0.3*sin(2*s)", (0.0, 2.0 * math.pi),
                               closed=True)
@@ -162,8 +162,8 @@ def lag_growth_rate(lam: float, k: float, dt: float, tau: float) -> float:
     ``U = -z5 - g1 y - g2 z2 - g3 z3 - g4 z4`` with poles at -lam. The loop state is
     (plant 5, observer 5, y_prev, bu_prev); returns ``log(spectral radius) / dt``.
     """
-    from quadpath.observer import discretize_foh
-    from quadpath.tuning import gamma_from_poles, observer_coefficients
+    from quadpath.control.observer import discretize_foh
+    from quadpath.control.tuning import gamma_from_poles, observer_coefficients
     from scipy.linalg import expm
 
     g1, g2, g3, g4 = gamma_from_poles(lam=lam)

@@ -6,7 +6,7 @@ against the paper's objective (5).
     /work/venv/bin/python bench/monte_carlo.py --flights 20 --processes 1 --duration 4
 
 Each flight starts from one of the example scenarios in scenarios/ (one per built-in path type,
-``BASE_SCENARIOS``, taken in turn) with the controller, gains (``quadpath.tuning.default_gains``,
+``BASE_SCENARIOS``, taken in turn) with the controller, gains (``quadpath.control.tuning.default_gains``,
 read when the flight is built), rate, vehicle, speed, duration and transient of that file, and
 replaces its ``[initial]`` and ``[disturbances]`` by random draws (one ``numpy`` generator seeded
 with ``seed`` draws every flight's parameters in the parent process, so the batch does not depend
@@ -26,7 +26,7 @@ on the number of processes):
   the same drag (given to the scenario as a force, c x gust velocity, so the -c V term is not
   counted twice).
 
-A flight is scored by :func:`quadpath.metrics.summarize` over ``t >= transient`` for every set of
+A flight is scored by :func:`quadpath.results.metrics.summarize` over ``t >= transient`` for every set of
 thresholds in ``thresholds`` (default: objective (5) as stated, dist <= 2 cm, |sigma' - V*| <= 2 % V*,
 yaw error <= 1 degree, and a wider set for the disturbed case). A flight that raises counts as a
 failure under every set and keeps its error message.
@@ -144,7 +144,7 @@ def build_scenario(flight: dict[str, Any]):
     """The :class:`quadpath.scenario.Scenario` of one drawn flight (its base file with the drawn
     ``[initial]`` and ``[disturbances]``; duration and transient overridden when given)."""
     from quadpath.scenario import WindSpec, load_scenario
-    from quadpath.vehicle import preset
+    from quadpath.flight.vehicle import preset
 
     base = load_scenario(flight["file"])
     mass = base.vehicle.overrides.get("m", preset(base.vehicle.preset).m)
@@ -177,7 +177,7 @@ def run_flight(flight: dict[str, Any], thresholds: dict[str, dict[str, float]] |
     speed_error_max, yaw_error_max_deg). Returns the flight's parameters plus ``scores`` (name ->
     met, max_dist, max_speed_error (fraction of V*), max_yaw_error_deg), ``wall_s`` and ``error``
     (None, or the message of the exception that stopped the flight: then every score is unmet)."""
-    from quadpath import metrics
+    from quadpath.results import metrics
     from quadpath.scenario import run_scenario
 
     thresholds = DEFAULT_THRESHOLDS if thresholds is None else thresholds

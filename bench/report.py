@@ -21,7 +21,7 @@ Sections (``SECTIONS``):
 * ``monte-carlo``: the robustness batch of bench/monte_carlo.py (success rate of objective (5)),
   and the first ``--ablation-flights`` of the same draws flown again without the random gust.
 
-Nothing is hard-coded: gains come from ``quadpath.tuning.default_gains()`` when the flights are
+Nothing is hard-coded: gains come from ``quadpath.control.tuning.default_gains()`` when the flights are
 built, counts from the manifest, times and instruction counts from the runs.
 """
 
@@ -147,10 +147,10 @@ def derive_section() -> Section:
 
 # -------------------------------------------------------------------------------- simulation
 def _quadpath_flight(path, speed: float, rate: float, duration: float):
-    from quadpath.controllers import ObserverController
-    from quadpath.simulation import initial_state, simulate
-    from quadpath.tuning import default_gains
-    from quadpath.vehicle import crazyflie
+    from quadpath.control.controllers import ObserverController
+    from quadpath.simulate import initial_state, simulate
+    from quadpath.control.tuning import default_gains
+    from quadpath.flight.vehicle import crazyflie
 
     dt = 1.0 / rate
     ctrl = ObserverController(path, crazyflie(), default_gains(), speed, dt)
@@ -209,7 +209,7 @@ def speed_ratio(duration: float = 20.0, rate: float = 500.0, repeat: int = 3, sp
     for name, v in (("duration", duration), ("rate", rate), ("speed", speed)):
         if not (math.isfinite(v) and v > 0):
             raise ValueError(f"{name}: expected a positive number, got {v!r}")
-    from quadpath.paths import Circle
+    from quadpath.paths.curves import Circle
 
     path = Circle(1.5, (0.0, 0.0, 1.0))
     qp_run = _quadpath_flight(path, speed, rate, duration)
@@ -271,7 +271,7 @@ def simulation_section(duration: float = 20.0, rate: float = 500.0, repeat: int 
         f"{rate:g} Hz, Crazyflie; medians of {repeat} alternating runs in one process after a 0.5 s warm-up "
         f"of each (individual walls: quadpath {', '.join(f'{v:.2f}' for v in r['quadpath_walls'])} s; "
         f"RotorPy {', '.join(f'{v:.2f}' for v in r['rotorpy_walls'])} s)."),
-        ("quadpath: `quadpath.simulation.simulate` with `ObserverController(path, crazyflie(), default_gains(), "
+        ("quadpath: `quadpath.simulate.simulate` with `ObserverController(path, crazyflie(), default_gains(), "
         "V*, 1/rate)` from a 0.5 m offset (the bench_simulation start), plant eqs. 4, 8 by RK4 at 1 ms, "
         "whole call including the post-processing of the recorded states."),
         ("RotorPy 3.0.0: `rotorpy.simulate.simulate(world, state0, Multirotor(crazyflie_params, "
@@ -318,7 +318,7 @@ def parse_m4_run(text: str) -> dict[str, Any] | None:
 
 def _harness_gains(build: str) -> str:
     """The gains the embedded flight was compiled with: ``BUILD/flight_gains.h`` (written from
-    ``quadpath.tuning.default_gains()`` by embedded/flight_gains.py) or, in older harnesses,
+    ``quadpath.control.tuning.default_gains()`` by embedded/flight_gains.py) or, in older harnesses,
     the ``g.k = QP_R(...)`` literals of embedded/flight.c."""
     header = Path(build) / "flight_gains.h"
     if header.is_file():
@@ -342,7 +342,7 @@ def _harness_gains(build: str) -> str:
 
 def embedded_section() -> Section:
     """Host callgrind (double) and M4 QEMU icount (float) instructions per ``qp_step``."""
-    from quadpath.tuning import default_gains
+    from quadpath.control.tuning import default_gains
 
     sec = Section("C controller step")
     build = tempfile.mkdtemp(prefix="quadpath-bench-embedded-")
@@ -401,7 +401,7 @@ def monte_carlo_section(config: Any = None, processes: int = 2, progress: bool =
     ``ablation_flights`` > 0, the first ``ablation_flights`` of the same draws again without the
     random gust (everything else identical), to show what the gust alone costs."""
     mc = _load_bench_module("monte_carlo")
-    from quadpath.tuning import default_gains
+    from quadpath.control.tuning import default_gains
 
     config = mc.Config() if config is None else config
     thresholds = mc.DEFAULT_THRESHOLDS if thresholds is None else thresholds
@@ -441,7 +441,7 @@ def monte_carlo_section(config: Any = None, processes: int = 2, progress: bool =
     g = default_gains()
     sec.notes.append(
         f"Drawn with seed {config.seed} (numpy default_rng) in the parent, flown over {processes} processes in "
-        f"{wall:.0f} s wall. Gains: `quadpath.tuning.default_gains()` read at run time: gamma = "
+        f"{wall:.0f} s wall. Gains: `quadpath.control.tuning.default_gains()` read at run time: gamma = "
         f"({', '.join(f'{v:g}' for v in g.gamma)}), a = ({', '.join(f'{v:g}' for v in g.a)}), k = {g.k:g}, "
         f"N = ({', '.join(f'{v:g}' for v in g.N)}).")
     sec.notes.append(

@@ -8,7 +8,7 @@
   docs/architecture.md ("Observer-based controller step", steps 1-9) around the generated
   ``deviations`` and ``nominal_b`` functions (and their ``_yawref`` variants when present);
 - ``qp_spline.h`` / ``qp_spline.c``: the piecewise-polynomial jet provider
-  (the table of ``quadpath.spline.SplinePath``);
+  (the table of ``quadpath.paths.spline.SplinePath``);
 - ``sources.mk`` and ``quadpath_controller.cmake``: the build list, exactly the files a firmware
   build (embedded variant, float) or a host build (double) compiles.
 

@@ -8,7 +8,7 @@
 #   make -C embedded clean
 #
 # The controller sources come from generated/ when `make derive` rendered them there, otherwise
-# quadpath.c_controller renders the templates into its cache (controller_source_dir()).
+# quadpath.control.c_controller renders the templates into its cache (controller_source_dir()).
 
 PYTHON ?= python3
 CC ?= cc
@@ -23,13 +23,13 @@ FUZZ_N ?= 200000
 FUZZ_SEED ?= 12345
 REFERENCE ?= $(BUILD)/flight_reference.h
 
-QP_SRC := $(shell $(PYTHON) -c "from quadpath.c_controller import controller_source_dir; print(controller_source_dir())")
+QP_SRC := $(shell $(PYTHON) -c "from quadpath.control.c_controller import controller_source_dir; print(controller_source_dir())")
 ifeq ($(QP_SRC),)
 $(error could not locate the rendered controller (is quadpath installed for $(PYTHON)?))
 endif
 
-# the flight's gains: quadpath.tuning.default_gains() written as a header (flight_gains.py)
-TUNING := $(shell $(PYTHON) -c "import quadpath.tuning as t; print(t.__file__)")
+# the flight's gains: quadpath.control.tuning.default_gains() written as a header (flight_gains.py)
+TUNING := $(shell $(PYTHON) -c "import quadpath.control.tuning as t; print(t.__file__)")
 GAINS = $(BUILD)/flight_gains.h
 
 CURVE_DIR = $(BUILD)/curve

@@ -2,7 +2,7 @@
 #include "flight.h"
 #include "plant.h"
 #include "qp_curve.h"
-#include "flight_gains.h" /* build/: written by flight_gains.py from quadpath.tuning */
+#include "flight_gains.h" /* build/: written by flight_gains.py from quadpath.control.tuning */
 
 #define QP_DT QP_R(0.002)
 #define QP_V_STAR QP_R(1.0)
@@ -26,7 +26,7 @@ int qp_flight_init(qp_controller *c)
     p.F_max = qp_vehicle.F_max;
     p.dt = QP_DT;
     p.pos_limit = QP_R(1000.0);
-    /* quadpath.tuning.default_gains() (flight_gains.h) */
+    /* quadpath.control.tuning.default_gains() (flight_gains.h) */
     {
         static const qp_real gamma[4] = QP_FLIGHT_GAMMA, a[5] = QP_FLIGHT_A, N[4] = QP_FLIGHT_N;
         int i;

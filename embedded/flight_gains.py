@@ -1,5 +1,5 @@
 """Write the gains of the embedded closed-loop test (embedded/flight.c) as a C header, from
-``quadpath.tuning.default_gains()``, so the M4 flight always flies the gains the Python
+``quadpath.control.tuning.default_gains()``, so the M4 flight always flies the gains the Python
 controller uses by default (eq. 21 gamma, observer a and k, sat_N levels N).
 
     python flight_gains.py OUT.h
@@ -12,7 +12,7 @@ from __future__ import annotations
 import pathlib
 import sys
 
-from quadpath.tuning import default_gains
+from quadpath.control.tuning import default_gains
 
 
 def header_text() -> str:
@@ -23,7 +23,7 @@ def header_text() -> str:
         return ", ".join(f"QP_R({float(v)!r})" for v in values)
 
     return (
-        "/* Written by embedded/flight_gains.py from quadpath.tuning.default_gains(): do not edit. */\n"
+        "/* Written by embedded/flight_gains.py from quadpath.control.tuning.default_gains(): do not edit. */\n"
         "#ifndef QP_FLIGHT_GAINS_H\n#define QP_FLIGHT_GAINS_H\n"
         f"#define QP_FLIGHT_GAMMA {{{lits(g.gamma)}}}\n"
         f"#define QP_FLIGHT_K QP_R({float(g.k)!r})\n"
@@ -44,7 +44,7 @@ def main(argv: list[str]) -> int:
         out.parent.mkdir(parents=True, exist_ok=True)
         out.write_text(text, encoding="utf-8")
     g = default_gains()
-    print(f"flight gains (quadpath.tuning.default_gains): gamma {g.gamma}, k {g.k:g}, a {g.a}, N {g.N}")
+    print(f"flight gains (quadpath.control.tuning.default_gains): gamma {g.gamma}, k {g.k:g}, a {g.a}, N {g.N}")
     return 0
 
 

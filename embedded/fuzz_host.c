@@ -113,7 +113,7 @@ static void defaults(qp_params *p, qp_gains *g)
     p->dt = QP_R(0.002);
     p->pos_limit = QP_R(1000.0);
     {
-        /* quadpath.tuning.default_gains() (build/flight_gains.h, flight_gains.py) */
+        /* quadpath.control.tuning.default_gains() (build/flight_gains.h, flight_gains.py) */
         static const qp_real gamma[4] = QP_FLIGHT_GAMMA, a[5] = QP_FLIGHT_A, N[4] = QP_FLIGHT_N;
         for (i = 0; i < 4; ++i) {
             g->gamma[i] = gamma[i];

@@ -1,5 +1,5 @@
 /* plant.h - the quadcopter plant of eqs. 4 and 8 driven by rotor forces, fixed-step RK4, in
- * qp_real; the same arithmetic as quadpath.plant.Plant (runtime/plant.py), without wind. */
+ * qp_real; the same arithmetic as quadpath.flight.plant.Plant (runtime/plant.py), without wind. */
 #ifndef QP_PLANT_H
 #define QP_PLANT_H
 

@@ -103,7 +103,7 @@ unsigned long qp_controller_size(void);
 int qp_real_size(void);
 
 /* Replace the observer matrices computed by qp_init with precomputed ones (e.g. those of
-   quadpath.observer.discretize_foh, so that the Python and C controllers use identical numbers).
+   quadpath.control.observer.discretize_foh, so that the Python and C controllers use identical numbers).
    Returns 0, or QP_EINVAL_OBSERVER when an entry is not finite. */
 int qp_set_observer_matrices(qp_controller *c, const qp_real Ad[5][5], const qp_real By0[5],
                              const qp_real By1[5], const qp_real Bu[5]);

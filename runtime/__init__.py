@@ -4,6 +4,6 @@
 submodules hold the paths, projection, plant, observer, controllers, simulation and CLI.
 """
 
-from .normal_form import NormalFormResult, deviations, nominal_b, normal_form, normal_form_batch
+from quadpath.normal_form import NormalFormResult, deviations, nominal_b, normal_form, normal_form_batch
 
 __all__ = ["NormalFormResult", "deviations", "nominal_b", "normal_form", "normal_form_batch"]

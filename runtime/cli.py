@@ -14,7 +14,7 @@ observer-based controller on the 3D figure-eight from a 0.5 m offset) and writes
 - ``DIR/scenario.toml``: a copy of the scenario flown;
 
 and prints the summary. ``codegen-curve`` emits the C jet function of the scenario's curve
-(:func:`quadpath.codegen_curve.emit_curve`, issue 4).
+(:func:`quadpath.derive.curve_printer.emit_curve`, issue 4).
 
 Bad input (missing file, TOML syntax error, invalid field, bad flag) exits with status 2 and a
 single line on stderr: ``quadpath: error: <file>: <field>: <what was expected>``. A flight that
@@ -36,7 +36,7 @@ from typing import Any, NoReturn
 
 import numpy as np
 
-from .scenario import (
+from quadpath.scenario import (
     TIMESERIES_COLUMNS,
     ScenarioError,
     build_path,
@@ -87,7 +87,7 @@ def _build_parser() -> argparse.ArgumentParser:
     cg = sub.add_parser(
         "codegen-curve",
         help="emit the C jet function of a scenario's curve",
-        description="Emit the C jet function of the scenario's curve (quadpath.codegen_curve).",
+        description="Emit the C jet function of the scenario's curve (quadpath.derive.curve_printer).",
     )
     cg.add_argument("scenario", help="scenario TOML file")
     cg.add_argument("--out", required=True, help="output directory for the C sources")
@@ -184,7 +184,7 @@ def _simulate(args: argparse.Namespace) -> int:
     write_summary(flight.summary, out / "summary.json")
     (out / "scenario.toml").write_text(file.read_text(encoding="utf-8"), encoding="utf-8")
     if not args.no_plots:
-        from .plots import write_plots
+        from quadpath.results.plots import write_plots
 
         obj = scenario.objective
         write_plots(
@@ -217,12 +217,12 @@ def _simulate(args: argparse.Namespace) -> int:
 def _codegen_curve(args: argparse.Namespace) -> int:
     scenario = load_scenario(args.scenario)
     try:
-        module = importlib.import_module("quadpath.codegen_curve")
+        module = importlib.import_module("quadpath.derive.curve_printer")
     except ModuleNotFoundError as exc:
-        if exc.name != "quadpath.codegen_curve":
+        if exc.name != "quadpath.derive.curve_printer":
             raise
         print(
-            "quadpath: error: codegen-curve: quadpath.codegen_curve is not installed",
+            "quadpath: error: codegen-curve: quadpath.derive.curve_printer is not installed",
             file=sys.stderr,
         )
         return 1

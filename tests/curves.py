@@ -1,4 +1,4 @@
-"""Test curves with exact jets from SymPy, independent of quadpath.paths."""
+"""Test curves with exact jets from SymPy, independent of quadpath.paths.curves."""
 
 from __future__ import annotations
 

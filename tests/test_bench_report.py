@@ -133,7 +133,7 @@ def test_report_writes_the_monte_carlo_section(tmp_path):
     for ln in lines:
         m = re.search(r"\| (\d+)/3 = [\d.]+ % \|", ln)
         assert m is not None and 0 <= int(m.group(1)) <= 3
-    from quadpath.tuning import default_gains
+    from quadpath.control.tuning import default_gains
 
     assert f"k = {default_gains().k:g}" in text
 

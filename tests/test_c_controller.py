@@ -15,17 +15,17 @@ import subprocess
 import numpy as np
 import pytest
 import scipy.linalg
-from quadpath.c_controller import CController, build_library, controller_source_dir
-from quadpath.codegen_curve import emit_curve
-from quadpath.controllers import ObserverController
+from quadpath.control.c_controller import CController, build_library, controller_source_dir
+from quadpath.derive.curve_printer import emit_curve
+from quadpath.control.controllers import ObserverController
 from quadpath.derive.render_controller import render_controller
-from quadpath.expression_path import ExpressionPath
-from quadpath.observer import discretize_foh, open_loop_matrices
-from quadpath.paths import Circle, Helix
-from quadpath.simulation import initial_state, simulate
-from quadpath.spline import SplinePath
-from quadpath.tuning import default_gains
-from quadpath.vehicle import crazyflie
+from quadpath.paths.expression import ExpressionPath
+from quadpath.control.observer import discretize_foh, open_loop_matrices
+from quadpath.paths.curves import Circle, Helix
+from quadpath.simulate import initial_state, simulate
+from quadpath.paths.spline import SplinePath
+from quadpath.control.tuning import default_gains
+from quadpath.flight.vehicle import crazyflie
 
 DT = 0.002
 SPEED = 1.0
@@ -47,7 +47,7 @@ def helix() -> Helix:
 
 
 class Shadow(ObserverController):
-    """The Python ObserverController flying in quadpath.simulation with a CController stepped
+    """The Python ObserverController flying in quadpath.simulate with a CController stepped
     on the same measurements; ``drive`` says whose forces reach the plant."""
 
     def __init__(self, path, *, drive: str = "python", precision: str = "double",
@@ -105,7 +105,7 @@ class DropoutNoise:
 def _manifest():
     import json
 
-    from quadpath.c_controller import GENERATED_DIR
+    from quadpath.control.c_controller import GENERATED_DIR
 
     return json.loads((GENERATED_DIR / "manifest.json").read_text())
 
@@ -148,7 +148,7 @@ def test_rendered_sources_compile_strictly_in_float_and_double(tmp_path):
 @pytest.mark.parametrize(("k", "dt"), [(20.0, 0.002), (250.0, 0.002), (50.0, 0.01)])
 def test_observer_matrices_in_c_match_python(k, dt):
     """qp_init's first-order-hold matrices (8x8 augmented expm in scaled coordinates, step 6)
-    and zero-innovation matrices equal quadpath.observer's."""
+    and zero-innovation matrices equal quadpath.control.observer's."""
     gains = default_gains(k=k)
     c = CController(Circle(radius=1.5), crazyflie(), gains, SPEED, dt)
     want_all = discretize_foh(gains.a, k, dt)
@@ -185,7 +185,7 @@ def test_expm_in_c_matches_scipy():
 # --------------------------------------------------------------------------- equivalence
 @pytest.mark.parametrize("drive", ["python", "c"])
 def test_double_build_reproduces_python_forces_over_a_flight(drive):
-    """Issue 4: the C controller in double, stepped inside quadpath.simulation, gives the Python
+    """Issue 4: the C controller in double, stepped inside quadpath.simulate, gives the Python
     controller's rotor forces to <= 1e-9 relative over a whole flight (20 s at 500 Hz, 0.5 m
     initial offset, 2 mm measurement noise and a 20 ms NaN dropout)."""
     path = helix()
@@ -406,7 +406,7 @@ int main(void)
 
 
 def _render_tree(tmp_path):
-    from quadpath.c_controller import GENERATED_DIR
+    from quadpath.control.c_controller import GENERATED_DIR
 
     m = _manifest()
     out = tmp_path / "generated"

@@ -200,10 +200,10 @@ def test_codegen_curve_reports_or_writes(capsys, tmp_path):
     status = cli.main(["codegen-curve", str(f), "--out", str(tmp_path / "c")])
     captured = capsys.readouterr()
     try:
-        import quadpath.codegen_curve  # noqa: F401
+        import quadpath.derive.curve_printer  # noqa: F401
     except ModuleNotFoundError:
         assert status == 1
-        assert "quadpath.codegen_curve is not installed" in captured.err
+        assert "quadpath.derive.curve_printer is not installed" in captured.err
         return
     assert status == 0
     assert any((tmp_path / "c").iterdir())

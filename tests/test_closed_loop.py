@@ -7,15 +7,15 @@ import math
 
 import numpy as np
 import pytest
-from quadpath import disturbances as dist
-from quadpath.controllers import ObserverController, StateFeedbackController
-from quadpath.metrics import summarize
+from quadpath.flight import disturbances as dist
+from quadpath.control.controllers import ObserverController, StateFeedbackController
+from quadpath.results.metrics import summarize
 from quadpath.normal_form import normal_form_batch
-from quadpath.paths import Circle, FigureEight, Helix, Line, Viviani
-from quadpath.plant import Plant
-from quadpath.simulation import COLUMNS, initial_state, simulate
-from quadpath.tuning import default_gains
-from quadpath.vehicle import crazyflie, one_kg
+from quadpath.paths.curves import Circle, FigureEight, Helix, Line, Viviani
+from quadpath.flight.plant import Plant
+from quadpath.simulate import COLUMNS, initial_state, simulate
+from quadpath.control.tuning import default_gains
+from quadpath.flight.vehicle import crazyflie, one_kg
 from scipy.linalg import expm
 
 GAINS = default_gains()
@@ -258,7 +258,7 @@ def test_yaw_reference_frame_remark_2():
     """A designer yaw reference (Remark 2): fly the circle with the yaw 0.2 rad off the tangent
     heading (phi_ref(s) = s + pi/2 + 0.2). The yaw-reference frame needs h(phi_ref) never
     parallel to the tangent, so a constant yaw on a circle would not do."""
-    from quadpath.paths import with_yaw_reference
+    from quadpath.paths.curves import with_yaw_reference
 
     def yaw(s):
         return [s + math.pi / 2 + 0.2, 1.0, 0.0, 0.0, 0.0]
@@ -278,7 +278,7 @@ def test_yaw_reference_frame_remark_2():
 
 
 def test_summary_of_a_synthetic_flight():
-    from quadpath.simulation import SimulationResult
+    from quadpath.simulate import SimulationResult
 
     t = np.arange(0.0, 10.0001, 0.01)
     dist_col = 0.5 * np.exp(-t)  # <= 2 cm from t = ln(25) = 3.22 s

@@ -8,7 +8,7 @@ import casadi as ca
 import numpy as np
 import pytest
 import quadpath
-from quadpath.controllers import (
+from quadpath.control.controllers import (
     STATUS_BAD_MEASUREMENT,
     STATUS_NOT_INITIALISED,
     STATUS_OK,
@@ -26,12 +26,12 @@ from quadpath.controllers import (
 from quadpath.normal_form import deviations as nf_deviations
 from quadpath.normal_form import generated_function
 from quadpath.normal_form import nominal_b as nf_nominal_b
-from quadpath.observer import discretize_foh, open_loop_matrices
-from quadpath.paths import Circle, FigureEight, Helix
-from quadpath.plant import Plant
-from quadpath.simulation import initial_state
-from quadpath.tuning import default_gains
-from quadpath.vehicle import controls_to_forces, crazyflie, one_kg
+from quadpath.control.observer import discretize_foh, open_loop_matrices
+from quadpath.paths.curves import Circle, FigureEight, Helix
+from quadpath.flight.plant import Plant
+from quadpath.simulate import initial_state
+from quadpath.control.tuning import default_gains
+from quadpath.flight.vehicle import controls_to_forces, crazyflie, one_kg
 
 G = 9.81
 
@@ -121,7 +121,7 @@ def h_proj(path, P):
 class ReferenceStep:
     """docs/architecture.md "Observer-based controller step", written out independently with
     numpy, scipy and the CasADi functions behind quadpath.normal_form (no shared code with
-    quadpath.controllers except the path)."""
+    quadpath.control.controllers except the path)."""
 
     def __init__(self, path, vehicle, gains, V, dt):
         self.path, self.vehicle, self.gains, self.V, self.dt = path, vehicle, gains, V, dt

@@ -7,7 +7,7 @@ import math
 
 import numpy as np
 import pytest
-from quadpath.observer import (
+from quadpath.control.observer import (
     ObserverBank,
     continuous_matrices,
     discretize,
@@ -15,7 +15,7 @@ from quadpath.observer import (
     discretize_foh_direct,
     open_loop_matrices,
 )
-from quadpath.tuning import Gains, default_gains, gamma_from_poles, observer_coefficients
+from quadpath.control.tuning import Gains, default_gains, gamma_from_poles, observer_coefficients
 
 A5 = observer_coefficients()
 

@@ -8,8 +8,8 @@ import math
 
 import numpy as np
 import pytest
-from quadpath.expression_path import ExpressionPath, ExpressionYaw, parse_expression
-from quadpath.paths import (
+from quadpath.paths.expression import ExpressionPath, ExpressionYaw, parse_expression
+from quadpath.paths.curves import (
     Circle,
     FigureEight,
     Helix,
@@ -21,8 +21,8 @@ from quadpath.paths import (
     min_angle_from_vertical,
     with_yaw_reference,
 )
-from quadpath.spline import SplinePath
-from quadpath.surface_path import SurfacePath
+from quadpath.paths.spline import SplinePath
+from quadpath.paths.surface import SurfacePath
 from scipy.integrate import quad
 from scipy.special import ellipe
 
@@ -256,7 +256,7 @@ def test_parser_rejects_unsafe_or_invalid(text: str) -> None:
 
 def test_parser_builds_expected_sympy() -> None:
     import sympy as sp
-    from quadpath.expression_path import S
+    from quadpath.paths.expression import S
 
     e = parse_expression("2*cos(s)**2 - sqrt(s) / 3 + pi * E + atan2(s, 1) - -s", "path.y")
     ref = 2 * sp.cos(S) ** 2 - sp.sqrt(S) / 3 + sp.pi * sp.E + sp.atan2(S, 1) + S
@@ -286,7 +286,7 @@ def test_expression_path_validation_names_fields() -> None:
 
 def test_expression_path_exposes_sympy_and_yaw() -> None:
     import sympy as sp
-    from quadpath.expression_path import S
+    from quadpath.paths.expression import S
 
     p = ExpressionPath("cos(s)", "sin(s)", "0.1*s", [0, 6], yaw="s + pi/2")
     assert p.expressions[2] == sp.Float(0.1) * S

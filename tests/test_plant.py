@@ -6,9 +6,9 @@ import math
 
 import numpy as np
 import pytest
-from quadpath import disturbances as dist
-from quadpath.plant import Plant, hover_state
-from quadpath.vehicle import (
+from quadpath.flight import disturbances as dist
+from quadpath.flight.plant import Plant, hover_state
+from quadpath.flight.vehicle import (
     MIXING,
     Vehicle,
     controls_to_forces,

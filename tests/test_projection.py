@@ -8,11 +8,11 @@ import math
 
 import numpy as np
 import pytest
-from quadpath.expression_path import ExpressionPath
-from quadpath.paths import Circle, FigureEight, Helix, Line, Path, Viviani
-from quadpath.projection import ProjectionStatus, Projector
-from quadpath.spline import SplinePath
-from quadpath.surface_path import SurfacePath
+from quadpath.paths.expression import ExpressionPath
+from quadpath.paths.curves import Circle, FigureEight, Helix, Line, Path, Viviani
+from quadpath.paths.projection import ProjectionStatus, Projector
+from quadpath.paths.spline import SplinePath
+from quadpath.paths.surface import SurfacePath
 from scipy.optimize import minimize_scalar
 
 WAYPOINTS = [

@@ -18,7 +18,7 @@ else:
     pytest.importorskip("rotorpy", reason="rotorpy not installed (pip install 'quadpath[rotorpy]')")
 
 from quadpath.adapters import rotorpy as adapter
-from quadpath.paths import Circle, FigureEight
+from quadpath.paths.curves import Circle, FigureEight
 from rotorpy.controllers.quadrotor_control import SE3Control
 from rotorpy.vehicles.multirotor import Multirotor
 from rotorpy.wind.default_winds import NoWind
@@ -259,7 +259,7 @@ def test_controller_dict_has_the_keys_rotorpy_environment_needs():
         assert key in out
     # first sample at rest on the path: hover thrust (ubar1 = 0), and the moment that realises
     # the inner controller's first Euler accelerations from a level attitude at rest
-    from quadpath.vehicle import forces_to_controls
+    from quadpath.flight.vehicle import forces_to_controls
 
     assert abs(out["cmd_thrust"] - QP["mass"] * 9.81) < 1e-12
     u = forces_to_controls(ctrl.vehicle, ctrl.inner.F)
@@ -331,7 +331,7 @@ def test_runs_inside_rotorpy_environment():
 def test_c_controller_flies_rotorpy_like_the_python_one():
     """implementation="c" (the generated C controller in double, through ctypes) gives the same
     flight as the Python controller on RotorPy (1 s, same plant)."""
-    pytest.importorskip("quadpath.c_controller")
+    pytest.importorskip("quadpath.control.c_controller")
     py, _, _ = _circle_flight(1.0, implementation="python")
     c, _, _ = _circle_flight(1.0, implementation="c")
     assert py["status"] == c["status"] == "ok"
@@ -340,7 +340,7 @@ def test_c_controller_flies_rotorpy_like_the_python_one():
 
 
 def test_arc_length_trajectory_on_an_open_path_holds_the_end():
-    from quadpath.paths import Helix
+    from quadpath.paths.curves import Helix
 
     path = Helix(1.5, pitch=0.5, turns=1.0, center=(0, 0, 0.5))
     traj = adapter.ArcLengthTrajectory(path, 1.5)

@@ -7,7 +7,7 @@ Time profiles (world-frame 3-vectors of t): :class:`Constant`, :class:`Step`, :c
 :class:`Gust` (seeded random, first-order filtered noise, piecewise linear in t so that it is a
 deterministic function of time inside an RK4 step).
 
-Forces on the plant (``f(t, P, V) -> (fx, fy, fz)`` in N, see :mod:`quadpath.plant`):
+Forces on the plant (``f(t, P, V) -> (fx, fy, fz)`` in N, see :mod:`quadpath.flight.plant`):
 :class:`ForceDisturbance` (a profile in N) and :class:`Wind` (a profile of wind velocity in m/s
 acting through linear drag, ``f = drag (w(t) - V)``); :func:`combine` adds several.
 
@@ -24,7 +24,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .vehicle import Vehicle
+from quadpath.flight.vehicle import Vehicle
 
 Vector3 = tuple[float, float, float]
 

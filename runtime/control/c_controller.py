@@ -16,8 +16,8 @@ The path reaches C through one of the jet providers:
 - ``"callback"``: the Python ``path.jet(s)`` (and ``path.yaw_jet(s)``) through a ctypes callback;
   any quadpath Path, the same numbers as the Python controller sees;
 - ``"spline"``: the C piecewise-polynomial provider (``qp_spline.c``) from the table of a
-  ``quadpath.spline.SplinePath`` (``breakpoints``, ``coefficients``);
-- ``"curve"``: the C code of ``quadpath.codegen_curve.emit_curve`` for an ``ExpressionPath``,
+  ``quadpath.paths.spline.SplinePath`` (``breakpoints``, ``coefficients``);
+- ``"curve"``: the C code of ``quadpath.derive.curve_printer.emit_curve`` for an ``ExpressionPath``,
   compiled into the library.
 
 ``"auto"`` picks ``"spline"`` or ``"curve"`` when the path allows it, else ``"callback"``. A
@@ -40,8 +40,8 @@ from typing import Any
 
 import numpy as np
 
-from . import generated as _generated
-from .vehicle import G, Vehicle
+from quadpath import generated as _generated
+from quadpath.flight.vehicle import G, Vehicle
 
 __all__ = [
     "STATUS_NAMES",
@@ -79,7 +79,7 @@ def controller_source_dir() -> pathlib.Path:
     manifest_file = GENERATED_DIR / "manifest.json"
     if not manifest_file.is_file():
         raise ValueError(f"generated/manifest.json not found in {GENERATED_DIR}: run `make derive`")
-    from .derive.render_controller import TEMPLATE_DIR, render_controller
+    from quadpath.derive.render_controller import TEMPLATE_DIR, render_controller
 
     manifest = json.loads(manifest_file.read_text(encoding="utf-8"))
     digest = hashlib.sha256(manifest_file.read_bytes())
@@ -238,7 +238,7 @@ class CController:
     Args:
         path: a quadpath Path (``jet``, ``s_range``, ``closed``, optional ``yaw_jet``).
         vehicle: the controller's model of the vehicle (mixing, Statement 2; ``Fmax`` clips).
-        gains: ``quadpath.tuning.Gains`` (gamma, a, k, N).
+        gains: ``quadpath.control.tuning.Gains`` (gamma, a, k, N).
         speed: V*, the along-path speed (m/s).
         dt: sample time (s).
         g, l: gravity and the thrust saturation level of ``u1 = l g tanh(ubar1 / (l g))``.
@@ -249,7 +249,7 @@ class CController:
         search_samples: samples of the first-sample global search (step 2).
         observer_matrices: ``None`` keeps the first-order-hold matrices qp_init computes in C
             (8x8 augmented expm, Pade 13 with scaling and squaring, scaled coordinates);
-            ``"python"`` installs ``quadpath.observer.discretize_foh``'s (what the Python
+            ``"python"`` installs ``quadpath.control.observer.discretize_foh``'s (what the Python
             controller uses); or an explicit ``(Ad, By0, By1, Bu)``.
     """
 
@@ -275,7 +275,7 @@ class CController:
         if provider not in ("auto", "callback", "spline", "curve"):
             raise ValueError(f"provider: expected auto, callback, spline or curve, got {provider!r}")
         if not isinstance(vehicle, Vehicle):
-            raise ValueError(f"vehicle: expected a quadpath.vehicle.Vehicle, got {type(vehicle)}")
+            raise ValueError(f"vehicle: expected a quadpath.flight.vehicle.Vehicle, got {type(vehicle)}")
         for attr in ("jet", "s_range", "closed"):
             if not hasattr(path, attr):
                 raise ValueError(f"path: expected a quadpath Path (missing {attr!r}), got {type(path)}")
@@ -298,7 +298,7 @@ class CController:
         extra_sources: list[pathlib.Path] = []
         extra_includes: list[pathlib.Path] = []
         if provider == "curve":
-            from .codegen_curve import emit_curve
+            from quadpath.derive.curve_printer import emit_curve
 
             curve_dir = pathlib.Path(tempfile.mkdtemp(prefix="curve-", dir=_mkdir(_cache_root())))
             try:
@@ -369,12 +369,12 @@ class CController:
     def set_observer_matrices(self, matrices: Any) -> None:
         """Install ``(Ad (5, 5), By0 (5,), By1 (5,), Bu (5,))`` of the step-6 observer
         ``z_k = Ad z_{k-1} + By0 y_{k-1} + By1 y_k + Bu bu_{k-1}``, or ``"python"`` for
-        :func:`quadpath.observer.discretize_foh`'s."""
+        :func:`quadpath.control.observer.discretize_foh`'s."""
         if isinstance(matrices, str):
             if matrices != "python":
                 raise ValueError(
                     f"observer_matrices: expected 'python' or (Ad, By0, By1, Bu), got {matrices!r}")
-            from .observer import discretize_foh
+            from quadpath.control.observer import discretize_foh
 
             g = self._gains
             matrices = discretize_foh(tuple(g.a), float(g.k), float(self._params.dt))

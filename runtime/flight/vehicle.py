@@ -93,7 +93,7 @@ class Vehicle:
         """Copy with m scaled by ``mass``, J0 and Jpsi by ``inertia`` and C_rho by ``yaw``.
 
         Used for parameter mismatch between the controller's model and the plant
-        (:mod:`quadpath.disturbances`). A yaw inertia scaled by c corresponds to ``yaw = 1/c``.
+        (:mod:`quadpath.flight.disturbances`). A yaw inertia scaled by c corresponds to ``yaw = 1/c``.
         """
         return replace(
             self,

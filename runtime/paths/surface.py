@@ -2,7 +2,7 @@
 """A curve given as the intersection of two surfaces f1(P) = f2(P) = 0 (Remark 1).
 
 ``SurfacePath(surface1, surface2, start, s_range=None, direction=1)``: the surfaces are
-expression strings in ``x, y, z`` (parsed safely by ``quadpath.expression_path.parse_expression``)
+expression strings in ``x, y, z`` (parsed safely by ``quadpath.paths.expression.parse_expression``)
 or SymPy expressions in the symbols ``X, Y, Z`` of this module.
 
 Construction (all parameterized by arc length, so |eta'| = 1 and sigma(s) = s - s_range[0]):
@@ -20,10 +20,10 @@ Construction (all parameterized by arc length, so |eta'| = 1 and sigma(s) = s - 
    min(0.2 (b - a), 2) beyond each end where it stays regular, so that the projection works
    near the ends.
    The surfaces must meet transversally along the curve (grad f1 x grad f2 != 0): Viviani's
-   sphere and cylinder touch at its double point, so use ``quadpath.paths.Viviani`` for it.
+   sphere and cylinder touch at its double point, so use ``quadpath.paths.curves.Viviani`` for it.
 3. Between the traced nodes the position comes from the two-point Hermite polynomial of
    degree 13 that matches eta and its derivatives 1..6 at both nodes (a piecewise-polynomial
-   table ``breakpoints``, ``coefficients`` as in ``quadpath.spline.PiecewisePolynomialPath``).
+   table ``breakpoints``, ``coefficients`` as in ``quadpath.paths.spline.PiecewisePolynomialPath``).
    ``jet(s)`` then applies one Gauss-Newton correction of that point onto both surfaces and
    evaluates T_1..T_5 there, so the derivative rows are the exact tangent-field jet at the point
    (consistent with finite differences of the traced positions to about 1e-10; the parameter
@@ -52,9 +52,9 @@ import casadi as ca
 import numpy as np
 import sympy as sp
 
-from .expression_path import parse_expression
-from .paths import JET_ORDER, _as_point, _as_positive
-from .spline import PiecewisePolynomialPath
+from quadpath.paths.expression import parse_expression
+from quadpath.paths.curves import JET_ORDER, _as_point, _as_positive
+from quadpath.paths.spline import PiecewisePolynomialPath
 
 __all__ = ["X", "Y", "Z", "SurfacePath", "sympy_to_casadi"]  # noqa: RUF022
 

@@ -377,7 +377,7 @@ SUMMARY_KEYS = (
     "thresholds",
     "rotor_saturation_time",
 )
-"""Keys every ``summary.json`` carries (:func:`quadpath.metrics.summarize` adds a few more)."""
+"""Keys every ``summary.json`` carries (:func:`quadpath.results.metrics.summarize` adds a few more)."""
 
 PATH_TYPES = (
     "line",
@@ -472,7 +472,7 @@ class ReferenceSpec:
 
 
 VEHICLE_PRESETS = ("crazyflie", "one_kg")
-"""Names accepted by ``vehicle.preset`` (:data:`quadpath.vehicle.PRESETS`)."""
+"""Names accepted by ``vehicle.preset`` (:data:`quadpath.flight.vehicle.PRESETS`)."""
 
 VEHICLE_OVERRIDES = {
     "m": "kg",
@@ -481,7 +481,7 @@ VEHICLE_OVERRIDES = {
     "Jpsi": "kg m^2",
     "C_rho": "rad s^-2 N^-1",
 }
-"""Vehicle parameters a scenario may override (:class:`quadpath.vehicle.Vehicle` fields, eq. 4)."""
+"""Vehicle parameters a scenario may override (:class:`quadpath.flight.vehicle.Vehicle` fields, eq. 4)."""
 
 
 @dataclass(frozen=True)
@@ -545,7 +545,7 @@ WIND_TYPES = ("constant", "step", "sinusoid", "gust")
 
 @dataclass(frozen=True)
 class WindSpec:
-    """One ``[[disturbances.wind]]`` entry (:mod:`quadpath.disturbances`).
+    """One ``[[disturbances.wind]]`` entry (:mod:`quadpath.flight.disturbances`).
 
     Exactly one of ``force`` (an external force, N, world frame) or ``velocity`` (a wind
     velocity, m/s, acting through linear drag ``f = drag (w - V)`` with ``drag`` in N s/m).
@@ -884,7 +884,7 @@ def load_scenario(file: str | FilePath) -> Scenario:
 
 def _scenario_dir() -> FilePath:
     """The shipped scenarios: package data (quadpath/scenarios) or the repository's scenarios/."""
-    here = FilePath(__file__).resolve().parent
+    here = FilePath(__file__).resolve().parent.parent
     for candidate in (here / "scenarios", here.parent / "scenarios"):
         if (candidate / "default.toml").is_file():
             return candidate
@@ -920,13 +920,13 @@ def _reraise(exc: ValueError, source: str, section: str, keys: Any = ()) -> Scen
 
 
 def build_path(spec: PathSpec, source: str = "scenario.toml"):
-    """The :class:`quadpath.paths.Path` for ``[path]``, with the yaw reference attached and the
+    """The :class:`quadpath.paths.curves.Path` for ``[path]``, with the yaw reference attached and the
     vertical-tangent check of Remark 2 applied (``path.vertical_limit_deg``).
 
     Raises :class:`ScenarioError` naming the field when the curve is invalid (e.g. an
     expression that does not parse, a spline with coinciding waypoints, a vertical tangent).
     """
-    from . import paths
+    from quadpath.paths import curves as paths
 
     p = spec.params
     keys = set(p) | {"yaw"}
@@ -942,17 +942,17 @@ def build_path(spec: PathSpec, source: str = "scenario.toml"):
         elif spec.type == "viviani":
             path = paths.Viviani(a=p["a"], center=p["center"])
         elif spec.type == "spline":
-            from .spline import SplinePath
+            from quadpath.paths.spline import SplinePath
 
             path = SplinePath(p["waypoints"], closed=p["closed"])
         elif spec.type == "parametric":
-            from .expression_path import ExpressionPath
+            from quadpath.paths.expression import ExpressionPath
 
             path = ExpressionPath(
                 p["x"], p["y"], p["z"], s_range=p["s_range"], closed=p["closed"], yaw=spec.yaw
             )
         elif spec.type == "surface":
-            from .surface_path import SurfacePath
+            from quadpath.paths.surface import SurfacePath
 
             path = SurfacePath(
                 p["surface1"],
@@ -964,7 +964,7 @@ def build_path(spec: PathSpec, source: str = "scenario.toml"):
         else:  # pragma: no cover - PATH_TYPES and this switch out of step
             raise AssertionError(spec.type)
         if spec.yaw is not None and not path.has_yaw_reference:
-            from .expression_path import ExpressionYaw
+            from quadpath.paths.expression import ExpressionYaw
 
             path = paths.with_yaw_reference(path, ExpressionYaw(spec.yaw))
     except ValueError as exc:
@@ -1010,8 +1010,8 @@ def build_vehicles(scenario: Scenario):
     of ``[disturbances]`` applied) and whether the plant clips rotor forces to [0, Fmax]."""
     from dataclasses import replace
 
-    from .disturbances import ParameterMismatch
-    from .vehicle import preset
+    from quadpath.flight.disturbances import ParameterMismatch
+    from quadpath.flight.vehicle import preset
 
     spec, source = scenario.vehicle, scenario.source
     try:
@@ -1043,10 +1043,10 @@ def build_vehicles(scenario: Scenario):
 
 
 def build_gains(spec: ControllerSpec, source: str = "scenario.toml"):
-    """:class:`quadpath.tuning.Gains` from ``[controller]``: gamma explicit or from
+    """:class:`quadpath.control.tuning.Gains` from ``[controller]``: gamma explicit or from
     ``poles`` (all closed-loop poles at -poles, eq. 21), observer ``a`` (default (p+1)^5), ``k``
-    and ``saturation`` N; missing values come from :func:`quadpath.tuning.default_gains`."""
-    from . import tuning
+    and ``saturation`` N; missing values come from :func:`quadpath.control.tuning.default_gains`."""
+    from quadpath.control import tuning
 
     defaults = tuning.default_gains()
     try:
@@ -1073,7 +1073,7 @@ def build_gains(spec: ControllerSpec, source: str = "scenario.toml"):
 
 def build_external_force(scenario: Scenario):
     """The plant's external force ``f(t, P, V)`` (N) from ``[[disturbances.wind]]``, or None."""
-    from . import disturbances as dist
+    from quadpath.flight import disturbances as dist
 
     forces = []
     for i, w in enumerate(scenario.disturbances.wind):
@@ -1101,8 +1101,8 @@ def build_external_force(scenario: Scenario):
 
 
 def build_noise(scenario: Scenario):
-    """:class:`quadpath.disturbances.MeasurementNoise` or None when there is no noise."""
-    from .disturbances import MeasurementNoise
+    """:class:`quadpath.flight.disturbances.MeasurementNoise` or None when there is no noise."""
+    from quadpath.flight.disturbances import MeasurementNoise
 
     d = scenario.disturbances
     if d.noise_position == 0.0 and d.noise_yaw == 0.0:
@@ -1112,9 +1112,9 @@ def build_noise(scenario: Scenario):
 
 def build_controller(scenario: Scenario, path, model):
     """The controller of ``[controller]`` on ``path`` with the vehicle ``model``:
-    :class:`quadpath.controllers.ObserverController` (the realizable law, eq. U_sat) or
-    :class:`quadpath.controllers.StateFeedbackController` (eq. 21)."""
-    from .controllers import ObserverController, StateFeedbackController
+    :class:`quadpath.control.controllers.ObserverController` (the realizable law, eq. U_sat) or
+    :class:`quadpath.control.controllers.StateFeedbackController` (eq. 21)."""
+    from quadpath.control.controllers import ObserverController, StateFeedbackController
 
     spec = scenario.controller
     gains = build_gains(spec, scenario.source)
@@ -1180,8 +1180,8 @@ def _check_initial_projection(path, init: InitialSpec, P0, source: str, samples:
 
 @dataclass
 class Flight:
-    """One simulated scenario: the :class:`quadpath.simulation.SimulationResult`, its objective
-    (5) summary (:func:`quadpath.metrics.summarize` with the scenario's thresholds), the path
+    """One simulated scenario: the :class:`quadpath.simulate.SimulationResult`, its objective
+    (5) summary (:func:`quadpath.results.metrics.summarize` with the scenario's thresholds), the path
     and points along it for plots, and the rotor limit in force (N, or None)."""
 
     scenario: Scenario
@@ -1206,15 +1206,15 @@ def path_points(path, samples: int = 2000):
 
 
 def run_scenario(scenario: Scenario, progress: bool = False) -> Flight:
-    """Build everything the scenario describes and fly it (:func:`quadpath.simulation.simulate`).
+    """Build everything the scenario describes and fly it (:func:`quadpath.simulate.simulate`).
 
     ``progress`` shows a tqdm bar (on stderr) for runs of more than 2000 steps. Bad values that
     only the runtime can detect (a vertical tangent, a curve that cannot be evaluated, a rotor
     limit below hover) raise :class:`ScenarioError` naming the field.
     """
-    from . import metrics
-    from .plant import Plant
-    from .simulation import initial_state, simulate
+    from quadpath.results import metrics
+    from quadpath.flight.plant import Plant
+    from quadpath.simulate import initial_state, simulate
 
     source = scenario.source
     path = build_path(scenario.path, source)

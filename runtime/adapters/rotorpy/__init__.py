@@ -3,10 +3,10 @@
 Public API (``pip install quadpath[rotorpy]``; RotorPy is imported only when needed):
 
 - :class:`QuadpathController` - RotorPy controller (``update(t, state, flat_output) -> dict``)
-  running :class:`quadpath.controllers.ObserverController` and mapping its virtual controls to
+  running :class:`quadpath.control.controllers.ObserverController` and mapping its virtual controls to
   RotorPy's ``cmd_ctbm`` abstraction (collective thrust, body moments).
 - :class:`ArcLengthTrajectory` - RotorPy trajectory (``update(t) -> flat outputs``) that moves along
-  a quadpath :class:`~quadpath.paths.Path` at constant speed (arc-length timing), yaw along the
+  a quadpath :class:`~quadpath.paths.curves.Path` at constant speed (arc-length timing), yaw along the
   tangent: the reference for RotorPy's ``SE3Control`` baseline.
 - :func:`crazyflie_gains` - the gains used on RotorPy's Crazyflie (lambda = 1.5, k = 60);
   :class:`StateReconstruction` - the observer-consistent state estimate the mapping uses.
@@ -77,7 +77,7 @@ from collections.abc import Callable, Mapping
 from typing import Any
 
 import numpy as np
-from quadpath.vehicle import G
+from quadpath.flight.vehicle import G
 
 _INSTALL_HINT = "RotorPy is an optional extra: pip install 'quadpath[rotorpy]' (rotorpy==3.0.0)"
 
@@ -401,7 +401,7 @@ def crazyflie_gains() -> Any:
     stable in that model for lags of 0.05..0.09 s. sat_N levels ``CRAZYFLIE_N`` (quadpath's
     defaults when this was tuned, pinned here so that the figures stay reproducible).
     """
-    from quadpath.tuning import default_gains
+    from quadpath.control.tuning import default_gains
 
     return default_gains(lam=CRAZYFLIE_LAMBDA, k=CRAZYFLIE_K, N=CRAZYFLIE_N)
 
@@ -416,7 +416,7 @@ def rotorpy_vehicle(quad_params: Mapping) -> Any:
     exact for any positive parameters; ``Fmax = None`` so that quadpath does not clip forces
     with the paper's mixing (RotorPy clips rotor speeds with its own allocation instead).
     """
-    from quadpath.vehicle import Vehicle
+    from quadpath.flight.vehicle import Vehicle
 
     try:
         arm = float(abs(np.asarray(quad_params["rotor_pos"]["r1"], dtype=float)[0]))
@@ -447,11 +447,11 @@ class QuadpathController:
     Args:
         path: a quadpath Path; speed: V* (m/s); quad_params: RotorPy parameter dict (mass,
             inertia, allocation); dt: controller sample time (s).
-        gains: ``quadpath.tuning.Gains`` (default ``default_gains()``).
+        gains: ``quadpath.control.tuning.Gains`` (default ``default_gains()``).
         attitude: ``"estimate"`` (default, observer-consistent reconstruction) or ``"level"``
             (Theta = (yaw, 0, 0), Theta' = 0; an ablation).
-        implementation: ``"python"`` (``quadpath.controllers.ObserverController``) or ``"c"``
-            (``quadpath.c_controller.CController``, the generated C in double).
+        implementation: ``"python"`` (``quadpath.control.controllers.ObserverController``) or ``"c"``
+            (``quadpath.control.c_controller.CController``, the generated C in double).
         g, l: gravity and thrust saturation level; further keyword arguments go to the inner
             controller.
     """
@@ -464,17 +464,17 @@ class QuadpathController:
         if not (math.isfinite(dt) and dt > 0.0):
             raise ValueError(f"dt: expected a positive finite sample time (s), got {dt!r}")
         if gains is None:
-            from quadpath.tuning import default_gains
+            from quadpath.control.tuning import default_gains
 
             gains = default_gains()
         self.vehicle = rotorpy_vehicle(quad_params)
         if implementation == "python":
-            from quadpath.controllers import ObserverController
+            from quadpath.control.controllers import ObserverController
 
             self.inner = ObserverController(path, self.vehicle, gains, speed, dt, g=g, l=l,
                                             **inner_kwargs)
         elif implementation == "c":
-            from quadpath.c_controller import CController
+            from quadpath.control.c_controller import CController
 
             self.inner = CController(path, self.vehicle, gains, speed, dt, g=g, l=l,
                                      **inner_kwargs)
@@ -533,7 +533,7 @@ class QuadpathController:
         F, status = inner.step(t, float(position[0]), float(position[1]), float(position[2]),
                                yaw)
         z = self._observer()
-        from quadpath.vehicle import forces_to_controls
+        from quadpath.flight.vehicle import forces_to_controls
 
         u = forces_to_controls(self.vehicle, F, self.g)
         if self._recon is not None and was_initialised and status == 0:

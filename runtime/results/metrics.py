@@ -8,7 +8,7 @@ Objective (5), as the project reads it (paper-notes): after a transient,
   designer's yaw reference. Pitch and roll are not held at 0 (a turn needs tilt), so only the
   yaw part of ``Theta - Theta*`` is checked.
 
-:func:`summarize` takes a :class:`quadpath.simulation.SimulationResult` (columns t, dist,
+:func:`summarize` takes a :class:`quadpath.simulate.SimulationResult` (columns t, dist,
 sigma_dot, dyaw, F1..F4) and returns a plain JSON-ready dict.
 """
 

@@ -2,13 +2,13 @@
 
 API (stable; the scenario, CLI and plots build on it)::
 
-    from quadpath.simulation import initial_state, simulate
+    from quadpath.simulate import initial_state, simulate
     x0 = initial_state(path, offset_e1=0.3, offset_e2=0.4)          # at rest, 0.5 m off the path
     result = simulate(path, controller, duration=20.0, state0=x0,
                       plant=None,            # default Plant(controller.vehicle): no mismatch
                       dt=None,               # plant RK4 step; default <= 1 ms dividing controller.dt
                       mode="sampled",        # or "continuous" (StateFeedbackController only)
-                      noise=None,            # quadpath.disturbances.MeasurementNoise
+                      noise=None,            # quadpath.flight.disturbances.MeasurementNoise
                       record_every=1,        # record every n-th controller sample (plant step)
                       progress=False)        # tqdm progress bar
     result["dist"], result.columns (dict of 1-D arrays), result.meta (dict), result.to_csv(file)
@@ -47,7 +47,7 @@ from typing import Any
 
 import numpy as np
 
-from .controllers import (
+from quadpath.control.controllers import (
     ObserverController,
     StateFeedbackController,
     arc_increment,
@@ -55,7 +55,7 @@ from .controllers import (
     newton_projection,
     wrap_angle,
 )
-from .plant import Plant
+from quadpath.flight.plant import Plant
 
 BASE_COLUMNS = ("t", "x", "y", "z", "vx", "vy", "vz", "yaw", "pitch", "roll", "yaw_rate",
                 "pitch_rate", "roll_rate", "ubar1", "rho1", "u2", "rho2",
@@ -264,7 +264,7 @@ def simulate(
     if plant is None:
         plant = Plant(controller.vehicle, g=controller.g, limit_forces=controller.limit_forces)
     elif not isinstance(plant, Plant):
-        raise ValueError(f"plant: expected a quadpath.plant.Plant, got {type(plant)}")
+        raise ValueError(f"plant: expected a quadpath.flight.plant.Plant, got {type(plant)}")
     if noise is not None and not callable(noise):
         raise ValueError("noise: expected a MeasurementNoise (callable (x, y, z, yaw) -> noisy)")
     controller.reset()

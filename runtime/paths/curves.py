@@ -29,8 +29,8 @@ ValueError for a path that comes within that angle of vertical unless it has a y
 Constructors do not call it (a yaw reference may be attached afterwards); the scenario loader does.
 
 Built-in curves here: ``Line``, ``Circle``, ``Helix``, ``FigureEight`` (3D, non-self-crossing),
-``Viviani``. Elsewhere: ``quadpath.spline.SplinePath``, ``quadpath.expression_path.ExpressionPath``,
-``quadpath.surface_path.SurfacePath``.
+``Viviani``. Elsewhere: ``quadpath.paths.spline.SplinePath``, ``quadpath.paths.expression.ExpressionPath``,
+``quadpath.paths.surface.SurfacePath``.
 
 Performance: ``jet`` for a Python float is pure-``math`` code and one small array construction
 (a few microseconds); it is called in every controller step and Newton iteration.
@@ -567,7 +567,7 @@ class YawReferencedPath(Path):
     """``path`` with a designer yaw reference phi_ref(s) (Remark 2).
 
     ``yaw`` is a callable ``yaw(s: float) -> sequence of 5`` giving d^k phi_ref/ds^k, k = 0..4
-    (e.g. ``quadpath.expression_path.ExpressionYaw``). Everything else delegates to ``path``.
+    (e.g. ``quadpath.paths.expression.ExpressionYaw``). Everything else delegates to ``path``.
     """
 
     def __init__(self, path: Path, yaw: Callable[[float], Any]) -> None:

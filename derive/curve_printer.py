@@ -1,6 +1,6 @@
 """C jet function of a scenario's curve (issue 4): analytic from its expressions, or a spline table.
 
-``emit_curve(path, out_dir)`` takes a :class:`quadpath.expression_path.ExpressionPath` (the
+``emit_curve(path, out_dir)`` takes a :class:`quadpath.paths.expression.ExpressionPath` (the
 ``path.type = "parametric"`` scenario curve, ``x, y, z`` in ``s``) and writes ``<name>.h`` and
 ``<name>.c`` with
 
@@ -14,7 +14,7 @@ d^k eta_i / ds^k`` (docs/architecture.md "Path jet"). The derivatives are the Sy
 derivative. A closed curve wraps ``s`` as the Python path does (``a + (s - a) % period``); the
 yaw reference is not wrapped (as in Python). Every literal is printed ``QP_R(...)`` and every
 function as a ``QP_`` macro of ``qp_real.h``, so the same file builds in float and double.
-A :class:`quadpath.spline.SplinePath` (``path.type = "spline"``) gives the same two files with
+A :class:`quadpath.paths.spline.SplinePath` (``path.type = "spline"``) gives the same two files with
 its piecewise-polynomial table as constants and ``<name>_jet`` calling the ``qp_spline``
 provider (link ``qp_spline.c``). The CLI is ``quadpath codegen-curve SCENARIO --out DIR``.
 """
@@ -28,14 +28,14 @@ from typing import Any
 import sympy as sp
 from sympy.printing.c import C99CodePrinter
 
-from .derive.render_controller import BANNER, environment
+from .render_controller import BANNER, environment
 
 __all__ = ["CurvePrinter", "emit_curve"]
 
 ORDER_BLOCKS = (1, 2, 5)
 
 _BANNER = BANNER.replace("`make derive` (derive/render_controller.py)",
-                         "`quadpath codegen-curve` (quadpath.codegen_curve)")
+                         "`quadpath codegen-curve` (quadpath.derive.curve_printer)")
 
 _FUNCTIONS = {
     "sin": "QP_SIN", "cos": "QP_COS", "tan": "QP_TAN", "asin": "QP_ASIN", "acos": "QP_ACOS",

@@ -21,7 +21,7 @@ stay available for the C code generator: ``expressions`` (eta as three SymPy exp
 ``S``), ``jet_expressions`` (6 x 3 nested list), ``yaw_expression``/``yaw_jet_expressions``.
 
 ``ExpressionYaw(text)`` is a designer yaw reference phi_ref(s) (Remark 2) on its own, a callable
-``s -> (5,)`` for ``quadpath.paths.with_yaw_reference``. The yaw reference is evaluated at the
+``s -> (5,)`` for ``quadpath.paths.curves.with_yaw_reference``. The yaw reference is evaluated at the
 unwrapped s; on a closed ``ExpressionPath`` it must repeat (mod 2 pi) after one period.
 """
 
@@ -35,7 +35,7 @@ from typing import Any
 import numpy as np
 import sympy as sp
 
-from .paths import JET_ORDER, Path, _as_s_range, _stack_rows
+from quadpath.paths.curves import JET_ORDER, Path, _as_s_range, _stack_rows
 
 __all__ = [
     "FUNCTIONS",
@@ -90,7 +90,7 @@ def parse_expression(
     parameters: Mapping[str, float] | None = None,
 ) -> sp.Expr:
     """Safely parse ``text`` into a SymPy expression in ``variables`` (real symbols; ``s`` is
-    ``quadpath.expression_path.S``). Errors are ValueError starting with ``field``."""
+    ``quadpath.paths.expression.S``). Errors are ValueError starting with ``field``."""
     if not isinstance(text, str):
         raise ValueError(f"{field}: expected an expression string, got {type(text).__name__}")
     if not text.strip():

@@ -12,7 +12,7 @@ rotor limits). The along-path reference is ``sigma*(t) = sigma(0) + V* (t - t0)`
 ``q`` and ``b`` of ``quadpath.normal_form``:
 ``U = b^-1 (-q - g1 xi~1 - g2 xi~2 - g3 xi~3 - g4 xi~4)``. Use it sampled (``step``, zero-order
 hold, extension propagated exactly) or inside the integrator (``control`` + ``forces``,
-:func:`quadpath.simulation.simulate` with ``mode="continuous"``).
+:func:`quadpath.simulate.simulate` with ``mode="continuous"``).
 
 :class:`ObserverController` is the realizable law: it measures only ``(t, x, y, z, yaw)`` and
 runs docs/architecture.md "Observer-based controller step" exactly; the C ``qp_step``
@@ -33,10 +33,10 @@ architecture leaves open, fixed here and in the C identically:
   (paths accept any real ``s``), so the arc length of step 4 stays continuous.
 * step 5: ``wrap(a) = a - 2 pi ceil((a - pi) / (2 pi))`` in (-pi, pi]; non-finite outputs of
   the generated ``deviations`` count as a failed projection (status 2).
-* step 6: ``Ad, By0, By1, Bu`` come from :func:`quadpath.observer.discretize_foh`, which
+* step 6: ``Ad, By0, By1, Bu`` come from :func:`quadpath.control.observer.discretize_foh`, which
   evaluates the step's ``expm`` in scaled coordinates (algebraically the same matrices,
   accurate for large k); ``T, c`` of the zero-innovation case from
-  :func:`quadpath.observer.open_loop_matrices`.
+  :func:`quadpath.control.observer.open_loop_matrices`.
 * step 7: ``b0`` is taken at the measured yaw; a singular ``b0`` (zero pivot in the LU with
   partial pivoting) gives ``U = 0``; ``U`` entries that are not finite are set to 0.
 * step 8: with rotor limits, a force below 0 (or NaN) becomes 0 and one above Fmax becomes Fmax.
@@ -59,10 +59,10 @@ from functools import cache
 import casadi as ca
 import numpy as np
 
-from .normal_form import generated_function
-from .observer import ObserverBank
-from .tuning import Gains
-from .vehicle import G, Vehicle
+from quadpath.normal_form import generated_function
+from quadpath.control.observer import ObserverBank
+from quadpath.control.tuning import Gains
+from quadpath.flight.vehicle import G, Vehicle
 
 STATUS_OK = 0
 STATUS_BAD_MEASUREMENT = 1
@@ -255,9 +255,9 @@ def lu_solve4(b_colmajor: Sequence[float], w: Sequence[float]) -> list[float] | 
 
 def _check_common(path, vehicle, speed, g, l):
     if not (hasattr(path, "jet") and hasattr(path, "s_range")):
-        raise ValueError("path: expected a quadpath.paths.Path")
+        raise ValueError("path: expected a quadpath.paths.curves.Path")
     if not isinstance(vehicle, Vehicle):
-        raise ValueError(f"vehicle: expected a quadpath.vehicle.Vehicle, got {type(vehicle)}")
+        raise ValueError(f"vehicle: expected a quadpath.flight.vehicle.Vehicle, got {type(vehicle)}")
     speed = float(speed)
     if not math.isfinite(speed):
         raise ValueError(f"speed: expected a finite V* in m/s, got {speed!r}")
@@ -317,7 +317,7 @@ class ObserverController:
     Args:
         path: a quadpath Path (with a yaw reference when ``path.has_yaw_reference``).
         vehicle: the controller's model of the vehicle (mixing, Statement 2, and Fmax).
-        gains: :class:`quadpath.tuning.Gains` (gamma, a, k, N).
+        gains: :class:`quadpath.control.tuning.Gains` (gamma, a, k, N).
         speed: V* (m/s).
         dt: sample time (s).
         g, l: gravity and the thrust saturation level of Statement 1.
@@ -327,7 +327,7 @@ class ObserverController:
 
     The observer is propagated at the start of each sample over the previous one, with the
     measurement ramping linearly from the previous ``xi~1`` to the current one and the previous
-    ``b0 U`` held (first-order hold, :func:`quadpath.observer.discretize_foh`), so the control
+    ``b0 U`` held (first-order hold, :func:`quadpath.control.observer.discretize_foh`), so the control
     uses estimates that have seen the current measurement (no one-sample delay). The update is
     exact for a measurement that is linear between samples, stable for every ``k dt`` and
     closes the loop up to ``k dt`` of about 0.5 (tests/test_closed_loop.py). A bad sample
@@ -348,7 +348,7 @@ class ObserverController:
                  limit_forces: bool = True, search_samples: int = SEARCH_SAMPLES) -> None:
         self.speed, self.g, self.l = _check_common(path, vehicle, speed, g, l)
         if not isinstance(gains, Gains):
-            raise ValueError(f"gains: expected quadpath.tuning.Gains, got {type(gains)}")
+            raise ValueError(f"gains: expected quadpath.control.tuning.Gains, got {type(gains)}")
         dt = float(dt)
         if not (math.isfinite(dt) and dt > 0):
             raise ValueError(f"dt: expected a positive sample time in s, got {dt!r}")
@@ -523,7 +523,7 @@ class StateFeedbackController:
 
     Args:
         path, vehicle, speed, g, l, limit_forces: as for :class:`ObserverController`.
-        gains: :class:`quadpath.tuning.Gains` or just ``gamma = (g1, g2, g3, g4)``.
+        gains: :class:`quadpath.control.tuning.Gains` or just ``gamma = (g1, g2, g3, g4)``.
         dt: sample time (s) for the sampled use (``step``); ignored in continuous mode.
 
     Sampled use: ``step(t, state12) -> (F, status)`` projects the true position (warm-started

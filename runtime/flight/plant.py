@@ -6,9 +6,9 @@ phi = yaw, theta = pitch, psi = roll (docs/architecture.md).
     P' = V
     V' = r(Theta) (F1 + F2 + F3 + F4) / m - (0, 0, g) + f_ext(t, P, V) / m          (eq. 8)
     r  = (c_phi s_th c_psi + s_phi s_psi, s_phi s_th c_psi - c_phi s_psi, c_th c_psi)
-    (phi'', theta'', psi'') = (u2, u3, u4) from the mixing of eq. 4 (quadpath.vehicle)
+    (phi'', theta'', psi'') = (u2, u3, u4) from the mixing of eq. 4 (quadpath.flight.vehicle)
 
-``f_ext`` is an optional external force in newtons (wind, gusts: :mod:`quadpath.disturbances`).
+``f_ext`` is an optional external force in newtons (wind, gusts: :mod:`quadpath.flight.disturbances`).
 With ``limit_forces`` and a vehicle ``Fmax`` each commanded rotor force is clipped to
 ``[0, Fmax]`` before it acts. The arithmetic is scalar Python (``math``), not numpy, so that one
 RK4 step costs a few microseconds.
@@ -19,7 +19,7 @@ from __future__ import annotations
 import math
 from collections.abc import Callable, Sequence
 
-from .vehicle import G, Vehicle
+from quadpath.flight.vehicle import G, Vehicle
 
 ExternalForce = Callable[[float, Sequence[float], Sequence[float]], tuple[float, float, float]]
 """``f(t, P, V) -> (fx, fy, fz)`` in newtons, world frame."""
@@ -46,7 +46,7 @@ class Plant:
         external_force: ExternalForce | None = None,
     ) -> None:
         if not isinstance(vehicle, Vehicle):
-            raise ValueError(f"vehicle: expected a quadpath.vehicle.Vehicle, got {type(vehicle)}")
+            raise ValueError(f"vehicle: expected a quadpath.flight.vehicle.Vehicle, got {type(vehicle)}")
         if not (isinstance(g, (int, float)) and math.isfinite(g) and g > 0):
             raise ValueError(f"g: expected a positive finite number, got {g!r}")
         if external_force is not None and not callable(external_force):

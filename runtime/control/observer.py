@@ -139,7 +139,7 @@ def open_loop_matrices(dt: float) -> tuple[np.ndarray, np.ndarray]:
 def discretize(a, k: float, dt: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Zero-order-hold matrices ``(Ad, By, Bu)`` of ``z_k = Ad z_{k-1} + By y + Bu bu`` with
     ``y`` and ``bu`` held over the sample (``By = By0 + By1`` of :func:`discretize_foh`; Ad and
-    Bu are the same). Not used by :class:`quadpath.controllers.ObserverController` (which
+    Bu are the same). Not used by :class:`quadpath.control.controllers.ObserverController` (which
     uses the first-order hold); kept for the C controller build that still installs them."""
     Ad, By0, By1, Bu = discretize_foh(a, k, dt)
     return Ad, By0 + By1, Bu

@@ -37,7 +37,7 @@ from typing import Any
 
 import numpy as np
 
-from .paths import Path
+from quadpath.paths.curves import Path
 
 __all__ = ["ProjectionResult", "ProjectionStatus", "Projector"]
 

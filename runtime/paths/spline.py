@@ -33,7 +33,7 @@ from typing import Any
 import numpy as np
 from scipy.interpolate import make_interp_spline
 
-from .paths import JET_ORDER, Path
+from quadpath.paths.curves import JET_ORDER, Path
 
 __all__ = ["DEGREE", "PiecewisePolynomialPath", "SplinePath"]
 
@@ -56,7 +56,7 @@ class PiecewisePolynomialPath(Path):
     """A path given by a piecewise-polynomial table (see the module docstring):
     ``breakpoints`` (m + 1,), ``coefficients`` (m, degree + 1, 3) in the local power basis
     w = s - breakpoints[i], ascending. Used by ``SplinePath`` (degree 7) and by
-    ``quadpath.surface_path.SurfacePath`` (degree 13 Hermite pieces). The jet is exact for the
+    ``quadpath.paths.surface.SurfacePath`` (degree 13 Hermite pieces). The jet is exact for the
     table (polynomial differentiation)."""
 
     def __init__(self, breakpoints: np.ndarray, coefficients: np.ndarray, closed: bool) -> None:

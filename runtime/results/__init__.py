@@ -1,0 +1,1 @@
+"""What a flight produced: objective (5) metrics, plots."""
