@@ -18,10 +18,10 @@ import statistics
 import time
 
 from quadpath.control.controllers import ObserverController
-from quadpath.paths.curves import Circle, FigureEight, Helix
-from quadpath.simulate import initial_state, simulate
 from quadpath.control.tuning import default_gains
 from quadpath.flight.vehicle import crazyflie
+from quadpath.paths.curves import Circle, FigureEight, Helix
+from quadpath.simulate import initial_state, simulate
 
 PATHS = {
     "figure-eight": lambda: (FigureEight(2.0, 2.0, 0.5, (0.0, 0.0, 1.5)), 0.45),

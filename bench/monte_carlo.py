@@ -143,8 +143,8 @@ def draw_flights(config: Config) -> list[dict[str, Any]]:
 def build_scenario(flight: dict[str, Any]):
     """The :class:`quadpath.scenario.Scenario` of one drawn flight (its base file with the drawn
     ``[initial]`` and ``[disturbances]``; duration and transient overridden when given)."""
-    from quadpath.scenario import WindSpec, load_scenario
     from quadpath.flight.vehicle import preset
+    from quadpath.scenario import WindSpec, load_scenario
 
     base = load_scenario(flight["file"])
     mass = base.vehicle.overrides.get("m", preset(base.vehicle.preset).m)

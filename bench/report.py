@@ -148,9 +148,9 @@ def derive_section() -> Section:
 # -------------------------------------------------------------------------------- simulation
 def _quadpath_flight(path, speed: float, rate: float, duration: float):
     from quadpath.control.controllers import ObserverController
-    from quadpath.simulate import initial_state, simulate
     from quadpath.control.tuning import default_gains
     from quadpath.flight.vehicle import crazyflie
+    from quadpath.simulate import initial_state, simulate
 
     dt = 1.0 / rate
     ctrl = ObserverController(path, crazyflie(), default_gains(), speed, dt)

@@ -35,7 +35,6 @@ from pathlib import Path as FilePath
 from typing import Any, NoReturn
 
 import numpy as np
-
 from quadpath.scenario import (
     TIMESERIES_COLUMNS,
     ScenarioError,

@@ -46,7 +46,6 @@ from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
-
 from quadpath.control.controllers import (
     ObserverController,
     StateFeedbackController,

@@ -16,16 +16,16 @@ import numpy as np
 import pytest
 import scipy.linalg
 from quadpath.control.c_controller import CController, build_library, controller_source_dir
-from quadpath.derive.curve_printer import emit_curve
 from quadpath.control.controllers import ObserverController
-from quadpath.derive.render_controller import render_controller
-from quadpath.paths.expression import ExpressionPath
 from quadpath.control.observer import discretize_foh, open_loop_matrices
-from quadpath.paths.curves import Circle, Helix
-from quadpath.simulate import initial_state, simulate
-from quadpath.paths.spline import SplinePath
 from quadpath.control.tuning import default_gains
+from quadpath.derive.curve_printer import emit_curve
+from quadpath.derive.render_controller import render_controller
 from quadpath.flight.vehicle import crazyflie
+from quadpath.paths.curves import Circle, Helix
+from quadpath.paths.expression import ExpressionPath
+from quadpath.paths.spline import SplinePath
+from quadpath.simulate import initial_state, simulate
 
 DT = 0.002
 SPEED = 1.0

@@ -7,15 +7,15 @@ import math
 
 import numpy as np
 import pytest
-from quadpath.flight import disturbances as dist
 from quadpath.control.controllers import ObserverController, StateFeedbackController
-from quadpath.results.metrics import summarize
+from quadpath.control.tuning import default_gains
+from quadpath.flight import disturbances as dist
+from quadpath.flight.plant import Plant
+from quadpath.flight.vehicle import crazyflie, one_kg
 from quadpath.normal_form import normal_form_batch
 from quadpath.paths.curves import Circle, FigureEight, Helix, Line, Viviani
-from quadpath.flight.plant import Plant
+from quadpath.results.metrics import summarize
 from quadpath.simulate import COLUMNS, initial_state, simulate
-from quadpath.control.tuning import default_gains
-from quadpath.flight.vehicle import crazyflie, one_kg
 from scipy.linalg import expm
 
 GAINS = default_gains()

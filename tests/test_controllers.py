@@ -23,15 +23,15 @@ from quadpath.control.controllers import (
     python_from_sx,
     wrap_angle,
 )
+from quadpath.control.observer import discretize_foh, open_loop_matrices
+from quadpath.control.tuning import default_gains
+from quadpath.flight.plant import Plant
+from quadpath.flight.vehicle import controls_to_forces, crazyflie, one_kg
 from quadpath.normal_form import deviations as nf_deviations
 from quadpath.normal_form import generated_function
 from quadpath.normal_form import nominal_b as nf_nominal_b
-from quadpath.control.observer import discretize_foh, open_loop_matrices
 from quadpath.paths.curves import Circle, FigureEight, Helix
-from quadpath.flight.plant import Plant
 from quadpath.simulate import initial_state
-from quadpath.control.tuning import default_gains
-from quadpath.flight.vehicle import controls_to_forces, crazyflie, one_kg
 
 G = 9.81
 

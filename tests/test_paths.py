@@ -8,7 +8,6 @@ import math
 
 import numpy as np
 import pytest
-from quadpath.paths.expression import ExpressionPath, ExpressionYaw, parse_expression
 from quadpath.paths.curves import (
     Circle,
     FigureEight,
@@ -21,6 +20,7 @@ from quadpath.paths.curves import (
     min_angle_from_vertical,
     with_yaw_reference,
 )
+from quadpath.paths.expression import ExpressionPath, ExpressionYaw, parse_expression
 from quadpath.paths.spline import SplinePath
 from quadpath.paths.surface import SurfacePath
 from scipy.integrate import quad

@@ -8,8 +8,8 @@ import math
 
 import numpy as np
 import pytest
-from quadpath.paths.expression import ExpressionPath
 from quadpath.paths.curves import Circle, FigureEight, Helix, Line, Path, Viviani
+from quadpath.paths.expression import ExpressionPath
 from quadpath.paths.projection import ProjectionStatus, Projector
 from quadpath.paths.spline import SplinePath
 from quadpath.paths.surface import SurfacePath

@@ -39,7 +39,6 @@ from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
-
 from quadpath import generated as _generated
 from quadpath.flight.vehicle import G, Vehicle
 

@@ -58,11 +58,10 @@ from functools import cache
 
 import casadi as ca
 import numpy as np
-
-from quadpath.normal_form import generated_function
 from quadpath.control.observer import ObserverBank
 from quadpath.control.tuning import Gains
 from quadpath.flight.vehicle import G, Vehicle
+from quadpath.normal_form import generated_function
 
 STATUS_OK = 0
 STATUS_BAD_MEASUREMENT = 1

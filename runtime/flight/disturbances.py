@@ -23,7 +23,6 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 import numpy as np
-
 from quadpath.flight.vehicle import Vehicle
 
 Vector3 = tuple[float, float, float]

@@ -34,7 +34,6 @@ from typing import Any
 
 import numpy as np
 import sympy as sp
-
 from quadpath.paths.curves import JET_ORDER, Path, _as_s_range, _stack_rows
 
 __all__ = [

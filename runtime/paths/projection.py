@@ -36,7 +36,6 @@ from enum import IntEnum
 from typing import Any
 
 import numpy as np
-
 from quadpath.paths.curves import Path
 
 __all__ = ["ProjectionResult", "ProjectionStatus", "Projector"]

@@ -31,9 +31,8 @@ from math import comb, factorial
 from typing import Any
 
 import numpy as np
-from scipy.interpolate import make_interp_spline
-
 from quadpath.paths.curves import JET_ORDER, Path
+from scipy.interpolate import make_interp_spline
 
 __all__ = ["DEGREE", "PiecewisePolynomialPath", "SplinePath"]
 

@@ -51,9 +51,8 @@ from typing import Any
 import casadi as ca
 import numpy as np
 import sympy as sp
-
-from quadpath.paths.expression import parse_expression
 from quadpath.paths.curves import JET_ORDER, _as_point, _as_positive
+from quadpath.paths.expression import parse_expression
 from quadpath.paths.spline import PiecewisePolynomialPath
 
 __all__ = ["X", "Y", "Z", "SurfacePath", "sympy_to_casadi"]  # noqa: RUF022

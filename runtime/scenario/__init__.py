@@ -1212,8 +1212,8 @@ def run_scenario(scenario: Scenario, progress: bool = False) -> Flight:
     only the runtime can detect (a vertical tangent, a curve that cannot be evaluated, a rotor
     limit below hover) raise :class:`ScenarioError` naming the field.
     """
-    from quadpath.results import metrics
     from quadpath.flight.plant import Plant
+    from quadpath.results import metrics
     from quadpath.simulate import initial_state, simulate
 
     source = scenario.source
