@@ -77,7 +77,7 @@ def test_minimal_scenario_has_the_required_meanings():
     assert sc.simulation.dt == 0.001
     assert sc.objective.dist_max == 0.02
     assert sc.objective.yaw_error_max_deg == 1.0
-    assert sc.objective.transient < sc.simulation.duration
+    assert sc.objective.transient is None  # the default of quadpath.results.metrics.summarize
     assert sc.vehicle.preset == "crazyflie"
     assert sc.disturbances.wind == ()
 
