@@ -14,7 +14,7 @@ observer-based controller on the 3D figure-eight from a 0.5 m offset) and writes
 - ``DIR/scenario.toml``: a copy of the scenario flown;
 
 and prints the summary. ``codegen-curve`` emits the C jet function of the scenario's curve
-(:func:`quadpath.derive.curve_printer.emit_curve`, issue 4).
+(:func:`quadpath.derive.curve_printer.emit_curve`).
 
 Bad input (missing file, TOML syntax error, invalid field, bad flag) exits with status 2 and a
 single line on stderr: ``quadpath: error: <file>: <field>: <what was expected>``. A flight that

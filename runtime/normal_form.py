@@ -91,7 +91,7 @@ def _result(xi: np.ndarray, q: np.ndarray, b: np.ndarray, b0: np.ndarray) -> Nor
 
 def normal_form(x: object, s: object, sigma: object, jet: object, g: float = 9.81, l: float = 0.5,
                 yaw_jet: object | None = None) -> NormalFormResult:
-    """Exact normal form at one state (eq. 12; Delta = 0, paper-notes).
+    """Exact normal form at one state (eq. 12; Delta = 0, docs/paper-notes.md "Deviation coordinates").
 
     x: (16,) extended state; s: closest-point parameter (the jet is taken there; s itself does not enter);
     sigma: arc length at s; jet: (6, 3), jet[k] = d^k eta/ds^k; yaw_jet: optional (5,) designer yaw
