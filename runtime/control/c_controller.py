@@ -250,6 +250,8 @@ class CController:
             (8x8 augmented expm, Pade 13 with scaling and squaring, scaled coordinates);
             ``"python"`` installs ``quadpath.control.observer.discretize_foh``'s (what the Python
             controller uses); or an explicit ``(Ad, By0, By1, Bu)``.
+        extra_sources, extra_include_dirs: more C linked into the library (e.g. the flight
+            engine of ``quadpath.flight.engine``, which calls ``qp_step`` itself).
     """
 
     def __init__(
@@ -268,6 +270,8 @@ class CController:
         provider: str = "auto",
         search_samples: int = 512,
         observer_matrices: Any = None,
+        extra_sources: Sequence[pathlib.Path] = (),
+        extra_include_dirs: Sequence[pathlib.Path] = (),
     ) -> None:
         if precision not in VARIANT_DIRS:
             raise ValueError(f"precision: expected 'double' or 'float', got {precision!r}")
@@ -294,8 +298,8 @@ class CController:
         T = _structs(self._real)
         self._T = T
 
-        extra_sources: list[pathlib.Path] = []
-        extra_includes: list[pathlib.Path] = []
+        extra_sources = [pathlib.Path(f) for f in extra_sources]
+        extra_includes = [pathlib.Path(d) for d in extra_include_dirs]
         if provider == "curve":
             from quadpath.derive.curve_printer import emit_curve
 

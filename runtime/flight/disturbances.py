@@ -172,6 +172,7 @@ def combine(*forces: Callable) -> Callable | None:
             fz += c
         return (fx, fy, fz)
 
+    total.parts = forces  # the entries, for engines that tabulate them (quadpath.flight.tables)
     return total
 
 
