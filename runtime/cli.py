@@ -225,7 +225,9 @@ def _codegen_curve(args: argparse.Namespace) -> int:
             file=sys.stderr,
         )
         return 1
-    path = build_path(scenario.path, scenario.source)
+    from quadpath.flight.engine.jets import c_jet_path  # built-in curves: their SymPy form
+
+    path = c_jet_path(build_path(scenario.path, scenario.source))
     out = FilePath(args.out)
     out.mkdir(parents=True, exist_ok=True)
     try:

@@ -26,7 +26,9 @@ Modes:
 
 Recorded columns (SI units, rad), one row per recorded sample, the state at the sample time and
 the forces applied from it: ``t, x, y, z, vx, vy, vz, yaw, pitch, roll, yaw_rate, pitch_rate,
-roll_rate, ubar1, rho1, u2, rho2, F1..F4, status, s_controller`` and, computed afterwards from
+roll_rate, ubar1, rho1, u2, rho2, F1..F4, status, s_controller``, what the controller was
+given, ``t_meas, x_meas, y_meas, z_meas, yaw_meas`` (timestamp, position and yaw after noise and
+faults; the true ones for the state feedback) and, computed afterwards from
 the *true* state (independently of the generated code): ``s`` (closest-point parameter,
 continued along the flight, unwrapped on closed paths), ``sigma`` (arc length from the point
 closest to the start, so ``sigma(0) = 0``, by 4-point Gauss-Legendre between samples),
@@ -54,11 +56,13 @@ from quadpath.control.controllers import (
     newton_projection,
     wrap_angle,
 )
+from quadpath.flight.faults import fault_schedule
 from quadpath.flight.plant import Plant
 
 BASE_COLUMNS = ("t", "x", "y", "z", "vx", "vy", "vz", "yaw", "pitch", "roll", "yaw_rate",
                 "pitch_rate", "roll_rate", "ubar1", "rho1", "u2", "rho2",
-                "F1", "F2", "F3", "F4", "status", "s_controller")
+                "F1", "F2", "F3", "F4", "status", "s_controller",
+                "t_meas", "x_meas", "y_meas", "z_meas", "yaw_meas")
 DERIVED_COLUMNS = ("s", "sigma", "sigma_ref", "sigma_error", "e1", "e2", "dyaw", "dist",
                    "sigma_dot", "speed_error", "tube_ok")
 COLUMNS = BASE_COLUMNS + DERIVED_COLUMNS
@@ -239,9 +243,14 @@ def simulate(
     noise=None,
     record_every: int = 1,
     progress: bool = False,
+    engine: str = "python",
+    faults=None,
 ) -> SimulationResult:
     """Fly ``controller`` on ``plant`` for ``duration`` seconds from ``state0`` (12,).
 
+    ``engine="c"`` flies the sampled loop in C (:mod:`quadpath.flight.engine`, observer-based
+    controller only); ``faults`` are ``[[faults]]`` entries (:mod:`quadpath.flight.faults`),
+    applied by either engine in sampled mode.
     See the module docstring for the modes and columns. The controller is reset first. Raises
     ValueError naming the argument on bad input; in continuous mode a state feedback that
     leaves the tube of the path (no regular closest point) raises ValueError too.
@@ -264,6 +273,10 @@ def simulate(
         plant = Plant(controller.vehicle, g=controller.g, limit_forces=controller.limit_forces)
     elif not isinstance(plant, Plant):
         raise ValueError(f"plant: expected a quadpath.flight.plant.Plant, got {type(plant)}")
+    if engine not in ("python", "c"):
+        raise ValueError(f'engine: expected "python" or "c", got {engine!r}')
+    if (faults or engine == "c") and mode != "sampled":
+        raise ValueError('mode: faults and engine = "c" need mode = "sampled"')
     if noise is not None and not callable(noise):
         raise ValueError("noise: expected a MeasurementNoise (callable (x, y, z, yaw) -> noisy)")
     controller.reset()
@@ -286,8 +299,15 @@ def simulate(
         if cdt is None:
             raise ValueError("controller: the sampled mode needs a controller with dt")
         substeps, h = _plant_substeps(cdt, dt)
-        rows, n_steps = _run_sampled(controller, plant, x0, duration, cdt, substeps, h, noise,
-                                     record_every, progress)
+        n_steps = round(duration / cdt)
+        schedule = fault_schedule(faults, n_steps, cdt) if faults else None
+        if engine == "c":
+            from quadpath.flight.engine import fly
+
+            rows = fly(controller, plant, x0, n_steps, cdt, substeps, h, noise, schedule, record_every)
+        else:
+            rows, n_steps = _run_sampled(controller, plant, x0, duration, cdt, substeps, h, noise,
+                                         record_every, progress, schedule)
         controller_dt = cdt
     wall_loop = time.perf_counter() - wall0
 
@@ -315,6 +335,8 @@ def simulate(
         "noise": None if noise is None else {"position": getattr(noise, "position", None),
                                              "yaw": getattr(noise, "yaw", None)},
         "steps": n_steps,
+        "engine": engine,
+        "faults": [] if not faults else [{"type": e[0], "time": e[1], "sample": e[2]} for e in schedule.events],
         "wall_time_s": wall,
         "wall_time_loop_s": wall_loop,
         "real_time_factor": duration / wall if wall > 0 else float("inf"),
@@ -326,7 +348,8 @@ def simulate(
     return SimulationResult(columns=cols, meta=meta)
 
 
-def _run_sampled(controller, plant, x, duration, cdt, substeps, h, noise, record_every, progress):
+def _run_sampled(controller, plant, x, duration, cdt, substeps, h, noise, record_every, progress,
+                 faults=None):
     n = round(duration / cdt)
     observer = controller.measures == "position_yaw"
     rows = []
@@ -337,17 +360,23 @@ def _run_sampled(controller, plant, x, duration, cdt, substeps, h, noise, record
     clip = plant.clip
     for k in range(n + 1):
         t = k * cdt
+        if faults is not None:
+            x = _fault_plant(faults, k, x, controller)
         if observer:
             yaw = wrap_angle(x[6])
-            if noise is None:
-                F, status = step_ctrl(t, x[0], x[1], x[2], yaw)
+            if faults is not None:
+                m = _fault_measure(faults, k, x, yaw, noise)
+            elif noise is None:
+                m = (t, x[0], x[1], x[2], yaw)
             else:
-                F, status = step_ctrl(t, *noise(x[0], x[1], x[2], yaw))
+                m = (t, *noise(x[0], x[1], x[2], yaw))
+            F, status = step_ctrl(*m)
         else:
+            m = (t, x[0], x[1], x[2], x[6])
             F, status = step_ctrl(t, x)
         if k % record_every == 0:
             s_ctrl = controller.s if controller.initialised else math.nan
-            rows.append([t, *x, *controller.ext_sample, *clip(F), status, s_ctrl])
+            rows.append([t, *x, *controller.ext_sample, *clip(F), status, s_ctrl, *m])
         if k == n:
             break
         x = steps_plant(t, x, F, h, substeps)
@@ -356,6 +385,25 @@ def _run_sampled(controller, plant, x, duration, cdt, substeps, h, noise, record
     if bar is not None:
         bar.close()
     return rows, n
+
+
+def _fault_plant(faults, k: int, x: list[float], controller) -> list[float]:
+    """Sample k's plant events of the fault schedule: teleport, then the controller restart."""
+    jump = faults.teleport[k]
+    if jump.any():
+        x = [x[0] + float(jump[0]), x[1] + float(jump[1]), x[2] + float(jump[2]), *x[3:]]
+    if faults.restart[k]:
+        controller.reset()
+    return x
+
+
+def _fault_measure(faults, k: int, x: list[float], yaw: float, noise) -> tuple[float, ...]:
+    """Sample k's measurement (t, x, y, z, yaw): noise, then the offset, then the dropout."""
+    m = (x[0], x[1], x[2], yaw) if noise is None else noise(x[0], x[1], x[2], yaw)
+    if faults.dropout[k]:
+        return (float(faults.clock[k]), math.nan, math.nan, math.nan, math.nan)
+    o = faults.offset[k]
+    return (float(faults.clock[k]), m[0] + float(o[0]), m[1] + float(o[1]), m[2] + float(o[2]), m[3])
 
 
 def _run_continuous(path, ctrl, plant, x12, duration, h, record_every, progress):
@@ -383,7 +431,7 @@ def _run_continuous(path, ctrl, plant, x12, duration, h, record_every, progress)
         t = k * h
         k1, F = rhs(t, x)
         if k % record_every == 0:
-            rows.append([t, *x, *F, 0, s_step])
+            rows.append([t, *x, *F, 0, s_step, t, x[0], x[1], x[2], x[6]])
         if k == n:
             break
         h2 = 0.5 * h

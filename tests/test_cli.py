@@ -210,11 +210,10 @@ def test_codegen_curve_reports_or_writes(capsys, tmp_path):
     spline = next(f for f in example_scenario_paths() if f.stem == "spline")
     assert cli.main(["codegen-curve", str(spline), "--out", str(tmp_path / "sp")]) == 0
     assert sorted(p.suffix for p in (tmp_path / "sp").iterdir()) == [".c", ".h"]
-    capsys.readouterr()
-    circle = tmp_path / "circle.toml"
+    circle = tmp_path / "circle.toml"  # built-in curves too (their SymPy form)
     circle.write_text(SHORT)
-    line = _bad_input(capsys, ["codegen-curve", str(circle), "--out", str(tmp_path / "c2")])
-    assert line.startswith(f"quadpath: error: {circle}: path: expected an expression curve")
+    assert cli.main(["codegen-curve", str(circle), "--out", str(tmp_path / "c2")]) == 0
+    assert sorted(p.suffix for p in (tmp_path / "c2").iterdir()) == [".c", ".h"]
 
 
 # ---------------------------------------------------------------------------------------------

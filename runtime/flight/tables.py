@@ -15,7 +15,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from quadpath.flight.disturbances import Constant, ForceDisturbance, MeasurementNoise, Wind
+from quadpath.flight.disturbances import Constant, ForceDisturbance, Gust, MeasurementNoise, Step, Wind
 
 __all__ = ["force_table", "noise_table"]
 
@@ -67,11 +67,23 @@ def force_table(force, n_samples: int, dt: float, substeps: int,
     profile = np.empty((len(entries), steps, 3, 3))
     for e, entry in enumerate(entries):
         drag[e] = entry.drag if isinstance(entry, Wind) else -1.0
-        p = entry.profile
-        if isinstance(p, Constant):
-            profile[e] = p.value
-            continue
-        flat = profile[e].reshape(-1, 3)
-        for j, t in enumerate(times.ravel().tolist()):
-            flat[j] = p(t)
+        profile[e] = _profile_values(entry.profile, times)
     return drag, profile
+
+
+def _profile_values(p, times: np.ndarray) -> np.ndarray:
+    """``p(t)`` for every entry of ``times`` (shape + (3,)): the profile's own arithmetic,
+    vectorized for the profiles of quadpath.flight.disturbances whose formula has no library
+    function (numpy's sin may differ from math.sin in the last bit), else called per time."""
+    if isinstance(p, Constant):
+        return np.broadcast_to(np.array(p.value), times.shape + (3,))
+    if isinstance(p, Step):
+        return np.where((times >= p.t_step)[..., None], np.array(p.value), np.array(p.before))
+    if isinstance(p, Gust):
+        samples = np.array(p._samples)
+        u = np.maximum(times, 0.0) / p.dt
+        i = np.minimum(u.astype(np.int64), len(samples) - 1)
+        f = (u - i)[..., None]
+        a, b = samples[i], samples[np.minimum(i + 1, len(samples) - 1)]
+        return np.where((i >= len(samples) - 1)[..., None], samples[-1], a + f * (b - a))
+    return np.array([p(t) for t in times.ravel().tolist()], dtype=float).reshape(times.shape + (3,))

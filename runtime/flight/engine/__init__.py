@@ -38,7 +38,7 @@ ENGINE_DIR = pathlib.Path(__file__).resolve().parent
 """Folder of qp_engine.{c,h} and qp_plant.{c,h} (package data)."""
 
 ENGINE_SOURCES = (ENGINE_DIR / "qp_engine.c", ENGINE_DIR / "qp_plant.c")
-N_COLUMNS = 23  # quadpath.simulate.BASE_COLUMNS
+N_COLUMNS = 28  # quadpath.simulate.BASE_COLUMNS
 
 _controllers: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
 
@@ -78,11 +78,15 @@ def engine_controller(controller: Any) -> CController:
     if not isinstance(controller, ObserverController):
         raise ValueError('engine: "c" flies the observer-based controller only, got '
                          f"{type(controller).__name__} (use engine = \"python\")")
+    from quadpath.control.observer import discretize_foh
+
+    gains = controller.gains
     c = CController(
-        c_jet_path(controller.path), controller.vehicle, controller.gains, controller.speed,
+        c_jet_path(controller.path), controller.vehicle, gains, controller.speed,
         controller.dt, g=controller.g, l=controller.l, pos_limit=controller.pos_limit,
         limit_forces=controller.limit_forces, search_samples=controller.search_samples,
-        observer_matrices="python", extra_sources=ENGINE_SOURCES, extra_include_dirs=[ENGINE_DIR])
+        observer_matrices=discretize_foh(tuple(gains.a), float(gains.k), float(controller.dt)),
+        extra_sources=ENGINE_SOURCES, extra_include_dirs=[ENGINE_DIR])
     _controllers[controller] = c
     return c
 
@@ -95,7 +99,7 @@ def fly(controller: Any, plant: Plant, x0: list[float], n: int, cdt: float, subs
         h: float, noise: Any = None, faults: FaultSchedule | None = None,
         record_every: int = 1) -> np.ndarray:
     """Fly samples ``0..n`` (period ``cdt``, ``substeps`` plant steps of ``h`` each) from the
-    plant state ``x0`` (12,); returns the recorded rows (rows, 23) of BASE_COLUMNS.
+    plant state ``x0`` (12,); returns the recorded rows (rows, 28) of BASE_COLUMNS.
 
     ``controller`` is reset first (as ``simulate`` does); ``noise`` a MeasurementNoise,
     ``faults`` a :class:`quadpath.flight.faults.FaultSchedule` over the same samples.

@@ -56,6 +56,11 @@ long qp_engine_fly(qp_controller *c, const qp_plant *p, const qp_engine_inputs *
             for (i = 0; i < 4; ++i) row[17 + i] = Fc[i];
             row[21] = (qp_real)status;
             row[22] = c->initialised ? c->s : (qp_real)NAN;
+            row[23] = m.t;
+            row[24] = m.x;
+            row[25] = m.y;
+            row[26] = m.z;
+            row[27] = m.yaw;
             ++rows;
         }
         if (k == n) break;

@@ -10,7 +10,9 @@
 #include "qp_plant.h"
 #include "quadpath_controller.h"
 
-#define QP_ENGINE_COLUMNS 23 /* t, 12 states, ubar1, rho1, u2, rho2, F1..F4, status, s_controller */
+/* t, 12 states, ubar1, rho1, u2, rho2, F1..F4, status, s_controller, then the measurement given to
+   the controller: t_meas, x_meas, y_meas, z_meas, yaw_meas */
+#define QP_ENGINE_COLUMNS 28
 
 /* Per-sample inputs, k = 0..n_samples - 1 (sample k at t = k dt); a NULL array means "none". */
 typedef struct {
