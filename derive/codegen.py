@@ -18,8 +18,9 @@ from pathlib import Path
 import casadi as ca
 import jinja2
 
-from . import ad_reference
+from . import ad_reference, contract
 from .functions import all_functions
+from .render_controller import render_controller
 
 DERIVE_DIR = Path(__file__).resolve().parent
 TEMPLATE_DIR = DERIVE_DIR / "templates"
@@ -97,6 +98,7 @@ def generate(out_dir: Path) -> list[Path]:
     baseline_yawref = ad_reference.build(yaw_reference=True)["normal_form_ad"].n_instructions()
     manifest = {
         "generator": BANNER,
+        "contract": contract.as_manifest(),
         "derive_sources_sha256": source_hash(),
         "tools": {name: importlib.metadata.version(name) for name in ("casadi", "sympy", "jinja2")},
         "layouts": {
@@ -120,17 +122,8 @@ def generate(out_dir: Path) -> list[Path]:
     manifest_path = out_dir / "manifest.json"
     manifest_path.write_text(json.dumps(manifest, indent=2, sort_keys=True) + "\n")
     written.append(manifest_path)
-    written += _render_controller(out_dir, {entry["name"]: entry for entry in manifest["functions"]})
+    written += render_controller(out_dir, json.loads(manifest_path.read_text()))
     return written
-
-
-def _render_controller(out_dir: Path, functions: dict[str, dict]) -> list[Path]:
-    """The C controller around the generated functions (derive/render_controller.py), when present."""
-    try:
-        from .render_controller import render_controller
-    except ImportError:
-        return []
-    return list(render_controller(out_dir, functions))
 
 
 def pinned_version_mismatches() -> list[str]:

@@ -39,19 +39,6 @@ OPTIONAL = {
 }
 OUTPUT_SHAPES = {"deviations": (4, 1), "nominal_b": (4, 4)}
 
-DEFAULT_VARIANTS: dict[str, dict[str, Any]] = {
-    "host": {
-        "casadi_int": "long long",
-        "casadi_real": "double",
-        "files": ["host/quadpath_model.c", "host/quadpath_model.h"],
-    },
-    "embedded": {
-        "casadi_int": "int",
-        "casadi_real": "float",
-        "files": ["embedded/quadpath_model_f32.c", "embedded/quadpath_model_f32.h"],
-    },
-}
-
 CONTROLLER_SOURCES = ("quadpath_controller.c", "qp_spline.c")
 CONTROLLER_HEADERS = ("qp_real.h", "quadpath_controller.h", "qp_spline.h")
 RENDERED = (
@@ -145,26 +132,24 @@ def _variant(name: str, spec: Mapping[str, Any]) -> dict[str, Any]:
     }
 
 
-def render_controller(
-    out_dir: pathlib.Path,
-    functions: Mapping[str, Any] | Sequence[Mapping[str, Any]],
-    variants: Mapping[str, Mapping[str, Any]] | None = None,
-) -> list[pathlib.Path]:
+def render_controller(out_dir: pathlib.Path, manifest: Mapping[str, Any]) -> list[pathlib.Path]:
     """Render the controller sources, ``sources.mk`` and the CMake snippet into ``out_dir``.
 
     Args:
         out_dir: destination folder (created if missing), normally ``generated/``.
-        functions: the manifest's ``functions`` (a list of entries, or a dict name -> entry) with
-            at least ``deviations`` and ``nominal_b``; ``deviations_yawref`` and
-            ``nominal_b_yawref`` enable the yaw-reference frame (Remark 2). Each entry needs
-            ``c_name``, ``inputs`` and ``outputs`` as in ``generated/manifest.json``.
-        variants: the manifest's ``c_variants`` (``files`` relative to ``out_dir``,
-            ``casadi_real``, ``casadi_int``); one double and one float variant. Defaults to
-            ``DEFAULT_VARIANTS`` (host and embedded, the files of ``make derive``).
+        manifest: ``generated/manifest.json`` as a dict: ``contract`` (quadpath.derive.contract),
+            ``functions`` (at least ``deviations`` and ``nominal_b``; ``deviations_yawref`` and
+            ``nominal_b_yawref`` enable the yaw-reference frame, Remark 2; each entry with
+            ``c_name``, ``inputs`` and ``outputs``) and ``c_variants`` (``files`` relative to
+            ``out_dir``, ``casadi_real``, ``casadi_int``; one double and one float variant).
 
     Returns:
         The paths written, in a fixed order.
     """
+    for key in ("contract", "functions", "c_variants"):
+        if key not in manifest:
+            raise ValueError(f"manifest: expected a {key!r} entry, got keys {sorted(manifest)}")
+    functions, variants = manifest["functions"], manifest["c_variants"]
     out_dir = pathlib.Path(out_dir)
     entries = _entries(functions)
     selected: dict[str, dict[str, Any]] = {}
@@ -177,7 +162,7 @@ def render_controller(
         raise ValueError(f"functions: yaw-reference functions come in pairs {list(OPTIONAL)}; got only {present}")
     for name in present:
         selected[name] = _describe(name, entries[name], OPTIONAL[name])
-    variant_list = [_variant(n, s) for n, s in (variants or DEFAULT_VARIANTS).items()]
+    variant_list = [_variant(n, s) for n, s in variants.items()]
     singles = [v for v in variant_list if v["single"]]
     doubles = [v for v in variant_list if not v["single"]]
     if len(singles) != 1 or len(doubles) != 1:
@@ -185,6 +170,7 @@ def render_controller(
                          f"{[(v['name'], v['casadi_real']) for v in variant_list]}")
     context = {
         "banner": BANNER,
+        "contract": manifest["contract"],
         "functions": selected,
         "header_single": singles[0]["header"],
         "header_double": doubles[0]["header"],
@@ -209,7 +195,7 @@ def main() -> None:
 
     generated = pathlib.Path(__file__).resolve().parent.parent / "generated"
     manifest = json.loads((generated / "manifest.json").read_text(encoding="utf-8"))
-    for path in render_controller(generated, manifest["functions"], manifest.get("c_variants")):
+    for path in render_controller(generated, manifest):
         print(path)
 
 

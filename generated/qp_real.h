@@ -32,9 +32,6 @@ typedef float qp_real;
 #define QP_SINH sinhf
 #define QP_COSH coshf
 #define QP_FMOD fmodf
-/* Newton tolerance on |ds| / (1 + |s|): 1e-12 in double (docs/architecture.md step 3),
-   a few float ulps in single precision, where 1e-12 can never be met. */
-#define QP_NEWTON_TOL QP_R(2e-6)
 #else
 typedef double qp_real;
 #define QP_R(x) x
@@ -57,7 +54,6 @@ typedef double qp_real;
 #define QP_SINH sinh
 #define QP_COSH cosh
 #define QP_FMOD fmod
-#define QP_NEWTON_TOL QP_R(1e-12)
 #endif
 
 #define QP_PI QP_R(3.14159265358979323846)

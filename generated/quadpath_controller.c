@@ -41,12 +41,8 @@ typedef char qp_check_casadi_real[(sizeof(casadi_real) == sizeof(qp_real)) ? 1 :
 #endif
 
 /* 4-point Gauss-Legendre nodes and weights on [-1, 1] (step 4). */
-static const qp_real qp_gl_x[4] = {
-    QP_R(-0.86113631159405257522), QP_R(-0.33998104358485626480),
-    QP_R(0.33998104358485626480), QP_R(0.86113631159405257522)};
-static const qp_real qp_gl_w[4] = {
-    QP_R(0.34785484513745385737), QP_R(0.65214515486254614263),
-    QP_R(0.65214515486254614263), QP_R(0.34785484513745385737)};
+static const qp_real qp_gl_x[4] = QP_GL4_NODES;
+static const qp_real qp_gl_w[4] = QP_GL4_WEIGHTS;
 
 static int qp_finite(qp_real v) { return isfinite(v) ? 1 : 0; }
 

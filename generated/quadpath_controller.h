@@ -18,6 +18,19 @@
 extern "C" {
 #endif
 
+/* Dimensions (quadpath.derive.contract.DIMENSIONS). */
+#define QP_B0 16  /* b0 (4 x 4), column-major */
+#define QP_CHANNELS 4  /* regulated outputs (sigma, e1, e2, dphi) and inputs v1..v4 */
+#define QP_EXTENSION 4  /* dynamic extension (ubar1, rho1, u2, rho2) */
+#define QP_GAMMA 4  /* gamma = (g1..g4) of p^4 + g4 p^3 + g3 p^2 + g2 p + g1 (eq. 21) */
+#define QP_JET 18  /* path jet: jet[3 k + i] = d^k eta_i / ds^k, k = 0..JET_ORDER */
+#define QP_JET_ORDER 5  /* highest path derivative d^k eta / ds^k */
+#define QP_MEASUREMENT 5  /* measured (t, x, y, z, yaw) */
+#define QP_OBSERVER_ORDER 5  /* observer states per channel: xi^1..xi^4, sigma^ (a1..a5) */
+#define QP_ROTORS 4  /* rotor forces F1..F4 */
+#define QP_SPACE 3  /* position (x, y, z) */
+#define QP_YAW_JET 5  /* yaw-reference jet: yaw_jet[k] = d^k phi_ref / ds^k (Remark 2) */
+
 /* Status codes of qp_step (docs/architecture.md). */
 #define QP_OK 0
 #define QP_BAD_MEASUREMENT 1
@@ -25,74 +38,94 @@ extern "C" {
 #define QP_NOT_INITIALISED 3
 
 /* Error codes of qp_init (negative; the field named is the one that was rejected). */
-#define QP_EINVAL_PARAMS (-1)
-#define QP_EINVAL_GAINS (-2)
-#define QP_EINVAL_PATH (-3)
-#define QP_EINVAL_OBSERVER (-4)
+#define QP_EINVAL_PARAMS (-1)  /* params (vehicle, g, l, dt, pos_limit) */
+#define QP_EINVAL_GAINS (-2)  /* gains */
+#define QP_EINVAL_PATH (-3)  /* path */
+#define QP_EINVAL_OBSERVER (-4)  /* observer discretization (k, a, dt) */
+
+/* Step 2: samples of the global search; step 3: Newton iterations and tolerance on
+   |ds| / (1 + |s|) (a few float ulps in single precision, where the double one cannot be met). */
+#define QP_DEFAULT_SEARCH 512
+#define QP_NEWTON_MAX_ITER 20
+#ifdef QP_SINGLE
+#define QP_NEWTON_TOL QP_R(2e-06)
+#else
+#define QP_NEWTON_TOL QP_R(1e-12)
+#endif
+
+/* Step 4: 4-point Gauss-Legendre nodes and weights on [-1, 1]. */
+#define QP_GL4_NODES {QP_R(-0.8611363115940526), QP_R(-0.33998104358485626), QP_R(0.33998104358485626), QP_R(0.8611363115940526)}
+#define QP_GL4_WEIGHTS {QP_R(0.34785484513745385), QP_R(0.6521451548625461), QP_R(0.6521451548625461), QP_R(0.34785484513745385)}
 
 /* Jet callback: write jet[3 k + i] = d^k eta_i / ds^k at s for k = 0..order (order <= 5, rows
  * above order may be left untouched); return 0 on success, non-zero if s cannot be evaluated
  * (the step then reports QP_PROJECTION_FAILED). */
-typedef int (*qp_jet_fn)(const void *ctx, qp_real s, int order, qp_real jet[18]);
+typedef int (*qp_jet_fn)(const void *ctx, qp_real s, int order, qp_real jet[QP_JET]);
 /* Yaw-reference jet callback (Remark 2): yaw_jet[k] = d^k phi_ref / ds^k, k = 0..4. */
-typedef int (*qp_yaw_jet_fn)(const void *ctx, qp_real s, qp_real yaw_jet[5]);
+typedef int (*qp_yaw_jet_fn)(const void *ctx, qp_real s, qp_real yaw_jet[QP_YAW_JET]);
 
 typedef struct {
-    qp_jet_fn jet;          /* required */
+    qp_jet_fn jet;  /* required */
     qp_yaw_jet_fn yaw_jet;  /* NULL: tangent frame; otherwise the yaw-reference frame */
-    const void *ctx;        /* passed to both callbacks */
-    qp_real s_min, s_max;   /* parameter range searched at the first valid sample */
-    int closed;             /* 1: periodic with period s_max - s_min (search excludes s_max) */
-    int n_search;           /* samples of the global search (0: QP_DEFAULT_SEARCH) */
+    const void *ctx;  /* passed to both callbacks */
+    qp_real s_min;  /* parameter range searched at the first valid sample */
+    qp_real s_max;
+    int closed;  /* 1: periodic with period s_max - s_min (search excludes s_max) */
+    int n_search;  /* samples of the global search (0: QP_DEFAULT_SEARCH) */
 } qp_path;
 
-#define QP_DEFAULT_SEARCH 512
-#define QP_NEWTON_MAX_ITER 20
-
 typedef struct {
-    qp_real g;          /* gravity (m s^-2) */
-    qp_real l;          /* thrust saturation level l in (0, 1): u1 = l g tanh(ubar1 / (l g)) */
-    qp_real m, l_arm, J0, Jpsi, C_rho;  /* vehicle, eq. 4: M = diag(1/m, C_rho, l_arm/J0, l_arm/Jpsi) */
-    qp_real F_max;      /* per-rotor force limit (N); 0 = no limit (forces are then not clipped) */
-    qp_real dt;         /* sample time (s) */
+    qp_real g;  /* gravity (m s^-2) */
+    qp_real l;  /* thrust saturation level l in (0, 1): u1 = l g tanh(ubar1 / (l g)) */
+    qp_real m;  /* vehicle mass (kg); eq. 4: M = diag(1/m, C_rho, l_arm/J0, l_arm/Jpsi) */
+    qp_real l_arm;  /* arm length (m) */
+    qp_real J0;  /* roll/pitch inertia (kg m^2) */
+    qp_real Jpsi;  /* yaw inertia (kg m^2) */
+    qp_real C_rho;  /* yaw torque coefficient of eq. 4 */
+    qp_real F_max;  /* per-rotor force limit (N); 0 = no limit (forces are then not clipped) */
+    qp_real dt;  /* sample time (s) */
     qp_real pos_limit;  /* a measurement with |(x, y, z)| > pos_limit is rejected (m) */
 } qp_params;
 
 typedef struct {
-    qp_real gamma[4];   /* (g1, g2, g3, g4) of p^4 + g4 p^3 + g3 p^2 + g2 p + g1 (eq. 21) */
-    qp_real k;          /* observer gain scale */
-    qp_real a[5];       /* p^5 + a1 p^4 + ... + a5, observer gains k a1, ..., k^5 a5 */
-    qp_real N[4];       /* sat_N(u) = N tanh(u / N) per channel */
-    qp_real V_star;     /* along-path speed (m/s) */
+    qp_real gamma[QP_GAMMA];  /* (g1, g2, g3, g4) of p^4 + g4 p^3 + g3 p^2 + g2 p + g1 (eq. 21) */
+    qp_real k;  /* observer gain scale */
+    qp_real a[QP_OBSERVER_ORDER];  /* p^5 + a1 p^4 + ... + a5, observer gains k a1, ..., k^5 a5 */
+    qp_real N[QP_CHANNELS];  /* sat_N(u) = N tanh(u / N) per channel */
+    qp_real V_star;  /* along-path speed (m/s) */
 } qp_gains;
 
 typedef struct {
-    qp_real t, x, y, z, yaw;
+    qp_real t;  /* time (s) */
+    qp_real x;  /* position (m) */
+    qp_real y;
+    qp_real z;
+    qp_real yaw;  /* yaw angle (rad) */
 } qp_measurement;
 
-/* Controller state. Fields are public for inspection; change them only through qp_init/qp_step. */
 typedef struct {
     qp_params params;
     qp_gains gains;
     qp_path path;
-    /* observer over one sample (step 6): z_k = Ad z_{k-1} + By0 y_{k-1} + By1 y_k + Bu bu_{k-1},
-       exact with the measurement ramping from y_{k-1} to y_k (first-order hold), bu held */
-    qp_real Ad[5][5], By0[5], By1[5], Bu[5];
-    /* zero innovation (bad sample): z_k = T z_{k-1} + c bu_{k-1}, T[i][l] = tz[l - i] (l >= i),
-       tz = (1, dt, dt^2/2, dt^3/6, dt^4/24), c = (dt^4/24, dt^3/6, dt^2/2, dt, 0) */
-    qp_real tz[5];
+    qp_real Ad[QP_OBSERVER_ORDER][QP_OBSERVER_ORDER];  /* step 6: z_k = Ad z_{k-1} + By0 y_{k-1} + By1 y_k + Bu bu_{k-1} (first-order hold) */
+    qp_real By0[QP_OBSERVER_ORDER];
+    qp_real By1[QP_OBSERVER_ORDER];
+    qp_real Bu[QP_OBSERVER_ORDER];
+    qp_real tz[QP_OBSERVER_ORDER];  /* zero innovation: z_k = T z_{k-1} + c bu_{k-1}, T[i][l] = tz[l - i], tz = (1, dt, .., dt^4/24) */
     int initialised;
-    qp_real s_prev;      /* closest-point parameter of the last accepted sample */
-    qp_real sigma_acc;   /* arc length flown since the first valid sample */
-    qp_real t0;          /* time of the first valid sample */
-    qp_real z[4][5];     /* observer per channel (sigma, e1, e2, dphi): xi^1..xi^4, sigma^ */
-    qp_real ext[4];      /* dynamic extension (ubar1, rho1, u2, rho2) */
-    qp_real y_prev[4];   /* xi~1 used by the previous step (its measurement, or its estimate) */
-    qp_real bu_prev[4];  /* b0 U of the previous step */
-    qp_real F[4];        /* last rotor forces */
-    /* diagnostics of the last step */
-    qp_real s, xi1[4], U[4], b0[16];
-    int status;
+    qp_real s_prev;  /* closest-point parameter of the last accepted sample */
+    qp_real sigma_acc;  /* arc length flown since the first valid sample */
+    qp_real t0;  /* time of the first valid sample */
+    qp_real z[QP_CHANNELS][QP_OBSERVER_ORDER];  /* observer per channel (sigma, e1, e2, dphi): xi^1..xi^4, sigma^ */
+    qp_real ext[QP_EXTENSION];  /* dynamic extension (ubar1, rho1, u2, rho2) */
+    qp_real y_prev[QP_CHANNELS];  /* xi~1 used by the previous step (its measurement, or its estimate) */
+    qp_real bu_prev[QP_CHANNELS];  /* b0 U of the previous step */
+    qp_real F[QP_ROTORS];  /* last rotor forces */
+    qp_real s;  /* diagnostics of the last step: closest-point parameter */
+    qp_real xi1[QP_CHANNELS];  /* xi~1 */
+    qp_real U[QP_CHANNELS];  /* saturated input */
+    qp_real b0[QP_B0];  /* b0, column-major */
+    int status;  /* status of the last step */
 } qp_controller;
 
 int qp_init(qp_controller *c, const qp_params *params, const qp_gains *gains, const qp_path *path);

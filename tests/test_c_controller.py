@@ -112,23 +112,23 @@ def _manifest():
 
 def test_render_is_deterministic_and_names_bad_input(tmp_path):
     m = _manifest()
-    a = render_controller(tmp_path / "a", m["functions"], m["c_variants"])
-    b = render_controller(tmp_path / "b", m["functions"], m["c_variants"])
+    a = render_controller(tmp_path / "a", m)
+    b = render_controller(tmp_path / "b", m)
     assert [p.name for p in a] == [p.name for p in b]
     for pa, pb in zip(a, b):
         assert pa.read_bytes() == pb.read_bytes(), pa.name
     assert "qp_deviations_yawref" in (tmp_path / "a" / "quadpath_controller.c").read_text()
     without = [f for f in m["functions"] if f["name"] != "nominal_b"]
     with pytest.raises(ValueError, match="nominal_b"):
-        render_controller(tmp_path / "c", without, m["c_variants"])
+        render_controller(tmp_path / "c", {**m, "functions": without})
     broken = [dict(f) for f in m["functions"]]
     for f in broken:
         if f["name"] == "deviations":
             f["inputs"] = f["inputs"][:2]
     with pytest.raises(ValueError, match=r"functions\['deviations'\]\.inputs"):
-        render_controller(tmp_path / "d", broken, m["c_variants"])
+        render_controller(tmp_path / "d", {**m, "functions": broken})
     with pytest.raises(ValueError, match="variants"):
-        render_controller(tmp_path / "e", m["functions"], {"host": m["c_variants"]["host"]})
+        render_controller(tmp_path / "e", {**m, "c_variants": {"host": m["c_variants"]["host"]}})
 
 
 def test_rendered_sources_compile_strictly_in_float_and_double(tmp_path):
@@ -412,7 +412,7 @@ def _render_tree(tmp_path):
     out = tmp_path / "generated"
     for variant in ("host", "embedded"):
         shutil.copytree(GENERATED_DIR / variant, out / variant)
-    render_controller(out, m["functions"], m["c_variants"])
+    render_controller(out, m)
     (tmp_path / "main.c").write_text(FIRMWARE_MAIN)
     return out
 

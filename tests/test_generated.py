@@ -2,6 +2,7 @@
 
 import json
 import os
+import re
 import shutil
 import subprocess
 import sys
@@ -55,7 +56,8 @@ def test_manifest_lists_functions_with_shapes_counts_and_versions():
     assert [o["shape"] for o in nf["outputs"]] == [[16, 1], [4, 1], [4, 4]]
     assert set(manifest["tools"]) == {"casadi", "sympy", "jinja2"}
     assert len(manifest["derive_sources_sha256"]) == 64
-    assert "time" not in json.dumps(manifest).lower()
+    text = json.dumps(manifest).lower()
+    assert "timestamp" not in text and not re.search(r"\d{4}-\d{2}-\d{2}", text), "no dates in the manifest"
 
 
 def test_normal_form_is_within_1_5x_of_the_automatic_differentiation_baseline():

@@ -40,16 +40,14 @@ from typing import Any
 
 import numpy as np
 from quadpath import generated as _generated
+from quadpath.derive.contract import SEARCH_SAMPLES
 from quadpath.flight.vehicle import G, Vehicle
 
 __all__ = [
-    "STATUS_NAMES",
     "CController",
     "build_library",
     "controller_source_dir",
 ]
-
-STATUS_NAMES = {0: "ok", 1: "bad measurement", 2: "projection failed", 3: "not initialised"}
 
 GENERATED_DIR = pathlib.Path(_generated.__file__).resolve().parent
 """The quadpath.generated package folder (generated/ in a source checkout)."""
@@ -75,12 +73,10 @@ def controller_source_dir() -> pathlib.Path:
     """
     if (GENERATED_DIR / "quadpath_controller.c").is_file():
         return GENERATED_DIR
+    manifest = _manifest()
     manifest_file = GENERATED_DIR / "manifest.json"
-    if not manifest_file.is_file():
-        raise ValueError(f"generated/manifest.json not found in {GENERATED_DIR}: run `make derive`")
     from quadpath.derive.render_controller import TEMPLATE_DIR, render_controller
 
-    manifest = json.loads(manifest_file.read_text(encoding="utf-8"))
     digest = hashlib.sha256(manifest_file.read_bytes())
     for template in sorted(TEMPLATE_DIR.glob("*.jinja")):
         digest.update(template.read_bytes())
@@ -89,7 +85,7 @@ def controller_source_dir() -> pathlib.Path:
         tmp = pathlib.Path(tempfile.mkdtemp(prefix="render-", dir=_mkdir(_cache_root())))
         for variant in ("host", "embedded"):
             shutil.copytree(GENERATED_DIR / variant, tmp / variant)
-        render_controller(tmp, manifest["functions"], manifest.get("c_variants"))
+        render_controller(tmp, manifest)
         _publish(tmp, target)
     return target
 
@@ -181,44 +177,36 @@ def _run(cmd: list[str]) -> None:
         raise RuntimeError(f"C build failed: {' '.join(cmd)}\n{proc.stdout}{proc.stderr}")
 
 
-def _structs(real: Any) -> dict[str, Any]:
-    """ctypes mirrors of the structs in quadpath_controller.h for one real type."""
+def _manifest() -> dict[str, Any]:
+    path = GENERATED_DIR / "manifest.json"
+    if not path.is_file():
+        raise ValueError(f"generated/manifest.json not found in {GENERATED_DIR}: run `make derive`")
+    return json.loads(path.read_text(encoding="utf-8"))
+
+
+def _structs(real: Any, contract: dict[str, Any]) -> dict[str, Any]:
+    """ctypes mirrors of the structs of quadpath_controller.h for one real type, built from the
+    manifest's ``contract`` (the same field table the C header is rendered from)."""
     jet_fn = ctypes.CFUNCTYPE(ctypes.c_int, ctypes.c_void_p, real, ctypes.c_int, ctypes.POINTER(real))
     yaw_fn = ctypes.CFUNCTYPE(ctypes.c_int, ctypes.c_void_p, real, ctypes.POINTER(real))
-
-    class Params(ctypes.Structure):
-        _fields_ = [(n, real) for n in
-                    ("g", "l", "m", "l_arm", "J0", "Jpsi", "C_rho", "F_max", "dt", "pos_limit")]
-
-    class Gains(ctypes.Structure):
-        _fields_ = [("gamma", real * 4), ("k", real), ("a", real * 5), ("N", real * 4),
-                    ("V_star", real)]
-
-    class PathStruct(ctypes.Structure):
-        _fields_ = [("jet", ctypes.c_void_p), ("yaw_jet", ctypes.c_void_p), ("ctx", ctypes.c_void_p),
-                    ("s_min", real), ("s_max", real), ("closed", ctypes.c_int),
-                    ("n_search", ctypes.c_int)]
-
-    class Measurement(ctypes.Structure):
-        _fields_ = [(n, real) for n in ("t", "x", "y", "z", "yaw")]
-
-    class Controller(ctypes.Structure):
-        _fields_ = [("params", Params), ("gains", Gains), ("path", PathStruct),
-                    ("Ad", real * 25), ("By0", real * 5), ("By1", real * 5), ("Bu", real * 5),
-                    ("tz", real * 5),
-                    ("initialised", ctypes.c_int), ("s_prev", real), ("sigma_acc", real),
-                    ("t0", real), ("z", real * 20), ("ext", real * 4), ("y_prev", real * 4),
-                    ("bu_prev", real * 4), ("F", real * 4),
-                    ("s", real), ("xi1", real * 4), ("U", real * 4), ("b0", real * 16),
-                    ("status", ctypes.c_int)]
+    dims = {name: d["value"] for name, d in contract["dimensions"].items()}
+    types: dict[str, Any] = {"real": real, "int": ctypes.c_int}
+    for name in contract["struct_order"]:
+        fields = []
+        for f in contract["structs"][name]:
+            ctype = types.get(f["type"], ctypes.c_void_p)  # callbacks and pointers: c_void_p
+            for d in reversed(f["shape"]):
+                ctype = ctype * dims[d]
+            fields.append((f["name"], ctype))
+        types[name] = type(name, (ctypes.Structure,), {"_fields_": fields})
 
     class Spline(ctypes.Structure):
         _fields_ = [("n_pieces", ctypes.c_int), ("degree", ctypes.c_int), ("closed", ctypes.c_int),
                     ("breakpoints", ctypes.POINTER(real)), ("coefficients", ctypes.POINTER(real))]
 
-    return {"jet_fn": jet_fn, "yaw_fn": yaw_fn, "Params": Params, "Gains": Gains,
-            "Path": PathStruct, "Measurement": Measurement, "Controller": Controller,
-            "Spline": Spline}
+    return {"jet_fn": jet_fn, "yaw_fn": yaw_fn, "Params": types["qp_params"], "Gains": types["qp_gains"],
+            "Path": types["qp_path"], "Measurement": types["qp_measurement"],
+            "Controller": types["qp_controller"], "Spline": Spline}
 
 
 def _finite(name: str, value: Any) -> float:
@@ -266,7 +254,7 @@ class CController:
         limit_forces: bool = True,
         precision: str = "double",
         provider: str = "auto",
-        search_samples: int = 512,
+        search_samples: int = SEARCH_SAMPLES,
         observer_matrices: Any = None,
     ) -> None:
         if precision not in VARIANT_DIRS:
@@ -291,7 +279,8 @@ class CController:
         self.precision = precision
         self._real = ctypes.c_float if precision == "float" else ctypes.c_double
         self._np_real = np.float32 if precision == "float" else np.float64
-        T = _structs(self._real)
+        contract = _manifest()["contract"]
+        T = _structs(self._real, contract)
         self._T = T
 
         extra_sources: list[pathlib.Path] = []
@@ -348,6 +337,7 @@ class CController:
         cg = T["Gains"]((self._real * 4)(*gains.gamma), float(gains.k), (self._real * 5)(*gains.a),
                         (self._real * 4)(*gains.N), _finite("speed", speed))
         self._params, self._gains = params, cg
+        self._init_errors = list(contract["init_errors"].values())
         self._c = T["Controller"]()
         self._meas = T["Measurement"]()
         self._F = (self._real * 4)()
@@ -359,8 +349,7 @@ class CController:
         rc = self._lib.qp_init(ctypes.byref(self._c), ctypes.byref(self._params),
                                ctypes.byref(self._gains), ctypes.byref(self._cpath))
         if rc != 0:
-            what = {-1: "params (vehicle, g, l, dt, pos_limit)", -2: "gains", -3: "path",
-                    -4: "observer discretization (k, a, dt)"}.get(rc, "arguments")
+            what = {e["code"]: e["rejected"] for e in self._init_errors}.get(rc, "arguments")
             raise ValueError(f"{what}: rejected by qp_init (code {rc})")
         if self._observer_matrices is not None:
             self.set_observer_matrices(self._observer_matrices)

@@ -1,0 +1,148 @@
+"""The controller contract shared by the Python controller and the C controller.
+
+One source for what both sides must agree on (docs/architecture.md, "Observer-based controller
+step"): the status codes of a step, the error codes of ``qp_init``, the dimensions, the Newton,
+global-search and Gauss-Legendre constants, and the fields of the C structs. ``make derive`` writes
+it into ``generated/manifest.json`` (``contract``) and renders the C header's macros and structs
+from there; ``quadpath.control.c_controller`` builds its ctypes mirror from the manifest.
+
+Plain Python data, importable without SymPy or CasADi.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+__all__ = [
+    "DIMENSIONS", "GL4_NODES", "GL4_WEIGHTS", "INIT_ERRORS", "NEWTON_MAX_ITER", "NEWTON_TOL",
+    "NEWTON_TOL_SINGLE", "SEARCH_SAMPLES", "STATUS", "STATUS_BAD_MEASUREMENT", "STATUS_NAMES",
+    "STATUS_NOT_INITIALISED", "STATUS_OK", "STATUS_PROJECTION_FAILED", "STRUCTS", "as_manifest",
+]
+
+# Status of one controller step (qp_step's return value, ``QP_<NAME>`` in C).
+STATUS_OK = 0
+STATUS_BAD_MEASUREMENT = 1
+STATUS_PROJECTION_FAILED = 2
+STATUS_NOT_INITIALISED = 3
+STATUS = {"OK": STATUS_OK, "BAD_MEASUREMENT": STATUS_BAD_MEASUREMENT,
+          "PROJECTION_FAILED": STATUS_PROJECTION_FAILED, "NOT_INITIALISED": STATUS_NOT_INITIALISED}
+STATUS_NAMES = {STATUS_OK: "ok", STATUS_BAD_MEASUREMENT: "bad measurement",
+                STATUS_PROJECTION_FAILED: "projection failed", STATUS_NOT_INITIALISED: "not initialised"}
+
+# Error codes of qp_init (negative, ``QP_<NAME>``): code -> what was rejected.
+INIT_ERRORS = {
+    "EINVAL_PARAMS": (-1, "params (vehicle, g, l, dt, pos_limit)"),
+    "EINVAL_GAINS": (-2, "gains"),
+    "EINVAL_PATH": (-3, "path"),
+    "EINVAL_OBSERVER": (-4, "observer discretization (k, a, dt)"),
+}
+
+# Step 3: Newton on g(s) = (P - eta).eta' stops when |ds| < tol (1 + |s|); single precision
+# cannot meet 1e-12, a few float ulps instead.
+NEWTON_TOL = 1e-12
+NEWTON_TOL_SINGLE = 2e-6
+NEWTON_MAX_ITER = 20
+# Step 2: samples of the global search over the parameter range.
+SEARCH_SAMPLES = 512
+# Step 4: 4-point Gauss-Legendre nodes and weights on [-1, 1].
+GL4_NODES = (-0.86113631159405257522, -0.33998104358485626480, 0.33998104358485626480, 0.86113631159405257522)
+GL4_WEIGHTS = (0.34785484513745385737, 0.65214515486254614263, 0.65214515486254614263, 0.34785484513745385737)
+
+# Dimensions (``QP_<NAME>`` in C): name -> (value, meaning).
+DIMENSIONS = {
+    "SPACE": (3, "position (x, y, z)"),
+    "CHANNELS": (4, "regulated outputs (sigma, e1, e2, dphi) and inputs v1..v4"),
+    "ROTORS": (4, "rotor forces F1..F4"),
+    "GAMMA": (4, "gamma = (g1..g4) of p^4 + g4 p^3 + g3 p^2 + g2 p + g1 (eq. 21)"),
+    "OBSERVER_ORDER": (5, "observer states per channel: xi^1..xi^4, sigma^ (a1..a5)"),
+    "JET_ORDER": (5, "highest path derivative d^k eta / ds^k"),
+    "JET": (18, "path jet: jet[3 k + i] = d^k eta_i / ds^k, k = 0..JET_ORDER"),
+    "YAW_JET": (5, "yaw-reference jet: yaw_jet[k] = d^k phi_ref / ds^k (Remark 2)"),
+    "EXTENSION": (4, "dynamic extension (ubar1, rho1, u2, rho2)"),
+    "B0": (16, "b0 (4 x 4), column-major"),
+    "MEASUREMENT": (5, "measured (t, x, y, z, yaw)"),
+}
+
+# C structs in declaration order: name -> fields (name, type, shape, comment). ``type`` is "real"
+# (qp_real), "int", a pointer type written as in C, or another struct of this table; ``shape``
+# lists DIMENSIONS names (empty for a scalar).
+_R = "real"
+STRUCTS: dict[str, list[tuple[str, str, tuple[str, ...], str]]] = {
+    "qp_path": [
+        ("jet", "qp_jet_fn", (), "required"),
+        ("yaw_jet", "qp_yaw_jet_fn", (), "NULL: tangent frame; otherwise the yaw-reference frame"),
+        ("ctx", "const void *", (), "passed to both callbacks"),
+        ("s_min", _R, (), "parameter range searched at the first valid sample"),
+        ("s_max", _R, (), ""),
+        ("closed", "int", (), "1: periodic with period s_max - s_min (search excludes s_max)"),
+        ("n_search", "int", (), "samples of the global search (0: QP_DEFAULT_SEARCH)"),
+    ],
+    "qp_params": [
+        ("g", _R, (), "gravity (m s^-2)"),
+        ("l", _R, (), "thrust saturation level l in (0, 1): u1 = l g tanh(ubar1 / (l g))"),
+        ("m", _R, (), "vehicle mass (kg); eq. 4: M = diag(1/m, C_rho, l_arm/J0, l_arm/Jpsi)"),
+        ("l_arm", _R, (), "arm length (m)"),
+        ("J0", _R, (), "roll/pitch inertia (kg m^2)"),
+        ("Jpsi", _R, (), "yaw inertia (kg m^2)"),
+        ("C_rho", _R, (), "yaw torque coefficient of eq. 4"),
+        ("F_max", _R, (), "per-rotor force limit (N); 0 = no limit (forces are then not clipped)"),
+        ("dt", _R, (), "sample time (s)"),
+        ("pos_limit", _R, (), "a measurement with |(x, y, z)| > pos_limit is rejected (m)"),
+    ],
+    "qp_gains": [
+        ("gamma", _R, ("GAMMA",), "(g1, g2, g3, g4) of p^4 + g4 p^3 + g3 p^2 + g2 p + g1 (eq. 21)"),
+        ("k", _R, (), "observer gain scale"),
+        ("a", _R, ("OBSERVER_ORDER",), "p^5 + a1 p^4 + ... + a5, observer gains k a1, ..., k^5 a5"),
+        ("N", _R, ("CHANNELS",), "sat_N(u) = N tanh(u / N) per channel"),
+        ("V_star", _R, (), "along-path speed (m/s)"),
+    ],
+    "qp_measurement": [
+        ("t", _R, (), "time (s)"),
+        ("x", _R, (), "position (m)"),
+        ("y", _R, (), ""),
+        ("z", _R, (), ""),
+        ("yaw", _R, (), "yaw angle (rad)"),
+    ],
+    "qp_controller": [
+        ("params", "qp_params", (), ""),
+        ("gains", "qp_gains", (), ""),
+        ("path", "qp_path", (), ""),
+        ("Ad", _R, ("OBSERVER_ORDER", "OBSERVER_ORDER"),
+         "step 6: z_k = Ad z_{k-1} + By0 y_{k-1} + By1 y_k + Bu bu_{k-1} (first-order hold)"),
+        ("By0", _R, ("OBSERVER_ORDER",), ""),
+        ("By1", _R, ("OBSERVER_ORDER",), ""),
+        ("Bu", _R, ("OBSERVER_ORDER",), ""),
+        ("tz", _R, ("OBSERVER_ORDER",),
+         "zero innovation: z_k = T z_{k-1} + c bu_{k-1}, T[i][l] = tz[l - i], tz = (1, dt, .., dt^4/24)"),
+        ("initialised", "int", (), ""),
+        ("s_prev", _R, (), "closest-point parameter of the last accepted sample"),
+        ("sigma_acc", _R, (), "arc length flown since the first valid sample"),
+        ("t0", _R, (), "time of the first valid sample"),
+        ("z", _R, ("CHANNELS", "OBSERVER_ORDER"), "observer per channel (sigma, e1, e2, dphi): xi^1..xi^4, sigma^"),
+        ("ext", _R, ("EXTENSION",), "dynamic extension (ubar1, rho1, u2, rho2)"),
+        ("y_prev", _R, ("CHANNELS",), "xi~1 used by the previous step (its measurement, or its estimate)"),
+        ("bu_prev", _R, ("CHANNELS",), "b0 U of the previous step"),
+        ("F", _R, ("ROTORS",), "last rotor forces"),
+        ("s", _R, (), "diagnostics of the last step: closest-point parameter"),
+        ("xi1", _R, ("CHANNELS",), "xi~1"),
+        ("U", _R, ("CHANNELS",), "saturated input"),
+        ("b0", _R, ("B0",), "b0, column-major"),
+        ("status", "int", (), "status of the last step"),
+    ],
+}
+
+
+def as_manifest() -> dict[str, Any]:
+    """The contract as JSON-ready data (``generated/manifest.json`` key ``contract``)."""
+    return {
+        "status": dict(STATUS),
+        "status_names": {str(code): name for code, name in STATUS_NAMES.items()},
+        "init_errors": {name: {"code": code, "rejected": what} for name, (code, what) in INIT_ERRORS.items()},
+        "newton": {"tol": NEWTON_TOL, "tol_single": NEWTON_TOL_SINGLE, "max_iter": NEWTON_MAX_ITER},
+        "search_samples": SEARCH_SAMPLES,
+        "gl4": {"nodes": list(GL4_NODES), "weights": list(GL4_WEIGHTS)},
+        "dimensions": {name: {"value": value, "doc": doc} for name, (value, doc) in DIMENSIONS.items()},
+        "struct_order": list(STRUCTS),
+        "structs": {name: [{"name": f, "type": t, "shape": list(shape), "doc": doc} for f, t, shape, doc in fields]
+                    for name, fields in STRUCTS.items()},
+    }
