@@ -34,7 +34,7 @@ INIT_ERRORS = {
     "EINVAL_PARAMS": (-1, "params (vehicle, g, l, dt, pos_limit)"),
     "EINVAL_GAINS": (-2, "gains"),
     "EINVAL_PATH": (-3, "path"),
-    "EINVAL_OBSERVER": (-4, "observer discretization (k, a, dt)"),
+    "EINVAL_OBSERVER": (-4, "observer tables (not finite, or for another dt)"),
 }
 
 # Step 3: Newton on g(s) = (P - eta).eta' stops when |ds| < tol (1 + |s|); single precision
@@ -61,6 +61,7 @@ DIMENSIONS = {
     "EXTENSION": (4, "dynamic extension (ubar1, rho1, u2, rho2)"),
     "B0": (16, "b0 (4 x 4), column-major"),
     "MEASUREMENT": (5, "measured (t, x, y, z, yaw)"),
+    "AUGMENTED": (8, "augmented first-order-hold system (z, y, delta, bu); leading dimension of qp_lu_solve"),
 }
 
 # C structs in declaration order: name -> fields (name, type, shape, comment). ``type`` is "real"
@@ -103,10 +104,7 @@ STRUCTS: dict[str, list[tuple[str, str, tuple[str, ...], str]]] = {
         ("z", _R, (), ""),
         ("yaw", _R, (), "yaw angle (rad)"),
     ],
-    "qp_controller": [
-        ("params", "qp_params", (), ""),
-        ("gains", "qp_gains", (), ""),
-        ("path", "qp_path", (), ""),
+    "qp_observer": [
         ("Ad", _R, ("OBSERVER_ORDER", "OBSERVER_ORDER"),
          "step 6: z_k = Ad z_{k-1} + By0 y_{k-1} + By1 y_k + Bu bu_{k-1} (first-order hold)"),
         ("By0", _R, ("OBSERVER_ORDER",), ""),
@@ -114,6 +112,12 @@ STRUCTS: dict[str, list[tuple[str, str, tuple[str, ...], str]]] = {
         ("Bu", _R, ("OBSERVER_ORDER",), ""),
         ("tz", _R, ("OBSERVER_ORDER",),
          "zero innovation: z_k = T z_{k-1} + c bu_{k-1}, T[i][l] = tz[l - i], tz = (1, dt, .., dt^4/24)"),
+    ],
+    "qp_controller": [
+        ("params", "qp_params", (), ""),
+        ("gains", "qp_gains", (), ""),
+        ("path", "qp_path", (), ""),
+        ("observer", "qp_observer", (), "step 6 tables, as given to qp_init"),
         ("initialised", "int", (), ""),
         ("s_prev", _R, (), "closest-point parameter of the last accepted sample"),
         ("sigma_acc", _R, (), "arc length flown since the first valid sample"),

@@ -28,14 +28,13 @@ from typing import Any
 import sympy as sp
 from sympy.printing.c import C99CodePrinter
 
-from .render_controller import BANNER, environment
+from .render_controller import banner, c_real, environment
 
 __all__ = ["CurvePrinter", "emit_curve"]
 
 ORDER_BLOCKS = (1, 2, 5)
 
-_BANNER = BANNER.replace("`make derive` (derive/render_controller.py)",
-                         "`quadpath codegen-curve` (quadpath.derive.curve_printer)")
+_BANNER = banner("quadpath codegen-curve")
 
 _FUNCTIONS = {
     "sin": "QP_SIN", "cos": "QP_COS", "tan": "QP_TAN", "asin": "QP_ASIN", "acos": "QP_ACOS",
@@ -44,38 +43,26 @@ _FUNCTIONS = {
 }
 
 
-def _literal(value: float) -> str:
-    text = repr(float(value))
-    if "inf" in text or "nan" in text:
-        raise ValueError(f"path: the curve has a non-finite constant {text}")
-    if "." not in text and "e" not in text:
-        text += ".0"
-    elif "e" in text and "." not in text.split("e")[0]:
-        mantissa, exponent = text.split("e")
-        text = f"{mantissa}.0e{exponent}"
-    return f"QP_R({text})"
-
-
 class CurvePrinter(C99CodePrinter):
     """SymPy -> C for qp_real: ``QP_`` math macros and ``QP_R`` literals, no double promotion."""
 
     def _print_Integer(self, expr: sp.Integer) -> str:
-        return _literal(float(expr))
+        return c_real(float(expr))
 
     def _print_Rational(self, expr: sp.Rational) -> str:
-        return _literal(float(expr))
+        return c_real(float(expr))
 
     def _print_Float(self, expr: sp.Float) -> str:
-        return _literal(float(expr))
+        return c_real(float(expr))
 
     def _print_NumberSymbol(self, expr: Any) -> str:
-        return _literal(float(expr))
+        return c_real(float(expr))
 
     def _print_Pi(self, expr: Any) -> str:
         return "QP_PI"
 
     def _print_Exp1(self, expr: Any) -> str:
-        return _literal(float(sp.E))
+        return c_real(float(sp.E))
 
     def _print_Function(self, expr: sp.Function) -> str:
         name = expr.func.__name__
@@ -99,7 +86,7 @@ class CurvePrinter(C99CodePrinter):
             if abs(n) <= 8:
                 prod = " * ".join([b] * abs(n))
                 return f"({prod})" if n > 0 else f"(QP_R(1.0) / ({prod}))"
-            return f"QP_POW({self._print(base)}, {_literal(n)})"
+            return f"QP_POW({self._print(base)}, {c_real(n)})"
         if exp.is_Rational and exp.q == 2 and abs(exp.p) <= 15:
             n = abs(int(exp.p))
             parts = [f"QP_SQRT({self._print(base)})"] + [b] * (n // 2)
@@ -167,8 +154,8 @@ def emit_curve(path: Any, out_dir: pathlib.Path | str, name: str = "qp_curve") -
         "guard": name.upper() + "_H",
         "expressions": expressions,
         "yaw_text": None if yaw_block is None else str(yaw_expr),
-        "s_min": _literal(s_min)[5:-1],
-        "s_max": _literal(s_max)[5:-1],
+        "s_min": c_real(s_min)[5:-1],
+        "s_max": c_real(s_max)[5:-1],
         "closed": bool(getattr(path, "closed", False)),
         "blocks": blocks,
         "yaw_block": yaw_block,
@@ -198,7 +185,7 @@ def _emit_spline(path: Any, out: pathlib.Path, name: str) -> list[pathlib.Path]:
                          f"got {coef.shape} and {brk.shape}")
     if not (np.all(np.isfinite(brk)) and np.all(np.isfinite(coef)) and np.all(np.diff(brk) > 0)):
         raise ValueError("path.breakpoints: expected finite, strictly increasing breakpoints")
-    rows = [", ".join(_literal(v) for v in coef[i, j]) for i in range(coef.shape[0])
+    rows = [", ".join(c_real(v) for v in coef[i, j]) for i in range(coef.shape[0])
             for j in range(coef.shape[1])]
     context = {
         "banner": _BANNER,
@@ -206,12 +193,12 @@ def _emit_spline(path: Any, out: pathlib.Path, name: str) -> list[pathlib.Path]:
         "guard": name.upper() + "_H",
         "expressions": [],
         "yaw_text": None,
-        "s_min": _literal(brk[0])[5:-1],
-        "s_max": _literal(brk[-1])[5:-1],
+        "s_min": c_real(brk[0])[5:-1],
+        "s_max": c_real(brk[-1])[5:-1],
         "closed": bool(path.closed),
         "n_pieces": coef.shape[0],
         "degree": coef.shape[1] - 1,
-        "breakpoints": [_literal(v) for v in brk],
+        "breakpoints": [c_real(v) for v in brk],
         "coefficients": [0] * coef.size,
         "coefficient_rows": rows,
     }

@@ -7,8 +7,7 @@
 #   make -C embedded fuzz       ASan + UBSan fuzz of qp_step, double and float (FUZZ_N random inputs each)
 #   make -C embedded clean
 #
-# The controller sources come from generated/ when `make derive` rendered them there, otherwise
-# quadpath.control.c_controller renders the templates into its cache (controller_source_dir()).
+# The controller sources come from generated/ (quadpath.control.c_controller.controller_source_dir()).
 
 PYTHON ?= python3
 CC ?= cc
@@ -28,13 +27,16 @@ ifeq ($(QP_SRC),)
 $(error could not locate the rendered controller (is quadpath installed for $(PYTHON)?))
 endif
 
-# the flight's gains: quadpath.control.tuning.default_gains() written as a header (flight_gains.py)
-TUNING := $(shell $(PYTHON) -c "import quadpath.control.tuning as t; print(t.__file__)")
+# the flight's qp_init arguments: params, quadpath.control.tuning.default_gains() and the observer
+# tables Python computes for them, written as a header (flight_gains.py, quadpath.control.c_config)
+TUNING := $(shell $(PYTHON) -c "import quadpath.control.tuning as t, quadpath.control.c_config as c, quadpath.control.observer as o; print(t.__file__, c.__file__, o.__file__)")
 GAINS = $(BUILD)/flight_gains.h
 
 CURVE_DIR = $(BUILD)/curve
 CURVE = $(CURVE_DIR)/qp_curve.c
 CONTROLLER = $(QP_SRC)/quadpath_controller.c $(QP_SRC)/qp_spline.c
+# optional source: observer tables on the device (the fuzz re-initialises with random k and dt)
+OBSERVER_EXPM = $(QP_SRC)/qp_observer_expm.c
 MODEL_HOST = $(QP_SRC)/host/quadpath_model.c
 MODEL_F32 = $(QP_SRC)/embedded/quadpath_model_f32.c
 HARNESS = flight.c plant.c
@@ -154,14 +156,14 @@ $(BUILD)/san/model_double.o: $(MODEL_HOST)
 	$(CC) $(GENERATED) $(SAN) -I$(QP_SRC)/host -c $< -o $@
 
 $(BUILD)/fuzz_double: fuzz_host.c $(CURVE) $(DEPS) $(BUILD)/san/model_double.o
-	$(CC) $(STRICT) $(SAN) $(INC_HOST) $(CONTROLLER) $(CURVE) fuzz_host.c $(BUILD)/san/model_double.o -lm -o $@
+	$(CC) $(STRICT) $(SAN) $(INC_HOST) $(CONTROLLER) $(OBSERVER_EXPM) $(CURVE) fuzz_host.c $(BUILD)/san/model_double.o -lm -o $@
 
 $(BUILD)/san/model_float.o: $(MODEL_F32)
 	@mkdir -p $(BUILD)/san
 	$(CC) $(GENERATED) $(FLOAT_MODEL) $(SAN) -I$(QP_SRC)/embedded -c $< -o $@
 
 $(BUILD)/fuzz_float: fuzz_host.c $(CURVE) $(DEPS) $(BUILD)/san/model_float.o
-	$(CC) $(STRICT) $(FLOAT) $(SAN) $(INC_F32) $(CONTROLLER) $(CURVE) fuzz_host.c $(BUILD)/san/model_float.o -lm -o $@
+	$(CC) $(STRICT) $(FLOAT) $(SAN) $(INC_F32) $(CONTROLLER) $(OBSERVER_EXPM) $(CURVE) fuzz_host.c $(BUILD)/san/model_float.o -lm -o $@
 
 fuzz: $(BUILD)/fuzz_double $(BUILD)/fuzz_float
 	$(abspath $(BUILD))/fuzz_double $(FUZZ_N) $(FUZZ_SEED)

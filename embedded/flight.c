@@ -2,10 +2,10 @@
 #include "flight.h"
 #include "plant.h"
 #include "qp_curve.h"
-#include "flight_gains.h" /* build/: written by flight_gains.py from quadpath.control.tuning */
+#include "flight_gains.h" /* build/: written by flight_gains.py (quadpath.control.c_config) */
 
-#define QP_DT QP_R(0.002)
-#define QP_V_STAR QP_R(1.0)
+#define QP_DT (qp_flight_params.dt)
+#define QP_V_STAR (qp_flight_gains.V_star)
 
 static const qp_plant qp_vehicle = {
     QP_R(0.030), QP_R(0.0304), QP_R(1.43e-5), QP_R(1.43e-5), QP_R(1173.0103806228374),
@@ -13,31 +13,8 @@ static const qp_plant qp_vehicle = {
 
 int qp_flight_init(qp_controller *c)
 {
-    qp_params p;
-    qp_gains g;
+    /* params, gains and observer tables from Python (flight_gains.h) */
     qp_path path;
-    p.g = qp_vehicle.g;
-    p.l = QP_R(0.5);
-    p.m = qp_vehicle.m;
-    p.l_arm = qp_vehicle.l_arm;
-    p.J0 = qp_vehicle.J0;
-    p.Jpsi = qp_vehicle.Jpsi;
-    p.C_rho = qp_vehicle.C_rho;
-    p.F_max = qp_vehicle.F_max;
-    p.dt = QP_DT;
-    p.pos_limit = QP_R(1000.0);
-    /* quadpath.control.tuning.default_gains() (flight_gains.h) */
-    {
-        static const qp_real gamma[4] = QP_FLIGHT_GAMMA, a[5] = QP_FLIGHT_A, N[4] = QP_FLIGHT_N;
-        int i;
-        for (i = 0; i < 4; ++i) {
-            g.gamma[i] = gamma[i];
-            g.N[i] = N[i];
-        }
-        for (i = 0; i < 5; ++i) g.a[i] = a[i];
-        g.k = QP_FLIGHT_K;
-    }
-    g.V_star = QP_V_STAR;
     path.jet = qp_curve_jet;
     path.yaw_jet = qp_curve_yaw_jet;
     path.ctx = 0;
@@ -45,7 +22,7 @@ int qp_flight_init(qp_controller *c)
     path.s_max = QP_CURVE_S_MAX;
     path.closed = QP_CURVE_CLOSED;
     path.n_search = 0;
-    return qp_init(c, &p, &g, &path);
+    return qp_init(c, &qp_flight_params, &qp_flight_gains, &qp_flight_observer, &path);
 }
 
 static qp_real qp_wrap_pi(qp_real a)

@@ -1,6 +1,8 @@
-"""Write the gains of the embedded closed-loop test (embedded/flight.c) as a C header, from
-``quadpath.control.tuning.default_gains()``, so the M4 flight always flies the gains the Python
-controller uses by default (eq. 21 gamma, observer a and k, sat_N levels N).
+"""Write what the embedded closed-loop test (embedded/flight.c) gives ``qp_init`` as a C header:
+the Crazyflie params, ``quadpath.control.tuning.default_gains()`` (eq. 21 gamma, observer a and
+k, sat_N levels N) and the observer tables Python computes for them at 500 Hz
+(``quadpath.control.c_config``), so the M4 flight always flies the numbers the Python controller
+uses by default.
 
     python flight_gains.py OUT.h
 
@@ -12,26 +14,18 @@ from __future__ import annotations
 import pathlib
 import sys
 
+from quadpath.control.c_config import controller_config, header_text
 from quadpath.control.tuning import default_gains
+from quadpath.flight.vehicle import crazyflie
+
+DT = 0.002
+SPEED = 1.0
+POS_LIMIT = 1000.0
 
 
-def header_text() -> str:
-    """The C header with ``QP_FLIGHT_GAMMA``, ``QP_FLIGHT_K``, ``QP_FLIGHT_A`` and ``QP_FLIGHT_N``."""
-    g = default_gains()
-
-    def lits(values) -> str:
-        return ", ".join(f"QP_R({float(v)!r})" for v in values)
-
-    return (
-        "/* Written by embedded/flight_gains.py from quadpath.control.tuning.default_gains(): do not edit. */\n"
-        "#ifndef QP_FLIGHT_GAINS_H\n#define QP_FLIGHT_GAINS_H\n"
-        f"#define QP_FLIGHT_GAMMA {{{lits(g.gamma)}}}\n"
-        f"#define QP_FLIGHT_K QP_R({float(g.k)!r})\n"
-        f"#define QP_FLIGHT_A {{{lits(g.a)}}}\n"
-        f"#define QP_FLIGHT_N {{{lits(g.N)}}}\n"
-        f"#define QP_FLIGHT_GAINS_TEXT \"gamma {tuple(g.gamma)}, k {g.k:g}, a {tuple(g.a)}, N {tuple(g.N)}\"\n"
-        "#endif\n"
-    )
+def config() -> dict:
+    """qp_params, qp_gains and qp_observer of the flight (field -> value)."""
+    return controller_config(crazyflie(), default_gains(), SPEED, DT, pos_limit=POS_LIMIT)
 
 
 def main(argv: list[str]) -> int:
@@ -39,7 +33,7 @@ def main(argv: list[str]) -> int:
         print("usage: flight_gains.py OUT.h", file=sys.stderr)
         return 2
     out = pathlib.Path(argv[0])
-    text = header_text()
+    text = header_text(config(), "qp_flight", "QP_FLIGHT_GAINS_H", "embedded/flight_gains.py")
     if not out.is_file() or out.read_text(encoding="utf-8") != text:
         out.parent.mkdir(parents=True, exist_ok=True)
         out.write_text(text, encoding="utf-8")

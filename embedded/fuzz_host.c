@@ -22,6 +22,7 @@
 #include <stdint.h>
 #include "quadpath_controller.h"
 #include "qp_spline.h"
+#include "qp_observer_expm.h"
 #include "qp_curve.h"
 #include "flight_gains.h"
 
@@ -101,28 +102,18 @@ static void spline_build(void)
 
 static void defaults(qp_params *p, qp_gains *g)
 {
-    int i;
-    p->g = QP_R(9.81);
-    p->l = QP_R(0.5);
-    p->m = QP_R(0.030);
-    p->l_arm = QP_R(0.0304);
-    p->J0 = QP_R(1.43e-5);
-    p->Jpsi = QP_R(1.43e-5);
-    p->C_rho = QP_R(1173.0);
-    p->F_max = QP_R(0.144);
-    p->dt = QP_R(0.002);
-    p->pos_limit = QP_R(1000.0);
-    {
-        /* quadpath.control.tuning.default_gains() (build/flight_gains.h, flight_gains.py) */
-        static const qp_real gamma[4] = QP_FLIGHT_GAMMA, a[5] = QP_FLIGHT_A, N[4] = QP_FLIGHT_N;
-        for (i = 0; i < 4; ++i) {
-            g->gamma[i] = gamma[i];
-            g->N[i] = N[i];
-        }
-        for (i = 0; i < 5; ++i) g->a[i] = a[i];
-        g->k = QP_FLIGHT_K;
-    }
-    g->V_star = QP_R(1.0);
+    /* the flight's (build/flight_gains.h, flight_gains.py) */
+    *p = qp_flight_params;
+    *g = qp_flight_gains;
+}
+
+/* qp_init with observer tables computed on the device (the optional qp_observer_expm.c), for
+   parameters drawn at random; the defaults use Python's tables (qp_flight_observer). */
+static int init_on_device(qp_controller *c, const qp_params *p, const qp_gains *g, const qp_path *path)
+{
+    qp_observer obs;
+    int rc = qp_observer_tables(g->k, g->a, p->dt, &obs);
+    return rc != 0 ? rc : qp_init(c, p, g, &obs, path);
 }
 
 static void set_path(qp_path *path, int which)
@@ -169,7 +160,7 @@ int main(int argc, char **argv)
     }
     defaults(&params, &gains);
     set_path(&path, which);
-    if (qp_init(&c, &params, &gains, &path) != 0) {
+    if (qp_init(&c, &params, &gains, &qp_flight_observer, &path) != 0) {
         fprintf(stderr, "qp_init failed on valid parameters\n");
         return 1;
     }
@@ -209,7 +200,7 @@ int main(int argc, char **argv)
                 s_track += QP_R(0.002) * (qp_real)rng_range(0.0, 1.0);
                 if (!path.closed && s_track > path.s_max - QP_R(0.5)) { /* end of the open path: new flight */
                     s_track = path.s_min + QP_R(0.5);
-                    if (qp_init(&c, &params, &gains, &path) != 0) fail("re-init failed", i, 0);
+                    if (qp_init(&c, &params, &gains, &qp_flight_observer, &path) != 0) fail("re-init failed", i, 0);
                 }
             }
         } else if (kind <= 6) { /* junk block: rejected, state untouched */
@@ -253,7 +244,7 @@ int main(int argc, char **argv)
             }
             after_junk = 1;
             if (accepted) { /* a finite "junk" value was a valid measurement: start a new flight */
-                if (qp_init(&c, &params, &gains, &path) != 0) fail("re-init failed", i, 0);
+                if (qp_init(&c, &params, &gains, &qp_flight_observer, &path) != 0) fail("re-init failed", i, 0);
                 after_junk = 0;
                 accepted = 0;
             }
@@ -277,7 +268,7 @@ int main(int argc, char **argv)
             set_path(&path, which);
             s_track = path.s_min + QP_R(0.5);
             after_junk = 0;
-            if (qp_init(&c, &params, &gains, &path) != 0) fail("qp_init failed on valid parameters", i, 0);
+            if (qp_init(&c, &params, &gains, &qp_flight_observer, &path) != 0) fail("qp_init failed on valid parameters", i, 0);
             ++i;
         } else { /* reinit with random, partly invalid parameters */
             qp_params p2 = params;
@@ -295,7 +286,7 @@ int main(int argc, char **argv)
             case 6: p2.m = rng_junk(); invalid = !(p2.m > 0 && isfinite(p2.m)) ? 1 : -1; break;
             default: g2.a[rng_next() % 5u] = (qp_real)rng_range(-1.0, 20.0); invalid = -1; break;
             }
-            rc = qp_init(&c, &p2, &g2, &path2);
+            rc = init_on_device(&c, &p2, &g2, &path2);
             if (rc != 0) {
                 ++rejected_inits;
                 if (memcmp(&before, &c, sizeof c) != 0) fail("rejected qp_init modified the controller", i, rc);
@@ -305,9 +296,9 @@ int main(int argc, char **argv)
                 /* accepted: fly on with them only if they are the defaults' path (keep checks meaningful) */
                 params = p2;
                 gains = g2;
-                if (qp_init(&c, &params, &gains, &path) != 0) fail("re-init failed", i, 0);
+                if (init_on_device(&c, &params, &gains, &path) != 0) fail("re-init failed", i, 0);
                 defaults(&params, &gains);
-                if (qp_init(&c, &params, &gains, &path) != 0) fail("re-init with defaults failed", i, 0);
+                if (qp_init(&c, &params, &gains, &qp_flight_observer, &path) != 0) fail("re-init with defaults failed", i, 0);
             }
             ++i;
             /* jet queries with random parameters */

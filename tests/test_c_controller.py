@@ -15,6 +15,7 @@ import subprocess
 import numpy as np
 import pytest
 import scipy.linalg
+from quadpath.control.c_config import observer_tables
 from quadpath.control.c_controller import CController, build_library, controller_source_dir
 from quadpath.control.controllers import ObserverController
 from quadpath.control.observer import discretize_foh, open_loop_matrices
@@ -54,7 +55,7 @@ class Shadow(ObserverController):
                  provider: str = "callback", **kw) -> None:
         super().__init__(path, crazyflie(), default_gains(), SPEED, DT, **kw)
         self.c = CController(path, crazyflie(), default_gains(), SPEED, DT, precision=precision,
-                             provider=provider, observer_matrices="python")
+                             provider=provider)
         self.drive = drive
         self.records: list[tuple] = []
 
@@ -136,7 +137,7 @@ def test_rendered_sources_compile_strictly_in_float_and_double(tmp_path):
     cc = os.environ.get("CC", "cc")
     # float without -fsingle-precision-constant: every literal must already be QP_R(...) float
     for defines, variant in (([], "host"), (["-DQP_SINGLE"], "embedded")):
-        for f in ("quadpath_controller.c", "qp_spline.c"):
+        for f in ("quadpath_controller.c", "qp_spline.c", "qp_observer_expm.c"):
             cmd = [cc, "-std=c99", "-O2", "-Wall", "-Wextra", "-Werror", "-pedantic",
                    "-Wdouble-promotion", *defines, f"-I{src}", f"-I{src / variant}", "-c",
                    str(src / f), "-o", str(tmp_path / f"{variant}_{f}.o")]
@@ -145,26 +146,51 @@ def test_rendered_sources_compile_strictly_in_float_and_double(tmp_path):
 
 
 # --------------------------------------------------------------------------- numerics in C
+def _expm_library(precision="double"):
+    src = controller_source_dir()
+    return ctypes.CDLL(str(build_library(precision, [src / "qp_observer_expm.c"])))
+
+
 @pytest.mark.parametrize(("k", "dt"), [(20.0, 0.002), (250.0, 0.002), (50.0, 0.01)])
-def test_observer_matrices_in_c_match_python(k, dt):
-    """qp_init's first-order-hold matrices (8x8 augmented expm in scaled coordinates, step 6)
-    and zero-innovation matrices equal quadpath.control.observer's."""
+def test_optional_observer_tables_in_c_match_python(k, dt):
+    """qp_observer_tables of the optional qp_observer_expm.c (8x8 augmented expm in scaled
+    coordinates, step 6) gives the tables quadpath.control.c_config hands to qp_init."""
     gains = default_gains(k=k)
+    want = observer_tables(gains, dt)
+    for precision, tol in (("double", 1e-12), ("float", 2e-5)):
+        c = CController(Circle(radius=1.5), crazyflie(), gains, SPEED, dt, precision=precision)
+        real, tables = c._real, type(c._observer)
+        lib = _expm_library(precision)
+        out = tables()
+        lib.qp_observer_tables.argtypes = [real, ctypes.POINTER(real), real, ctypes.POINTER(tables)]
+        assert lib.qp_observer_tables(k, (real * 5)(*gains.a), dt, ctypes.byref(out)) == 0
+        for name, w in want.items():
+            got = np.ctypeslib.as_array(getattr(out, name)).astype(float)
+            assert np.max(np.abs(got - w)) <= tol * np.max(np.abs(w)), (precision, name)
+        assert lib.qp_observer_tables(-1.0, (real * 5)(*gains.a), dt, ctypes.byref(out)) != 0
     c = CController(Circle(radius=1.5), crazyflie(), gains, SPEED, dt)
-    want_all = discretize_foh(gains.a, k, dt)
-    for got, want in zip(c.observer_matrices, want_all):
-        scale = np.maximum(np.abs(want), 1e-300)
-        assert np.max(np.abs(got - want) / scale) < 1e-12
-    for got, want in zip(c.zero_innovation_matrices, open_loop_matrices(dt)):
-        assert np.max(np.abs(got - want)) <= 1e-15 * np.max(np.abs(want))
-    cf = CController(Circle(radius=1.5), crazyflie(), gains, SPEED, dt, precision="float")
-    for got, want in zip(cf.observer_matrices, want_all):
-        assert np.max(np.abs(got - want)) < 2e-5 * np.max(np.abs(want))
+    for got, w in zip(c.observer_matrices, discretize_foh(gains.a, k, dt)):
+        assert np.array_equal(got, w)  # qp_init keeps exactly what Python computed
+    for got, w in zip(c.zero_innovation_matrices, open_loop_matrices(dt)):
+        assert np.array_equal(got, w)
+
+
+def test_qp_init_rejects_tables_that_are_not_finite_or_for_another_dt():
+    c = CController(Circle(radius=1.5), crazyflie(), default_gains(), SPEED, DT)
+    good = c._observer
+    for field, index, value in (("Ad", (2, 3), math.nan), ("Bu", (1,), math.inf), ("tz", (1,), 2 * DT)):
+        bad = type(good).from_buffer_copy(good)
+        np.ctypeslib.as_array(getattr(bad, field))[index] = value
+        c._observer = bad
+        with pytest.raises(ValueError, match="observer tables"):
+            c.reset()
+    c._observer = good
+    c.reset()
 
 
 def test_expm_in_c_matches_scipy():
-    lib = ctypes.CDLL(str(build_library("double")))
-    Mat = (ctypes.c_double * 8) * 8  # QP_EXPM_MAX
+    lib = _expm_library()
+    Mat = (ctypes.c_double * 8) * 8  # QP_AUGMENTED
     rng = np.random.default_rng(3)
     for scale in (1e-3, 0.5, 3.0, 20.0, 200.0):
         for n in (1, 3, 8):
@@ -359,14 +385,12 @@ def test_bad_arguments_raise_value_error():
         CController(path, veh, gains, SPEED, DT, precision="half")
     with pytest.raises(ValueError, match="provider"):
         CController(path, veh, gains, SPEED, DT, provider="spline")
-    with pytest.raises(ValueError, match="params"):
+    with pytest.raises(ValueError, match="dt"):
         CController(path, veh, gains, SPEED, 0.0)
     with pytest.raises(ValueError, match="params"):
         CController(path, veh, gains, SPEED, DT, l=1.5)
     with pytest.raises(ValueError, match="speed"):
         CController(path, veh, gains, math.nan, DT)
-    with pytest.raises(ValueError, match="observer_matrices"):
-        CController(path, veh, gains, SPEED, DT, observer_matrices=(np.zeros((4, 4)), [0] * 5, [0] * 5, [0] * 5))
 
 
 @pytest.mark.skipif(shutil.which(os.environ.get("CC", "cc")) is None, reason="no host C compiler")
@@ -381,6 +405,7 @@ FIRMWARE_MAIN = r"""
 #include <stdio.h>
 #include "quadpath_controller.h"
 #include "qp_spline.h"
+#include "qp_observer_expm.h"
 /* a straight spline segment from (0, 0, 1) to (10, 0, 1) */
 static const qp_real brk[2] = {QP_R(0.0), QP_R(10.0)};
 static const qp_real coef[6] = {QP_R(0.0), QP_R(0.0), QP_R(1.0), QP_R(1.0), QP_R(0.0), QP_R(0.0)};
@@ -394,10 +419,12 @@ int main(void)
                   {QP_R(40.0), QP_R(40.0), QP_R(40.0), QP_R(40.0)}, QP_R(1.0)};
     qp_path path = {qp_spline_jet, 0, &sp, QP_R(0.0), QP_R(10.0), 0, 64};
     qp_measurement m = {QP_R(0.0), QP_R(1.0), QP_R(0.2), QP_R(1.0), QP_R(0.0)};
+    qp_observer obs;
     qp_controller c;
     qp_real F[4];
     int st;
-    if (qp_init(&c, &p, &g, &path) != 0) return 2;
+    if (qp_observer_tables(g.k, g.a, p.dt, &obs) != 0) return 3;
+    if (qp_init(&c, &p, &g, &obs, &path) != 0) return 2;
     st = qp_step(&c, &m, F);
     printf("status %d s %.6f F %.6f\n", st, (double)c.s, (double)F[0]);
     return st;
@@ -424,8 +451,9 @@ def test_sources_mk_names_everything_a_build_needs(tmp_path, variant):
     _render_tree(tmp_path)
     (tmp_path / "Makefile").write_text(
         "include generated/sources.mk\n"
-        f"app: main.c $(QUADPATH_{variant}_SRCS)\n"
-        f"\t$(CC) -O0 $(QUADPATH_{variant}_CFLAGS) main.c $(QUADPATH_{variant}_SRCS) -lm -o app\n")
+        f"app: main.c $(QUADPATH_{variant}_SRCS) $(QUADPATH_OBSERVER_EXPM_SRCS)\n"
+        f"\t$(CC) -O0 $(QUADPATH_{variant}_CFLAGS) main.c $(QUADPATH_{variant}_SRCS) $(QUADPATH_OBSERVER_EXPM_SRCS)"
+        " -lm -o app\n")
     proc = subprocess.run(["make", "-C", str(tmp_path), "app"], capture_output=True, text=True,
                           check=False)
     assert proc.returncode == 0, proc.stderr
@@ -441,8 +469,9 @@ def test_cmake_snippet_builds_both_libraries(tmp_path):
     (tmp_path / "CMakeLists.txt").write_text(
         "cmake_minimum_required(VERSION 3.13)\nproject(fw C)\n"
         "include(generated/quadpath_controller.cmake)\n"
-        "add_executable(app_host main.c)\ntarget_link_libraries(app_host PRIVATE quadpath_controller_host)\n"
-        "add_executable(app_f32 main.c)\n"
+        "add_executable(app_host main.c ${QUADPATH_OBSERVER_EXPM_SOURCES})\n"
+        "target_link_libraries(app_host PRIVATE quadpath_controller_host)\n"
+        "add_executable(app_f32 main.c ${QUADPATH_OBSERVER_EXPM_SOURCES})\n"
         "target_link_libraries(app_f32 PRIVATE quadpath_controller_embedded)\n")
     build = tmp_path / "build"
     for cmd in (["cmake", "-S", str(tmp_path), "-B", str(build)],
@@ -460,7 +489,7 @@ def test_random_measurement_sequences_match_python_step_by_step():
     pos_limit), off-tube and time-jumping measurements: same status and forces at every step."""
     path = helix()
     py = ObserverController(path, crazyflie(), default_gains(), SPEED, DT)
-    c = CController(path, crazyflie(), default_gains(), SPEED, DT, observer_matrices="python")
+    c = CController(path, crazyflie(), default_gains(), SPEED, DT)
     rng = np.random.default_rng(11)
     s, t = 0.3, 0.0
     kinds = {k: 0 for k in ("good", "invalid", "off", "jump")}

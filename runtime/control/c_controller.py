@@ -29,7 +29,6 @@ from __future__ import annotations
 import ctypes
 import hashlib
 import json
-import math
 import os
 import pathlib
 import shutil
@@ -40,6 +39,7 @@ from typing import Any
 
 import numpy as np
 from quadpath import generated as _generated
+from quadpath.control.c_config import controller_config
 from quadpath.derive.contract import SEARCH_SAMPLES
 from quadpath.flight.vehicle import G, Vehicle
 
@@ -65,29 +65,11 @@ def _cache_root() -> pathlib.Path:
 
 
 def controller_source_dir() -> pathlib.Path:
-    """Folder with the rendered controller (``quadpath_controller.c`` ...) and the generated model.
-
-    ``generated/`` when ``make derive`` has rendered the controller there; otherwise the
-    templates are rendered (from ``generated/manifest.json``) into the cache, beside copies of
-    the generated model sources.
-    """
-    if (GENERATED_DIR / "quadpath_controller.c").is_file():
-        return GENERATED_DIR
-    manifest = _manifest()
-    manifest_file = GENERATED_DIR / "manifest.json"
-    from quadpath.derive.render_controller import TEMPLATE_DIR, render_controller
-
-    digest = hashlib.sha256(manifest_file.read_bytes())
-    for template in sorted(TEMPLATE_DIR.glob("*.jinja")):
-        digest.update(template.read_bytes())
-    target = _cache_root() / f"rendered-{digest.hexdigest()[:16]}"
-    if not (target / "quadpath_controller.c").is_file():
-        tmp = pathlib.Path(tempfile.mkdtemp(prefix="render-", dir=_mkdir(_cache_root())))
-        for variant in ("host", "embedded"):
-            shutil.copytree(GENERATED_DIR / variant, tmp / variant)
-        render_controller(tmp, manifest)
-        _publish(tmp, target)
-    return target
+    """Folder with the rendered controller (``quadpath_controller.c`` ...) and the generated model
+    (``generated/``, written by ``make derive`` and shipped with the package)."""
+    if not (GENERATED_DIR / "quadpath_controller.c").is_file():
+        raise ValueError(f"generated/quadpath_controller.c not found in {GENERATED_DIR}: run `make derive`")
+    return GENERATED_DIR
 
 
 def _mkdir(p: pathlib.Path) -> pathlib.Path:
@@ -206,17 +188,19 @@ def _structs(real: Any, contract: dict[str, Any]) -> dict[str, Any]:
 
     return {"jet_fn": jet_fn, "yaw_fn": yaw_fn, "Params": types["qp_params"], "Gains": types["qp_gains"],
             "Path": types["qp_path"], "Measurement": types["qp_measurement"],
-            "Controller": types["qp_controller"], "Spline": Spline}
+            "Observer": types["qp_observer"], "Controller": types["qp_controller"], "Spline": Spline}
 
 
-def _finite(name: str, value: Any) -> float:
-    try:
-        v = float(value)
-    except (TypeError, ValueError):
-        raise ValueError(f"{name}: expected a finite number, got {value!r}") from None
-    if not math.isfinite(v):
-        raise ValueError(f"{name}: expected a finite number, got {value!r}")
-    return v
+def _fill(struct: Any, values: dict[str, Any]) -> Any:
+    """Set the fields of a ctypes struct from a field -> value dict (arrays of any shape)."""
+    for name, value in values.items():
+        current = getattr(struct, name)
+        if isinstance(current, ctypes.Array):
+            view = np.ctypeslib.as_array(current)
+            view[...] = np.asarray(value, dtype=float).reshape(view.shape)
+        else:
+            setattr(struct, name, value)
+    return struct
 
 
 class CController:
@@ -234,10 +218,9 @@ class CController:
         precision: ``"double"`` (host variant) or ``"float"`` (embedded variant on the host).
         provider: ``"auto"``, ``"callback"``, ``"spline"`` or ``"curve"`` (module docstring).
         search_samples: samples of the first-sample global search (step 2).
-        observer_matrices: ``None`` keeps the first-order-hold matrices qp_init computes in C
-            (8x8 augmented expm, Pade 13 with scaling and squaring, scaled coordinates);
-            ``"python"`` installs ``quadpath.control.observer.discretize_foh``'s (what the Python
-            controller uses); or an explicit ``(Ad, By0, By1, Bu)``.
+
+    qp_init receives the observer tables of :func:`quadpath.control.c_config.observer_tables`,
+    the numbers the Python controller uses.
     """
 
     def __init__(
@@ -255,14 +238,11 @@ class CController:
         precision: str = "double",
         provider: str = "auto",
         search_samples: int = SEARCH_SAMPLES,
-        observer_matrices: Any = None,
     ) -> None:
         if precision not in VARIANT_DIRS:
             raise ValueError(f"precision: expected 'double' or 'float', got {precision!r}")
         if provider not in ("auto", "callback", "spline", "curve"):
             raise ValueError(f"provider: expected auto, callback, spline or curve, got {provider!r}")
-        if not isinstance(vehicle, Vehicle):
-            raise ValueError(f"vehicle: expected a quadpath.flight.vehicle.Vehicle, got {type(vehicle)}")
         for attr in ("jet", "s_range", "closed"):
             if not hasattr(path, attr):
                 raise ValueError(f"path: expected a quadpath Path (missing {attr!r}), got {type(path)}")
@@ -308,7 +288,8 @@ class CController:
         if lib.qp_controller_size() != ctypes.sizeof(T["Controller"]):
             raise RuntimeError("C controller: struct layout differs from the ctypes mirror")
         lib.qp_init.argtypes = [ctypes.POINTER(T["Controller"]), ctypes.POINTER(T["Params"]),
-                                ctypes.POINTER(T["Gains"]), ctypes.POINTER(T["Path"])]
+                                ctypes.POINTER(T["Gains"]), ctypes.POINTER(T["Observer"]),
+                                ctypes.POINTER(T["Path"])]
         lib.qp_step.argtypes = [ctypes.POINTER(T["Controller"]), ctypes.POINTER(T["Measurement"]),
                                 ctypes.POINTER(self._real)]
 
@@ -328,57 +309,23 @@ class CController:
                 cpath.yaw_jet = ctypes.cast(lib.qp_curve_yaw_jet, ctypes.c_void_p)
         self._cpath = cpath
 
-        params = T["Params"](
-            _finite("g", g), _finite("l", l), vehicle.m, vehicle.l_arm, vehicle.J0, vehicle.Jpsi,
-            vehicle.C_rho, vehicle.Fmax if (limit_forces and vehicle.Fmax is not None) else 0.0,
-            _finite("dt", dt),
-            float(pos_limit),
-        )
-        cg = T["Gains"]((self._real * 4)(*gains.gamma), float(gains.k), (self._real * 5)(*gains.a),
-                        (self._real * 4)(*gains.N), _finite("speed", speed))
-        self._params, self._gains = params, cg
+        config = controller_config(vehicle, gains, speed, dt, g=g, l=l, pos_limit=pos_limit,
+                                   limit_forces=limit_forces)
+        self._params, self._gains, self._observer = (_fill(T[key](), config[name]) for key, name in (
+            ("Params", "qp_params"), ("Gains", "qp_gains"), ("Observer", "qp_observer")))
         self._init_errors = list(contract["init_errors"].values())
         self._c = T["Controller"]()
         self._meas = T["Measurement"]()
         self._F = (self._real * 4)()
-        self._observer_matrices = observer_matrices
         self.reset()
 
     def reset(self) -> None:
         """Back to the uninitialised state (qp_init again; status 3 until the first valid sample)."""
-        rc = self._lib.qp_init(ctypes.byref(self._c), ctypes.byref(self._params),
-                               ctypes.byref(self._gains), ctypes.byref(self._cpath))
+        rc = self._lib.qp_init(ctypes.byref(self._c), ctypes.byref(self._params), ctypes.byref(self._gains),
+                               ctypes.byref(self._observer), ctypes.byref(self._cpath))
         if rc != 0:
             what = {e["code"]: e["rejected"] for e in self._init_errors}.get(rc, "arguments")
             raise ValueError(f"{what}: rejected by qp_init (code {rc})")
-        if self._observer_matrices is not None:
-            self.set_observer_matrices(self._observer_matrices)
-
-    def set_observer_matrices(self, matrices: Any) -> None:
-        """Install ``(Ad (5, 5), By0 (5,), By1 (5,), Bu (5,))`` of the step-6 observer
-        ``z_k = Ad z_{k-1} + By0 y_{k-1} + By1 y_k + Bu bu_{k-1}``, or ``"python"`` for
-        :func:`quadpath.control.observer.discretize_foh`'s."""
-        if isinstance(matrices, str):
-            if matrices != "python":
-                raise ValueError(
-                    f"observer_matrices: expected 'python' or (Ad, By0, By1, Bu), got {matrices!r}")
-            from quadpath.control.observer import discretize_foh
-
-            g = self._gains
-            matrices = discretize_foh(tuple(g.a), float(g.k), float(self._params.dt))
-        try:
-            Ad, By0, By1, Bu = (np.asarray(m, dtype=float) for m in matrices)
-        except (TypeError, ValueError):
-            raise ValueError("observer_matrices: expected (Ad (5, 5), By0 (5,), By1 (5,), Bu (5,))") from None
-        if Ad.shape != (5, 5) or By0.shape != (5,) or By1.shape != (5,) or Bu.shape != (5,):
-            raise ValueError(f"observer_matrices: expected shapes (5, 5), (5,), (5,), (5,), got "
-                             f"{Ad.shape}, {By0.shape}, {By1.shape}, {Bu.shape}")
-        R = self._real
-        cAd = ((R * 5) * 5)(*[(R * 5)(*row) for row in Ad.tolist()])
-        rc = self._lib.qp_set_observer_matrices(ctypes.byref(self._c), cAd, (R * 5)(*By0.tolist()),
-                                                (R * 5)(*By1.tolist()), (R * 5)(*Bu.tolist()))
-        if rc != 0:
-            raise ValueError("observer_matrices: entries must be finite")
 
     def _install_callbacks(self, cpath: Any, jet: bool, yaw: bool) -> None:
         T, path = self._T, self.path
@@ -499,15 +446,14 @@ class CController:
 
     @property
     def observer_matrices(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-        """(Ad (5, 5), By0 (5,), By1 (5,), Bu (5,)) in use (computed by qp_init unless installed)."""
-        c = self._c
-        return (np.array(c.Ad[:], dtype=float).reshape(5, 5), np.array(c.By0[:], dtype=float),
-                np.array(c.By1[:], dtype=float), np.array(c.Bu[:], dtype=float))
+        """(Ad (5, 5), By0 (5,), By1 (5,), Bu (5,)) in use (as given to qp_init)."""
+        ob = self._c.observer
+        return tuple(np.ctypeslib.as_array(getattr(ob, n)).astype(float) for n in ("Ad", "By0", "By1", "Bu"))
 
     @property
     def zero_innovation_matrices(self) -> tuple[np.ndarray, np.ndarray]:
         """(T (5, 5), c (5,)) of the bad-sample propagation ``z_k = T z_{k-1} + c bu_{k-1}``."""
-        tz = np.array(self._c.tz[:], dtype=float)
+        tz = np.array(self._c.observer.tz[:], dtype=float)
         T = np.zeros((5, 5))
         for i in range(5):
             for j in range(i, 5):

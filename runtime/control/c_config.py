@@ -1,0 +1,70 @@
+"""What the C controller's ``qp_init`` receives, computed in Python: ``qp_params``, ``qp_gains`` and
+the observer tables ``qp_observer``, as values (for the ctypes wrapper) or as a C header (firmware).
+
+The observer tables are those of the Python controller, computed once for the chosen gains and
+dt: the first-order-hold matrices of :func:`quadpath.control.observer.discretize_foh` and the
+first row ``tz = (1, dt, dt^2/2, dt^3/6, dt^4/24)`` of
+:func:`quadpath.control.observer.open_loop_matrices` (docs/architecture.md, controller step 6).
+Field names and order are those of the controller contract (``quadpath.derive.contract``).
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+from quadpath.control.observer import discretize_foh, open_loop_matrices
+from quadpath.control.tuning import Gains
+from quadpath.flight.vehicle import G, Vehicle
+
+__all__ = ["controller_config", "header_text", "observer_tables"]
+
+
+def _finite(name: str, value: Any) -> float:
+    try:
+        v = float(value)
+    except (TypeError, ValueError):
+        raise ValueError(f"{name}: expected a finite number, got {value!r}") from None
+    if not math.isfinite(v):
+        raise ValueError(f"{name}: expected a finite number, got {value!r}")
+    return v
+
+
+def observer_tables(gains: Gains, dt: float) -> dict[str, np.ndarray]:
+    """``qp_observer`` for ``gains.a``, ``gains.k`` and ``dt``: ``Ad (5, 5)``, ``By0``, ``By1``,
+    ``Bu`` and ``tz`` (5,), the numbers :class:`quadpath.control.observer.ObserverBank` uses."""
+    Ad, By0, By1, Bu = discretize_foh(gains.a, gains.k, dt)
+    T, _c = open_loop_matrices(dt)
+    return {"Ad": Ad, "By0": By0, "By1": By1, "Bu": Bu, "tz": T[0].copy()}
+
+
+def controller_config(vehicle: Vehicle, gains: Gains, speed: float, dt: float, *, g: float = G, l: float = 0.5,
+                      pos_limit: float = 1.0e4, limit_forces: bool = True) -> dict[str, dict[str, Any]]:
+    """``{"qp_params": ..., "qp_gains": ..., "qp_observer": ...}``, each a field -> value dict in
+    the order of the C struct (arguments as for :class:`quadpath.control.c_controller.CController`)."""
+    if not isinstance(vehicle, Vehicle):
+        raise ValueError(f"vehicle: expected a quadpath.flight.vehicle.Vehicle, got {type(vehicle)}")
+    dt = _finite("dt", dt)
+    params = {
+        "g": _finite("g", g), "l": _finite("l", l), "m": vehicle.m, "l_arm": vehicle.l_arm, "J0": vehicle.J0,
+        "Jpsi": vehicle.Jpsi, "C_rho": vehicle.C_rho,
+        "F_max": vehicle.Fmax if (limit_forces and vehicle.Fmax is not None) else 0.0,
+        "dt": dt, "pos_limit": _finite("pos_limit", pos_limit),
+    }
+    cgains = {"gamma": tuple(gains.gamma), "k": float(gains.k), "a": tuple(gains.a), "N": tuple(gains.N),
+              "V_star": _finite("speed", speed)}
+    return {"qp_params": params, "qp_gains": cgains, "qp_observer": observer_tables(gains, dt)}
+
+
+def header_text(config: dict[str, dict[str, Any]], prefix: str, guard: str, source: str) -> str:
+    """A C header with ``static const qp_params <prefix>_params``, ``qp_gains <prefix>_gains`` and
+    ``qp_observer <prefix>_observer`` holding ``config`` (:func:`controller_config`); ``source``
+    names what the numbers come from (written into the banner)."""
+    from quadpath.derive.render_controller import render_text
+
+    if not (prefix.isidentifier() and guard.isidentifier()):
+        raise ValueError(f"prefix, guard: expected C identifiers, got {prefix!r}, {guard!r}")
+    structs = {name: {key: np.asarray(value, dtype=float).tolist() for key, value in values.items()}
+               for name, values in config.items()}
+    return render_text("controller_config.h.jinja", source=source, prefix=prefix, guard=guard, structs=structs)
