@@ -19,18 +19,23 @@ import casadi as ca
 
 from . import ad_reference, contract
 from .functions import all_functions
-from .render_controller import BANNER, environment, render_controller
+from .render_controller import BANNER, render_controller
 
 DERIVE_DIR = Path(__file__).resolve().parent
 C_PREFIX = "qp_"
 FLOAT_MATH_FUNCTIONS = ("sin", "cos", "tan", "asin", "acos", "atan", "atan2", "sinh", "cosh", "tanh",
                         "exp", "log", "sqrt", "fabs", "pow", "fmin", "fmax", "floor", "ceil", "fmod")
+# The one table of C variants of the generated model; carried into the manifest ("c_variants"),
+# from which the build lists, qp_model.h and quadpath.control.c_controller take their flags.
 VARIANTS = {
     # host: double, CasADi's default index type (casadi.external and ctypes use it)
-    "host": {"file": "quadpath_model", "casadi_real": "double", "casadi_int": "long long", "include": None},
-    # embedded: float with float math, int indices (Cortex-M4F)
+    "host": {"file": "quadpath_model", "casadi_real": "double", "casadi_int": "long long", "include": None,
+             "defines": [], "options": [], "float_math": None},
+    # embedded: float with float math, int indices (Cortex-M4F); CasADi prints double literals
+    # ("2."), which -fsingle-precision-constant makes float
     "embedded": {"file": "quadpath_model_f32", "casadi_real": "float", "casadi_int": "int",
-                 "include": "quadpath_float_math.h"},
+                 "include": "quadpath_float_math.h", "defines": ["QP_SINGLE"],
+                 "options": ["-fsingle-precision-constant"], "float_math": list(FLOAT_MATH_FUNCTIONS)},
 }
 
 
@@ -80,10 +85,6 @@ def generate(out_dir: Path) -> list[Path]:
             generator.add(function)
         generator.generate(str(directory) + "/")
         written += [directory / f"{spec['file']}.c", directory / f"{spec['file']}.h"]
-    float_math = out_dir / "embedded" / "quadpath_float_math.h"
-    float_math.write_text(environment().get_template("float_math.h.jinja").render(
-        banner=BANNER, functions=FLOAT_MATH_FUNCTIONS))
-    written.append(float_math)
 
     baseline = ad_reference.build(yaw_reference=False)["normal_form_ad"].n_instructions()
     baseline_yawref = ad_reference.build(yaw_reference=True)["normal_form_ad"].n_instructions()
@@ -100,7 +101,7 @@ def generate(out_dir: Path) -> list[Path]:
             "b, b0": "4 x 4, column-major in C (CasADi)",
         },
         "c_variants": {v: {"files": [f"{v}/{s['file']}.c", f"{v}/{s['file']}.h"],
-                           "casadi_real": s["casadi_real"], "casadi_int": s["casadi_int"]}
+                           **{key: value for key, value in s.items() if key != "file"}}
                        for v, s in VARIANTS.items()},
         "functions": [
             {"name": name, "c_name": C_PREFIX + name, "inputs": _signature(f, "in"),

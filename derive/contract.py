@@ -14,9 +14,10 @@ from __future__ import annotations
 from typing import Any
 
 __all__ = [
-    "DIMENSIONS", "GL4_NODES", "GL4_WEIGHTS", "INIT_ERRORS", "NEWTON_MAX_ITER", "NEWTON_TOL",
+    "CONTROLLER_FUNCTIONS", "DIMENSIONS", "FUNCTION_INPUTS", "GL4_NODES", "GL4_WEIGHTS", "INIT_ERRORS", "NEWTON_MAX_ITER", "NEWTON_TOL",
     "NEWTON_TOL_SINGLE", "SEARCH_SAMPLES", "STATUS", "STATUS_BAD_MEASUREMENT", "STATUS_NAMES",
-    "STATUS_NOT_INITIALISED", "STATUS_OK", "STATUS_PROJECTION_FAILED", "STRUCTS", "as_manifest",
+    "STATUS_NOT_INITIALISED", "STATUS_OK", "STATUS_PROJECTION_FAILED", "STRUCTS", "YAW_REFERENCE_INPUT",
+    "as_manifest",
 ]
 
 # Status of one controller step (qp_step's return value, ``QP_<NAME>`` in C).
@@ -48,6 +49,17 @@ SEARCH_SAMPLES = 512
 GL4_NODES = (-0.86113631159405257522, -0.33998104358485626480, 0.33998104358485626480, 0.86113631159405257522)
 GL4_WEIGHTS = (0.34785484513745385737, 0.65214515486254614263, 0.65214515486254614263, 0.34785484513745385737)
 
+# Generated model functions (derive/functions.py) and their inputs in call order; the
+# ``_yawref`` variant of each (the yaw-reference frame, Remark 2) takes YAW_REFERENCE_INPUT last.
+# The C controller calls CONTROLLER_FUNCTIONS (with the outputs' shapes given).
+FUNCTION_INPUTS = {
+    "normal_form": ("x", "sigma", "jet", "params"),
+    "nominal_b": ("yaw", "jet", "params"),
+    "deviations": ("P", "yaw", "sigma", "jet"),
+}
+YAW_REFERENCE_INPUT = "yaw_jet"
+CONTROLLER_FUNCTIONS = {"deviations": ("CHANNELS",), "nominal_b": ("CHANNELS", "CHANNELS")}
+
 # Dimensions (``QP_<NAME>`` in C): name -> (value, meaning).
 DIMENSIONS = {
     "SPACE": (3, "position (x, y, z)"),
@@ -61,6 +73,8 @@ DIMENSIONS = {
     "EXTENSION": (4, "dynamic extension (ubar1, rho1, u2, rho2)"),
     "B0": (16, "b0 (4 x 4), column-major"),
     "MEASUREMENT": (5, "measured (t, x, y, z, yaw)"),
+    "GL4": (4, "Gauss-Legendre nodes of the arc increment (step 4)"),
+    "MODEL_PARAMS": (2, "model parameters (g, l) of the generated functions"),
     "AUGMENTED": (8, "augmented first-order-hold system (z, y, delta, bu); leading dimension of qp_lu_solve"),
 }
 
@@ -144,6 +158,9 @@ def as_manifest() -> dict[str, Any]:
         "init_errors": {name: {"code": code, "rejected": what} for name, (code, what) in INIT_ERRORS.items()},
         "newton": {"tol": NEWTON_TOL, "tol_single": NEWTON_TOL_SINGLE, "max_iter": NEWTON_MAX_ITER},
         "search_samples": SEARCH_SAMPLES,
+        "function_inputs": {name: list(inputs) for name, inputs in FUNCTION_INPUTS.items()},
+        "yaw_reference_input": YAW_REFERENCE_INPUT,
+        "controller_functions": {name: list(shape) for name, shape in CONTROLLER_FUNCTIONS.items()},
         "gl4": {"nodes": list(GL4_NODES), "weights": list(GL4_WEIGHTS)},
         "dimensions": {name: {"value": value, "doc": doc} for name, (value, doc) in DIMENSIONS.items()},
         "struct_order": list(STRUCTS),

@@ -5,6 +5,7 @@ from __future__ import annotations
 import casadi as ca
 import sympy as sp
 
+from .contract import FUNCTION_INPUTS, YAW_REFERENCE_INPUT
 from .normal_form import NormalForm, derive
 from .to_casadi import Translator
 
@@ -50,15 +51,15 @@ def build_functions(nf: NormalForm) -> dict[str, ca.Function]:
     4 x 4 (CasADi column-major storage in C).
     """
     suffix = "" if nf.yaw_jet is None else "_yawref"
-    extra = () if nf.yaw_jet is None else ("yaw_jet",)
-    specs = {
-        "normal_form": (("x", "sigma", "jet", "params") + extra,
-                        {"xi": sp.Matrix.vstack(*nf.xi), "q": nf.q, "b": nf.b}),
-        "nominal_b": (("yaw", "jet", "params") + extra, {"b0": nf.b0}),
-        "deviations": (("P", "yaw", "sigma", "jet") + extra, {"xi1": nf.xi[0]}),
+    extra = () if nf.yaw_jet is None else (YAW_REFERENCE_INPUT,)
+    outputs_of = {
+        "normal_form": {"xi": sp.Matrix.vstack(*nf.xi), "q": nf.q, "b": nf.b},
+        "nominal_b": {"b0": nf.b0},
+        "deviations": {"xi1": nf.xi[0]},
     }
     functions = {}
-    for base_name, (input_names, outputs) in specs.items():
+    for base_name, outputs in outputs_of.items():
+        input_names = FUNCTION_INPUTS[base_name] + extra
         inputs, table = _inputs(nf, input_names)
         translate = Translator(table, nf.chain)
         out = [translate.matrix(m) for m in outputs.values()]

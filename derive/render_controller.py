@@ -1,31 +1,48 @@
-"""Render the C controller (issue 4) from the jinja2 templates in ``templates/controller``.
+"""The C backend: every file of generated/ around CasADi's model code, from generated/manifest.json.
 
-``render_controller(out_dir, functions)`` writes into ``out_dir`` (``generated/`` under
-``make derive``):
+``render_controller(out_dir, manifest)`` writes into ``out_dir`` (``generated/`` under ``make derive``):
 
-- ``qp_real.h``: the real type and math-function macros, float with ``-DQP_SINGLE``, else double;
-- ``quadpath_controller.h`` / ``quadpath_controller.c``: the observer-based controller step of
-  docs/architecture.md ("Observer-based controller step", steps 1-9) around the generated
-  ``deviations`` and ``nominal_b`` functions (and their ``_yawref`` variants when present);
-- ``qp_spline.h`` / ``qp_spline.c``: the piecewise-polynomial jet provider
-  (the table of ``quadpath.paths.spline.SplinePath``);
-- ``sources.mk`` and ``quadpath_controller.cmake``: the build list, exactly the files a firmware
-  build (embedded variant, float) or a host build (double) compiles.
+- rendered from the manifest (jinja2 templates in ``templates/``):
+  ``quadpath_controller.h`` (the controller contract of ``quadpath.derive.contract``: dimension
+  macros, status and error codes, constants, structs, the API), ``qp_model.h`` (the generated
+  functions the controller calls, with their operation counts, for the variant being built),
+  ``embedded/quadpath_float_math.h`` (float math for the embedded variant), ``sources.mk`` and
+  ``quadpath_controller.cmake`` (the build lists of a firmware or host build);
+- plain C copied verbatim (``csrc/``, with the banner): ``qp_real.h``, ``quadpath_controller.c``
+  (the step of docs/architecture.md, "Observer-based controller step"), ``qp_spline.h/.c`` (the
+  jet provider of ``quadpath.paths.spline.SplinePath``), and the optional
+  ``qp_observer_expm.h/.c`` (the observer tables computed on the device).
 
-jinja2 runs with StrictUndefined, so a missing template variable is an error; the output depends
-only on the arguments (no timestamps), so two runs give identical files.
+One jinja2 environment (:func:`environment`, StrictUndefined: a missing variable is an error) and
+one banner (:func:`banner`) serve this module, the curve printer and the config header of
+``quadpath.control.c_config``. The output depends only on the manifest (no timestamps).
 """
 
 from __future__ import annotations
 
 import pathlib
-from collections.abc import Mapping, Sequence
+from collections.abc import Mapping
 from typing import Any
 
 import jinja2
 
-TEMPLATE_DIR = pathlib.Path(__file__).parent / "templates"
-CONTROLLER_DIR = TEMPLATE_DIR / "controller"
+DERIVE_DIR = pathlib.Path(__file__).parent
+TEMPLATE_DIR = DERIVE_DIR / "templates"
+CSRC_DIR = DERIVE_DIR / "csrc"
+
+CONTROLLER_SOURCES = ("quadpath_controller.c", "qp_spline.c")
+CONTROLLER_HEADERS = ("qp_real.h", "quadpath_controller.h", "qp_model.h", "qp_spline.h")
+# optional: the observer tables computed on the device (firmware that retunes k or dt there)
+OBSERVER_EXPM_SOURCES = ("qp_observer_expm.c",)
+OBSERVER_EXPM_HEADERS = ("qp_observer_expm.h",)
+VERBATIM = ("qp_real.h", "quadpath_controller.c", "qp_spline.h", "qp_spline.c", "qp_observer_expm.h",
+            "qp_observer_expm.c")
+RENDERED = (
+    ("controller/quadpath_controller.h.jinja", "quadpath_controller.h"),
+    ("controller/qp_model.h.jinja", "qp_model.h"),
+    ("controller/sources.mk.jinja", "sources.mk"),
+    ("controller/quadpath_controller.cmake.jinja", "quadpath_controller.cmake"),
+)
 
 
 def banner(command: str) -> str:
@@ -34,35 +51,6 @@ def banner(command: str) -> str:
 
 
 BANNER = banner("make derive")
-
-
-# Generated functions the controller calls and the inputs each must take, in this order.
-REQUIRED = {
-    "deviations": ("P", "yaw", "sigma", "jet"),
-    "nominal_b": ("yaw", "jet", "params"),
-}
-OPTIONAL = {
-    "deviations_yawref": ("P", "yaw", "sigma", "jet", "yaw_jet"),
-    "nominal_b_yawref": ("yaw", "jet", "params", "yaw_jet"),
-}
-OUTPUT_SHAPES = {"deviations": (4, 1), "nominal_b": (4, 4)}
-
-CONTROLLER_SOURCES = ("quadpath_controller.c", "qp_spline.c")
-CONTROLLER_HEADERS = ("qp_real.h", "quadpath_controller.h", "qp_spline.h")
-# optional: the observer tables computed on the device (firmware that retunes k or dt there)
-OBSERVER_EXPM_SOURCES = ("qp_observer_expm.c",)
-OBSERVER_EXPM_HEADERS = ("qp_observer_expm.h",)
-# plain C (no templating), copied with the banner
-VERBATIM = ("qp_observer_expm.h", "qp_observer_expm.c")
-RENDERED = (
-    ("qp_real.h.jinja", "qp_real.h"),
-    ("quadpath_controller.h.jinja", "quadpath_controller.h"),
-    ("quadpath_controller.c.jinja", "quadpath_controller.c"),
-    ("qp_spline.h.jinja", "qp_spline.h"),
-    ("qp_spline.c.jinja", "qp_spline.c"),
-    ("sources.mk.jinja", "sources.mk"),
-    ("quadpath_controller.cmake.jinja", "quadpath_controller.cmake"),
-)
 
 
 def c_real(value: float) -> str:
@@ -82,7 +70,7 @@ def environment() -> jinja2.Environment:
     """The one jinja2 environment of derive/templates (StrictUndefined, no autoescape), with the
     ``c_real`` filter."""
     env = jinja2.Environment(
-        loader=jinja2.FileSystemLoader([str(CONTROLLER_DIR), str(TEMPLATE_DIR)]),
+        loader=jinja2.FileSystemLoader([str(TEMPLATE_DIR / "controller"), str(TEMPLATE_DIR)]),
         undefined=jinja2.StrictUndefined,
         trim_blocks=True,
         lstrip_blocks=True,
@@ -98,146 +86,119 @@ def render_text(template: str, *, source: str, **context: Any) -> str:
     return environment().get_template(template).render(banner=banner(source), **context)
 
 
-def _entries(functions: Mapping[str, Any] | Sequence[Mapping[str, Any]]) -> dict[str, dict]:
-    """Manifest function entries by name; accepts the manifest's list or a name -> entry dict."""
-    if isinstance(functions, Mapping):
-        items = []
-        for name, entry in functions.items():
-            if not isinstance(entry, Mapping):
-                raise ValueError(
-                    f"functions[{name!r}]: expected a manifest entry (mapping), got {entry!r}")
-            items.append({"name": name, **entry})
-    elif isinstance(functions, Sequence) and not isinstance(functions, str):
-        items = [dict(e) for e in functions]
-    else:
-        raise ValueError(
-            f"functions: expected the manifest's function list or a dict, got {functions!r}")
-    out = {}
-    for entry in items:
-        if "name" not in entry or "c_name" not in entry:
-            raise ValueError(f"functions: entry without 'name' and 'c_name': {entry!r}")
-        out[str(entry["name"])] = entry
+def _controller_functions(manifest: Mapping[str, Any]) -> dict[str, dict[str, Any]]:
+    """The manifest entries of the functions the C controller calls, checked against the contract."""
+    contract = manifest["contract"]
+    dims = {name: d["value"] for name, d in contract["dimensions"].items()}
+    entries = {}
+    for entry in manifest["functions"]:
+        if not isinstance(entry, Mapping) or "name" not in entry or "c_name" not in entry:
+            raise ValueError(f"functions: expected entries with 'name' and 'c_name', got {entry!r}")
+        entries[str(entry["name"])] = entry
+    wanted = {}
+    for base, shape in contract["controller_functions"].items():
+        wanted[base] = (contract["function_inputs"][base], shape)
+        wanted[base + "_yawref"] = ([*contract["function_inputs"][base], contract["yaw_reference_input"]], shape)
+    present = {name for name in wanted if name.endswith("_yawref") and name in entries}
+    if present and len(present) != len(contract["controller_functions"]):
+        raise ValueError(f"functions: the yaw-reference functions come together; got only {sorted(present)}")
+    selected = {}
+    for name, (inputs, shape) in wanted.items():
+        if name not in entries:
+            if name.endswith("_yawref"):
+                continue
+            raise ValueError(f"functions: the controller needs {name!r}; got {sorted(entries)}")
+        entry = entries[name]
+        got = [i["name"] for i in entry.get("inputs", ())]
+        if got != list(inputs):
+            raise ValueError(f"functions[{name!r}].inputs: expected {list(inputs)}, got {got}")
+        outputs = entry.get("outputs", ())
+        want_shape = [dims[d] for d in shape] + [1] * (2 - len(shape))
+        if len(outputs) != 1 or list(outputs[0].get("shape", ())) != want_shape:
+            raise ValueError(f"functions[{name!r}].outputs: expected one output of shape {want_shape}, "
+                             f"got {[o.get('shape') for o in outputs]}")
+        if not str(entry["c_name"]).isidentifier():
+            raise ValueError(f"functions[{name!r}].c_name: expected a C identifier, got {entry['c_name']!r}")
+        selected[name] = {
+            "c_name": entry["c_name"], "n_instructions": entry.get("n_instructions"),
+            "inputs": [f"{i['name']}{list(i.get('shape', []))}" for i in entry["inputs"]],
+            "outputs": [f"{o['name']}{list(o.get('shape', []))}" for o in outputs],
+        }
+    return selected
+
+
+def _variants(manifest: Mapping[str, Any]) -> list[dict[str, Any]]:
+    """The manifest's ``c_variants`` with their build flags; exactly one float and one double."""
+    out = []
+    for name, spec in sorted(manifest["c_variants"].items()):
+        files = [str(f) for f in spec.get("files", ())]
+        sources = [f for f in files if f.endswith(".c")]
+        headers = [f for f in files if f.endswith(".h")]
+        if len(headers) != 1 or not sources:
+            raise ValueError(f"c_variants[{name!r}].files: expected one header and at least one .c, got {files}")
+        if spec.get("casadi_real") not in ("float", "double"):
+            raise ValueError(f"c_variants[{name!r}].casadi_real: expected 'float' or 'double', "
+                             f"got {spec.get('casadi_real')!r}")
+        out.append({
+            "name": name, "casadi_real": spec["casadi_real"], "casadi_int": spec["casadi_int"],
+            "sources": sources, "header": pathlib.PurePosixPath(headers[0]).name,
+            "include_dirs": sorted({str(pathlib.PurePosixPath(f).parent) for f in files} - {"."}),
+            "definitions": list(spec["defines"]), "options": list(spec["options"]),
+            "cflags": [*(f"-D{d}" for d in spec["defines"]), *spec["options"]],
+            "include": spec.get("include"), "float_math": spec.get("float_math"),
+        })
+    if sorted(v["casadi_real"] for v in out) != ["double", "float"]:
+        raise ValueError("c_variants: expected exactly one float and one double variant, got "
+                         f"{[(v['name'], v['casadi_real']) for v in out]}")
     return out
 
 
-def _describe(name: str, entry: Mapping[str, Any], inputs: tuple[str, ...]) -> dict[str, Any]:
-    got = tuple(i["name"] for i in entry.get("inputs", ()))
-    if got != inputs:
-        raise ValueError(f"functions[{name!r}].inputs: expected {list(inputs)}, got {list(got)}")
-    outputs = entry.get("outputs", ())
-    if len(outputs) != 1:
-        raise ValueError(f"functions[{name!r}].outputs: expected one output, got {len(outputs)}")
-    base = name.removesuffix("_yawref")
-    shape = tuple(outputs[0].get("shape", ()))
-    if shape != OUTPUT_SHAPES[base]:
-        raise ValueError(f"functions[{name!r}].outputs[0].shape: expected {list(OUTPUT_SHAPES[base])}, got {list(shape)}")
-    c_name = str(entry["c_name"])
-    if not c_name.isidentifier():
-        raise ValueError(f"functions[{name!r}].c_name: expected a C identifier, got {c_name!r}")
-    return {
-        "c_name": c_name,
-        "inputs": [f"{i['name']}{list(i.get('shape', []))}" for i in entry["inputs"]],
-        "outputs": [f"{o['name']}{list(o.get('shape', []))}" for o in outputs],
-    }
-
-
-def _variant(name: str, spec: Mapping[str, Any]) -> dict[str, Any]:
-    files = [str(f) for f in spec.get("files", ())]
-    sources = [f for f in files if f.endswith(".c")]
-    headers = [f for f in files if f.endswith(".h")]
-    if len(headers) != 1 or not sources:
-        raise ValueError(f"variants[{name!r}].files: expected one header and at least one .c, got {files}")
-    real = spec.get("casadi_real")
-    if real not in ("float", "double"):
-        raise ValueError(f"variants[{name!r}].casadi_real: expected 'float' or 'double', got {real!r}")
-    include_dirs = sorted({str(pathlib.PurePosixPath(f).parent) for f in files} - {"."})
-    single = real == "float"
-    return {
-        "name": name,
-        "casadi_real": real,
-        "casadi_int": spec.get("casadi_int", "long long"),
-        "sources": sources,
-        "header": pathlib.PurePosixPath(headers[0]).name,
-        "include_dirs": include_dirs,
-        "single": single,
-        "definitions": ["QP_SINGLE"] if single else [],
-        "options": ["-fsingle-precision-constant"] if single else [],
-        "cflags": ["-DQP_SINGLE", "-fsingle-precision-constant"] if single else [],
-    }
-
-
 def render_controller(out_dir: pathlib.Path, manifest: Mapping[str, Any]) -> list[pathlib.Path]:
-    """Render the controller sources, ``sources.mk`` and the CMake snippet into ``out_dir``.
+    """Write the C files of the module docstring into ``out_dir``; return the paths written.
 
     Args:
         out_dir: destination folder (created if missing), normally ``generated/``.
         manifest: ``generated/manifest.json`` as a dict: ``contract`` (quadpath.derive.contract),
             ``functions`` (at least ``deviations`` and ``nominal_b``; ``deviations_yawref`` and
-            ``nominal_b_yawref`` enable the yaw-reference frame, Remark 2; each entry with
-            ``c_name``, ``inputs`` and ``outputs``) and ``c_variants`` (``files`` relative to
-            ``out_dir``, ``casadi_real``, ``casadi_int``; one double and one float variant).
-
-    Returns:
-        The paths written, in a fixed order.
+            ``nominal_b_yawref`` enable the yaw-reference frame, Remark 2) and ``c_variants``
+            (``files`` relative to ``out_dir``, ``casadi_real``, ``casadi_int``, ``defines``,
+            ``options``; one double and one float variant).
     """
     for key in ("contract", "functions", "c_variants"):
         if key not in manifest:
             raise ValueError(f"manifest: expected a {key!r} entry, got keys {sorted(manifest)}")
-    functions, variants = manifest["functions"], manifest["c_variants"]
-    out_dir = pathlib.Path(out_dir)
-    entries = _entries(functions)
-    selected: dict[str, dict[str, Any]] = {}
-    for name, inputs in REQUIRED.items():
-        if name not in entries:
-            raise ValueError(f"functions: the controller needs {name!r}; got {sorted(entries)}")
-        selected[name] = _describe(name, entries[name], inputs)
-    present = [n for n in OPTIONAL if n in entries]
-    if len(present) == 1:
-        raise ValueError(f"functions: yaw-reference functions come in pairs {list(OPTIONAL)}; got only {present}")
-    for name in present:
-        selected[name] = _describe(name, entries[name], OPTIONAL[name])
-    variant_list = [_variant(n, s) for n, s in variants.items()]
-    singles = [v for v in variant_list if v["single"]]
-    doubles = [v for v in variant_list if not v["single"]]
-    if len(singles) != 1 or len(doubles) != 1:
-        raise ValueError("variants: expected exactly one float and one double variant, got "
-                         f"{[(v['name'], v['casadi_real']) for v in variant_list]}")
+    variants = _variants(manifest)
+    single = next(v for v in variants if v["casadi_real"] == "float")
+    double = next(v for v in variants if v["casadi_real"] == "double")
     context = {
         "banner": BANNER,
         "contract": manifest["contract"],
-        "functions": selected,
-        "header_single": singles[0]["header"],
-        "header_double": doubles[0]["header"],
-        "variants": sorted(variant_list, key=lambda v: v["name"]),
+        "functions": _controller_functions(manifest),
+        "header_single": single["header"],
+        "header_double": double["header"],
+        "variants": variants,
         "controller_sources": list(CONTROLLER_SOURCES),
         "controller_headers": list(CONTROLLER_HEADERS),
         "observer_expm_sources": list(OBSERVER_EXPM_SOURCES),
         "observer_expm_headers": list(OBSERVER_EXPM_HEADERS),
     }
     env = environment()
+    out_dir = pathlib.Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     written = []
     for template, target in RENDERED:
-        text = env.get_template(template).render(**context)
         path = out_dir / target
-        path.write_text(text, encoding="utf-8")
+        path.write_text(env.get_template(template).render(**context), encoding="utf-8")
         written.append(path)
+    for v in variants:
+        if v["float_math"]:
+            path = out_dir / v["include_dirs"][0] / v["include"]
+            path.parent.mkdir(parents=True, exist_ok=True)
+            path.write_text(env.get_template("float_math.h.jinja").render(banner=BANNER, functions=v["float_math"]),
+                            encoding="utf-8")
+            written.append(path)
     for name in VERBATIM:
         path = out_dir / name
-        path.write_text(f"/* {BANNER} */\n" + (CONTROLLER_DIR / name).read_text(encoding="utf-8"), encoding="utf-8")
+        path.write_text(f"/* {BANNER} */\n" + (CSRC_DIR / name).read_text(encoding="utf-8"), encoding="utf-8")
         written.append(path)
     return written
-
-
-def main() -> None:
-    """Render into generated/ from generated/manifest.json (for a quick manual run)."""
-    import json
-
-    generated = pathlib.Path(__file__).resolve().parent.parent / "generated"
-    manifest = json.loads((generated / "manifest.json").read_text(encoding="utf-8"))
-    for path in render_controller(generated, manifest):
-        print(path)
-
-
-if __name__ == "__main__":
-    main()

@@ -12,13 +12,13 @@ int qp_spline_check(const qp_spline *sp)
         if (!isfinite(sp->breakpoints[i])) return 1;
     for (i = 0; i < sp->n_pieces; ++i)
         if (!(sp->breakpoints[i + 1] > sp->breakpoints[i])) return 1;
-    n = sp->n_pieces * (sp->degree + 1) * 3;
+    n = sp->n_pieces * (sp->degree + 1) * QP_SPACE;
     for (i = 0; i < n; ++i)
         if (!isfinite(sp->coefficients[i])) return 1;
     return 0;
 }
 
-int qp_spline_jet(const void *ctx, qp_real s, int order, qp_real jet[18])
+int qp_spline_jet(const void *ctx, qp_real s, int order, qp_real jet[QP_JET])
 {
     const qp_spline *sp = (const qp_spline *)ctx;
     const qp_real *brk = sp->breakpoints;
@@ -39,18 +39,18 @@ int qp_spline_jet(const void *ctx, qp_real s, int order, qp_real jet[18])
         else hi = mid;
     }
     w = s - brk[lo];
-    c = sp->coefficients + (long)lo * (deg + 1) * 3;
+    c = sp->coefficients + (long)lo * (deg + 1) * QP_SPACE;
     for (k = 0; k <= order; ++k) {
-        for (d = 0; d < 3; ++d) {
+        for (d = 0; d < QP_SPACE; ++d) {
             qp_real acc = QP_R(0.0);
             /* Horner on d^k/dw^k sum_p c_p w^p = sum_{p>=k} c_p p!/(p-k)! w^(p-k) */
             for (p = deg; p >= k; --p) {
                 qp_real fall = QP_R(1.0);
                 int q;
                 for (q = 0; q < k; ++q) fall *= (qp_real)(p - q);
-                acc = acc * w + c[p * 3 + d] * fall;
+                acc = acc * w + c[p * QP_SPACE + d] * fall;
             }
-            jet[3 * k + d] = acc;
+            jet[QP_SPACE * k + d] = acc;
         }
     }
     return 0;

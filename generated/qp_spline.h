@@ -9,7 +9,7 @@
 #ifndef QP_SPLINE_H
 #define QP_SPLINE_H
 
-#include "qp_real.h"
+#include "quadpath_controller.h" /* qp_real, QP_JET, QP_SPACE */
 
 #ifdef __cplusplus
 extern "C" {
@@ -29,7 +29,7 @@ typedef struct {
 int qp_spline_check(const qp_spline *spline);
 
 /* qp_jet_fn for a qp_spline passed as ctx. */
-int qp_spline_jet(const void *ctx, qp_real s, int order, qp_real jet[18]);
+int qp_spline_jet(const void *ctx, qp_real s, int order, qp_real jet[QP_JET]);
 
 #ifdef __cplusplus
 }

@@ -3,23 +3,11 @@
  * "Observer-based controller step", numbered 1..9 as there. Python's
  * quadpath.control.controllers.ObserverController does the same arithmetic; the double build
  * reproduces it to rounding.
- *
- * Generated functions used (CasADi, see generated/manifest.json):
- *   qp_deviations: P[3, 1], yaw[1, 1], sigma[1, 1], jet[18, 1] -> xi1[4, 1]
- *   qp_nominal_b: yaw[1, 1], jet[18, 1], params[2, 1] -> b0[4, 4]
- *   qp_deviations_yawref: P[3, 1], yaw[1, 1], sigma[1, 1], jet[18, 1], yaw_jet[5, 1] -> xi1[4, 1]
- *   qp_nominal_b_yawref: yaw[1, 1], jet[18, 1], params[2, 1], yaw_jet[5, 1] -> b0[4, 4]
+ * The generated model functions it calls are named in qp_model.h (rendered from
+ * generated/manifest.json). Plain C: `make derive` copies it into generated/ unchanged.
  */
 #include "quadpath_controller.h"
-
-#ifdef QP_SINGLE
-#include "quadpath_model_f32.h"
-#else
-#include "quadpath_model.h"
-#endif
-
-/* The generated variant must use the controller's real type (embedded = float, host = double). */
-typedef char qp_check_casadi_real[(sizeof(casadi_real) == sizeof(qp_real)) ? 1 : -1];
+#include "qp_model.h"
 
 #define QP_MAX1(n) ((n) > 0 ? (n) : 1)
 
@@ -41,8 +29,8 @@ typedef char qp_check_casadi_real[(sizeof(casadi_real) == sizeof(qp_real)) ? 1 :
 #endif
 
 /* 4-point Gauss-Legendre nodes and weights on [-1, 1] (step 4). */
-static const qp_real qp_gl_x[4] = QP_GL4_NODES;
-static const qp_real qp_gl_w[4] = QP_GL4_WEIGHTS;
+static const qp_real qp_gl_x[QP_GL4] = QP_GL4_NODES;
+static const qp_real qp_gl_w[QP_GL4] = QP_GL4_WEIGHTS;
 
 static int qp_finite(qp_real v) { return isfinite(v) ? 1 : 0; }
 
@@ -57,34 +45,36 @@ static qp_real qp_wrap(qp_real a)
 
 static int qp_call_deviations(const casadi_real **arg, casadi_real **res)
 {
-    casadi_int iw[QP_MAX1(qp_deviations_SZ_IW)];
-    casadi_real w[QP_MAX1(qp_deviations_SZ_W)];
-    return qp_deviations(arg, res, iw, w, 0);
+    casadi_int iw[QP_MAX1(QP_MODEL_DEVIATIONS_SZ_IW)];
+    casadi_real w[QP_MAX1(QP_MODEL_DEVIATIONS_SZ_W)];
+    return QP_MODEL_DEVIATIONS(arg, res, iw, w, 0);
 }
 
 static int qp_call_nominal_b(const casadi_real **arg, casadi_real **res)
 {
-    casadi_int iw[QP_MAX1(qp_nominal_b_SZ_IW)];
-    casadi_real w[QP_MAX1(qp_nominal_b_SZ_W)];
-    return qp_nominal_b(arg, res, iw, w, 0);
+    casadi_int iw[QP_MAX1(QP_MODEL_NOMINAL_B_SZ_IW)];
+    casadi_real w[QP_MAX1(QP_MODEL_NOMINAL_B_SZ_W)];
+    return QP_MODEL_NOMINAL_B(arg, res, iw, w, 0);
 }
+#if QP_MODEL_YAW_REFERENCE
 
 static int qp_call_deviations_yawref(const casadi_real **arg, casadi_real **res)
 {
-    casadi_int iw[QP_MAX1(qp_deviations_yawref_SZ_IW)];
-    casadi_real w[QP_MAX1(qp_deviations_yawref_SZ_W)];
-    return qp_deviations_yawref(arg, res, iw, w, 0);
+    casadi_int iw[QP_MAX1(QP_MODEL_DEVIATIONS_YAWREF_SZ_IW)];
+    casadi_real w[QP_MAX1(QP_MODEL_DEVIATIONS_YAWREF_SZ_W)];
+    return QP_MODEL_DEVIATIONS_YAWREF(arg, res, iw, w, 0);
 }
 
 static int qp_call_nominal_b_yawref(const casadi_real **arg, casadi_real **res)
 {
-    casadi_int iw[QP_MAX1(qp_nominal_b_yawref_SZ_IW)];
-    casadi_real w[QP_MAX1(qp_nominal_b_yawref_SZ_W)];
-    return qp_nominal_b_yawref(arg, res, iw, w, 0);
+    casadi_int iw[QP_MAX1(QP_MODEL_NOMINAL_B_YAWREF_SZ_IW)];
+    casadi_real w[QP_MAX1(QP_MODEL_NOMINAL_B_YAWREF_SZ_W)];
+    return QP_MODEL_NOMINAL_B_YAWREF(arg, res, iw, w, 0);
 }
+#endif
 
-static int qp_eval_deviations(const qp_controller *c, const qp_real P[3], qp_real yaw, qp_real sigma,
-                         const qp_real jet[18], const qp_real yaw_jet[5], qp_real xi1[4])
+static int qp_eval_deviations(const qp_controller *c, const qp_real P[QP_SPACE], qp_real yaw, qp_real sigma,
+                         const qp_real jet[QP_JET], const qp_real yaw_jet[QP_YAW_JET], qp_real xi1[QP_CHANNELS])
 {
     const casadi_real *arg[5];
     casadi_real *res[1];
@@ -94,16 +84,20 @@ static int qp_eval_deviations(const qp_controller *c, const qp_real P[3], qp_rea
     arg[3] = jet;
     arg[4] = yaw_jet;
     res[0] = xi1;
+#if QP_MODEL_YAW_REFERENCE
     if (c->path.yaw_jet != 0) return qp_call_deviations_yawref(arg, res);
+#else
+    if (c->path.yaw_jet != 0) return 1;
+#endif
     return qp_call_deviations(arg, res);
 }
 
-static int qp_eval_nominal_b(const qp_controller *c, qp_real yaw, const qp_real jet[18],
-                        const qp_real yaw_jet[5], qp_real b0[16])
+static int qp_eval_nominal_b(const qp_controller *c, qp_real yaw, const qp_real jet[QP_JET],
+                        const qp_real yaw_jet[QP_YAW_JET], qp_real b0[QP_B0])
 {
     const casadi_real *arg[4];
     casadi_real *res[1];
-    qp_real model[2];
+    qp_real model[QP_MODEL_PARAMS];
     model[0] = c->params.g;
     model[1] = c->params.l;
     arg[0] = &yaw;
@@ -111,7 +105,11 @@ static int qp_eval_nominal_b(const qp_controller *c, qp_real yaw, const qp_real 
     arg[2] = model;
     arg[3] = yaw_jet;
     res[0] = b0;
+#if QP_MODEL_YAW_REFERENCE
     if (c->path.yaw_jet != 0) return qp_call_nominal_b_yawref(arg, res);
+#else
+    if (c->path.yaw_jet != 0) return 1;
+#endif
     return qp_call_nominal_b(arg, res);
 }
 
@@ -161,7 +159,7 @@ int qp_lu_solve(int n, qp_real A[QP_AUGMENTED][QP_AUGMENTED], int nrhs, qp_real 
 
 /* ---------------------------------------------------------------- path */
 
-static int qp_jet(const qp_controller *c, qp_real s, int order, qp_real jet[18])
+static int qp_jet(const qp_controller *c, qp_real s, int order, qp_real jet[QP_JET])
 {
     int i;
     if (c->path.jet(c->path.ctx, s, order, jet) != 0) return 1;
@@ -171,9 +169,9 @@ static int qp_jet(const qp_controller *c, qp_real s, int order, qp_real jet[18])
 }
 
 /* Step 3: Newton on g(s) = (P - eta(s)).eta'(s), g' = (P - eta).eta'' - |eta'|^2. */
-static int qp_project(const qp_controller *c, const qp_real P[3], qp_real s_start, qp_real *s_out)
+static int qp_project(const qp_controller *c, const qp_real P[QP_SPACE], qp_real s_start, qp_real *s_out)
 {
-    qp_real s = s_start, jet[18];
+    qp_real s = s_start, jet[QP_JET];
     int it;
     for (it = 0; it < QP_NEWTON_MAX_ITER; ++it) {
         qp_real d0, d1, d2, g, gp, ds;
@@ -196,11 +194,11 @@ static int qp_project(const qp_controller *c, const qp_real P[3], qp_real s_star
 }
 
 /* Step 2: dense sampling of the parameter range, then Newton from the nearest sample. */
-static int qp_global_search(const qp_controller *c, const qp_real P[3], qp_real *s_out)
+static int qp_global_search(const qp_controller *c, const qp_real P[QP_SPACE], qp_real *s_out)
 {
     int n = c->path.n_search > 1 ? c->path.n_search : QP_DEFAULT_SEARCH;
     int i, found = 0;
-    qp_real best = QP_R(0.0), s_best = c->path.s_min, jet[18];
+    qp_real best = QP_R(0.0), s_best = c->path.s_min, jet[QP_JET];
     qp_real span = c->path.s_max - c->path.s_min;
     qp_real step = c->path.closed ? span / (qp_real)n : span / (qp_real)(n - 1);
     for (i = 0; i < n; ++i) {
@@ -223,9 +221,9 @@ static int qp_global_search(const qp_controller *c, const qp_real P[3], qp_real 
 /* Step 4: integral of |eta'(u)| du over [a, b], 4-point Gauss-Legendre. */
 static int qp_arc_increment(const qp_controller *c, qp_real a, qp_real b, qp_real *out)
 {
-    qp_real half = QP_R(0.5) * (b - a), mid = QP_R(0.5) * (a + b), acc = QP_R(0.0), jet[18];
+    qp_real half = QP_R(0.5) * (b - a), mid = QP_R(0.5) * (a + b), acc = QP_R(0.0), jet[QP_JET];
     int i;
-    for (i = 0; i < 4; ++i) {
+    for (i = 0; i < QP_GL4; ++i) {
         if (qp_jet(c, mid + half * qp_gl_x[i], 1, jet) != 0) return 1;
         acc += qp_gl_w[i] * QP_SQRT(jet[3] * jet[3] + jet[4] * jet[4] + jet[5] * jet[5]);
     }
@@ -234,7 +232,7 @@ static int qp_arc_increment(const qp_controller *c, qp_real a, qp_real b, qp_rea
 }
 
 /* Heading of the frame at s_prev: alpha = atan2(eta'_y, eta'_x), or phi_ref (Remark 2). */
-static qp_real qp_frame_yaw(const qp_controller *c, const qp_real jet[18], const qp_real yaw_jet[5])
+static qp_real qp_frame_yaw(const qp_controller *c, const qp_real jet[QP_JET], const qp_real yaw_jet[QP_YAW_JET])
 {
     if (c->path.yaw_jet != 0) return yaw_jet[0];
     return QP_ATAN2(jet[4], jet[3]);
@@ -244,7 +242,7 @@ static qp_real qp_frame_yaw(const qp_controller *c, const qp_real jet[18], const
 
 /* Step 8: F = A^T M^-1 (u1 + g, u2, u3, u4) / 4 (Statement 2), clipped to [0, F_max]. */
 static void qp_forces(const qp_controller *c, qp_real u1, qp_real u2, qp_real u3, qp_real u4,
-                      qp_real F[4])
+                      qp_real F[QP_ROTORS])
 {
     const qp_params *p = &c->params;
     qp_real w0 = (u1 + p->g) * p->m;
@@ -257,18 +255,18 @@ static void qp_forces(const qp_controller *c, qp_real u1, qp_real u2, qp_real u3
     F[2] = (w0 + w1 + w2 + w3) / QP_R(4.0);
     F[3] = (w0 - w1 + w2 - w3) / QP_R(4.0);
     if (p->F_max > QP_R(0.0)) {
-        for (i = 0; i < 4; ++i) {
+        for (i = 0; i < QP_ROTORS; ++i) {
             if (!(F[i] >= QP_R(0.0))) F[i] = QP_R(0.0); /* also maps NaN to 0 */
             if (F[i] > p->F_max) F[i] = p->F_max;
         }
     }
 }
 
-static int qp_hover(qp_controller *c, qp_real F_out[4], int status)
+static int qp_hover(qp_controller *c, qp_real F_out[QP_ROTORS], int status)
 {
     int i;
     qp_forces(c, QP_R(0.0), QP_R(0.0), QP_R(0.0), QP_R(0.0), c->F);
-    for (i = 0; i < 4; ++i) F_out[i] = c->F[i];
+    for (i = 0; i < QP_ROTORS; ++i) F_out[i] = c->F[i];
     c->status = status;
     return status;
 }
@@ -291,14 +289,17 @@ int qp_init(qp_controller *c, const qp_params *params, const qp_gains *gains, co
         || !(params->F_max >= QP_R(0.0)) || !qp_finite(params->F_max)
         || !(params->pos_limit > QP_R(0.0)))
         return QP_EINVAL_PARAMS;
-    for (i = 0; i < 4; ++i)
+    for (i = 0; i < QP_CHANNELS; ++i)
         if (!qp_positive(gains->gamma[i]) || !qp_positive(gains->N[i])) return QP_EINVAL_GAINS;
-    for (i = 0; i < 5; ++i)
+    for (i = 0; i < QP_OBSERVER_ORDER; ++i)
         if (!qp_positive(gains->a[i])) return QP_EINVAL_GAINS;
     if (!qp_positive(gains->k) || !qp_finite(gains->V_star)) return QP_EINVAL_GAINS;
     if (path->jet == 0 || !qp_finite(path->s_min) || !qp_finite(path->s_max)
         || !(path->s_max > path->s_min) || path->n_search < 0)
         return QP_EINVAL_PATH;
+#if !QP_MODEL_YAW_REFERENCE
+    if (path->yaw_jet != 0) return QP_EINVAL_PATH; /* built without the yaw-reference functions */
+#endif
     if (observer == 0 || !(observer->tz[0] == QP_R(1.0)) || !(observer->tz[1] == params->dt))
         return QP_EINVAL_OBSERVER; /* missing, or the tables of another sample time */
     for (i = 0; i < QP_OBSERVER_ORDER; ++i) {
@@ -314,28 +315,28 @@ int qp_init(qp_controller *c, const qp_params *params, const qp_gains *gains, co
     c->path = *path;
     c->initialised = 0;
     c->s_prev = c->sigma_acc = c->t0 = c->s = QP_R(0.0);
-    for (i = 0; i < 4; ++i) {
-        for (j = 0; j < 5; ++j) c->z[i][j] = QP_R(0.0);
+    for (i = 0; i < QP_CHANNELS; ++i) {
+        for (j = 0; j < QP_OBSERVER_ORDER; ++j) c->z[i][j] = QP_R(0.0);
         c->ext[i] = c->F[i] = c->xi1[i] = c->U[i] = c->y_prev[i] = c->bu_prev[i] = QP_R(0.0);
     }
-    for (i = 0; i < 16; ++i) c->b0[i] = QP_R(0.0);
+    for (i = 0; i < QP_B0; ++i) c->b0[i] = QP_R(0.0);
     c->status = QP_NOT_INITIALISED;
     return 0;
 }
 
 /* ---------------------------------------------------------------- step */
 
-int qp_step(qp_controller *c, const qp_measurement *meas, qp_real F_out[4])
+int qp_step(qp_controller *c, const qp_measurement *meas, qp_real F_out[QP_ROTORS])
 {
     const qp_params *p = &c->params;
     const qp_gains *gn = &c->gains;
     const qp_observer *ob = &c->observer;
-    qp_real P[3], jet[18], yaw_jet[5], xi1[4], w[4], U[4], z_new[5];
+    qp_real P[QP_SPACE], jet[QP_JET], yaw_jet[QP_YAW_JET], xi1[QP_CHANNELS], w[QP_CHANNELS], U[QP_CHANNELS], z_new[QP_OBSERVER_ORDER];
     qp_real LU[QP_AUGMENTED][QP_AUGMENTED], rhs[QP_AUGMENTED][QP_AUGMENTED];
     qp_real s = c->s_prev, yaw_b0, dt = p->dt;
     int status = QP_OK, first = 0, i, j;
 
-    for (i = 0; i < 5; ++i) yaw_jet[i] = QP_R(0.0);
+    for (i = 0; i < QP_YAW_JET; ++i) yaw_jet[i] = QP_R(0.0);
     P[0] = meas->x;
     P[1] = meas->y;
     P[2] = meas->z;
@@ -373,16 +374,16 @@ int qp_step(qp_controller *c, const qp_measurement *meas, qp_real F_out[4])
                 if (first) c->t0 = meas->t;
                 xi1[0] = xi1[0] - gn->V_star * (meas->t - c->t0);
                 xi1[3] = qp_wrap(xi1[3]);
-                for (i = 0; i < 4; ++i)
+                for (i = 0; i < QP_CHANNELS; ++i)
                     if (!qp_finite(xi1[i])) status = QP_PROJECTION_FAILED;
             }
             if (status == QP_OK) {
                 c->sigma_acc = sigma;
                 if (first) {
                     c->initialised = 1;
-                    for (i = 0; i < 4; ++i) {
+                    for (i = 0; i < QP_CHANNELS; ++i) {
                         c->z[i][0] = xi1[i];
-                        for (j = 1; j < 5; ++j) c->z[i][j] = QP_R(0.0);
+                        for (j = 1; j < QP_OBSERVER_ORDER; ++j) c->z[i][j] = QP_R(0.0);
                         c->ext[i] = QP_R(0.0);
                     }
                     c->z[0][1] = -gn->V_star; /* vehicle assumed at rest */
@@ -394,36 +395,36 @@ int qp_step(qp_controller *c, const qp_measurement *meas, qp_real F_out[4])
 
     /* 6. observer over [t_{k-1}, t_k] (none at the first valid sample: z set above) */
     if (!first) {
-        for (j = 0; j < 4; ++j) {
+        for (j = 0; j < QP_CHANNELS; ++j) {
             if (status == QP_OK) {
                 /* measurement ramping from y_prev to xi~1 (first-order hold), b0 U held */
 #if QP_INNOVATION_FORM
                 qp_real z0 = c->z[j][0], iy0 = c->y_prev[j] - z0, iy1 = xi1[j] - z0;
-                for (i = 0; i < 5; ++i) {
+                for (i = 0; i < QP_OBSERVER_ORDER; ++i) {
                     qp_real acc = i == 0 ? z0 : QP_R(0.0);
                     int m;
-                    for (m = 1; m < 5; ++m) acc += ob->Ad[i][m] * c->z[j][m];
+                    for (m = 1; m < QP_OBSERVER_ORDER; ++m) acc += ob->Ad[i][m] * c->z[j][m];
                     z_new[i] = acc + (ob->By0[i] * iy0 + ob->By1[i] * iy1 + ob->Bu[i] * c->bu_prev[j]);
                 }
 #else
-                for (i = 0; i < 5; ++i) {
+                for (i = 0; i < QP_OBSERVER_ORDER; ++i) {
                     qp_real acc = QP_R(0.0);
                     int m;
-                    for (m = 0; m < 5; ++m) acc += ob->Ad[i][m] * c->z[j][m];
+                    for (m = 0; m < QP_OBSERVER_ORDER; ++m) acc += ob->Ad[i][m] * c->z[j][m];
                     z_new[i] = acc + (ob->By0[i] * c->y_prev[j] + ob->By1[i] * xi1[j]
                                       + ob->Bu[i] * c->bu_prev[j]);
                 }
 #endif
             } else {
                 /* zero innovation: the chain of integrators z' = shift z + e4 bu */
-                for (i = 0; i < 5; ++i) {
+                for (i = 0; i < QP_OBSERVER_ORDER; ++i) {
                     qp_real acc = QP_R(0.0);
                     int m;
-                    for (m = i; m < 5; ++m) acc += ob->tz[m - i] * c->z[j][m];
+                    for (m = i; m < QP_OBSERVER_ORDER; ++m) acc += ob->tz[m - i] * c->z[j][m];
                     z_new[i] = i < 4 ? acc + ob->tz[4 - i] * c->bu_prev[j] : acc;
                 }
             }
-            for (i = 0; i < 5; ++i) c->z[j][i] = z_new[i];
+            for (i = 0; i < QP_OBSERVER_ORDER; ++i) c->z[j][i] = z_new[i];
         }
     }
 
@@ -432,10 +433,10 @@ int qp_step(qp_controller *c, const qp_measurement *meas, qp_real F_out[4])
     } else {
         /* bad sample: the propagated estimate stands in for xi~1, frame at s_prev */
         s = c->s_prev;
-        for (i = 0; i < 4; ++i) xi1[i] = c->z[i][0];
+        for (i = 0; i < QP_CHANNELS; ++i) xi1[i] = c->z[i][0];
         if (qp_jet(c, s, 5, jet) != 0
             || (c->path.yaw_jet != 0 && c->path.yaw_jet(c->path.ctx, s, yaw_jet) != 0)) {
-            for (i = 0; i < 18; ++i) jet[i] = QP_R(0.0);
+            for (i = 0; i < QP_JET; ++i) jet[i] = QP_R(0.0);
             yaw_b0 = QP_R(0.0);
         } else {
             yaw_b0 = qp_frame_yaw(c, jet, yaw_jet) + c->z[3][0];
@@ -443,20 +444,20 @@ int qp_step(qp_controller *c, const qp_measurement *meas, qp_real F_out[4])
     }
 
     /* 7. control: U = sat_N(b0^-1 w), z after step 6 */
-    for (i = 0; i < 4; ++i)
+    for (i = 0; i < QP_CHANNELS; ++i)
         w[i] = -c->z[i][4] - gn->gamma[0] * xi1[i] - gn->gamma[1] * c->z[i][1]
                - gn->gamma[2] * c->z[i][2] - gn->gamma[3] * c->z[i][3];
     if (qp_eval_nominal_b(c, yaw_b0, jet, yaw_jet, c->b0) != 0) {
-        for (i = 0; i < 16; ++i) c->b0[i] = QP_R(0.0);
+        for (i = 0; i < QP_B0; ++i) c->b0[i] = QP_R(0.0);
     }
-    for (i = 0; i < 4; ++i) {
-        for (j = 0; j < 4; ++j) LU[i][j] = c->b0[i + 4 * j]; /* column-major b0 */
+    for (i = 0; i < QP_CHANNELS; ++i) {
+        for (j = 0; j < QP_CHANNELS; ++j) LU[i][j] = c->b0[i + QP_CHANNELS * j]; /* column-major b0 */
         rhs[i][0] = w[i];
     }
-    if (qp_lu_solve(4, LU, 1, rhs) != 0) {
-        for (i = 0; i < 4; ++i) rhs[i][0] = QP_R(0.0); /* singular b0: no input */
+    if (qp_lu_solve(QP_CHANNELS, LU, 1, rhs) != 0) {
+        for (i = 0; i < QP_CHANNELS; ++i) rhs[i][0] = QP_R(0.0); /* singular b0: no input */
     }
-    for (i = 0; i < 4; ++i) {
+    for (i = 0; i < QP_CHANNELS; ++i) {
         U[i] = gn->N[i] * QP_TANH(rhs[i][0] / gn->N[i]);
         if (!qp_finite(U[i])) U[i] = QP_R(0.0);
     }
@@ -469,9 +470,9 @@ int qp_step(qp_controller *c, const qp_measurement *meas, qp_real F_out[4])
     }
 
     /* 9. extension over [t_k, t_{k+1}] (exact zero-order hold); y_prev and bu_prev for step 6 */
-    for (i = 0; i < 4; ++i) {
+    for (i = 0; i < QP_CHANNELS; ++i) {
         qp_real acc = QP_R(0.0);
-        for (j = 0; j < 4; ++j) acc += c->b0[i + 4 * j] * U[j];
+        for (j = 0; j < QP_CHANNELS; ++j) acc += c->b0[i + QP_CHANNELS * j] * U[j];
         c->bu_prev[i] = acc;
         c->y_prev[i] = xi1[i];
     }
@@ -482,11 +483,11 @@ int qp_step(qp_controller *c, const qp_measurement *meas, qp_real F_out[4])
     if (status == QP_OK) c->s_prev = s;
 
     c->s = s;
-    for (i = 0; i < 4; ++i) {
+    for (i = 0; i < QP_CHANNELS; ++i) {
         c->xi1[i] = xi1[i];
         c->U[i] = U[i];
-        F_out[i] = c->F[i];
     }
+    for (i = 0; i < QP_ROTORS; ++i) F_out[i] = c->F[i];
     c->status = status;
     return status;
 }

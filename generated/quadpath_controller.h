@@ -24,9 +24,11 @@ extern "C" {
 #define QP_CHANNELS 4  /* regulated outputs (sigma, e1, e2, dphi) and inputs v1..v4 */
 #define QP_EXTENSION 4  /* dynamic extension (ubar1, rho1, u2, rho2) */
 #define QP_GAMMA 4  /* gamma = (g1..g4) of p^4 + g4 p^3 + g3 p^2 + g2 p + g1 (eq. 21) */
+#define QP_GL4 4  /* Gauss-Legendre nodes of the arc increment (step 4) */
 #define QP_JET 18  /* path jet: jet[3 k + i] = d^k eta_i / ds^k, k = 0..JET_ORDER */
 #define QP_JET_ORDER 5  /* highest path derivative d^k eta / ds^k */
 #define QP_MEASUREMENT 5  /* measured (t, x, y, z, yaw) */
+#define QP_MODEL_PARAMS 2  /* model parameters (g, l) of the generated functions */
 #define QP_OBSERVER_ORDER 5  /* observer states per channel: xi^1..xi^4, sigma^ (a1..a5) */
 #define QP_ROTORS 4  /* rotor forces F1..F4 */
 #define QP_SPACE 3  /* position (x, y, z) */

@@ -7,7 +7,7 @@
 QUADPATH_GENERATED_DIR ?= $(patsubst %/,%,$(dir $(lastword $(MAKEFILE_LIST))))
 
 QUADPATH_CONTROLLER_SRCS = $(QUADPATH_GENERATED_DIR)/quadpath_controller.c $(QUADPATH_GENERATED_DIR)/qp_spline.c
-QUADPATH_CONTROLLER_HDRS = $(QUADPATH_GENERATED_DIR)/qp_real.h $(QUADPATH_GENERATED_DIR)/quadpath_controller.h $(QUADPATH_GENERATED_DIR)/qp_spline.h
+QUADPATH_CONTROLLER_HDRS = $(QUADPATH_GENERATED_DIR)/qp_real.h $(QUADPATH_GENERATED_DIR)/quadpath_controller.h $(QUADPATH_GENERATED_DIR)/qp_model.h $(QUADPATH_GENERATED_DIR)/qp_spline.h
 
 # Optional: the observer tables computed on the device (qp_observer_tables), only for firmware
 # that retunes k or dt there; otherwise give qp_init the tables of `quadpath codegen-gains`.

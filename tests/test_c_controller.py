@@ -9,6 +9,7 @@ from __future__ import annotations
 import ctypes
 import math
 import os
+import pathlib
 import shutil
 import subprocess
 
@@ -20,6 +21,7 @@ from quadpath.control.c_controller import CController, build_library, controller
 from quadpath.control.controllers import ObserverController
 from quadpath.control.observer import discretize_foh, open_loop_matrices
 from quadpath.control.tuning import default_gains
+from quadpath.derive import render_controller as render_controller_module
 from quadpath.derive.curve_printer import emit_curve
 from quadpath.derive.render_controller import render_controller
 from quadpath.flight.vehicle import crazyflie
@@ -118,7 +120,17 @@ def test_render_is_deterministic_and_names_bad_input(tmp_path):
     assert [p.name for p in a] == [p.name for p in b]
     for pa, pb in zip(a, b):
         assert pa.read_bytes() == pb.read_bytes(), pa.name
-    assert "qp_deviations_yawref" in (tmp_path / "a" / "quadpath_controller.c").read_text()
+    model_h = (tmp_path / "a" / "qp_model.h").read_text()
+    assert "#define QP_MODEL_DEVIATIONS_YAWREF qp_deviations_yawref" in model_h
+    assert "#define QP_MODEL_YAW_REFERENCE 1" in model_h
+    plain = {f["name"]: f for f in m["functions"] if not f["name"].endswith("_yawref")}
+    render_controller(tmp_path / "f", {**m, "functions": list(plain.values())})
+    assert "#define QP_MODEL_YAW_REFERENCE 0" in (tmp_path / "f" / "qp_model.h").read_text()
+    # plain C is copied verbatim under the banner
+    csrc = pathlib.Path(render_controller_module.__file__).parent / "csrc"
+    for f in sorted(csrc.iterdir()):
+        text = (tmp_path / "a" / f.name).read_text()
+        assert text == f"/* {render_controller_module.BANNER} */\n" + f.read_text(), f.name
     without = [f for f in m["functions"] if f["name"] != "nominal_b"]
     with pytest.raises(ValueError, match="nominal_b"):
         render_controller(tmp_path / "c", {**m, "functions": without})

@@ -55,7 +55,7 @@ GENERATED_DIR = pathlib.Path(_generated.__file__).resolve().parent
 STRICT_FLAGS = ("-std=c99", "-O2", "-Wall", "-Wextra", "-Werror", "-pedantic")
 # CasADi's generated code only fails the strict set on unused parameters (peers.md).
 GENERATED_FLAGS = ("-std=c99", "-O2", "-Wall", "-Wextra", "-Wno-unused-parameter")
-VARIANT_DIRS = {"double": ("host", "quadpath_model.c"), "float": ("embedded", "quadpath_model_f32.c")}
+PRECISIONS = ("double", "float")
 
 
 def _cache_root() -> pathlib.Path:
@@ -95,16 +95,18 @@ def build_library(
 ) -> pathlib.Path:
     """Compile the controller, the spline provider, the generated model variant and
     ``extra_sources`` (e.g. an emitted curve) into a shared library; returns its path (cached)."""
-    if precision not in VARIANT_DIRS:
+    if precision not in PRECISIONS:
         raise ValueError(f"precision: expected 'double' or 'float', got {precision!r}")
     cc = os.environ.get("CC", "cc")
     src = controller_source_dir()
-    variant_dir, model_c = VARIANT_DIRS[precision]
+    variant = next(v for v in _manifest()["c_variants"].values() if v["casadi_real"] == precision)
+    model_file = next(pathlib.PurePosixPath(f) for f in variant["files"] if f.endswith(".c"))
+    variant_dir, model_c = str(model_file.parent), model_file.name
     own = [src / "quadpath_controller.c", src / "qp_spline.c", *map(pathlib.Path, extra_sources)]
     model = src / variant_dir / model_c
-    defines = ("-DQP_SINGLE",) if precision == "float" else ()
-    # CasADi prints double literals ("2."); gcc can make them float (peers.md); clang cannot
-    model_defines = (*defines, "-fsingle-precision-constant") if precision == "float" and _is_gcc(cc) else defines
+    defines = tuple(f"-D{d}" for d in variant["defines"])
+    # the model's options (-fsingle-precision-constant for CasADi's double literals) are gcc's; clang has none
+    model_defines = (*defines, *variant["options"]) if _is_gcc(cc) else defines
     includes = [f"-I{src}", f"-I{src / variant_dir}", *(f"-I{d}" for d in extra_include_dirs)]
     headers = sorted(src.glob("*.h")) + sorted((src / variant_dir).glob("*.h"))
     for d in extra_include_dirs:
@@ -239,7 +241,7 @@ class CController:
         provider: str = "auto",
         search_samples: int = SEARCH_SAMPLES,
     ) -> None:
-        if precision not in VARIANT_DIRS:
+        if precision not in PRECISIONS:
             raise ValueError(f"precision: expected 'double' or 'float', got {precision!r}")
         if provider not in ("auto", "callback", "spline", "curve"):
             raise ValueError(f"provider: expected auto, callback, spline or curve, got {provider!r}")

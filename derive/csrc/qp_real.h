@@ -1,4 +1,3 @@
-/* {{ banner }} */
 /* qp_real.h - the controller's real type and math functions, one source for float and double.
  *
  * Define QP_SINGLE for the single-precision build (Cortex-M4F, embedded generated variant);

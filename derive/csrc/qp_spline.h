@@ -1,4 +1,3 @@
-/* {{ banner }} */
 /* qp_spline.h - jet provider for a piecewise-polynomial path (the table of
  * quadpath.paths.spline.SplinePath): breakpoints[n_pieces + 1] increasing, and
  * coefficients[(i * (degree + 1) + j) * 3 + d] = coefficient of w^j of eta_d on piece i,
@@ -9,7 +8,7 @@
 #ifndef QP_SPLINE_H
 #define QP_SPLINE_H
 
-#include "qp_real.h"
+#include "quadpath_controller.h" /* qp_real, QP_JET, QP_SPACE */
 
 #ifdef __cplusplus
 extern "C" {
@@ -29,7 +28,7 @@ typedef struct {
 int qp_spline_check(const qp_spline *spline);
 
 /* qp_jet_fn for a qp_spline passed as ctx. */
-int qp_spline_jet(const void *ctx, qp_real s, int order, qp_real jet[18]);
+int qp_spline_jet(const void *ctx, qp_real s, int order, qp_real jet[QP_JET]);
 
 #ifdef __cplusplus
 }
