@@ -26,10 +26,10 @@ run: $(STAMP)     ## the main job: the default scenario with the observer-based 
 	$(VENV)/bin/quadpath simulate --out out/default
 
 bench: $(STAMP)   ## the benchmark report: every figure with its command -> docs/benchmarks.md (~10 min)
-	$(PYTHON) bench/report.py
+	$(PYTHON) -m bench.report
 
 compare: $(STAMP)  ## quadpath vs RotorPy SE3Control on RotorPy's Crazyflie -> docs/comparison.md (~8 min)
-	$(PYTHON) bench/compare.py
+	$(PYTHON) -m bench.compare
 
 embedded: $(STAMP)  ## cross-compile the float controller for Cortex-M4F, fly it under QEMU, check against the host
 	$(MAKE) -C embedded check PYTHON=$(abspath $(PYTHON))

@@ -1,6 +1,6 @@
 """Benchmark of the derive/ half: derivation + code generation time, instruction counts, call times.
 
-Run: `make bench` (or `.venv/bin/python bench/bench_derive.py`). Prints one figure per line.
+Run: `make bench` (or `.venv/bin/python -m bench.bench_derive`). Prints one figure per line.
 """
 
 from __future__ import annotations

@@ -1,8 +1,8 @@
 """Closed-loop simulation speed (issue 3, "Performance"): a 20 s flight of the observer-based
 controller at 500 Hz (plant RK4 at 1 ms) in Python, target <= 1 s wall (>= 20x real time).
 
-    /work/venv/bin/python bench/bench_simulation.py            # default: 5 repetitions
-    /work/venv/bin/python bench/bench_simulation.py --repeat 9 --path helix
+    python -m bench.bench_simulation            # default: 5 repetitions
+    python -m bench.bench_simulation --repeat 9 --path helix
 
 Prints the wall time of each run (the whole ``simulate`` call: controller and plant loop plus
 the post-processing of the recorded states), the median, the real-time factor, the loop alone,

@@ -1,9 +1,9 @@
 """Side-by-side on RotorPy (issue 5): quadpath's observer-based path-following controller against
 RotorPy's SE3Control tracking the same path timed at the same speed.
 
-    /work/venv/bin/python bench/compare.py            # `make compare`; writes docs/comparison.md,
+    python -m bench.compare            # `make compare`; writes docs/comparison.md,
                                                       # docs/comparison.json, docs/comparison_*.png
-    /work/venv/bin/python bench/compare.py --quick    # 6 s flights, for a smoke test
+    python -m bench.compare --quick    # 6 s flights, for a smoke test
 
 Setup (the same for both controllers): RotorPy 3.0.0 ``Multirotor`` with its Crazyflie parameters,
 ``control_abstraction="cmd_ctbm"``, ``aero=True`` (rotor drag and induced inflow: the wind acts),
@@ -455,7 +455,7 @@ def main(argv: list[str] | None = None) -> int:
         versions["quadpath"] = head + (" with uncommitted changes" if dirty else "")
     except (OSError, subprocess.CalledProcessError):
         versions["quadpath"] = "unknown commit"
-    command = shlex.join(["python", "bench/compare.py", *(sys.argv[1:] if argv is None else argv)])
+    command = shlex.join(["python", "-m", "bench.compare", *(sys.argv[1:] if argv is None else argv)])
     write_report(results, plots, out_dir, command, duration, versions)
     slim = [{k: v for k, v in r.items() if k != "trace"} for r in results]
     (out_dir / "comparison.json").write_text(json.dumps(

@@ -2,8 +2,8 @@
 built-in paths under random initial offsets, measurement noise, mass mismatch and wind, scored
 against the paper's objective (5).
 
-    /work/venv/bin/python bench/monte_carlo.py                    # 200 flights, seed 2026, 2 processes
-    /work/venv/bin/python bench/monte_carlo.py --flights 20 --processes 1 --duration 4
+    python -m bench.monte_carlo                    # 200 flights, seed 2026, 2 processes
+    python -m bench.monte_carlo --flights 20 --processes 1 --duration 4
 
 Each flight starts from one of the example scenarios in scenarios/ (one per built-in path type,
 ``BASE_SCENARIOS``, taken in turn) with the controller, gains (``quadpath.control.tuning.default_gains``,

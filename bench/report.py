@@ -1,9 +1,9 @@
 """Benchmark report (issue 5): every figure of `make bench`, each with the command that produced
 it, written to docs/benchmarks.md.
 
-    /work/venv/bin/python bench/report.py                     # `make bench`: all sections, writes docs/benchmarks.md
-    /work/venv/bin/python bench/report.py --only simulation   # one section, printed (not written)
-    /work/venv/bin/python bench/report.py --flights 20 --out /tmp/b.md
+    python -m bench.report                     # `make bench`: all sections, writes docs/benchmarks.md
+    python -m bench.report --only simulation   # one section, printed (not written)
+    python -m bench.report --flights 20 --out out/benchmarks.md
 
 Sections (``SECTIONS``):
 
@@ -29,11 +29,9 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
-import importlib.util
 import math
 import os
 import platform
-import re
 import shlex
 import shutil
 import statistics
@@ -47,7 +45,6 @@ from pathlib import Path
 from typing import Any
 
 ROOT = Path(__file__).resolve().parents[1]
-BENCH = ROOT / "bench"
 DEFAULT_OUT = ROOT / "docs" / "benchmarks.md"
 def _interpreter() -> str:
     exe = Path(sys.executable)
@@ -82,21 +79,6 @@ class Section:
     notes: list[str] = field(default_factory=list)
 
 
-def _load_bench_module(name: str):
-    """Import bench/<name>.py once (bench/ is not a package)."""
-    module_name = f"quadpath_bench_{name}"
-    if module_name in sys.modules:
-        return sys.modules[module_name]
-    path = BENCH / f"{name}.py"
-    spec = importlib.util.spec_from_file_location(module_name, path)
-    if spec is None or spec.loader is None:
-        raise ValueError(f"name: cannot load {path}")
-    module = importlib.util.module_from_spec(spec)
-    sys.modules[spec.name] = module
-    spec.loader.exec_module(module)
-    return module
-
-
 def _cmd(*parts: str) -> str:
     return " ".join(parts)
 
@@ -120,8 +102,8 @@ def read_manifest(timeout: float = 120.0) -> dict[str, Any]:
 
 def derive_section() -> Section:
     """Figures of bench/bench_derive.py (derive time, instruction counts, call times)."""
-    bd = _load_bench_module("bench_derive")
-    cmd = _cmd(PY, "bench/bench_derive.py")
+    from bench import bench_derive as bd
+    cmd = _cmd(PY, "-m bench.bench_derive")
     sec = Section("Derivation, generated code, normal_form calls")
     seconds = bd.derive_seconds()
     sec.figures.append(Figure("`make derive` (SymPy derivation + CasADi code generation, clean output folder)",
@@ -241,14 +223,14 @@ def simulation_section(duration: float = 20.0, rate: float = 500.0, repeat: int 
     """bench/bench_simulation.py's figure and the quadpath / RotorPy ratio (:func:`speed_ratio`)."""
     sec = Section("Closed-loop simulation speed")
     if run_bench_simulation:
-        args = ["bench/bench_simulation.py", "--repeat", str(repeat), "--duration", f"{duration:g}",
+        args = ["-m", "bench.bench_simulation", "--repeat", str(repeat), "--duration", f"{duration:g}",
                 "--rate", f"{rate:g}"]
         proc = subprocess.run([sys.executable, *args], cwd=ROOT, capture_output=True, text=True, check=False)
         lines = [ln for ln in proc.stdout.splitlines() if ln.strip()]
         value = lines[-1] if proc.returncode == 0 and lines else f"failed (exit code {proc.returncode})"
         sec.figures.append(Figure("quadpath `simulate`, observer controller (bench/bench_simulation.py, "
                                   "figure-eight, median)", value, _cmd(PY, *args)))
-    cmd = _cmd(PY, "bench/report.py --only simulation"
+    cmd = _cmd(PY, "-m bench.report --only simulation"
                + (f" --sim-duration {duration:g} --sim-rate {rate:g} --sim-repeat {repeat}"
                   if (duration, rate, repeat) != (20.0, 500.0, 3) else ""))
     try:
@@ -286,7 +268,8 @@ def simulation_section(duration: float = 20.0, rate: float = 500.0, repeat: int 
 
 
 # ---------------------------------------------------------------------------------- embedded
-EMBEDDED_TOOLS = {"callgrind": ("cc", "valgrind"), "run": ("cc", "arm-none-eabi-gcc", "qemu-system-arm")}
+EMBEDDED_TOOLS = {"callgrind": ("cc", "valgrind"),
+                  "check": ("cc", "arm-none-eabi-gcc", "arm-none-eabi-nm", "arm-none-eabi-size", "qemu-system-arm")}
 
 
 def _make_embedded(target: str, build: str) -> subprocess.CompletedProcess:
@@ -294,90 +277,83 @@ def _make_embedded(target: str, build: str) -> subprocess.CompletedProcess:
                           cwd=ROOT, capture_output=True, text=True, check=False)
 
 
-def parse_callgrind(text: str) -> dict[str, int] | None:
-    """``{"total", "steps", "per_step"}`` from `make -C embedded callgrind`'s summary line."""
-    m = re.search(r"host qp_step \(double\): (\d+) instructions in (\d+) steps.*?, (\d+) per step", text)
-    if m is None:
+def read_figures(build: str | Path, name: str) -> dict[str, Any] | None:
+    """``BUILD/<name>.json`` written by the embedded targets (embedded/Makefile), or None."""
+    import json
+
+    try:
+        return json.loads((Path(build) / f"{name}.json").read_text(encoding="utf-8"))
+    except (OSError, ValueError):
         return None
-    return {"total": int(m.group(1)), "steps": int(m.group(2)), "per_step": int(m.group(3))}
 
 
-def parse_m4_run(text: str) -> dict[str, Any] | None:
-    """Instruction counts, stack and verdict from `make -C embedded run`'s output."""
-    m = re.search(r"m4 qp_step: instructions per step mean (\d+) max (\d+) first sample \(global search\) "
-                  r"(\d+) over (\d+) steps", text)
-    if m is None:
-        return None
-    out: dict[str, Any] = {"mean": int(m.group(1)), "max": int(m.group(2)), "first": int(m.group(3)),
-                           "steps": int(m.group(4)), "passed": "EMBEDDED CHECK PASSED" in text}
-    st = re.search(r"m4 qp_step stack: first sample (\d+) bytes, regular sample (\d+) bytes", text)
-    if st:
-        out["stack"] = int(st.group(2))
+def embedded_figures(build: str | Path) -> list[tuple[str, str | None, str]]:
+    """(label, value or None when missing, target) of every figure the embedded targets wrote."""
+    out: list[tuple[str, str | None, str]] = []
+    cg = read_figures(build, "callgrind")
+    out.append(("host instructions per `qp_step`, double (valgrind callgrind)",
+                f"{cg['per_step']} per step ({cg['total']:,} in {cg['steps']:,} steps, first one with the global "
+                "search)" if cg else None, "callgrind"))
+    m4 = read_figures(build, "m4_run")
+    value = None
+    if m4 and "instructions_per_step" in m4:
+        ins, stack = m4["instructions_per_step"], m4["stack_bytes"]
+        value = (f"{ins['mean']} mean, {ins['max']} max per step; {ins['first_sample']} on the first sample (global "
+                 f"search); {ins['steps']:,} steps; stack {stack['regular_sample']} B (first sample "
+                 f"{stack['first_sample']} B); " + ("embedded check passed" if m4["passed"] else "EMBEDDED CHECK FAILED"))
+    out.append(("Cortex-M4 instructions per `qp_step`, float (QEMU mps2-an386, -icount shift=0)", value, "check"))
+    sizes = read_figures(build, "sizes")
+    out.append(("bytes linked into the M4 image (after --gc-sections): controller, spline, generated model, curve",
+                (", ".join(f"{name.removesuffix('.o')} {v['text']} text + {v['rodata']} rodata"
+                           for name, v in sizes["objects"].items())
+                 + f"; total {sizes['total']['text']} text + {sizes['total']['rodata']} rodata") if sizes else None,
+                "check"))
+    fc = read_figures(build, "float_check")
+    out.append(("double-precision helpers or math in the float image (arm-none-eabi-nm)",
+                ("none" if fc["passed"] else "FOUND: " + " ".join(fc["double_symbols"])) if fc else None, "check"))
     return out
 
 
-def _harness_gains(build: str) -> str:
-    """The gains the embedded flight was compiled with: ``BUILD/flight_gains.h`` (written from
-    ``quadpath.control.tuning.default_gains()`` by embedded/flight_gains.py) or, in older harnesses,
-    the ``g.k = QP_R(...)`` literals of embedded/flight.c."""
-    header = Path(build) / "flight_gains.h"
-    if header.is_file():
-        src = header.read_text()
-        k = re.search(r"#define QP_FLIGHT_K QP_R\(([^)]+)\)", src)
-        n = re.search(r"#define QP_FLIGHT_N \{([^}]*)\}", src)
-        if k is not None:
-            levels = re.findall(r"QP_R\(([^)]+)\)", n.group(1)) if n else []
-            return (f"k = {float(k.group(1)):g}" + (f", N = ({', '.join(f'{float(v):g}' for v in levels)})"
-                                                     if levels else "") + ", from flight_gains.h")
-    try:
-        src = (ROOT / "embedded" / "flight.c").read_text()
-    except OSError:
+def _harness_gains(build: str | Path) -> str:
+    """The gains the embedded flight was compiled with (``BUILD/flight_gains.json``)."""
+    g = read_figures(build, "flight_gains")
+    if g is None:
         return "unknown"
-    k = re.search(r"g\.k\s*=\s*QP_R\(([^)]+)\)", src)
-    n = re.findall(r"g\.N\[\d\]\s*=\s*QP_R\(([^)]+)\)", src)
-    if k is None:
-        return "unknown"
-    return f"k = {k.group(1)}" + (f", N = ({', '.join(n)})" if n else "") + ", literals in flight.c"
+    return f"k = {g['k']:g}, N = ({', '.join(f'{v:g}' for v in g['N'])}), from flight_gains.json"
 
 
 def embedded_section() -> Section:
-    """Host callgrind (double) and M4 QEMU icount (float) instructions per ``qp_step``."""
+    """Host callgrind (double) and M4 QEMU icount (float) instructions per ``qp_step``, the M4 image's
+    sizes and its double-precision check, read from the JSON the embedded targets write."""
     from quadpath.control.tuning import default_gains
 
     sec = Section("C controller step")
     build = tempfile.mkdtemp(prefix="quadpath-bench-embedded-")
     try:
-        for target, label in (("callgrind", "host instructions per `qp_step`, double (valgrind callgrind)"),
-                              ("run", "Cortex-M4 instructions per `qp_step`, float (QEMU mps2-an386, -icount shift=0)")):
+        results: dict[str, subprocess.CompletedProcess | str] = {}
+        for target, tools in EMBEDDED_TOOLS.items():
+            missing = [t for t in tools if shutil.which(t) is None]
+            results[target] = (f"not measured: toolchain missing ({', '.join(missing)})" if missing
+                               else _make_embedded(target, build))
+        for label, value, target in embedded_figures(build):
             cmd = f"make -C embedded {target} PYTHON={PY} BUILD=<temporary folder>"
-            missing = [t for t in EMBEDDED_TOOLS[target] if shutil.which(t) is None]
-            if missing:
-                sec.figures.append(Figure(label, f"not measured: toolchain missing ({', '.join(missing)})", cmd))
-                continue
-            proc = _make_embedded(target, build)
-            text = proc.stdout + proc.stderr
-            if target == "callgrind":
-                r = parse_callgrind(text)
-                value = (f"{r['per_step']} per step ({r['total']:,} in {r['steps']:,} steps, first one with the "
-                         "global search)") if (r and proc.returncode == 0) else None
-            else:
-                r = parse_m4_run(text)
-                value = (f"{r['mean']} mean, {r['max']} max per step; {r['first']} on the first sample (global "
-                         f"search); {r['steps']:,} steps" + (f"; stack {r['stack']} B" if "stack" in r else "")
-                         + ("; embedded check passed" if r["passed"] else "; EMBEDDED CHECK FAILED")) if r else None
-            if value is None:
-                tail = " / ".join(text.strip().splitlines()[-2:])
-                value = f"not measured: `{cmd}` failed (exit code {proc.returncode}): {tail}"
+            result = results[target]
+            if isinstance(result, str):
+                value = result
+            elif value is None:
+                tail = " / ".join((result.stdout + result.stderr).strip().splitlines()[-2:])
+                value = f"not measured: `{cmd}` failed (exit code {result.returncode}): {tail}"
             sec.figures.append(Figure(label, value, cmd))
         harness = _harness_gains(build)
     finally:
         shutil.rmtree(build, ignore_errors=True)
     g = default_gains()
     sec.notes.append(
-        "Both counts come from the closed-loop test flight of embedded/ (embedded/flight_helix.toml; see "
-        "embedded/README.md), built in a temporary folder (`BUILD=...` on the make command line), with the gains "
-        f"compiled into the harness ({harness}); the Python default gains at the time of this "
-        f"report are k = {g.k:g}, N = ({', '.join(f'{v:g}' for v in g.N)}). The instruction count per step does not depend on the gain values.")
+        "All figures come from the closed-loop test flight of embedded/ (embedded/flight_helix.toml; see "
+        "embedded/README.md), built in a temporary folder (`BUILD=...` on the make command line) whose JSON "
+        f"files they are read from, with the gains compiled into the harness ({harness}); the Python default "
+        f"gains at the time of this report are k = {g.k:g}, N = ({', '.join(f'{v:g}' for v in g.N)}). The "
+        "instruction count per step does not depend on the gain values.")
     return sec
 
 
@@ -400,8 +376,9 @@ def monte_carlo_section(config: Any = None, processes: int = 2, progress: bool =
     """Run the batch of bench/monte_carlo.py and tabulate its success rates; then, when
     ``ablation_flights`` > 0, the first ``ablation_flights`` of the same draws again without the
     random gust (everything else identical), to show what the gust alone costs."""
-    mc = _load_bench_module("monte_carlo")
     from quadpath.control.tuning import default_gains
+
+    from bench import monte_carlo as mc
 
     config = mc.Config() if config is None else config
     thresholds = mc.DEFAULT_THRESHOLDS if thresholds is None else thresholds
@@ -410,7 +387,7 @@ def monte_carlo_section(config: Any = None, processes: int = 2, progress: bool =
     records = mc.run_batch(flights, thresholds=thresholds, processes=processes, progress=progress)
     wall = time.perf_counter() - start
     counts = mc.success_counts(records, group=lambda r: r["scenario"])
-    cmd = _cmd(PY, "bench/monte_carlo.py", *_mc_args(mc, config), "--processes", str(processes))
+    cmd = _cmd(PY, "-m bench.monte_carlo", *_mc_args(mc, config), "--processes", str(processes))
     sec = Section(f"Monte Carlo: {len(records)} flights, observer-based controller, built-in paths")
     for name, th in thresholds.items():
         ok, n = counts[name]["all"]
@@ -428,7 +405,7 @@ def monte_carlo_section(config: Any = None, processes: int = 2, progress: bool =
         calm_records = mc.run_batch(mc.draw_flights(calm), thresholds=thresholds, processes=processes,
                                     progress=progress)
         calm_counts = mc.success_counts(calm_records)
-        calm_cmd = _cmd(PY, "bench/monte_carlo.py", *_mc_args(mc, calm), "--processes", str(processes))
+        calm_cmd = _cmd(PY, "-m bench.monte_carlo", *_mc_args(mc, calm), "--processes", str(processes))
         base_counts = mc.success_counts(records[:calm.flights])
         for name, th in thresholds.items():
             ok, n = calm_counts[name]["all"]
@@ -565,7 +542,7 @@ def main(argv: list[str] | None = None) -> int:
         elif name == "embedded":
             sections.append(embedded_section())
         else:
-            mc = _load_bench_module("monte_carlo")
+            from bench import monte_carlo as mc
             kw: dict[str, Any] = {"flights": args.flights, "duration": args.duration}
             if args.seed is not None:
                 kw["seed"] = args.seed
@@ -573,7 +550,7 @@ def main(argv: list[str] | None = None) -> int:
                                          ablation_flights=args.ablation_flights)
             sections.append(sec)
     given = sys.argv[1:] if argv is None else list(argv)
-    command = f"{PY} bench/report.py" + (" " + shlex.join(given) if given else "")
+    command = f"{PY} -m bench.report" + (" " + shlex.join(given) if given else "")
     text = render(sections, command, time.perf_counter() - start)
     if args.only and args.out is None:
         print(text)

@@ -7,6 +7,10 @@
 #   make -C embedded fuzz       ASan + UBSan fuzz of qp_step, double and float (FUZZ_N random inputs each)
 #   make -C embedded clean
 #
+# Figures are also written as JSON into $(BUILD) (read by bench/report.py): m4_run.json
+# (instructions per step, stack, verdict), sizes.json (bytes linked per object), float_check.json
+# (double-precision symbols), callgrind.json (host instructions per step), flight_gains.json.
+#
 # The controller sources come from generated/ (quadpath.control.c_controller.controller_source_dir()).
 
 PYTHON ?= python3
@@ -70,7 +74,7 @@ $(CURVE): $(SCENARIO) $(QP_SRC)/qp_real.h
 
 $(GAINS): flight_gains.py $(TUNING)
 	@mkdir -p $(BUILD)
-	$(PYTHON) flight_gains.py $@
+	$(PYTHON) flight_gains.py $@ $(BUILD)/flight_gains.json
 	@touch $@
 
 # ---- host: double reference (and float) flights
@@ -125,16 +129,17 @@ $(ELF): $(M4_OBJECTS) mps2_an386.ld
 
 # no double-precision helper (__aeabi_d*, conversions to/from double) and no double math call
 nm-check: $(ELF)
-	$(PYTHON) check_float_image.py --nm $(ARM_NM) $(ELF)
+	$(PYTHON) check_float_image.py --nm $(ARM_NM) --json $(BUILD)/float_check.json $(ELF)
 
 # QEMU's exit code is the image's verdict (0 pass, 1 mismatch); timeout guards against a hang
 run: $(ELF)
 	@timeout 300 $(QEMU) $(QEMU_FLAGS) -kernel $(ELF) > $(BUILD)/m4_run.txt 2>&1; rc=$$?; \
-	cat $(BUILD)/m4_run.txt; if [ $$rc -ne 0 ]; then echo "embedded run FAILED (exit code $$rc)"; fi; exit $$rc
+	grep -v '^QP_FIGURES ' $(BUILD)/m4_run.txt; $(PYTHON) figures.py m4-run $(BUILD)/m4_run.txt $$rc $(BUILD)/m4_run.json; \
+	if [ $$rc -ne 0 ]; then echo "embedded run FAILED (exit code $$rc)"; fi; exit $$rc
 
 sizes: $(ELF)
 	@echo "linked into the image (after --gc-sections), bytes:"
-	@$(PYTHON) map_sizes.py $(BUILD)/quadpath_m4.map quadpath_controller.o qp_spline.o quadpath_model_f32.o qp_curve.o
+	@$(PYTHON) map_sizes.py --json $(BUILD)/sizes.json $(BUILD)/quadpath_m4.map quadpath_controller.o qp_spline.o quadpath_model_f32.o qp_curve.o
 	@echo "whole image (controller, curve, plant, harness, libm):"
 	@$(ARM_SIZE) $(ELF)
 	@echo "static stack frames (-fstack-usage), bytes:"
@@ -145,6 +150,7 @@ sizes: $(ELF)
 callgrind: $(BUILD)/flight_host_double
 	$(VALGRIND) --tool=callgrind --callgrind-out-file=$(BUILD)/callgrind.out --toggle-collect=qp_step \
 		$(abspath $(BUILD))/flight_host_double > /dev/null 2> $(BUILD)/callgrind.log
+	@$(PYTHON) figures.py callgrind $(BUILD)/callgrind.out 10000 $(BUILD)/callgrind.json
 	@ir=$$(grep -E '^(summary|totals):' $(BUILD)/callgrind.out | tail -1 | awk '{print $$2}'); \
 	echo "host qp_step (double): $$ir instructions in 10000 steps (first one with the global search), $$((ir / 10000)) per step"
 

@@ -2,7 +2,7 @@
 ARM EABI run-time (__aeabi_dadd ..., conversions __aeabi_f2d, __aeabi_i2d ..., and the libgcc
 names __adddf3 ...) or a double libm function (sin, sqrt, ..., not their float versions sinf ...).
 
-    python check_float_image.py [--nm arm-none-eabi-nm] IMAGE.elf
+    python check_float_image.py [--nm arm-none-eabi-nm] [--json OUT.json] IMAGE.elf
 
 Prints the offending symbols and exits 1, or prints a one-line pass and exits 0.
 """
@@ -10,6 +10,7 @@ Prints the offending symbols and exits 1, or prints a one-line pass and exits 0.
 from __future__ import annotations
 
 import argparse
+import json
 import re
 import subprocess
 import sys
@@ -37,8 +38,13 @@ def main(argv: list[str]) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("image")
     parser.add_argument("--nm", default="arm-none-eabi-nm")
+    parser.add_argument("--json", help="also write {double_symbols, passed} to this file")
     args = parser.parse_args(argv)
     bad = double_symbols(args.nm, args.image)
+    if args.json:
+        with open(args.json, "w", encoding="utf-8") as f:
+            json.dump({"double_symbols": bad, "passed": not bad}, f, indent=2, sort_keys=True)
+            f.write("\n")
     if bad:
         print(f"nm-check FAILED: double-precision symbols in {args.image}: {' '.join(bad)}")
         return 1

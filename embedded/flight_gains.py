@@ -4,13 +4,16 @@ k, sat_N levels N) and the observer tables Python computes for them at 500 Hz
 (``quadpath.control.c_config``), so the M4 flight always flies the numbers the Python controller
 uses by default.
 
-    python flight_gains.py OUT.h
+    python flight_gains.py OUT.h [GAINS.json]
+
+GAINS.json (optional) records the gains for bench/report.py.
 
 The header is rewritten only when its text changes (make then rebuilds only what depends on it).
 """
 
 from __future__ import annotations
 
+import json
 import pathlib
 import sys
 
@@ -29,8 +32,8 @@ def config() -> dict:
 
 
 def main(argv: list[str]) -> int:
-    if len(argv) != 1:
-        print("usage: flight_gains.py OUT.h", file=sys.stderr)
+    if len(argv) not in (1, 2):
+        print("usage: flight_gains.py OUT.h [GAINS.json]", file=sys.stderr)
         return 2
     out = pathlib.Path(argv[0])
     text = header_text(config(), "qp_flight", "QP_FLIGHT_GAINS_H", "embedded/flight_gains.py")
@@ -38,6 +41,9 @@ def main(argv: list[str]) -> int:
         out.parent.mkdir(parents=True, exist_ok=True)
         out.write_text(text, encoding="utf-8")
     g = default_gains()
+    if len(argv) == 2:
+        figures = {"gamma": list(g.gamma), "k": g.k, "a": list(g.a), "N": list(g.N), "dt": DT, "speed": SPEED}
+        pathlib.Path(argv[1]).write_text(json.dumps(figures, indent=2, sort_keys=True) + "\n", encoding="utf-8")
     print(f"flight gains (quadpath.control.tuning.default_gains): gamma {g.gamma}, k {g.k:g}, a {g.a}, N {g.N}")
     return 0
 

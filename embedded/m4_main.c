@@ -119,22 +119,45 @@ int main(void)
     qp_sh_puts(" m (tolerance 5.000e-03 m), max path-error difference ");
     qp_sh_put_float(worst_dist);
     qp_sh_puts(" m (tolerance 1.000e-03 m)\n");
-    qp_sh_puts("m4 qp_step: instructions per step mean ");
-    qp_sh_put_long((long)((float)qp_log.ticks_total / (float)qp_log.timed_steps * insn_per_tick + 0.5f));
-    qp_sh_puts(" max ");
-    qp_sh_put_long((long)((float)qp_log.ticks_max * insn_per_tick + 0.5f));
-    qp_sh_puts(" first sample (global search) ");
-    qp_sh_put_long((long)((float)qp_log.ticks_first * insn_per_tick + 0.5f));
-    qp_sh_puts(" over ");
-    qp_sh_put_long(qp_log.timed_steps);
-    qp_sh_puts(" steps (calibration: ");
-    qp_sh_put_float(insn_per_tick);
-    qp_sh_puts(" instructions per SysTick tick)\n");
-    qp_sh_puts("m4 qp_step stack: first sample ");
-    qp_sh_put_long((long)stack_first);
-    qp_sh_puts(" bytes, regular sample ");
-    qp_sh_put_long((long)stack_next);
-    qp_sh_puts(" bytes\n");
+    {
+        long mean = (long)((float)qp_log.ticks_total / (float)qp_log.timed_steps * insn_per_tick + 0.5f);
+        long max = (long)((float)qp_log.ticks_max * insn_per_tick + 0.5f);
+        long first = (long)((float)qp_log.ticks_first * insn_per_tick + 0.5f);
+        qp_sh_puts("m4 qp_step: instructions per step mean ");
+        qp_sh_put_long(mean);
+        qp_sh_puts(" max ");
+        qp_sh_put_long(max);
+        qp_sh_puts(" first sample (global search) ");
+        qp_sh_put_long(first);
+        qp_sh_puts(" over ");
+        qp_sh_put_long(qp_log.timed_steps);
+        qp_sh_puts(" steps (calibration: ");
+        qp_sh_put_float(insn_per_tick);
+        qp_sh_puts(" instructions per SysTick tick)\n");
+        qp_sh_puts("m4 qp_step stack: first sample ");
+        qp_sh_put_long((long)stack_first);
+        qp_sh_puts(" bytes, regular sample ");
+        qp_sh_put_long((long)stack_next);
+        qp_sh_puts(" bytes\n");
+        /* the same figures as one JSON line (the Makefile writes it to BUILD/m4_run.json) */
+        qp_sh_puts("QP_FIGURES {\"instructions_per_step\": {\"mean\": ");
+        qp_sh_put_long(mean);
+        qp_sh_puts(", \"max\": ");
+        qp_sh_put_long(max);
+        qp_sh_puts(", \"first_sample\": ");
+        qp_sh_put_long(first);
+        qp_sh_puts(", \"steps\": ");
+        qp_sh_put_long(qp_log.timed_steps);
+        qp_sh_puts("}, \"stack_bytes\": {\"first_sample\": ");
+        qp_sh_put_long((long)stack_first);
+        qp_sh_puts(", \"regular_sample\": ");
+        qp_sh_put_long((long)stack_next);
+        qp_sh_puts("}, \"max_position_difference_m\": ");
+        qp_sh_put_float(worst_pos);
+        qp_sh_puts(", \"max_path_error_difference_m\": ");
+        qp_sh_put_float(worst_dist);
+        qp_sh_puts("}\n");
+    }
 
     objective = qp_log.init_rc == 0 && qp_log.max_dist_after <= QP_OBJ_DIST
                 && qp_log.max_speed_err_after <= QP_OBJ_SPEED_REL * qp_log.V_star

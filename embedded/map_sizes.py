@@ -1,6 +1,6 @@
 """Bytes of .text and .rodata that each object contributes to a linked image, from a GNU ld map.
 
-    python map_sizes.py build/quadpath_m4.map quadpath_controller.o qp_spline.o quadpath_model_f32.o
+    python map_sizes.py [--json OUT.json] build/quadpath_m4.map quadpath_controller.o qp_spline.o quadpath_model_f32.o
 
 prints one line per object and the total of the objects named (after --gc-sections, so only the
 code that is linked: the controller's share of the firmware image).
@@ -8,6 +8,7 @@ code that is linked: the controller's share of the firmware image).
 
 from __future__ import annotations
 
+import json
 import re
 import sys
 from collections import defaultdict
@@ -17,6 +18,9 @@ SECTION = re.compile(r"^ (\.(?:text|rodata)\S*)(.*)$")
 
 
 def main(argv: list[str]) -> int:
+    out_json = None
+    if len(argv) > 2 and argv[1] == "--json":
+        out_json, argv = argv[2], [argv[0], *argv[3:]]
     if len(argv) < 3:
         print(__doc__, file=sys.stderr)
         return 2
@@ -47,14 +51,21 @@ def main(argv: list[str]) -> int:
                 pending = None
     wanted = argv[2:]
     total_text = total_ro = 0
+    figures: dict[str, dict[str, int]] = {}
     for name in wanted:
         match = [k for k in sizes if k.endswith("/" + name) or k == name]
         text = sum(sizes[k]["text"] for k in match)
         ro = sum(sizes[k]["rodata"] for k in match)
         total_text += text
         total_ro += ro
+        figures[name] = {"text": text, "rodata": ro}
         print(f"{name:28s} .text {text:7d}  .rodata {ro:6d}")
     print(f"{'controller total':28s} .text {total_text:7d}  .rodata {total_ro:6d}")
+    if out_json is not None:
+        with open(out_json, "w", encoding="utf-8") as f:
+            json.dump({"objects": figures, "total": {"text": total_text, "rodata": total_ro}}, f, indent=2,
+                      sort_keys=True)
+            f.write("\n")
     return 0
 
 

@@ -4,30 +4,19 @@ parsers of the embedded figures and the quadpath / RotorPy speed ratio."""
 
 from __future__ import annotations
 
-import importlib.util
+import json
 import math
 import re
-import sys
 from pathlib import Path
 
 import pytest
 
+import bench.monte_carlo
+import bench.report
+
 ROOT = Path(__file__).resolve().parents[1]
-
-
-def _load(name: str):
-    module_name = f"quadpath_bench_{name}"
-    if module_name in sys.modules:
-        return sys.modules[module_name]
-    spec = importlib.util.spec_from_file_location(module_name, ROOT / "bench" / f"{name}.py")
-    module = importlib.util.module_from_spec(spec)
-    sys.modules[module_name] = module
-    spec.loader.exec_module(module)
-    return module
-
-
-mc = _load("monte_carlo")
-report = _load("report")
+mc = bench.monte_carlo
+report = bench.report
 
 LOOSE = {"dist_max": 10.0, "speed_error_max": 10.0, "yaw_error_max_deg": 180.0}
 IMPOSSIBLE = {"dist_max": 1e-12, "speed_error_max": 1e-12, "yaw_error_max_deg": 1e-12}
@@ -123,11 +112,11 @@ def test_report_writes_the_monte_carlo_section(tmp_path):
     assert rc == 0
     text = out.read_text()
     assert "## Monte Carlo: 3 flights" in text
-    assert "bench/monte_carlo.py --flights 3 --duration 3 --processes 2" in text
-    assert f"{report.PY} bench/report.py --only monte-carlo --flights 3" in text
+    assert "-m bench.monte_carlo --flights 3 --duration 3 --processes 2" in text
+    assert f"{report.PY} -m bench.report --only monte-carlo --flights 3" in text
     assert text.count("| flights breaking each criterion") == 2
     assert text.count("| the same first 3 flights without the random gust") == 2
-    assert "bench/monte_carlo.py --flights 3 --duration 3 --gust-std 0 --processes 2" in text
+    assert "-m bench.monte_carlo --flights 3 --duration 3 --gust-std 0 --processes 2" in text
     lines = [ln for ln in text.splitlines() if ln.startswith("| success rate")]
     assert len(lines) == 2
     for ln in lines:
@@ -138,23 +127,35 @@ def test_report_writes_the_monte_carlo_section(tmp_path):
     assert f"k = {default_gains().k:g}" in text
 
 
-def test_embedded_parsers_and_missing_toolchain(monkeypatch):
-    cg = "host qp_step (double): 64640122 instructions in 10000 steps (first one with the global search), 6464 per step"
-    assert report.parse_callgrind(cg) == {"total": 64640122, "steps": 10000, "per_step": 6464}
-    assert report.parse_callgrind("nothing here") is None
-    m4 = ("m4 qp_step: instructions per step mean 6048 max 6280 first sample (global search) 145320 over 10000 steps"
-          " (calibration: 4.000e+01 instructions per SysTick tick)\n"
-          "m4 qp_step stack: first sample 848 bytes, regular sample 848 bytes\nEMBEDDED CHECK PASSED\n")
-    r = report.parse_m4_run(m4)
-    assert r == {"mean": 6048, "max": 6280, "first": 145320, "steps": 10000, "passed": True, "stack": 848}
-    assert report.parse_m4_run(m4.replace("EMBEDDED CHECK PASSED", ""))["passed"] is False
+def test_embedded_figures_from_json_and_missing_toolchain(monkeypatch, tmp_path):
+    figures = {
+        "callgrind": {"total": 64640122, "steps": 10000, "per_step": 6464},
+        "m4_run": {"instructions_per_step": {"mean": 6048, "max": 6280, "first_sample": 145320, "steps": 10000},
+                   "stack_bytes": {"first_sample": 848, "regular_sample": 840}, "passed": True},
+        "sizes": {"objects": {"quadpath_controller.o": {"text": 4700, "rodata": 32}},
+                  "total": {"text": 4700, "rodata": 32}},
+        "float_check": {"double_symbols": ["__aeabi_dadd"], "passed": False},
+        "flight_gains": {"k": 30.0, "N": [1e4, 1e4, 1e3, 1e3]},
+    }
+    for name, data in figures.items():
+        (tmp_path / f"{name}.json").write_text(json.dumps(data))
+    values = {target + ":" + label.split(",")[0]: value for label, value, target in report.embedded_figures(tmp_path)}
+    assert "6464 per step (64,640,122 in 10,000 steps" in values["callgrind:host instructions per `qp_step`"]
+    m4 = values["check:Cortex-M4 instructions per `qp_step`"]
+    assert "6048 mean, 6280 max" in m4 and "145320 on the first sample" in m4 and "stack 840 B" in m4
+    assert m4.endswith("embedded check passed")
+    assert any(v and "quadpath_controller 4700 text + 32 rodata" in v for v in values.values())
+    assert any(v == "FOUND: __aeabi_dadd" for v in values.values())
+    assert report._harness_gains(tmp_path) == "k = 30, N = (10000, 10000, 1000, 1000), from flight_gains.json"
+    (tmp_path / "m4_run.json").unlink()
+    assert [v for _l, v, t in report.embedded_figures(tmp_path) if "Cortex" in _l] == [None]
 
     monkeypatch.setattr(report.shutil, "which", lambda name: None)
     sec = report.embedded_section()
-    assert len(sec.figures) == 2
+    assert len(sec.figures) == 4
     assert all(f.value.startswith("not measured: toolchain missing") for f in sec.figures)
-    assert [f.command.split(" PYTHON=")[0] for f in sec.figures] == ["make -C embedded callgrind",
-                                                                      "make -C embedded run"]
+    assert [f.command.split(" PYTHON=")[0] for f in sec.figures] == [
+        "make -C embedded callgrind", "make -C embedded check", "make -C embedded check", "make -C embedded check"]
 
 
 def test_speed_ratio_runs_both_simulators():
