@@ -78,14 +78,11 @@ def engine_controller(controller: Any) -> CController:
     if not isinstance(controller, ObserverController):
         raise ValueError('engine: "c" flies the observer-based controller only, got '
                          f"{type(controller).__name__} (use engine = \"python\")")
-    from quadpath.control.observer import discretize_foh
-
     gains = controller.gains
     c = CController(
         c_jet_path(controller.path), controller.vehicle, gains, controller.speed,
         controller.dt, g=controller.g, l=controller.l, pos_limit=controller.pos_limit,
         limit_forces=controller.limit_forces, search_samples=controller.search_samples,
-        observer_matrices=discretize_foh(tuple(gains.a), float(gains.k), float(controller.dt)),
         extra_sources=ENGINE_SOURCES, extra_include_dirs=[ENGINE_DIR])
     _controllers[controller] = c
     return c
