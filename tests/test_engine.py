@@ -238,3 +238,61 @@ def test_force_table_is_the_profile_at_the_stage_times(profile):
         ti = k * 0.002 + i * 0.001
         for stage, t in enumerate((ti, ti + 0.0005, ti + 0.001)):
             assert tuple(table[0, step, stage]) == p(t) == tuple(table[1, step, stage])
+
+
+SCENARIO = """
+[path]
+type = "helix"
+radius = 1.5
+pitch = 1.5
+turns = 3.0
+center = [0.0, 0.0, 1.0]
+[reference]
+speed = 1.0
+[controller]
+type = "{controller}"
+[simulation]
+duration = 1.0
+engine = "{engine}"
+[initial]
+offset_e1 = 0.1
+offset_e2 = 0.0
+[[faults]]
+type = "teleport"
+time = 0.5
+offset = [0.05, 0.0, 0.0]
+[[faults]]
+{fault}
+"""
+
+
+def test_scenario_faults_and_engine_keys_fly_in_both_engines():
+    from quadpath.scenario import parse_scenario, run_scenario
+
+    flights = {}
+    for e in ("python", "c"):
+        sc = parse_scenario(SCENARIO.format(controller="observer", engine=e,
+                                            fault='type = "clock_step"\ntime = 0.6\nstep = -0.1'))
+        assert sc.simulation.engine == e and [f.type for f in sc.faults] == ["teleport", "clock_step"]
+        flights[e] = run_scenario(sc).result
+    k = _k(0.6)
+    for r in flights.values():
+        assert r["t_meas"][k] == pytest.approx(r["t"][k] - 0.1)
+    assert np.max(np.abs(_positions(flights["c"]) - _positions(flights["python"]))) <= 1e-9
+
+
+@pytest.mark.parametrize(("controller", "engine_name", "fault", "field"), [
+    ("observer", "c", 'type = "dropout"\ntime = 0.5', r"faults\[1\]\.duration"),
+    ("observer", "c", 'type = "outlier"\ntime = 0.5\noffset = [1, 2]', r"faults\[1\]\.offset"),
+    ("observer", "c", 'type = "restart"\ntime = 0.5\nstep = 1.0', r"faults\[1\]\.step"),
+    ("observer", "c", 'type = "restart"\ntime = 2.0', r"faults\[1\]\.time"),
+    ("observer", "c", 'type = "freeze"\ntime = 0.5', r"faults\[1\]\.type"),
+    ("observer", "fortran", 'type = "restart"\ntime = 0.5', r"simulation\.engine"),
+    ("state", "c", 'type = "restart"\ntime = 0.5', r"simulation\.engine"),
+    ("state", "python", 'type = "outlier"\ntime = 0.5\noffset = [1, 0, 0]', r"faults\[1\]\.type"),
+])
+def test_bad_scenario_faults_and_engine_fail_naming_the_field(controller, engine_name, fault, field):
+    from quadpath.scenario import ScenarioError, parse_scenario
+
+    with pytest.raises(ScenarioError, match=field):
+        parse_scenario(SCENARIO.format(controller=controller, engine=engine_name, fault=fault))

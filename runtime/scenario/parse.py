@@ -13,6 +13,7 @@ from collections.abc import Callable
 from pathlib import Path as FilePath
 from typing import Any
 
+from quadpath.flight.faults import Fault
 from quadpath.scenario.reader import ScenarioError, Table, describe, read_toml
 from quadpath.scenario.schema import SCHEMA, Section, section
 from quadpath.scenario.spec import (
@@ -197,6 +198,25 @@ def _check_flight(source: str, sim: SimulationSpec, ctrl: ControllerSpec, dist: 
                            '"observer" (the state feedback reads the true state)')
 
 
+def _check_faults(source: str, faults: tuple[Fault, ...], sim: SimulationSpec,
+                  ctrl: ControllerSpec) -> None:
+    """[[faults]] and simulation.engine against the flight: within it, sampled, and measurement
+    faults (all but teleport and restart) only for the observer controller, which measures."""
+    if sim.engine == "c" and ctrl.type != "observer":
+        raise ScenarioError(f'{source}: simulation.engine: "c" flies the observer controller only '
+                            f'(controller.type = "{ctrl.type}" has no C twin); use "python"')
+    for i, f in enumerate(faults):
+        if f.time > sim.duration:
+            raise ScenarioError(f"{source}: faults[{i}].time: expected a time within the flight "
+                                f"(simulation.duration = {sim.duration:g} s), got {f.time:g}")
+        if sim.mode != "sampled":
+            raise ScenarioError(f'{source}: faults[{i}]: faults need simulation.mode = "sampled"')
+        if ctrl.type != "observer" and f.type not in ("teleport", "restart"):
+            raise ScenarioError(f'{source}: faults[{i}].type: "{f.type}" acts on the measurement, '
+                                'which needs controller.type = "observer" (the state feedback '
+                                "reads the true state)")
+
+
 def parse_scenario(data: dict[str, Any] | str, source: str = "scenario.toml") -> Scenario:
     """Validate a scenario given as TOML text or as the dict ``tomllib`` returns.
 
@@ -206,7 +226,8 @@ def parse_scenario(data: dict[str, Any] | str, source: str = "scenario.toml") ->
         data = read_toml(data, source)
     top = Table(data, "", source)
     head = _values(top, section(""))
-    tables = {s.name: _section(top, s.name) for s in SCHEMA if s.name and "." not in s.name}
+    tables = {s.name: _read_array(top, s.name, s) if s.array else _section(top, s.name)
+              for s in SCHEMA if s.name and "." not in s.name}
     for key in top.unknown():
         known = ", ".join(s.name for s in SCHEMA if "." not in s.name and s.name)
         raise top.error(key, f"unknown key (tables: {known}; keys: name, description)")
@@ -229,6 +250,8 @@ def parse_scenario(data: dict[str, Any] | str, source: str = "scenario.toml") ->
     controller = ControllerSpec(**tables["controller"])
     objective = ObjectiveSpec(**tables["objective"])
     _check_flight(source, simulation, controller, disturbances, objective)
+    faults = tuple(Fault(**f) for f in tables["faults"])
+    _check_faults(source, faults, simulation, controller)
     return Scenario(
         name=head["name"] or FilePath(source).stem or "scenario",
         description=head["description"] or "",
@@ -241,6 +264,7 @@ def parse_scenario(data: dict[str, Any] | str, source: str = "scenario.toml") ->
         disturbances=disturbances,
         objective=objective,
         source=source,
+        faults=faults,
     )
 
 

@@ -120,6 +120,8 @@ def run_scenario(scenario: Scenario, progress: bool = False) -> Flight:
         dt=sim.dt,
         mode=sim.mode,
         noise=build_noise(scenario),
+        engine=sim.engine,
+        faults=scenario.faults,
         progress=bool(progress) and steps > 2000,
     )
     obj = scenario.objective

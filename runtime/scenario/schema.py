@@ -14,6 +14,7 @@ from collections.abc import Iterator
 from dataclasses import dataclass, field
 from typing import Any
 
+from quadpath.flight import faults
 from quadpath.flight.vehicle import PRESETS
 from quadpath.results import metrics
 from quadpath.scenario.reader import (
@@ -33,6 +34,7 @@ from quadpath.scenario.reader import (
 
 __all__ = [
     "CONTROLLER_TYPES",
+    "FAULT_TYPES",
     "PATH_TYPES",
     "SCHEMA",
     "WIND_TYPES",
@@ -210,6 +212,25 @@ CONTROLLER_TYPES: dict[str, Variant] = {
 }
 """Controller laws (:mod:`quadpath.control.controllers`)."""
 
+_FAULT_FIELDS = {
+    "offset": Field("offset", Vector(3), REQUIRED, _M, "[dx, dy, dz]"),
+    "duration": Field("duration", Number(positive=True), REQUIRED, "s", "how long it lasts"),
+    "step": Field("step", Number(), REQUIRED, "s", "timestamp jump (negative: back)"),
+}
+FAULT_TYPES: dict[str, Variant] = {
+    name: Variant(doc, tuple(_FAULT_FIELDS[k] for k in faults.FAULT_TYPES[name]))
+    for name, doc in (
+        ("teleport", "the true position jumps by offset"),
+        ("measurement_offset", "the measured position is biased by offset from time on"),
+        ("outlier", "one measurement (the sample at time) is off by offset"),
+        ("dropout", "the measurements are NaN for duration"),
+        ("clock_step", "the controller's timestamps jump by step from time on"),
+        ("clock_freeze", "the controller's timestamps are held for duration"),
+        ("restart", "the controller is re-initialised (the vehicle flies on as it is)"),
+    )
+}
+"""Faults in mid-flight (:mod:`quadpath.flight.faults`)."""
+
 SCHEMA: tuple[Section, ...] = (
     Section(
         "",
@@ -277,6 +298,9 @@ SCHEMA: tuple[Section, ...] = (
                   "plant RK4 step (1/controller.rate a whole multiple)"),
             Field("mode", Choice(("sampled", "continuous")), "sampled", "",
                   "zero-order hold at controller.rate, or eq. 21 inside the integrator"),
+            Field("engine", Choice(("python", "c")), "python", "",
+                  "the sampled loop in Python (the reference) or in C (quadpath.flight.engine; "
+                  "observer controller)"),
         ),
         required=True,
     ),
@@ -313,6 +337,13 @@ SCHEMA: tuple[Section, ...] = (
             Field("drag", Number(positive=True), None, "N s/m", "linear drag coefficient"),
         ),
         variants=WIND_TYPES,
+        array=True,
+    ),
+    Section(
+        "faults",
+        "faults in mid-flight, any number of entries, from the first sample at or after time",
+        (Field("time", Number(nonnegative=True), REQUIRED, "s", "when it happens"),),
+        variants=FAULT_TYPES,
         array=True,
     ),
     Section(

@@ -6,6 +6,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from typing import Any
 
+from quadpath.flight.faults import Fault
 from quadpath.results import metrics
 
 __all__ = [
@@ -79,11 +80,13 @@ class ControllerSpec:
 @dataclass(frozen=True)
 class SimulationSpec:
     """``[simulation]``: duration (s), plant RK4 step dt (s), ``mode`` "sampled" (controller at its
-    own rate, zero-order hold) or "continuous" (controller inside the integrator)."""
+    own rate, zero-order hold) or "continuous" (controller inside the integrator), ``engine``
+    "python" or "c" (the sampled loop in C, quadpath.flight.engine)."""
 
     duration: float
     dt: float = 0.001
     mode: str = "sampled"
+    engine: str = "python"
 
 
 @dataclass(frozen=True)
@@ -164,3 +167,4 @@ class Scenario:
     disturbances: DisturbanceSpec
     objective: ObjectiveSpec
     source: str = "scenario.toml"
+    faults: tuple[Fault, ...] = ()  # [[faults]] entries (quadpath.flight.faults)
