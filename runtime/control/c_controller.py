@@ -220,6 +220,8 @@ class CController:
         precision: ``"double"`` (host variant) or ``"float"`` (embedded variant on the host).
         provider: ``"auto"``, ``"callback"``, ``"spline"`` or ``"curve"`` (module docstring).
         search_samples: samples of the first-sample global search (step 2).
+        extra_sources, extra_include_dirs: more C linked into the library (e.g. the flight
+            engine of ``quadpath.flight.engine``, which calls ``qp_step`` itself).
 
     qp_init receives the observer tables of :func:`quadpath.control.c_config.observer_tables`,
     the numbers the Python controller uses.
@@ -240,6 +242,8 @@ class CController:
         precision: str = "double",
         provider: str = "auto",
         search_samples: int = SEARCH_SAMPLES,
+        extra_sources: Sequence[pathlib.Path] = (),
+        extra_include_dirs: Sequence[pathlib.Path] = (),
     ) -> None:
         if precision not in PRECISIONS:
             raise ValueError(f"precision: expected 'double' or 'float', got {precision!r}")
@@ -265,8 +269,8 @@ class CController:
         T = _structs(self._real, contract)
         self._T = T
 
-        extra_sources: list[pathlib.Path] = []
-        extra_includes: list[pathlib.Path] = []
+        extra_sources = [pathlib.Path(f) for f in extra_sources]
+        extra_includes = [pathlib.Path(d) for d in extra_include_dirs]
         if provider == "curve":
             from quadpath.derive.curve_printer import emit_curve
 
