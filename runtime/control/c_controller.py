@@ -220,7 +220,6 @@ class CController:
         precision: ``"double"`` (host variant) or ``"float"`` (embedded variant on the host).
         provider: ``"auto"``, ``"callback"``, ``"spline"`` or ``"curve"`` (module docstring).
         search_samples: samples of the first-sample global search (step 2).
-
         extra_sources, extra_include_dirs: more C linked into the library (e.g. the flight
             engine of ``quadpath.flight.engine``, which calls ``qp_step`` itself).
 
