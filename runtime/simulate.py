@@ -7,7 +7,7 @@ API (stable; the scenario, CLI and plots build on it)::
     result = simulate(path, controller, duration=20.0, state0=x0,
                       plant=None,            # default Plant(controller.vehicle): no mismatch
                       dt=None,               # plant RK4 step; default <= 1 ms dividing controller.dt
-                      mode="sampled",        # or "continuous" (StateFeedbackController only)
+                      mode="sampled",        # or "continuous" (a ContinuousController)
                       noise=None,            # quadpath.flight.disturbances.MeasurementNoise
                       record_every=1,        # record every n-th controller sample (plant step)
                       progress=False)        # tqdm progress bar
@@ -47,13 +47,12 @@ from typing import Any
 
 import numpy as np
 from quadpath.control.controllers import (
-    ObserverController,
-    StateFeedbackController,
     arc_increment,
     global_search,
     newton_projection,
     wrap_angle,
 )
+from quadpath.control.protocol import ContinuousController, Controller
 from quadpath.flight.plant import Plant
 
 BASE_COLUMNS = ("t", "x", "y", "z", "vx", "vy", "vz", "yaw", "pitch", "roll", "yaw_rate",
@@ -229,7 +228,7 @@ def _progress(enabled: bool, total: int):
 
 def simulate(
     path,
-    controller: ObserverController | StateFeedbackController,
+    controller: Controller,
     duration: float,
     state0: Sequence[float],
     *,
@@ -256,8 +255,10 @@ def simulate(
         raise ValueError(f"record_every: expected an integer >= 1, got {record_every!r}")
     if mode not in ("sampled", "continuous"):
         raise ValueError(f'mode: expected "sampled" or "continuous", got {mode!r}')
-    if not isinstance(controller, (ObserverController, StateFeedbackController)):
-        raise ValueError("controller: expected an ObserverController or StateFeedbackController")
+    measures = getattr(controller, "measures", None)
+    if measures not in ("position_yaw", "state"):
+        raise ValueError("controller: expected a quadpath.control.protocol.Controller with "
+                         f'measures "position_yaw" or "state", got {type(controller).__name__}')
     if controller.path is not path:
         raise ValueError("controller: was built for another path object")
     if plant is None:
@@ -272,9 +273,9 @@ def simulate(
 
     wall0 = time.perf_counter()
     if mode == "continuous":
-        if not isinstance(controller, StateFeedbackController):
-            raise ValueError('mode: "continuous" needs a StateFeedbackController (the observer '
-                             "controller is a sampled controller)")
+        if measures != "state" or not isinstance(controller, ContinuousController):
+            raise ValueError('mode: "continuous" needs a state-feedback controller with start, '
+                             "control and forces (quadpath.control.protocol.ContinuousController)")
         h = MAX_PLANT_STEP if dt is None else float(dt)
         if not (math.isfinite(h) and 0 < h <= duration):
             raise ValueError(f"dt: expected a positive plant step <= duration, got {dt!r}")
@@ -306,7 +307,7 @@ def simulate(
         "speed": controller.speed,
         "g": controller.g,
         "l": controller.l,
-        "gamma": list(controller.gains.gamma if hasattr(controller, "gains") else controller.gamma),
+        **controller.gains_summary(),
         "vehicle": controller.vehicle.name,
         "plant_vehicle": plant.vehicle.name,
         "plant_mass": plant.vehicle.m,
@@ -320,9 +321,6 @@ def simulate(
         "real_time_factor": duration / wall if wall > 0 else float("inf"),
         "status_counts": {int(k): int(c) for k, c in zip(statuses, counts)},
     }
-    if hasattr(controller, "gains"):
-        gains = controller.gains
-        meta.update({"k": gains.k, "a": list(gains.a), "N": list(gains.N)})
     return SimulationResult(columns=cols, meta=meta)
 
 

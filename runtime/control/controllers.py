@@ -59,14 +59,15 @@ from functools import cache
 import casadi as ca
 import numpy as np
 from quadpath.control.observer import ObserverBank
+from quadpath.control.protocol import (
+    STATUS_BAD_MEASUREMENT,
+    STATUS_NOT_INITIALISED,
+    STATUS_OK,
+    STATUS_PROJECTION_FAILED,
+)
 from quadpath.control.tuning import Gains
 from quadpath.flight.vehicle import G, Vehicle
 from quadpath.normal_form import generated_function
-
-STATUS_OK = 0
-STATUS_BAD_MEASUREMENT = 1
-STATUS_PROJECTION_FAILED = 2
-STATUS_NOT_INITIALISED = 3
 
 NEWTON_TOL = 1e-12
 NEWTON_MAX_ITER = 20
@@ -385,6 +386,21 @@ class ObserverController:
         self.status = STATUS_NOT_INITIALISED
         self._jet_cache: tuple[float | None, list[float]] = (None, [])
 
+    @property
+    def sigma(self) -> float:
+        """Arc length at the last valid sample (``sigma_acc``)."""
+        return self.sigma_acc
+
+    @property
+    def z(self) -> np.ndarray:
+        """Observer state (4, 5) after the last step."""
+        return self.observer.z
+
+    def gains_summary(self) -> dict:
+        """``gamma``, ``k``, ``a``, ``N`` of the gains (for ``SimulationResult.meta``)."""
+        gains = self.gains
+        return {"gamma": list(gains.gamma), "k": gains.k, "a": list(gains.a), "N": list(gains.N)}
+
     def _hover(self, status: int) -> tuple[tuple, int]:
         self.F = self._mixer.forces(0.0, 0.0, 0.0, 0.0)
         self.ext_sample = list(self.ext)
@@ -567,6 +583,15 @@ class StateFeedbackController:
         self.U = [0.0] * 4
         self.F = self._mixer.forces(0.0, 0.0, 0.0, 0.0)
         self.status = STATUS_NOT_INITIALISED
+
+    @property
+    def sigma(self) -> float:
+        """Arc length at the last sample (``sigma_acc``)."""
+        return self.sigma_acc
+
+    def gains_summary(self) -> dict:
+        """``gamma`` (for ``SimulationResult.meta``)."""
+        return {"gamma": list(self.gamma)}
 
     def start(self, t: float, P: Sequence[float]) -> float:
         """Global search of s at the first sample; sigma = 0, t0 = t. Returns s."""
