@@ -97,29 +97,13 @@ def make_wind(condition: str):
 
 
 # ------------------------------------------------------------------------------ metrics
-def closest_points(path, P: np.ndarray, samples: int = 20000) -> np.ndarray:
-    """Closest-point parameter for each row of P (N, 3): dense search then 8 Newton steps."""
-    from scipy.spatial import cKDTree
-
-    a, b = path.s_range
-    grid = np.linspace(a, b, samples, endpoint=not path.closed)
-    tree = cKDTree(path.jet(grid)[:, 0, :])
-    _, idx = tree.query(P)
-    s = grid[idx]
-    for _ in range(8):
-        jet = path.jet(s)
-        d = P - jet[:, 0, :]
-        g = np.sum(d * jet[:, 1, :], axis=1)
-        gp = np.sum(d * jet[:, 2, :], axis=1) - np.sum(jet[:, 1, :] ** 2, axis=1)
-        s = s - g / gp
-        if not path.closed:
-            s = np.clip(s, a, b)
-    return s
-
-
 def path_errors(path, t: np.ndarray, x: np.ndarray, v: np.ndarray, speed: float) -> dict:
     """dist (N,), sigma_dot (N,) and along-path position error sigma - V* t (N,)."""
-    s = closest_points(path, x)
+    from quadpath.paths.projection import project_points
+
+    s, _ = project_points(path, x, samples=20000)
+    if not path.closed:  # the end point is the closest point beyond the ends
+        s = np.clip(s, *path.s_range)
     jet = path.jet(s)
     d = x - jet[:, 0, :]
     dist = np.linalg.norm(d, axis=1)

@@ -46,14 +46,10 @@ from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
-from quadpath.control.controllers import (
-    arc_increment,
-    global_search,
-    newton_projection,
-    wrap_angle,
-)
+from quadpath.control.controllers import wrap_angle
 from quadpath.control.protocol import ContinuousController, Controller
 from quadpath.flight.plant import Plant
+from quadpath.paths.projection import arc_increment, arc_lengths, newton, project_points
 
 BASE_COLUMNS = ("t", "x", "y", "z", "vx", "vy", "vz", "yaw", "pitch", "roll", "yaw_rate",
                 "pitch_rate", "roll_rate", "ubar1", "rho1", "u2", "rho2",
@@ -138,34 +134,11 @@ def initial_state(path, offset_e1: float = 0.0, offset_e2: float = 0.0, s: float
             heading + float(yaw_offset), 0.0, 0.0, 0.0, 0.0, 0.0]
 
 
-def _project_all(path, P: np.ndarray, s_guess: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Vectorized Newton for the closest point of every row of P from s_guess."""
-    s = s_guess.astype(float).copy()
-    for _ in range(40):
-        J = path.jet(s)
-        r = P - J[:, 0, :]
-        g = np.sum(r * J[:, 1, :], axis=1)
-        gp = np.sum(r * J[:, 2, :], axis=1) - np.sum(J[:, 1, :] ** 2, axis=1)
-        ds = np.where(gp < 0, -g / np.where(gp < 0, gp, -1.0), 0.0)
-        s += ds
-        if np.all(np.abs(ds) < 1e-12 * (1.0 + np.abs(s))):
-            break
-    J = path.jet(s)
-    r = P - J[:, 0, :]
-    gp = np.sum(r * J[:, 2, :], axis=1) - np.sum(J[:, 1, :] ** 2, axis=1)
-    return s, (gp < 0)
-
-
 def _derived(path, cols: dict[str, np.ndarray], speed: float) -> None:
     """Fill the DERIVED_COLUMNS from the true states (see the module docstring)."""
     P = np.stack([cols["x"], cols["y"], cols["z"]], axis=1)
     V = np.stack([cols["vx"], cols["vy"], cols["vz"]], axis=1)
-    guess = cols["s_controller"].copy()
-    bad = ~np.isfinite(guess)
-    for i in np.flatnonzero(bad):
-        found = global_search(path, P[i])
-        guess[i] = path.s_range[0] if found is None else found
-    s, tube_ok = _project_all(path, P, guess)
+    s, tube_ok = project_points(path, P, cols["s_controller"])
     jets = path.jet(s)
     yaw_ref = None
     if getattr(path, "has_yaw_reference", False):
@@ -177,7 +150,7 @@ def _derived(path, cols: dict[str, np.ndarray], speed: float) -> None:
     s_dot = np.sum(d1 * V, axis=1) / (speed_sq - np.sum(r * d2, axis=1))
     t = cols["t"]
     cols["s"] = s
-    cols["sigma"] = _arc_lengths(path, s)
+    cols["sigma"] = arc_lengths(path, s)
     cols["sigma_ref"] = speed * (t - t[0])
     cols["sigma_error"] = cols["sigma"] - cols["sigma_ref"]
     cols["e1"] = np.sum(n1 * r, axis=1)
@@ -188,20 +161,6 @@ def _derived(path, cols: dict[str, np.ndarray], speed: float) -> None:
     cols["sigma_dot"] = np.sqrt(speed_sq) * s_dot
     cols["speed_error"] = cols["sigma_dot"] - speed
     cols["tube_ok"] = tube_ok.astype(float)
-
-
-def _arc_lengths(path, s: np.ndarray) -> np.ndarray:
-    """Arc length from s[0] to every s[i], accumulated over consecutive samples by the
-    4-point Gauss-Legendre rule (the controller's step 4), vectorized."""
-    if s.size < 2:
-        return np.zeros_like(s)
-    x, w = np.polynomial.legendre.leggauss(4)
-    half = 0.5 * np.diff(s)
-    mid = 0.5 * (s[1:] + s[:-1])
-    nodes = mid[:, None] + half[:, None] * x[None, :]
-    d1 = path.jet(nodes.ravel())[:, 1, :]
-    speed = np.sqrt(np.sum(d1 * d1, axis=1)).reshape(nodes.shape)
-    return np.concatenate(([0.0], np.cumsum(half * (speed @ w))))
 
 
 def _plant_substeps(controller_dt: float, dt: float | None) -> tuple[int, float]:
@@ -367,7 +326,7 @@ def _run_continuous(path, ctrl, plant, x12, duration, h, record_every, progress)
     clip = plant.clip
 
     def rhs(t: float, xs: list[float]):
-        s = newton_projection(path, xs[0:3], s_step)
+        s = newton(path, xs[0:3], s_step)
         if s is None:
             raise ValueError(f"state: the vehicle left the tube of the path at t = {t:g} s")
         sigma = sigma_step + arc_increment(path, s_step, s)
@@ -389,7 +348,7 @@ def _run_continuous(path, ctrl, plant, x12, duration, h, record_every, progress)
         k3, _ = rhs(t + h2, [a + h2 * b for a, b in zip(x, k2)])
         k4, _ = rhs(t + h, [a + h * b for a, b in zip(x, k3)])
         x = [a + h / 6.0 * (b1 + 2.0 * (b2 + b3) + b4) for a, b1, b2, b3, b4 in zip(x, k1, k2, k3, k4)]
-        s_new = newton_projection(path, x[0:3], s_step)
+        s_new = newton(path, x[0:3], s_step)
         if s_new is None:
             raise ValueError(f"state: the vehicle left the tube of the path at t = {t + h:g} s")
         sigma_step += arc_increment(path, s_step, s_new)

@@ -15,11 +15,8 @@ from quadpath.control.controllers import (
     STATUS_PROJECTION_FAILED,
     ObserverController,
     StateFeedbackController,
-    arc_increment,
     fast_function,
-    global_search,
     lu_solve4,
-    newton_projection,
     python_from_sx,
     wrap_angle,
 )
@@ -31,6 +28,7 @@ from quadpath.normal_form import deviations as nf_deviations
 from quadpath.normal_form import generated_function
 from quadpath.normal_form import nominal_b as nf_nominal_b
 from quadpath.paths.curves import Circle, FigureEight, Helix
+from quadpath.paths.projection import arc_increment, global_search, newton
 from quadpath.simulate import initial_state
 
 G = 9.81
@@ -94,13 +92,13 @@ def test_lu_solve4_with_pivoting_and_singular():
 def test_projection_helpers_on_a_circle_and_a_helix():
     c = Circle(2.0, (0.0, 0.0, 1.0))
     P = [2.5 * math.cos(1.0), 2.5 * math.sin(1.0), 1.3]
-    s = newton_projection(c, P, 0.9)
+    s = newton(c, P, 0.9)
     assert s == pytest.approx(1.0, abs=1e-12)
-    assert newton_projection(c, [0.0, 0.0, 1.0], 0.5) is None  # the centre: g' = 0, outside the tube
+    assert newton(c, [0.0, 0.0, 1.0], 0.5) is None  # the centre: g' = 0, outside the tube
     assert global_search(c, P) == pytest.approx(1.0, abs=1e-12)
     # across the seam: s is not wrapped, Newton continues past 2 pi
     P2 = [2.2 * math.cos(0.05), 2.2 * math.sin(0.05), 1.0]
-    assert newton_projection(c, P2, 2 * math.pi - 0.05) == pytest.approx(2 * math.pi + 0.05, abs=1e-12)
+    assert newton(c, P2, 2 * math.pi - 0.05) == pytest.approx(2 * math.pi + 0.05, abs=1e-12)
     h = Helix(1.0, 0.5, turns=4.0)
     P3 = h.jet(3 * 2 * math.pi + 0.4)[0] + np.array([0.05, 0.0, 0.0])
     s3 = global_search(h, P3.tolist())

@@ -68,17 +68,9 @@ from quadpath.control.protocol import (
 from quadpath.control.tuning import Gains
 from quadpath.flight.vehicle import G, Vehicle
 from quadpath.normal_form import generated_function
+from quadpath.paths.projection import SEARCH_SAMPLES, arc_increment, global_search, newton
 
-NEWTON_TOL = 1e-12
-NEWTON_MAX_ITER = 20
-SEARCH_SAMPLES = 512
 TWO_PI = 2.0 * math.pi
-
-# 4-point Gauss-Legendre on [-1, 1] (step 4), the same literals as the C controller.
-GL4_NODES = (-0.86113631159405257522, -0.33998104358485626480,
-             0.33998104358485626480, 0.86113631159405257522)
-GL4_WEIGHTS = (0.34785484513745385737, 0.65214515486254614263,
-               0.65214515486254614263, 0.34785484513745385737)
 
 
 # --------------------------------------------------------------------------- generated functions
@@ -164,53 +156,6 @@ def sat(u: float, N: float) -> float:
 
 def _finite(*values: float) -> bool:
     return all(math.isfinite(v) for v in values)
-
-
-def newton_projection(path, P: Sequence[float], s: float,
-                      jet_at_s: Sequence[float] | None = None) -> float | None:
-    """Step 3: Newton on ``g(s) = (P - eta(s)).eta'(s)`` from ``s``; None when ``g' >= 0``
-    (outside the tube), on a non-finite value or without convergence in 20 iterations.
-    ``jet_at_s``: the flat (18,) jet at the starting ``s`` when the caller has it already."""
-    px, py, pz = P
-    jet2 = path.jet2  # rows eta, eta', eta'' of the jet as lists (the same numbers)
-    for it in range(NEWTON_MAX_ITER):
-        if it == 0 and jet_at_s is not None:
-            e, d1, d2 = jet_at_s[0:3], jet_at_s[3:6], jet_at_s[6:9]
-        else:
-            e, d1, d2 = jet2(s)
-        d0x, d0y, d0z = px - e[0], py - e[1], pz - e[2]
-        g = d0x * d1[0] + d0y * d1[1] + d0z * d1[2]
-        gp = (d0x * d2[0] + d0y * d2[1] + d0z * d2[2]
-              - (d1[0] * d1[0] + d1[1] * d1[1] + d1[2] * d1[2]))
-        if not gp < 0.0:
-            return None
-        ds = -g / gp
-        s = s + ds
-        if abs(ds) < NEWTON_TOL * (1.0 + abs(s)):
-            return s if math.isfinite(s) else None
-    return None
-
-
-def global_search(path, P: Sequence[float], samples: int = SEARCH_SAMPLES) -> float | None:
-    """Step 2: nearest of ``samples`` parameters over ``path.s_range``, then Newton."""
-    a, b = path.s_range
-    step = (b - a) / samples if path.closed else (b - a) / (samples - 1)
-    s = a + step * np.arange(samples, dtype=float)
-    d = np.asarray(P, dtype=float) - path.jet(s)[:, 0, :]
-    d2 = d[:, 0] * d[:, 0] + d[:, 1] * d[:, 1] + d[:, 2] * d[:, 2]
-    return newton_projection(path, P, float(s[int(np.argmin(d2))]))
-
-
-def arc_increment(path, a: float, b: float) -> float:
-    """Step 4: integral of ``|eta'(u)|`` over ``[a, b]`` by 4-point Gauss-Legendre."""
-    half = 0.5 * (b - a)
-    mid = 0.5 * (a + b)
-    acc = 0.0
-    jet2 = path.jet2
-    for x, w in zip(GL4_NODES, GL4_WEIGHTS):
-        dx, dy, dz = jet2(mid + half * x)[1]
-        acc += w * math.sqrt(dx * dx + dy * dy + dz * dz)
-    return acc * half
 
 
 def lu_solve4(b_colmajor: Sequence[float], w: Sequence[float]) -> list[float] | None:
@@ -449,7 +394,7 @@ class ObserverController:
         if status == STATUS_OK:
             # 3. projection warm-started at s_prev; 4. arc length increment
             cache = self._jet_cache
-            s_new = newton_projection(path, P, self.s_prev,
+            s_new = newton(path, P, self.s_prev,
                                       cache[1] if cache[0] == self.s_prev else None)
             xi1 = None
             if s_new is not None:
@@ -642,7 +587,7 @@ class StateFeedbackController:
         P = state[0:3]
         if not self.initialised:
             self.start(t, P)
-        s = newton_projection(self.path, P, self.s_prev)
+        s = newton(self.path, P, self.s_prev)
         if s is None:
             raise ValueError(f"state: projection failed at t = {t:g} s (outside the tube of the path)")
         self.sigma_acc += arc_increment(self.path, self.s_prev, s)

@@ -1,36 +1,40 @@
 """Closest-point projection Sigma(P) onto a path: the parameter s of the point of the curve
-nearest to P (paper eq. 7 with the exact closest point; paper-notes "Deviation coordinates").
+nearest to P (eq. 7 with the exact closest point), implemented once for the controllers, the
+truth columns of a flight, the scenario checks and the benchmarks.
 
-``Projector(path)`` offers two calls, both returning a ``ProjectionResult``:
+Scalar functions (the controller step, docs/architecture.md "Observer-based controller step";
+the C controller's ``qp_step`` is their twin, same constants and operation order):
 
-- ``global_search(P, s_reference=None)``: dense sampling of the parameter range (``samples``
-  points, computed once), every sampled local minimum of the distance within reach of the best
-  one refined by safeguarded Newton, then the best refined candidate. If another candidate is as
-  close (within ``tie_tolerance`` relative to max(1, distance)), the closest point is not unique:
-  status ``NOT_UNIQUE`` and the alternatives in ``candidates`` (e.g. the centre of a circle, or a
-  point equidistant from two branches). For a closed path the returned s is unwrapped to be
-  nearest to ``s_reference`` when given (else in [a, a + period)).
-- ``track(P, s_prev)``: warm-started Newton along the flight, the contract of
-  docs/architecture.md "controller step" item 3: Newton on g(s) = (P - eta(s)) . eta'(s) with
-  g'(s) = (P - eta) . eta'' - |eta'|^2, from ``s_prev``, until |ds| < 1e-12 (1 + |s|) or
-  ``max_iterations`` (20); status ``TUBE_LIMIT`` as soon as g' >= 0 (more precisely
-  tube_margin <= ``min_tube_margin``), ``NO_CONVERGENCE`` otherwise. No wrapping: on a closed
-  path s runs on past the period (unwrapped, continuous across the seam), matching the unwrapped
-  arc length ``path.arc_length``. It checks only the local minimum, never global uniqueness.
+- :func:`newton_steps` / :func:`newton` (step 3): Newton on ``g(s) = (P - eta(s)).eta'(s)``
+  with ``g'(s) = (P - eta).eta'' - |eta'|^2`` from a warm start, until
+  ``|ds| < 1e-12 (1 + |s|)``; it fails as soon as ``g' >= 0`` (outside the tube) or after 20
+  iterations. No wrapping: on a closed path s runs on past the period (unwrapped).
+- :func:`sample_grid`, :func:`nearest_sample`, :func:`global_search` (step 2): the nearest of
+  ``samples`` parameters ``s_min + i (s_max - s_min) / n`` (closed, i < n) or ``/ (n - 1)``
+  (open), then Newton.
+- :func:`arc_increment` (step 4): the arc length between two parameters by 4-point
+  Gauss-Legendre.
+
+Array functions (truth columns, benchmarks): :func:`project_points` (Newton per row from a
+guess or from the dense grid) and :func:`arc_lengths` (the arc-increment rule accumulated along
+samples). :class:`Projector` adds the diagnosed global search: every sampled local minimum
+within reach of the best refined by Newton and a flag when the closest point is not unique.
 
 Tube margin: ``tube_margin = -g'(s) / |eta'(s)|^2 = 1 - (P - eta) . eta'' / |eta'|^2``; at the
 closest point this is 1 - kappa e_n with e_n the offset along the principal normal, so it lies in
 (0, 1] for offsets toward the centre of curvature inside the tube (> 1 outward). The closest
 point is a strict local minimum (and s(P) smooth, s' = (eta'.V)/(-g')) iff the margin is > 0.
 
-Status (``ProjectionStatus``, an IntEnum): OK = 0, NOT_UNIQUE = 1, TUBE_LIMIT = 2,
-NO_CONVERGENCE = 3, OUT_OF_RANGE = 4 (open path: the closest point is an end point, or Newton
-left s_range; s and distance then refer to the curve's continuation or the end point).
+Status of a :class:`ProjectionResult` (``ProjectionStatus``, an IntEnum): OK = 0,
+NOT_UNIQUE = 1, TUBE_LIMIT = 2, NO_CONVERGENCE = 3, OUT_OF_RANGE = 4 (open path: the closest
+point is an end point, or Newton left s_range; s and distance then refer to the curve's
+continuation or the end point).
 """
 
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 from enum import IntEnum
 from typing import Any
@@ -38,7 +42,21 @@ from typing import Any
 import numpy as np
 from quadpath.paths.curves import Path
 
-__all__ = ["ProjectionResult", "ProjectionStatus", "Projector"]
+__all__ = [
+    "GL4_NODES", "GL4_WEIGHTS", "NEWTON_MAX_ITER", "NEWTON_TOL", "SEARCH_SAMPLES",
+    "ProjectionResult", "ProjectionStatus", "Projector", "arc_increment", "arc_lengths",
+    "global_search", "nearest_sample", "newton", "newton_steps", "project_points", "sample_grid",
+]
+
+NEWTON_TOL = 1e-12
+NEWTON_MAX_ITER = 20
+SEARCH_SAMPLES = 512
+
+# 4-point Gauss-Legendre on [-1, 1] (step 4), the same literals as the C controller.
+GL4_NODES = (-0.86113631159405257522, -0.33998104358485626480,
+             0.33998104358485626480, 0.86113631159405257522)
+GL4_WEIGHTS = (0.34785484513745385737, 0.65214515486254614263,
+               0.65214515486254614263, 0.34785484513745385737)
 
 
 class ProjectionStatus(IntEnum):
@@ -83,6 +101,122 @@ def _point(P: Any) -> tuple[float, float, float]:
     if not (math.isfinite(px) and math.isfinite(py) and math.isfinite(pz)):
         raise ValueError(f"P: expected 3 finite coordinates, got {P!r}")
     return px, py, pz
+
+
+# --------------------------------------------------------------------------- scalar (controller)
+def newton_steps(path, P: Sequence[float], s: float, jet_at_s: Sequence[float] | None = None,
+                 max_iter: int = NEWTON_MAX_ITER, min_margin: float = 0.0
+                 ) -> tuple[float, ProjectionStatus, int]:
+    """Newton on ``g(s) = (P - eta(s)).eta'(s)`` from ``s`` (step 3): ``(s, status, iterations)``.
+
+    Status OK when ``|ds| < 1e-12 (1 + |s_new|)`` with a finite s; TUBE_LIMIT (s at that
+    iteration's start) as soon as ``g' >= -min_margin |eta'|^2`` (tube margin at or below
+    ``min_margin``); NO_CONVERGENCE after ``max_iter`` iterations or on a non-finite s.
+    ``jet_at_s``: the flat (18,) jet at the starting s when the caller has it already.
+    """
+    px, py, pz = P
+    jet2 = path.jet2  # rows eta, eta', eta'' of the jet as lists (the same numbers)
+    margin = min_margin != 0.0
+    for it in range(max_iter):
+        if it == 0 and jet_at_s is not None:
+            e, d1, d2 = jet_at_s[0:3], jet_at_s[3:6], jet_at_s[6:9]
+        else:
+            e, d1, d2 = jet2(s)
+        d0x, d0y, d0z = px - e[0], py - e[1], pz - e[2]
+        g = d0x * d1[0] + d0y * d1[1] + d0z * d1[2]
+        sp2 = d1[0] * d1[0] + d1[1] * d1[1] + d1[2] * d1[2]
+        gp = d0x * d2[0] + d0y * d2[1] + d0z * d2[2] - sp2
+        if not gp < (-min_margin * sp2 if margin else 0.0):
+            return s, ProjectionStatus.TUBE_LIMIT, it + 1
+        ds = -g / gp
+        s = s + ds
+        if abs(ds) < NEWTON_TOL * (1.0 + abs(s)):
+            if math.isfinite(s):
+                return s, ProjectionStatus.OK, it + 1
+            return s, ProjectionStatus.NO_CONVERGENCE, it + 1
+    return s, ProjectionStatus.NO_CONVERGENCE, max_iter
+
+
+def newton(path, P: Sequence[float], s: float,
+           jet_at_s: Sequence[float] | None = None) -> float | None:
+    """Step 3: the closest-point parameter by :func:`newton_steps` from ``s``; None when it
+    fails (outside the tube, non-finite, no convergence in 20 iterations)."""
+    s, status, _ = newton_steps(path, P, s, jet_at_s)
+    return s if status == ProjectionStatus.OK else None
+
+
+def sample_grid(path, samples: int = SEARCH_SAMPLES) -> np.ndarray:
+    """The global search's parameters: ``s_min + i (s_max - s_min) / n`` (closed path, i < n)
+    or ``/ (n - 1)`` (open path)."""
+    a, b = path.s_range
+    step = (b - a) / samples if path.closed else (b - a) / (samples - 1)
+    return a + step * np.arange(samples, dtype=float)
+
+
+def nearest_sample(path, P: Sequence[float], samples: int = SEARCH_SAMPLES) -> float:
+    """The first nearest of the :func:`sample_grid` parameters to ``P``."""
+    s = sample_grid(path, samples)
+    return _nearest(s, path.jet(s)[:, 0, :], P)
+
+
+def _nearest(s: np.ndarray, points: np.ndarray, P: Sequence[float]) -> float:
+    d = np.asarray(P, dtype=float) - points
+    d2 = d[:, 0] * d[:, 0] + d[:, 1] * d[:, 1] + d[:, 2] * d[:, 2]
+    return float(s[int(np.argmin(d2))])
+
+
+def global_search(path, P: Sequence[float], samples: int = SEARCH_SAMPLES) -> float | None:
+    """Step 2: :func:`nearest_sample`, then :func:`newton`; None when Newton fails."""
+    return newton(path, P, nearest_sample(path, P, samples))
+
+
+def arc_increment(path, a: float, b: float) -> float:
+    """Step 4: integral of ``|eta'(u)|`` over ``[a, b]`` by 4-point Gauss-Legendre."""
+    half = 0.5 * (b - a)
+    mid = 0.5 * (a + b)
+    acc = 0.0
+    jet2 = path.jet2
+    for x, w in zip(GL4_NODES, GL4_WEIGHTS):
+        dx, dy, dz = jet2(mid + half * x)[1]
+        acc += w * math.sqrt(dx * dx + dy * dy + dz * dz)
+    return acc * half
+
+
+# --------------------------------------------------------------------------- arrays (truth)
+def project_points(path, P: np.ndarray, s_guess: np.ndarray | None = None,
+                   samples: int = SEARCH_SAMPLES) -> tuple[np.ndarray, np.ndarray]:
+    """Closest-point parameters (N,) of the rows of ``P`` (N, 3) and whether each is regular
+    (Newton converged with ``g' < 0``). Newton (:func:`newton_steps`) starts at ``s_guess``
+    where it is finite, else at the row's :func:`nearest_sample`; a failed row keeps its start."""
+    P = np.asarray(P, dtype=float)
+    start = np.full(len(P), np.nan) if s_guess is None else np.asarray(s_guess, dtype=float)
+    s_out = np.empty(len(P))
+    regular = np.zeros(len(P), dtype=bool)
+    grid = points = None
+    for i, (p, s0) in enumerate(zip(P.tolist(), start.tolist())):
+        if not math.isfinite(s0):
+            if grid is None:
+                grid = sample_grid(path, samples)
+                points = path.jet(grid)[:, 0, :]
+            s0 = _nearest(grid, points, p)
+        s, status, _ = newton_steps(path, p, s0)
+        regular[i] = status == ProjectionStatus.OK
+        s_out[i] = s if regular[i] else s0
+    return s_out, regular
+
+
+def arc_lengths(path, s: np.ndarray) -> np.ndarray:
+    """Arc length from s[0] to every s[i]: :func:`arc_increment`'s rule between consecutive
+    samples, accumulated (its vectorized twin)."""
+    if s.size < 2:
+        return np.zeros_like(s)
+    x, w = np.array(GL4_NODES), np.array(GL4_WEIGHTS)
+    half = 0.5 * np.diff(s)
+    mid = 0.5 * (s[1:] + s[:-1])
+    nodes = mid[:, None] + half[:, None] * x[None, :]
+    d1 = path.jet(nodes.ravel())[:, 1, :]
+    speed = np.sqrt(np.sum(d1 * d1, axis=1)).reshape(nodes.shape)
+    return np.concatenate(([0.0], np.cumsum(half * (speed @ w))))
 
 
 class Projector:
@@ -139,64 +273,19 @@ class Projector:
         return g, gp, math.sqrt(dx * dx + dy * dy + dz * dz), sp2
 
     def track(self, P: Any, s_prev: float) -> ProjectionResult:
-        """Warm-started Newton from ``s_prev`` (architecture "controller step" item 3)."""
+        """Warm-started Newton (:func:`newton_steps`) from ``s_prev``; TUBE_LIMIT at a tube
+        margin <= ``min_tube_margin``, OUT_OF_RANGE when it left an open path's range."""
         p = _point(P)
-        s = float(s_prev)
-        if not math.isfinite(s):
+        s0 = float(s_prev)
+        if not math.isfinite(s0):
             raise ValueError(f"s_prev: expected a finite parameter, got {s_prev!r}")
-        path = self.path
-        jet2 = path.jet2
-        tol = 1e-12
-        for it in range(1, self.max_iterations + 1):
-            (e0x, e0y, e0z), (e1x, e1y, e1z), (e2x, e2y, e2z) = jet2(s)
-            dx, dy, dz = p[0] - e0x, p[1] - e0y, p[2] - e0z
-            sp2 = e1x * e1x + e1y * e1y + e1z * e1z
-            g = dx * e1x + dy * e1y + dz * e1z
-            gp = dx * e2x + dy * e2y + dz * e2z - sp2
-            margin = -gp / sp2
-            dist = math.sqrt(dx * dx + dy * dy + dz * dz)
-            if margin <= self.min_tube_margin:
-                return ProjectionResult(s, dist, ProjectionStatus.TUBE_LIMIT, margin, it)
-            ds = -g / gp
-            s += ds
-            if abs(ds) < tol * (1.0 + abs(s)):
-                status = ProjectionStatus.OK
-                if not path.closed and not (path.s_range[0] <= s <= path.s_range[1]):
-                    status = ProjectionStatus.OUT_OF_RANGE
-                return ProjectionResult(s, dist, status, margin, it)
-        g, gp, dist, sp2 = self._g(s, p)
-        return ProjectionResult(s, dist, ProjectionStatus.NO_CONVERGENCE, -gp / sp2,
-                                self.max_iterations)
-
-    def _refine(self, p: tuple[float, float, float], lo: float, mid: float, hi: float
-                ) -> tuple[float, float, float, bool]:
-        """Safeguarded Newton for the minimum of |P - eta| near ``mid`` in [lo, hi].
-        Returns (s, distance, margin, converged)."""
-        g_lo = self._g(lo, p)[0]
-        g_hi = self._g(hi, p)[0]
-        bracketed = g_lo > 0.0 > g_hi
-        s = mid
-        for _ in range(100):
-            g, gp, dist, sp2 = self._g(s, p)
-            if g == 0.0:
-                return s, dist, -gp / sp2, True
-            if bracketed:
-                if g > 0.0:
-                    lo = s
-                else:
-                    hi = s
-            new = s - g / gp if gp < 0.0 else math.nan
-            if bracketed and not (lo < new < hi):
-                new = 0.5 * (lo + hi)
-            elif not bracketed and not math.isfinite(new):
-                return s, dist, -gp / sp2, False
-            step = new - s
-            s = new
-            if abs(step) < 1e-13 * (1.0 + abs(s)) or (bracketed and hi - lo < 1e-14 * (1.0 + abs(s))):
-                g, gp, dist, sp2 = self._g(s, p)
-                return s, dist, -gp / sp2, True
-        g, gp, dist, sp2 = self._g(s, p)
-        return s, dist, -gp / sp2, False
+        s, status, it = newton_steps(self.path, p, s0, max_iter=self.max_iterations,
+                                     min_margin=self.min_tube_margin)
+        lo, hi = self.path.s_range
+        if status == ProjectionStatus.OK and not self.path.closed and not lo <= s <= hi:
+            status = ProjectionStatus.OUT_OF_RANGE
+        _, gp, dist, sp2 = self._g(s, p)
+        return ProjectionResult(s, dist, status, -gp / sp2, it)
 
     def global_search(self, P: Any, s_reference: float | None = None,
                       max_candidates: int = 8) -> ProjectionResult:
@@ -217,13 +306,8 @@ class Projector:
         idx = idx[np.argsort(d[idx])][:max_candidates]
         grid = self.grid
         a, b = path.s_range
-        step = path.period / n if path.closed else None
         found: list[tuple[float, float, float, bool, bool]] = []  # s, dist, margin, conv, end
         for i in idx.tolist():
-            if path.closed:
-                lo, mid, hi = grid[i] - step, grid[i], grid[i] + step
-            else:
-                lo, mid, hi = grid[max(i - 1, 0)], grid[i], grid[min(i + 1, n - 1)]
             if not path.closed and (i == 0 or i == n - 1):
                 g_end = self._g(float(grid[i]), p)[0]
                 inward_decreasing = (g_end > 0.0) if i == 0 else (g_end < 0.0)
@@ -231,7 +315,12 @@ class Projector:
                     _, gp, dist, sp2 = self._g(float(grid[i]), p)
                     found.append((float(grid[i]), dist, -gp / sp2, True, True))
                     continue
-            s, dist, margin, conv = self._refine(p, float(lo), float(mid), float(hi))
+            s, status, _ = newton_steps(path, p, float(grid[i]), max_iter=self.max_iterations)
+            conv = status == ProjectionStatus.OK
+            if not conv:
+                s = float(grid[i])
+            _, gp, dist, sp2 = self._g(s, p)
+            margin = -gp / sp2
             end = (not path.closed) and not (a <= s <= b)
             found.append((s, dist, margin, conv, end))
         found.sort(key=lambda c: c[1])
