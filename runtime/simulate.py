@@ -46,9 +46,9 @@ from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
-from quadpath.control.controllers import wrap_angle
 from quadpath.control.protocol import ContinuousController, Controller
 from quadpath.flight.plant import Plant
+from quadpath.paths.frames import deviation_frames, frame_at, wrap_angle, yaw_references
 from quadpath.paths.projection import arc_increment, arc_lengths, newton, project_points
 
 BASE_COLUMNS = ("t", "x", "y", "z", "vx", "vy", "vz", "yaw", "pitch", "roll", "yaw_rate",
@@ -88,35 +88,6 @@ class SimulationResult:
         np.savetxt(file, data, delimiter=",", header=",".join(COLUMNS), comments="", fmt="%.10g")
 
 
-# --------------------------------------------------------------------------- geometry (numpy)
-def _frames(jets: np.ndarray, yaw_ref: np.ndarray | None):
-    """Unit tangent, n1, n2 and the heading reference for jets (N, 6, 3) (architecture
-    "Regulated outputs"): the tangent frame (eq. 7) or, with yaw_ref (N,), Remark 2's frame."""
-    d1 = jets[:, 1, :]
-    t = d1 / np.linalg.norm(d1, axis=1, keepdims=True)
-    if yaw_ref is None:
-        alpha = np.arctan2(t[:, 1], t[:, 0])
-        beta = np.arctan2(t[:, 2], np.hypot(t[:, 0], t[:, 1]))
-        ca, sa, cb, sb = np.cos(alpha), np.sin(alpha), np.cos(beta), np.sin(beta)
-        n1 = np.stack([-sa, ca, np.zeros_like(ca)], axis=1)
-        n2 = np.stack([-ca * sb, -sa * sb, cb], axis=1)
-        return t, n1, n2, alpha
-    h = np.stack([-np.sin(yaw_ref), np.cos(yaw_ref), np.zeros_like(yaw_ref)], axis=1)
-    n1 = h - np.sum(h * t, axis=1, keepdims=True) * t
-    n1 /= np.linalg.norm(n1, axis=1, keepdims=True)
-    n2 = np.cross(t, n1)
-    return t, n1, n2, yaw_ref
-
-
-def frame_at(path, s: float) -> tuple[np.ndarray, np.ndarray, np.ndarray, float]:
-    """(eta(s), n1, n2, heading reference) of the deviation frame at ``s``."""
-    jets = path.jet(np.array([float(s)]))
-    yaw_ref = (np.array([path.yaw_jet(float(s))[0]])
-               if getattr(path, "has_yaw_reference", False) else None)
-    _, n1, n2, heading = _frames(jets, yaw_ref)
-    return jets[0, 0], n1[0], n2[0], float(heading[0])
-
-
 def initial_state(path, offset_e1: float = 0.0, offset_e2: float = 0.0, s: float | None = None,
                   yaw_offset: float = 0.0) -> list[float]:
     """Plant state (12,) at rest and level, at ``eta(s) + offset_e1 n1 + offset_e2 n2`` with yaw =
@@ -140,10 +111,7 @@ def _derived(path, cols: dict[str, np.ndarray], speed: float) -> None:
     V = np.stack([cols["vx"], cols["vy"], cols["vz"]], axis=1)
     s, tube_ok = project_points(path, P, cols["s_controller"])
     jets = path.jet(s)
-    yaw_ref = None
-    if getattr(path, "has_yaw_reference", False):
-        yaw_ref = np.array([path.yaw_jet(float(si))[0] for si in s])
-    _, n1, n2, heading = _frames(jets, yaw_ref)
+    _, n1, n2, heading = deviation_frames(jets, yaw_references(path, s))
     r = P - jets[:, 0, :]
     d1, d2 = jets[:, 1, :], jets[:, 2, :]
     speed_sq = np.sum(d1 * d1, axis=1)
@@ -155,8 +123,7 @@ def _derived(path, cols: dict[str, np.ndarray], speed: float) -> None:
     cols["sigma_error"] = cols["sigma"] - cols["sigma_ref"]
     cols["e1"] = np.sum(n1 * r, axis=1)
     cols["e2"] = np.sum(n2 * r, axis=1)
-    dyaw = cols["yaw"] - heading
-    cols["dyaw"] = dyaw - 2.0 * np.pi * np.ceil((dyaw - np.pi) / (2.0 * np.pi))
+    cols["dyaw"] = wrap_angle(cols["yaw"] - heading)
     cols["dist"] = np.linalg.norm(r, axis=1)
     cols["sigma_dot"] = np.sqrt(speed_sq) * s_dot
     cols["speed_error"] = cols["sigma_dot"] - speed

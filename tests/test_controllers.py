@@ -18,7 +18,6 @@ from quadpath.control.controllers import (
     fast_function,
     lu_solve4,
     python_from_sx,
-    wrap_angle,
 )
 from quadpath.control.observer import discretize_foh, open_loop_matrices
 from quadpath.control.tuning import default_gains
@@ -28,6 +27,7 @@ from quadpath.normal_form import deviations as nf_deviations
 from quadpath.normal_form import generated_function
 from quadpath.normal_form import nominal_b as nf_nominal_b
 from quadpath.paths.curves import Circle, FigureEight, Helix
+from quadpath.paths.frames import wrap_angle
 from quadpath.paths.projection import arc_increment, global_search, newton
 from quadpath.simulate import initial_state
 

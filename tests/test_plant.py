@@ -12,7 +12,6 @@ from quadpath.flight.vehicle import (
     MIXING,
     Vehicle,
     controls_to_forces,
-    controls_to_forces_scalar,
     crazyflie,
     forces_to_controls,
     one_kg,
@@ -53,9 +52,6 @@ def test_mixing_inverse_and_hover():
         F = rng.uniform(0, 9, 4)
         u = forces_to_controls(v, F, G)
         assert np.allclose(controls_to_forces(v, u, G), F, rtol=1e-14, atol=1e-12)
-        M = v.M
-        scalar = controls_to_forces_scalar(v.m, M[1], M[2], M[3], u[0] + G, u[1], u[2], u[3])
-        assert np.allclose(scalar, F, rtol=1e-14, atol=1e-12)
     assert np.allclose(controls_to_forces(v, np.zeros(4), G), v.hover_force(G))
     with pytest.raises(ValueError, match="F"):
         forces_to_controls(v, [1, 2, 3])

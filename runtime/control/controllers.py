@@ -66,12 +66,10 @@ from quadpath.control.protocol import (
     STATUS_PROJECTION_FAILED,
 )
 from quadpath.control.tuning import Gains
-from quadpath.flight.vehicle import G, Vehicle
+from quadpath.flight.vehicle import G, Mixing, Vehicle
 from quadpath.normal_form import generated_function
+from quadpath.paths.frames import wrap_angle
 from quadpath.paths.projection import SEARCH_SAMPLES, arc_increment, global_search, newton
-
-TWO_PI = 2.0 * math.pi
-
 
 # --------------------------------------------------------------------------- generated functions
 _UNARY = {
@@ -144,11 +142,6 @@ def fast_function(name: str) -> Callable:
 
 
 # --------------------------------------------------------------------------- small helpers
-def wrap_angle(a: float) -> float:
-    """Wrap to (-pi, pi]: ``a - 2 pi ceil((a - pi) / (2 pi))`` (the C controller's formula)."""
-    return a - TWO_PI * math.ceil((a - math.pi) / TWO_PI)
-
-
 def sat(u: float, N: float) -> float:
     """Smooth saturation ``sat_N(u) = N tanh(u / N)``."""
     return N * math.tanh(u / N)
@@ -216,24 +209,18 @@ def _check_common(path, vehicle, speed, g, l):
 
 
 class _ForceMixer:
-    """Statement 2 with the controller's model of the vehicle, plus the rotor limits."""
+    """Statement 2 (:class:`quadpath.flight.vehicle.Mixing`) with the controller's model of the
+    vehicle, plus the rotor limits."""
 
     def __init__(self, vehicle: Vehicle, g: float, l: float, limit_forces: bool) -> None:
-        self.m, self.C_rho = vehicle.m, vehicle.C_rho
-        self.a_pitch = vehicle.l_arm / vehicle.J0
-        self.a_roll = vehicle.l_arm / vehicle.Jpsi
+        self._forces = Mixing(vehicle).forces
         self.fmax = vehicle.Fmax if limit_forces else None
         self.g = g
         self.lg = l * g
 
     def forces(self, u1: float, u2: float, u3: float, u4: float) -> tuple[float, float, float, float]:
         """``F = A^T M^-1 (u1 + g, u2, u3, u4) / 4``, clipped to [0, Fmax] (NaN -> 0)."""
-        w0 = (u1 + self.g) * self.m
-        w1 = u2 / self.C_rho
-        w2 = u3 / self.a_pitch
-        w3 = u4 / self.a_roll
-        F = ((w0 + w1 - w2 - w3) / 4.0, (w0 - w1 - w2 + w3) / 4.0,
-             (w0 + w1 + w2 + w3) / 4.0, (w0 - w1 + w2 - w3) / 4.0)
+        F = self._forces(u1 + self.g, u2, u3, u4)
         fmax = self.fmax
         if fmax is None:
             return F

@@ -19,7 +19,7 @@ from __future__ import annotations
 import math
 from collections.abc import Callable, Sequence
 
-from quadpath.flight.vehicle import G, Vehicle
+from quadpath.flight.vehicle import G, Mixing, Vehicle
 
 ExternalForce = Callable[[float, Sequence[float], Sequence[float]], tuple[float, float, float]]
 """``f(t, P, V) -> (fx, fy, fz)`` in newtons, world frame."""
@@ -55,10 +55,8 @@ class Plant:
         self.g = float(g)
         self.fmax = vehicle.Fmax if limit_forces else None
         self.external_force = external_force
-        self._inv_m = 1.0 / vehicle.m
-        self._c_rho = vehicle.C_rho
-        self._a_pitch = vehicle.l_arm / vehicle.J0
-        self._a_roll = vehicle.l_arm / vehicle.Jpsi
+        self._mixing = Mixing(vehicle)
+        self._inv_m = self._mixing.inv_m
 
     def clip(self, F: Sequence[float]) -> tuple[float, float, float, float]:
         """Rotor forces after the per-rotor limits [0, Fmax] (unchanged without limits)."""
@@ -73,13 +71,7 @@ class Plant:
 
     def accelerations(self, F: Sequence[float]) -> tuple[float, float, float, float]:
         """(d, u2, u3, u4) of eq. 4 for already-limited forces; d = u1 + g = sum(F)/m."""
-        f1, f2, f3, f4 = F
-        return (
-            (f1 + f2 + f3 + f4) * self._inv_m,
-            self._c_rho * (f1 - f2 + f3 - f4),
-            self._a_pitch * (-f1 - f2 + f3 + f4),
-            self._a_roll * (-f1 + f2 + f3 - f4),
-        )
+        return self._mixing.controls(*F)
 
     def derivative(self, t: float, state: Sequence[float], F: Sequence[float]) -> list[float]:
         """State derivative (eqs. 4, 8) for already-limited forces F."""

@@ -140,38 +140,54 @@ def preset(name: str) -> Vehicle:
         raise ValueError(f"vehicle: expected one of {sorted(PRESETS)}, got {name!r}") from None
 
 
+class Mixing:
+    """Eq. 4 and Statement 2 for one vehicle in scalar form (the controller step and the plant
+    use this one; :func:`forces_to_controls` and :func:`controls_to_forces` wrap it for arrays)."""
+
+    __slots__ = ("a_pitch", "a_roll", "c_rho", "inv_m", "m")
+
+    def __init__(self, vehicle: Vehicle) -> None:
+        self.m = vehicle.m
+        self.inv_m = 1.0 / vehicle.m
+        self.c_rho = vehicle.C_rho
+        self.a_pitch = vehicle.l_arm / vehicle.J0
+        self.a_roll = vehicle.l_arm / vehicle.Jpsi
+
+    def controls(self, f1: float, f2: float, f3: float, f4: float
+                 ) -> tuple[float, float, float, float]:
+        """Eq. 4: ``(d, u2, u3, u4)`` with ``d = u1 + g = (F1 + F2 + F3 + F4) / m``."""
+        return (
+            (f1 + f2 + f3 + f4) * self.inv_m,
+            self.c_rho * (f1 - f2 + f3 - f4),
+            self.a_pitch * (-f1 - f2 + f3 + f4),
+            self.a_roll * (-f1 + f2 + f3 - f4),
+        )
+
+    def forces(self, d: float, u2: float, u3: float, u4: float
+               ) -> tuple[float, float, float, float]:
+        """Statement 2: ``F = A^T M^-1 (d, u2, u3, u4) / 4`` with ``d = u1 + g``."""
+        w0 = d * self.m
+        w1 = u2 / self.c_rho
+        w2 = u3 / self.a_pitch
+        w3 = u4 / self.a_roll
+        return ((w0 + w1 - w2 - w3) / 4.0, (w0 - w1 - w2 + w3) / 4.0,
+                (w0 + w1 + w2 + w3) / 4.0, (w0 - w1 + w2 - w3) / 4.0)
+
+
+def _four(name: str, value) -> list[float]:
+    arr = np.asarray(value, dtype=float)
+    if arr.shape != (4,):
+        raise ValueError(f"{name}: expected shape (4,), got {arr.shape}")
+    return arr.tolist()
+
+
 def forces_to_controls(vehicle: Vehicle, F, g: float = G) -> np.ndarray:
     """Eq. 4: (u1, u2, u3, u4) = M A F - (g, 0, 0, 0)."""
-    F = np.asarray(F, dtype=float)
-    if F.shape != (4,):
-        raise ValueError(f"F: expected shape (4,), got {F.shape}")
-    u = vehicle.M * (MIXING @ F)
-    u[0] -= g
-    return u
+    d, u2, u3, u4 = Mixing(vehicle).controls(*_four("F", F))
+    return np.array([d - g, u2, u3, u4])
 
 
 def controls_to_forces(vehicle: Vehicle, u, g: float = G) -> np.ndarray:
     """Statement 2: F = A^T M^-1 (u1 + g, u2, u3, u4) / 4."""
-    u = np.asarray(u, dtype=float)
-    if u.shape != (4,):
-        raise ValueError(f"u: expected shape (4,), got {u.shape}")
-    w = u.copy()
-    w[0] += g
-    return MIXING.T @ (w / vehicle.M) / 4.0
-
-
-def controls_to_forces_scalar(
-    m: float, c_rho: float, a_pitch: float, a_roll: float, d: float, u2: float, u3: float, u4: float
-) -> tuple[float, float, float, float]:
-    """Statement 2 in scalar form for the controller step: ``d = u1 + g``,
-    ``a_pitch = l_arm/J0``, ``a_roll = l_arm/Jpsi``. Same arithmetic as :func:`controls_to_forces`."""
-    w0 = d * m
-    w1 = u2 / c_rho
-    w2 = u3 / a_pitch
-    w3 = u4 / a_roll
-    return (
-        (w0 + w1 - w2 - w3) / 4.0,
-        (w0 - w1 - w2 + w3) / 4.0,
-        (w0 + w1 + w2 + w3) / 4.0,
-        (w0 - w1 + w2 - w3) / 4.0,
-    )
+    u1, u2, u3, u4 = _four("u", u)
+    return np.array(Mixing(vehicle).forces(u1 + g, u2, u3, u4))
