@@ -98,23 +98,13 @@ def make_wind(condition: str):
 
 # ------------------------------------------------------------------------------ metrics
 def path_errors(path, t: np.ndarray, x: np.ndarray, v: np.ndarray, speed: float) -> dict:
-    """dist (N,), sigma_dot (N,) and along-path position error sigma - V* t (N,)."""
-    from quadpath.paths.projection import project_points
+    """dist (N,), sigma_dot (N,) and along-path position error sigma - V* t (N,), the truth
+    columns of quadpath.results.truth (closest point searched afresh at every sample)."""
+    from quadpath.results.truth import truth_columns
 
-    s, _ = project_points(path, x, samples=20000)
-    if not path.closed:  # the end point is the closest point beyond the ends
-        s = np.clip(s, *path.s_range)
-    jet = path.jet(s)
-    d = x - jet[:, 0, :]
-    dist = np.linalg.norm(d, axis=1)
-    e1 = jet[:, 1, :]
-    s_dot = np.sum(e1 * v, axis=1) / (np.sum(e1 * e1, axis=1) - np.sum(d * jet[:, 2, :], axis=1))
-    sigma_dot = np.linalg.norm(e1, axis=1) * s_dot
-    if path.closed:  # unwrap the laps
-        s = np.concatenate(([s[0]], s[0] + np.cumsum(
-            (np.diff(s) + 0.5 * path.period) % path.period - 0.5 * path.period)))
-    sigma = np.asarray(path.arc_length(s)) - path.arc_length(s[0])
-    return {"dist": dist, "sigma_dot": sigma_dot, "sigma_error": sigma - speed * t}
+    cols = truth_columns(path, t, x, v, speed, samples=20000)
+    return {"dist": cols["dist"], "sigma_dot": cols["sigma_dot"],
+            "sigma_error": cols["sigma_error"]}
 
 
 def summarize(t: np.ndarray, err: dict, speed: float) -> dict:

@@ -48,14 +48,15 @@ from typing import Any
 import numpy as np
 from quadpath.control.protocol import ContinuousController, Controller
 from quadpath.flight.plant import Plant
-from quadpath.paths.frames import deviation_frames, frame_at, wrap_angle, yaw_references
-from quadpath.paths.projection import arc_increment, arc_lengths, newton, project_points
+from quadpath.paths.frames import frame_at, wrap_angle
+from quadpath.paths.projection import arc_increment, newton
+from quadpath.results.timeseries import write_timeseries
+from quadpath.results.truth import TRUTH_COLUMNS, truth_columns
 
 BASE_COLUMNS = ("t", "x", "y", "z", "vx", "vy", "vz", "yaw", "pitch", "roll", "yaw_rate",
                 "pitch_rate", "roll_rate", "ubar1", "rho1", "u2", "rho2",
                 "F1", "F2", "F3", "F4", "status", "s_controller")
-DERIVED_COLUMNS = ("s", "sigma", "sigma_ref", "sigma_error", "e1", "e2", "dyaw", "dist",
-                   "sigma_dot", "speed_error", "tube_ok")
+DERIVED_COLUMNS = TRUTH_COLUMNS
 COLUMNS = BASE_COLUMNS + DERIVED_COLUMNS
 """All columns of a SimulationResult, in CSV order."""
 
@@ -83,9 +84,9 @@ class SimulationResult:
         return np.stack([self.columns[c] for c in BASE_COLUMNS[1:17]], axis=1)
 
     def to_csv(self, file) -> None:
-        """Write all columns as CSV with a header line."""
-        data = np.stack([self.columns[c] for c in COLUMNS], axis=1)
-        np.savetxt(file, data, delimiter=",", header=",".join(COLUMNS), comments="", fmt="%.10g")
+        """Write all columns (:data:`COLUMNS` order) as CSV
+        (:func:`quadpath.results.timeseries.write_timeseries`)."""
+        write_timeseries(self.columns, file, COLUMNS)
 
 
 def initial_state(path, offset_e1: float = 0.0, offset_e2: float = 0.0, s: float | None = None,
@@ -103,31 +104,6 @@ def initial_state(path, offset_e1: float = 0.0, offset_e2: float = 0.0, s: float
     P = eta + offset_e1 * n1 + offset_e2 * n2
     return [float(P[0]), float(P[1]), float(P[2]), 0.0, 0.0, 0.0,
             heading + float(yaw_offset), 0.0, 0.0, 0.0, 0.0, 0.0]
-
-
-def _derived(path, cols: dict[str, np.ndarray], speed: float) -> None:
-    """Fill the DERIVED_COLUMNS from the true states (see the module docstring)."""
-    P = np.stack([cols["x"], cols["y"], cols["z"]], axis=1)
-    V = np.stack([cols["vx"], cols["vy"], cols["vz"]], axis=1)
-    s, tube_ok = project_points(path, P, cols["s_controller"])
-    jets = path.jet(s)
-    _, n1, n2, heading = deviation_frames(jets, yaw_references(path, s))
-    r = P - jets[:, 0, :]
-    d1, d2 = jets[:, 1, :], jets[:, 2, :]
-    speed_sq = np.sum(d1 * d1, axis=1)
-    s_dot = np.sum(d1 * V, axis=1) / (speed_sq - np.sum(r * d2, axis=1))
-    t = cols["t"]
-    cols["s"] = s
-    cols["sigma"] = arc_lengths(path, s)
-    cols["sigma_ref"] = speed * (t - t[0])
-    cols["sigma_error"] = cols["sigma"] - cols["sigma_ref"]
-    cols["e1"] = np.sum(n1 * r, axis=1)
-    cols["e2"] = np.sum(n2 * r, axis=1)
-    cols["dyaw"] = wrap_angle(cols["yaw"] - heading)
-    cols["dist"] = np.linalg.norm(r, axis=1)
-    cols["sigma_dot"] = np.sqrt(speed_sq) * s_dot
-    cols["speed_error"] = cols["sigma_dot"] - speed
-    cols["tube_ok"] = tube_ok.astype(float)
 
 
 def _plant_substeps(controller_dt: float, dt: float | None) -> tuple[int, float]:
@@ -220,7 +196,9 @@ def simulate(
 
     data = np.array(rows, dtype=float)
     cols = {name: data[:, i].copy() for i, name in enumerate(BASE_COLUMNS)}
-    _derived(path, cols, controller.speed)
+    cols.update(truth_columns(path, cols["t"], np.stack([cols["x"], cols["y"], cols["z"]], axis=1),
+                              np.stack([cols["vx"], cols["vy"], cols["vz"]], axis=1),
+                              controller.speed, cols["yaw"], cols["s_controller"]))
     wall = time.perf_counter() - wall0
     statuses, counts = np.unique(cols["status"].astype(int), return_counts=True)
     meta = {

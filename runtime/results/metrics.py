@@ -15,13 +15,34 @@ sigma_dot, dyaw, F1..F4) and returns a plain JSON-ready dict.
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
-DEFAULT_DIST_MAX = 0.02
-DEFAULT_SPEED_ERROR_MAX = 0.02
-DEFAULT_YAW_ERROR_MAX_DEG = 1.0
+
+@dataclass(frozen=True)
+class Objective:
+    """Thresholds of objective (5), checked for t >= ``transient`` (s): dist(P, S) <=
+    ``dist_max`` (m), |sigma' - V*| <= ``speed_error_max`` x V* (a fraction), |yaw error| <=
+    ``yaw_error_max_deg`` (degrees); ``transient`` None means :func:`default_transient`."""
+
+    dist_max: float = 0.02
+    speed_error_max: float = 0.02
+    yaw_error_max_deg: float = 1.0
+    transient: float | None = None
+
+    def transient_for(self, duration: float) -> float:
+        """``transient``, or :func:`default_transient` of ``duration`` when it is None."""
+        return default_transient(duration) if self.transient is None else self.transient
+
+
+DEFAULT_OBJECTIVE = Objective()
+
+
+def default_transient(duration: float) -> float:
+    """The default start of the checked window: ``min(10 s, duration / 2)``."""
+    return min(10.0, 0.5 * float(duration))
 
 
 def _check_positive(name: str, value: float) -> float:
@@ -35,9 +56,9 @@ def summarize(
     result: Any,
     *,
     transient: float | None = None,
-    dist_max: float = DEFAULT_DIST_MAX,
-    speed_error_max: float = DEFAULT_SPEED_ERROR_MAX,
-    yaw_error_max_deg: float = DEFAULT_YAW_ERROR_MAX_DEG,
+    dist_max: float = DEFAULT_OBJECTIVE.dist_max,
+    speed_error_max: float = DEFAULT_OBJECTIVE.speed_error_max,
+    yaw_error_max_deg: float = DEFAULT_OBJECTIVE.yaw_error_max_deg,
 ) -> dict[str, Any]:
     """Objective (5) summary of ``result``.
 
@@ -45,7 +66,7 @@ def summarize(
         result: a SimulationResult (needs columns t, dist, sigma_dot, dyaw, F1..F4 and
             ``meta["speed"]``, ``meta["Fmax"]``).
         transient: start (s) of the window checked by objective (5); default
-            ``min(10, duration / 2)`` (the scenario default).
+            :func:`default_transient` (``min(10, duration / 2)``).
         dist_max, speed_error_max, yaw_error_max_deg: thresholds (m, fraction of V*, degrees).
 
     Returns keys: max_dist, max_dist_after_transient, rms_dist, rms_dist_after_transient,
@@ -62,7 +83,7 @@ def summarize(
         raise ValueError("result: expected at least 2 samples")
     duration = float(t[-1] - t[0])
     if transient is None:
-        transient = min(10.0, 0.5 * duration)
+        transient = default_transient(duration)
     transient = float(transient)
     if not math.isfinite(transient) or transient < 0 or transient >= t[-1]:
         raise ValueError(f"transient: expected a time in [0, {t[-1]:g}) s, got {transient!r}")
