@@ -17,7 +17,7 @@ import argparse
 import statistics
 import time
 
-from quadpath.control.controllers import ObserverController
+from quadpath.control import ObserverController
 from quadpath.control.tuning import default_gains
 from quadpath.flight.vehicle import crazyflie
 from quadpath.paths.curves import Circle, FigureEight, Helix

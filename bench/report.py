@@ -147,7 +147,7 @@ def derive_section() -> Section:
 
 # -------------------------------------------------------------------------------- simulation
 def _quadpath_flight(path, speed: float, rate: float, duration: float):
-    from quadpath.control.controllers import ObserverController
+    from quadpath.control import ObserverController
     from quadpath.control.tuning import default_gains
     from quadpath.flight.vehicle import crazyflie
     from quadpath.simulate import initial_state, simulate

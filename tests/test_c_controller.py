@@ -15,8 +15,8 @@ import subprocess
 import numpy as np
 import pytest
 import scipy.linalg
+from quadpath.control import ObserverController
 from quadpath.control.c_controller import CController, build_library, controller_source_dir
-from quadpath.control.controllers import ObserverController
 from quadpath.control.observer import discretize_foh, open_loop_matrices
 from quadpath.control.tuning import default_gains
 from quadpath.derive.curve_printer import emit_curve

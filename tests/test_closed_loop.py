@@ -7,7 +7,7 @@ import math
 
 import numpy as np
 import pytest
-from quadpath.control.controllers import ObserverController, StateFeedbackController
+from quadpath.control import ObserverController, StateFeedbackController
 from quadpath.control.tuning import default_gains
 from quadpath.flight import disturbances as dist
 from quadpath.flight.plant import Plant

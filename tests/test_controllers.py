@@ -8,17 +8,16 @@ import casadi as ca
 import numpy as np
 import pytest
 import quadpath
-from quadpath.control.controllers import (
+from quadpath.control import (
     STATUS_BAD_MEASUREMENT,
     STATUS_NOT_INITIALISED,
     STATUS_OK,
     STATUS_PROJECTION_FAILED,
     ObserverController,
     StateFeedbackController,
-    fast_function,
-    lu_solve4,
-    python_from_sx,
 )
+from quadpath.control.compiled import fast_function, python_from_sx
+from quadpath.control.linalg import lu_solve4
 from quadpath.control.observer import discretize_foh, open_loop_matrices
 from quadpath.control.tuning import default_gains
 from quadpath.flight.plant import Plant
@@ -118,8 +117,8 @@ def h_proj(path, P):
 # --------------------------------------------------------------------------- reference step
 class ReferenceStep:
     """docs/architecture.md "Observer-based controller step", written out independently with
-    numpy, scipy and the CasADi functions behind quadpath.normal_form (no shared code with
-    quadpath.control.controllers except the path)."""
+    numpy, scipy and the CasADi functions behind quadpath.normal_form: a deliberate twin of
+    quadpath.control.observer_law (no shared code except the path)."""
 
     def __init__(self, path, vehicle, gains, V, dt):
         self.path, self.vehicle, self.gains, self.V, self.dt = path, vehicle, gains, V, dt

@@ -10,7 +10,6 @@ import pytest
 from quadpath.control.observer import (
     ObserverBank,
     continuous_matrices,
-    discretize,
     discretize_foh,
     discretize_foh_direct,
     open_loop_matrices,
@@ -52,18 +51,6 @@ def test_foh_matrices_are_the_exact_solution(k, dt):
     disc = Ad @ z0 + By0 * y0 + By1 * y1 + Bu * bu
     scale = np.abs(z0) + np.abs(exact) + k ** np.arange(5)
     assert np.max(np.abs(disc - exact) / scale) < 1e-10
-
-
-def test_zoh_matrices_are_the_sum_of_the_foh_ones_and_exact_for_a_held_y():
-    k, dt = 250.0, 0.002
-    Ad, By, Bu = discretize(A5, k, dt)
-    Ad_f, By0, By1, Bu_f = discretize_foh(A5, k, dt)
-    assert np.array_equal(Ad, Ad_f) and np.array_equal(Bu, Bu_f)
-    assert np.allclose(By, By0 + By1, rtol=1e-15)
-    z0 = np.arange(5.0) * k ** np.arange(5)
-    exact = _rk4_observer(A5, k, dt, z0, 0.3, 2.0)
-    scale = np.abs(z0) + np.abs(exact) + k ** np.arange(5)
-    assert np.max(np.abs(Ad @ z0 + By * 0.3 + Bu * 2.0 - exact) / scale) < 1e-10
 
 
 def test_scaled_discretization_agrees_with_the_raw_expm():

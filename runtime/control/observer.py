@@ -1,4 +1,4 @@
-"""Extended high-gain observer of order 5 per channel (the paper's observer under eq. U_sat),
+"""Extended high-gain observer of order 5 per channel (the observer of the paper's output-feedback law),
 discretized exactly with a first-order hold on the measurement.
 
 Continuous observer for one channel, state ``z = (xi^1, xi^2, xi^3, xi^4, sigma^)``, measured
@@ -134,15 +134,6 @@ def open_loop_matrices(dt: float) -> tuple[np.ndarray, np.ndarray]:
             T[i, j] = dt ** (j - i) / math.factorial(j - i)
     c = np.array([dt**4 / 24.0, dt**3 / 6.0, dt**2 / 2.0, dt, 0.0])
     return T, c
-
-
-def discretize(a, k: float, dt: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Zero-order-hold matrices ``(Ad, By, Bu)`` of ``z_k = Ad z_{k-1} + By y + Bu bu`` with
-    ``y`` and ``bu`` held over the sample (``By = By0 + By1`` of :func:`discretize_foh`; Ad and
-    Bu are the same). Not used by :class:`quadpath.control.controllers.ObserverController` (which
-    uses the first-order hold); kept for the C controller build that still installs them."""
-    Ad, By0, By1, Bu = discretize_foh(a, k, dt)
-    return Ad, By0 + By1, Bu
 
 
 class ObserverBank:

@@ -1,4 +1,4 @@
-"""Simplified tuning of the paper's controller (eq. 21 and the observer under eq. U_sat).
+"""Simplified tuning of the paper's controller (eq. 21 and the observer of the output-feedback law).
 
 * ``gamma = (g1, g2, g3, g4)`` of ``p^4 + g4 p^3 + g3 p^2 + g2 p + g1`` from the desired
   closed-loop poles of each channel (default: all four at ``-lam``, i.e. ``(p + lam)^4``).

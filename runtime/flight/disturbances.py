@@ -1,7 +1,7 @@
 """Disturbances: external force and wind, parameter mismatch, measurement noise.
 
 None of these is in the paper's model (eqs. 4, 8); they test the robustness the paper claims
-for the observer-based law (eq. U_sat).
+for the observer-based output-feedback law.
 
 Time profiles (world-frame 3-vectors of t): :class:`Constant`, :class:`Step`, :class:`Sinusoid`,
 :class:`Gust` (seeded random, first-order filtered noise, piecewise linear in t so that it is a

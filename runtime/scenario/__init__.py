@@ -1112,9 +1112,9 @@ def build_noise(scenario: Scenario):
 
 def build_controller(scenario: Scenario, path, model):
     """The controller of ``[controller]`` on ``path`` with the vehicle ``model``:
-    :class:`quadpath.control.controllers.ObserverController` (the realizable law, eq. U_sat) or
-    :class:`quadpath.control.controllers.StateFeedbackController` (eq. 21)."""
-    from quadpath.control.controllers import ObserverController, StateFeedbackController
+    :class:`quadpath.control.ObserverController` (the realizable output-feedback law) or
+    :class:`quadpath.control.StateFeedbackController` (eq. 21)."""
+    from quadpath.control import ObserverController, StateFeedbackController
 
     spec = scenario.controller
     gains = build_gains(spec, scenario.source)

@@ -3,7 +3,7 @@
 Public API (``pip install quadpath[rotorpy]``; RotorPy is imported only when needed):
 
 - :class:`QuadpathController` - RotorPy controller (``update(t, state, flat_output) -> dict``)
-  running :class:`quadpath.control.controllers.ObserverController` and mapping its virtual controls to
+  running :class:`quadpath.control.ObserverController` and mapping its virtual controls to
   RotorPy's ``cmd_ctbm`` abstraction (collective thrust, body moments).
 - :class:`ArcLengthTrajectory` - RotorPy trajectory (``update(t) -> flat outputs``) that moves along
   a quadpath :class:`~quadpath.paths.curves.Path` at constant speed (arc-length timing), yaw along the
@@ -450,7 +450,7 @@ class QuadpathController:
         gains: ``quadpath.control.tuning.Gains`` (default ``default_gains()``).
         attitude: ``"estimate"`` (default, observer-consistent reconstruction) or ``"level"``
             (Theta = (yaw, 0, 0), Theta' = 0; an ablation).
-        implementation: ``"python"`` (``quadpath.control.controllers.ObserverController``) or ``"c"``
+        implementation: ``"python"`` (``quadpath.control.ObserverController``) or ``"c"``
             (``quadpath.control.c_controller.CController``, the generated C in double).
         g, l: gravity and thrust saturation level; further keyword arguments go to the inner
             controller.
@@ -469,7 +469,7 @@ class QuadpathController:
             gains = default_gains()
         self.vehicle = rotorpy_vehicle(quad_params)
         if implementation == "python":
-            from quadpath.control.controllers import ObserverController
+            from quadpath.control import ObserverController
 
             self.inner = ObserverController(path, self.vehicle, gains, speed, dt, g=g, l=l,
                                             **inner_kwargs)
