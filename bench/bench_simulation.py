@@ -20,7 +20,7 @@ import time
 from quadpath.control import ObserverController
 from quadpath.control.tuning import default_gains
 from quadpath.flight.vehicle import crazyflie
-from quadpath.paths.curves import Circle, FigureEight, Helix
+from quadpath.paths import Circle, FigureEight, Helix
 from quadpath.simulate import initial_state, simulate
 
 PATHS = {

@@ -56,7 +56,7 @@ def make_path(name: str):
     varying curvature: an ellipse 3 m x 2 m with altitude +-0.3 m (radius of curvature 1.33 to
     4.5 m, an expression path) and a 3D figure-eight 8 m x 3 m with altitude +-0.5 m (radius from
     1.0 m at the lobes to infinity at the crossing, where the curvature changes sign)."""
-    from quadpath.paths.curves import Circle, FigureEight, Helix
+    from quadpath.paths import Circle, FigureEight, Helix
 
     if name == "circle":
         return Circle(1.5, center=(0.0, 0.0, 1.0))

@@ -209,7 +209,7 @@ def speed_ratio(duration: float = 20.0, rate: float = 500.0, repeat: int = 3, sp
     for name, v in (("duration", duration), ("rate", rate), ("speed", speed)):
         if not (math.isfinite(v) and v > 0):
             raise ValueError(f"{name}: expected a positive number, got {v!r}")
-    from quadpath.paths.curves import Circle
+    from quadpath.paths import Circle
 
     path = Circle(1.5, (0.0, 0.0, 1.0))
     qp_run = _quadpath_flight(path, speed, rate, duration)

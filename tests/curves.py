@@ -1,4 +1,4 @@
-"""Test curves with exact jets from SymPy, independent of quadpath.paths.curves."""
+"""Test curves with exact jets from SymPy, independent of quadpath.paths.builtin."""
 
 from __future__ import annotations
 

@@ -22,7 +22,7 @@ from quadpath.control.tuning import default_gains
 from quadpath.derive.curve_printer import emit_curve
 from quadpath.derive.render_controller import render_controller
 from quadpath.flight.vehicle import crazyflie
-from quadpath.paths.curves import Circle, Helix
+from quadpath.paths import Circle, Helix
 from quadpath.paths.expression import ExpressionPath
 from quadpath.paths.spline import SplinePath
 from quadpath.simulate import initial_state, simulate

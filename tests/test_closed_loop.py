@@ -13,7 +13,7 @@ from quadpath.flight import disturbances as dist
 from quadpath.flight.plant import Plant
 from quadpath.flight.vehicle import crazyflie, one_kg
 from quadpath.normal_form import normal_form_batch
-from quadpath.paths.curves import Circle, FigureEight, Helix, Line, Viviani
+from quadpath.paths import Circle, FigureEight, Helix, Line, Viviani
 from quadpath.results.metrics import summarize
 from quadpath.simulate import COLUMNS, initial_state, simulate
 from scipy.linalg import expm
@@ -258,7 +258,7 @@ def test_yaw_reference_frame_remark_2():
     """A designer yaw reference (Remark 2): fly the circle with the yaw 0.2 rad off the tangent
     heading (phi_ref(s) = s + pi/2 + 0.2). The yaw-reference frame needs h(phi_ref) never
     parallel to the tangent, so a constant yaw on a circle would not do."""
-    from quadpath.paths.curves import with_yaw_reference
+    from quadpath.paths import with_yaw_reference
 
     def yaw(s):
         return [s + math.pi / 2 + 0.2, 1.0, 0.0, 0.0, 0.0]

@@ -25,7 +25,7 @@ from quadpath.flight.vehicle import controls_to_forces, crazyflie, one_kg
 from quadpath.normal_form import deviations as nf_deviations
 from quadpath.normal_form import generated_function
 from quadpath.normal_form import nominal_b as nf_nominal_b
-from quadpath.paths.curves import Circle, FigureEight, Helix
+from quadpath.paths import Circle, FigureEight, Helix
 from quadpath.paths.frames import wrap_angle
 from quadpath.paths.projection import arc_increment, global_search, newton
 from quadpath.simulate import initial_state

@@ -8,7 +8,7 @@ import math
 
 import numpy as np
 import pytest
-from quadpath.paths.curves import (
+from quadpath.paths import (
     Circle,
     FigureEight,
     Helix,

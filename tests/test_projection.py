@@ -8,7 +8,7 @@ import math
 
 import numpy as np
 import pytest
-from quadpath.paths.curves import Circle, FigureEight, Helix, Line, Path, Viviani
+from quadpath.paths import Circle, FigureEight, Helix, Line, Path, Viviani
 from quadpath.paths.expression import ExpressionPath
 from quadpath.paths.projection import ProjectionStatus, Projector
 from quadpath.paths.spline import SplinePath

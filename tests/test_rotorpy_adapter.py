@@ -18,7 +18,7 @@ else:
     pytest.importorskip("rotorpy", reason="rotorpy not installed (pip install 'quadpath[rotorpy]')")
 
 from quadpath.adapters import rotorpy as adapter
-from quadpath.paths.curves import Circle, FigureEight
+from quadpath.paths import Circle, FigureEight
 from rotorpy.controllers.quadrotor_control import SE3Control
 from rotorpy.vehicles.multirotor import Multirotor
 from rotorpy.wind.default_winds import NoWind
@@ -340,7 +340,7 @@ def test_c_controller_flies_rotorpy_like_the_python_one():
 
 
 def test_arc_length_trajectory_on_an_open_path_holds_the_end():
-    from quadpath.paths.curves import Helix
+    from quadpath.paths import Helix
 
     path = Helix(1.5, pitch=0.5, turns=1.0, center=(0, 0, 0.5))
     traj = adapter.ArcLengthTrajectory(path, 1.5)

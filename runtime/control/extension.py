@@ -14,7 +14,7 @@ from quadpath.flight.vehicle import Mixing, Vehicle
 def check_model(path, vehicle, speed, g, l) -> tuple[float, float, float]:
     """The arguments every controller shares, validated: ``(speed, g, l)`` as floats."""
     if not (hasattr(path, "jet") and hasattr(path, "s_range")):
-        raise ValueError("path: expected a quadpath.paths.curves.Path")
+        raise ValueError("path: expected a quadpath.paths.base.Path")
     if not isinstance(vehicle, Vehicle):
         raise ValueError(f"vehicle: expected a quadpath.flight.vehicle.Vehicle, got {type(vehicle)}")
     speed = float(speed)

@@ -45,6 +45,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
+from quadpath.paths.base import as_number
 from scipy.linalg import expm
 
 ORDER = 5
@@ -61,20 +62,10 @@ def _check_a(a) -> np.ndarray:
     return a
 
 
-def _check_positive(name: str, v) -> float:
-    try:
-        x = float(v)
-    except (TypeError, ValueError):
-        raise ValueError(f"{name}: expected a positive finite number, got {v!r}") from None
-    if not math.isfinite(x) or x <= 0:
-        raise ValueError(f"{name}: expected a positive finite number, got {v!r}")
-    return x
-
-
 def continuous_matrices(a, k: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(Ao, L, e4) of the continuous observer ``z' = Ao z + L y + e4 bu``."""
     a = _check_a(a)
-    k = _check_positive("k", k)
+    k = as_number(k, "k", positive=True)
     L = a * k ** np.arange(1, ORDER + 1)
     Ao = np.zeros((ORDER, ORDER))
     Ao[:, 0] = -L
@@ -89,8 +80,8 @@ def discretize_foh(a, k: float, dt: float) -> tuple[np.ndarray, np.ndarray, np.n
     ``z_k = Ad z_{k-1} + By0 y_{k-1} + By1 y_k + Bu bu_{k-1}`` (module docstring), from the
     expm of the 8x8 augmented system in scaled coordinates."""
     a = _check_a(a)
-    k = _check_positive("k", k)
-    dt = _check_positive("dt", dt)
+    k = as_number(k, "k", positive=True)
+    dt = as_number(dt, "dt", positive=True)
     h = k * dt
     n = ORDER
     M = np.zeros((n + 3, n + 3))
@@ -112,7 +103,7 @@ def discretize_foh_direct(a, k: float, dt: float):
     """The same matrices from expm of the raw (unscaled) 8x8 augmented matrix, as written in
     docs/architecture.md; for comparison only, it loses accuracy for large k."""
     Ao, L, e4 = continuous_matrices(a, k)
-    dt = _check_positive("dt", dt)
+    dt = as_number(dt, "dt", positive=True)
     n = ORDER
     M = np.zeros((n + 3, n + 3))
     M[:n, :n] = Ao
@@ -127,7 +118,7 @@ def open_loop_matrices(dt: float) -> tuple[np.ndarray, np.ndarray]:
     """``(T (5,5), c (5,))`` of the zero-innovation propagation ``z_k = T z_{k-1} + c bu_{k-1}``
     (the chain of integrators ``z' = shift z + e4 bu``): ``T_il = dt^(l-i)/(l-i)!`` for l >= i,
     ``c = (dt^4/24, dt^3/6, dt^2/2, dt, 0)``."""
-    dt = _check_positive("dt", dt)
+    dt = as_number(dt, "dt", positive=True)
     T = np.zeros((ORDER, ORDER))
     for i in range(ORDER):
         for j in range(i, ORDER):
@@ -145,8 +136,8 @@ class ObserverBank:
 
     def __init__(self, a, k: float, dt: float) -> None:
         self.a = _check_a(a)
-        self.k = _check_positive("k", k)
-        self.dt = _check_positive("dt", dt)
+        self.k = as_number(k, "k", positive=True)
+        self.dt = as_number(dt, "dt", positive=True)
         self.Ad, self.By0, self.By1, self.Bu = discretize_foh(self.a, self.k, self.dt)
         self.T, self.c = open_loop_matrices(self.dt)
         self._AdT = np.ascontiguousarray(self.Ad.T)

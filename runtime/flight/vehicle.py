@@ -25,6 +25,7 @@ import math
 from dataclasses import dataclass, replace
 
 import numpy as np
+from quadpath.paths.base import as_number
 
 G = 9.81
 """Gravity (m s^-2), the project's default ``g``."""
@@ -33,16 +34,6 @@ MIXING = np.array(
     [[1.0, 1.0, 1.0, 1.0], [1.0, -1.0, 1.0, -1.0], [-1.0, -1.0, 1.0, 1.0], [-1.0, 1.0, 1.0, -1.0]]
 )
 """The matrix A of eq. 4 (rows: thrust, yaw, pitch, roll)."""
-
-
-def _positive(name: str, value: float) -> float:
-    try:
-        v = float(value)
-    except (TypeError, ValueError):
-        raise ValueError(f"{name}: expected a positive finite number, got {value!r}") from None
-    if not math.isfinite(v) or v <= 0.0:
-        raise ValueError(f"{name}: expected a positive finite number, got {value!r}")
-    return v
 
 
 @dataclass(frozen=True)
@@ -70,9 +61,9 @@ class Vehicle:
 
     def __post_init__(self) -> None:
         for field in ("m", "l_arm", "J0", "Jpsi", "C_rho"):
-            object.__setattr__(self, field, _positive(field, getattr(self, field)))
+            object.__setattr__(self, field, as_number(getattr(self, field), field, positive=True))
         if self.Fmax is not None:
-            object.__setattr__(self, "Fmax", _positive("Fmax", self.Fmax))
+            object.__setattr__(self, "Fmax", as_number(self.Fmax, "Fmax", positive=True))
         if not isinstance(self.name, str):
             raise ValueError(f"name: expected a string, got {self.name!r}")
 
@@ -97,10 +88,10 @@ class Vehicle:
         """
         return replace(
             self,
-            m=self.m * _positive("mass", mass),
-            J0=self.J0 * _positive("inertia", inertia),
-            Jpsi=self.Jpsi * _positive("inertia", inertia),
-            C_rho=self.C_rho * _positive("yaw", yaw),
+            m=self.m * as_number(mass, "mass", positive=True),
+            J0=self.J0 * as_number(inertia, "inertia", positive=True),
+            Jpsi=self.Jpsi * as_number(inertia, "inertia", positive=True),
+            C_rho=self.C_rho * as_number(yaw, "yaw", positive=True),
             name=f"{self.name} (scaled)",
         )
 

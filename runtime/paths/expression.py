@@ -21,7 +21,7 @@ stay available for the C code generator: ``expressions`` (eta as three SymPy exp
 ``S``), ``jet_expressions`` (6 x 3 nested list), ``yaw_expression``/``yaw_jet_expressions``.
 
 ``ExpressionYaw(text)`` is a designer yaw reference phi_ref(s) (Remark 2) on its own, a callable
-``s -> (5,)`` for ``quadpath.paths.curves.with_yaw_reference``. The yaw reference is evaluated at the
+``s -> (5,)`` for ``quadpath.paths.base.with_yaw_reference``. The yaw reference is evaluated at the
 unwrapped s; on a closed ``ExpressionPath`` it must repeat (mod 2 pi) after one period.
 """
 
@@ -34,7 +34,7 @@ from typing import Any
 
 import numpy as np
 import sympy as sp
-from quadpath.paths.curves import JET_ORDER, Path, _as_s_range, _stack_rows
+from quadpath.paths.base import JET_ORDER, Path, as_s_range, stack_rows
 
 __all__ = [
     "FUNCTIONS",
@@ -244,7 +244,7 @@ class ExpressionPath(Path):
         parameters: Mapping[str, float] | None = None,
         field_prefix: str = "path",
     ) -> None:
-        rng = _as_s_range(s_range, f"{field_prefix}.s_range")
+        rng = as_s_range(s_range, f"{field_prefix}.s_range")
         self._init_args = (x, y, z, rng, bool(closed), yaw,
                            dict(parameters) if parameters else None, field_prefix)
         super().__init__(rng, closed=bool(closed))
@@ -342,7 +342,7 @@ class ExpressionPath(Path):
         with np.errstate(all="ignore"):
             values = self._array(s)
         flat = [values[i : i + 3] for i in range(0, len(values), 3)]
-        out = _stack_rows(flat, s)
+        out = stack_rows(flat, s)
         if not np.all(np.isfinite(out)):
             raise ValueError("s: the curve is not finite at some of the given parameters")
         return out

@@ -40,7 +40,7 @@ from enum import IntEnum
 from typing import Any
 
 import numpy as np
-from quadpath.paths.curves import Path
+from quadpath.paths.base import Path, as_point
 
 __all__ = [
     "GL4_NODES", "GL4_WEIGHTS", "NEWTON_MAX_ITER", "NEWTON_TOL", "SEARCH_SAMPLES",
@@ -91,15 +91,7 @@ class ProjectionResult:
 
 
 def _point(P: Any) -> tuple[float, float, float]:
-    try:
-        if isinstance(P, np.ndarray):
-            px, py, pz = P.tolist()
-        else:
-            px, py, pz = (float(v) for v in P)
-    except (TypeError, ValueError) as exc:
-        raise ValueError(f"P: expected 3 finite coordinates, got {P!r}") from exc
-    if not (math.isfinite(px) and math.isfinite(py) and math.isfinite(pz)):
-        raise ValueError(f"P: expected 3 finite coordinates, got {P!r}")
+    px, py, pz = as_point(P, "P").tolist()
     return px, py, pz
 
 

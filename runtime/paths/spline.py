@@ -31,7 +31,7 @@ from math import comb, factorial
 from typing import Any
 
 import numpy as np
-from quadpath.paths.curves import JET_ORDER, Path
+from quadpath.paths.base import JET_ORDER, Path
 from scipy.interpolate import make_interp_spline
 
 __all__ = ["DEGREE", "PiecewisePolynomialPath", "SplinePath"]

@@ -20,7 +20,7 @@ Construction (all parameterized by arc length, so |eta'| = 1 and sigma(s) = s - 
    min(0.2 (b - a), 2) beyond each end where it stays regular, so that the projection works
    near the ends.
    The surfaces must meet transversally along the curve (grad f1 x grad f2 != 0): Viviani's
-   sphere and cylinder touch at its double point, so use ``quadpath.paths.curves.Viviani`` for it.
+   sphere and cylinder touch at its double point, so use ``quadpath.paths.builtin.Viviani`` for it.
 3. Between the traced nodes the position comes from the two-point Hermite polynomial of
    degree 13 that matches eta and its derivatives 1..6 at both nodes (a piecewise-polynomial
    table ``breakpoints``, ``coefficients`` as in ``quadpath.paths.spline.PiecewisePolynomialPath``).
@@ -51,7 +51,7 @@ from typing import Any
 import casadi as ca
 import numpy as np
 import sympy as sp
-from quadpath.paths.curves import JET_ORDER, _as_point, _as_positive
+from quadpath.paths.base import JET_ORDER, as_number, as_point
 from quadpath.paths.expression import parse_expression
 from quadpath.paths.spline import PiecewisePolynomialPath
 
@@ -163,8 +163,8 @@ class SurfacePath(PiecewisePolynomialPath):
         if direction not in (1, -1):
             raise ValueError(f"direction: expected +1 or -1, got {direction!r}")
         self._prefix = field_prefix
-        self.max_step = _as_positive(max_step, "max_step")
-        self.max_length = _as_positive(max_length, "max_length")
+        self.max_step = as_number(max_step, "max_step", positive=True)
+        self.max_length = as_number(max_length, "max_length", positive=True)
         self.surface_expressions = (f1, f2)
         grad1 = sp.Matrix([f1]).jacobian([X, Y, Z]).T
         grad2 = sp.Matrix([f2]).jacobian([X, Y, Z]).T
@@ -199,7 +199,7 @@ class SurfacePath(PiecewisePolynomialPath):
         jet2_fn = ca.Function("jet2", [p], [ca.horzcat(p, *fields[:2])])
         self._query2 = ca.Function("surface_query2", [p], [jet2_fn(corrected)])
 
-        p0 = self._project(_as_point(start, f"{field_prefix}.start"), f"{field_prefix}.start")
+        p0 = self._project(as_point(start, f"{field_prefix}.start"), f"{field_prefix}.start")
         if s_range is None:
             s_nodes, nodes = self._trace_closed(p0)
             closed = True

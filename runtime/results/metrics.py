@@ -19,6 +19,7 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
+from quadpath.paths.base import as_number
 
 
 @dataclass(frozen=True)
@@ -45,13 +46,6 @@ def default_transient(duration: float) -> float:
     return min(10.0, 0.5 * float(duration))
 
 
-def _check_positive(name: str, value: float) -> float:
-    v = float(value)
-    if not math.isfinite(v) or v <= 0:
-        raise ValueError(f"{name}: expected a positive finite number, got {value!r}")
-    return v
-
-
 def summarize(
     result: Any,
     *,
@@ -75,9 +69,9 @@ def summarize(
     transient_s, objective_5_met, thresholds, rotor_saturation_time (s with any rotor at 0 or
     Fmax; 0 without rotor limits), rotor_saturation_fraction, duration, samples.
     """
-    dist_max = _check_positive("dist_max", dist_max)
-    speed_error_max = _check_positive("speed_error_max", speed_error_max)
-    yaw_error_max_deg = _check_positive("yaw_error_max_deg", yaw_error_max_deg)
+    dist_max = as_number(dist_max, "dist_max", positive=True)
+    speed_error_max = as_number(speed_error_max, "speed_error_max", positive=True)
+    yaw_error_max_deg = as_number(yaw_error_max_deg, "yaw_error_max_deg", positive=True)
     t = np.asarray(result["t"], dtype=float)
     if t.size < 2:
         raise ValueError("result: expected at least 2 samples")

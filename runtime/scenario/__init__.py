@@ -920,13 +920,13 @@ def _reraise(exc: ValueError, source: str, section: str, keys: Any = ()) -> Scen
 
 
 def build_path(spec: PathSpec, source: str = "scenario.toml"):
-    """The :class:`quadpath.paths.curves.Path` for ``[path]``, with the yaw reference attached and the
+    """The :class:`quadpath.paths.Path` for ``[path]``, with the yaw reference attached and the
     vertical-tangent check of Remark 2 applied (``path.vertical_limit_deg``).
 
     Raises :class:`ScenarioError` naming the field when the curve is invalid (e.g. an
     expression that does not parse, a spline with coinciding waypoints, a vertical tangent).
     """
-    from quadpath.paths import curves as paths
+    from quadpath import paths
 
     p = spec.params
     keys = set(p) | {"yaw"}

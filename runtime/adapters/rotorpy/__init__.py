@@ -6,7 +6,7 @@ Public API (``pip install quadpath[rotorpy]``; RotorPy is imported only when nee
   running :class:`quadpath.control.ObserverController` and mapping its virtual controls to
   RotorPy's ``cmd_ctbm`` abstraction (collective thrust, body moments).
 - :class:`ArcLengthTrajectory` - RotorPy trajectory (``update(t) -> flat outputs``) that moves along
-  a quadpath :class:`~quadpath.paths.curves.Path` at constant speed (arc-length timing), yaw along the
+  a quadpath :class:`~quadpath.paths.Path` at constant speed (arc-length timing), yaw along the
   tangent: the reference for RotorPy's ``SE3Control`` baseline.
 - :func:`crazyflie_gains` - the gains used on RotorPy's Crazyflie (lambda = 1.5, k = 60);
   :class:`StateReconstruction` - the observer-consistent state estimate the mapping uses.
