@@ -1,0 +1,180 @@
+"""quadpath's observer-based controller behind RotorPy's controller interface."""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from typing import Any
+
+import numpy as np
+from quadpath.adapters.rotorpy.mapping import euler_rate_matrix, virtual_to_ctbm, yaw_from_quaternion
+from quadpath.adapters.rotorpy.params import inertia_matrix, rotorpy_vehicle
+from quadpath.adapters.rotorpy.reconstruction import StateReconstruction
+from quadpath.flight.vehicle import G
+
+CRAZYFLIE_LAMBDA = 1.5
+"""Closed-loop poles (all at -lambda, rad/s) used on RotorPy's Crazyflie (docs/comparison.md)."""
+CRAZYFLIE_K = 60.0
+"""Observer gain (poles at -k, rad/s) used on RotorPy's Crazyflie (docs/comparison.md)."""
+CRAZYFLIE_N = (1.0e4, 1.0e4, 1.0e3, 1.0e3)
+"""sat_N levels for (v1, v2, v3, v4) used on RotorPy's Crazyflie."""
+
+
+def crazyflie_gains() -> Any:
+    """``default_gains(lam=1.5, k=60)``: the simplified tuning re-done for RotorPy's Crazyflie.
+
+    quadpath's default closed-loop poles diverge on RotorPy: its 72 ms motor lag, unmodelled,
+    destabilises them. One channel (four integrators behind the lag, the observer step of
+    docs/architecture.md, the sampled law at 500 Hz) predicts that and a stable band of
+    lambda <= ~1.75 rad/s for any k (``lag_growth_rate`` in bench/compare.py, table in
+    docs/comparison.md). Within it, lambda = 1.5 and k = 60 were picked by short RotorPy flights
+    (circle in a step wind, figure-eight in calm air) among lambda 1.25..1.75, k 20..80; it stays
+    stable in that model for lags of 0.05..0.09 s. sat_N levels ``CRAZYFLIE_N`` (quadpath's
+    defaults when this was tuned, pinned here so that the figures stay reproducible).
+    """
+    from quadpath.control.tuning import default_gains
+
+    return default_gains(lam=CRAZYFLIE_LAMBDA, k=CRAZYFLIE_K, N=CRAZYFLIE_N)
+
+
+class QuadpathController:
+    """quadpath's observer-based controller with RotorPy's controller interface.
+
+    ``update(t, state, flat_output)`` reads ``state["x"]`` and ``state["q"]`` (the latter only for
+    the yaw, :func:`yaw_from_quaternion`) and nothing else; ``flat_output`` is ignored (the path
+    and V* are given here, the reference is quadpath's ``sigma* = sigma(0) + V* t``). It runs one
+    step of the inner controller (docs/architecture.md, "Observer-based controller step"), turns
+    its rotor forces back into the virtual controls (eq. 4, exact: no force limits), reconstructs
+    the attitude the mapping needs (:class:`StateReconstruction`, module docstring) and returns
+    RotorPy's control dict for ``control_abstraction="cmd_ctbm"``: ``cmd_thrust`` (N),
+    ``cmd_moment`` (N m, body), plus ``cmd_motor_speeds`` and ``cmd_motor_thrusts`` from RotorPy's
+    own allocation and ``cmd_q``, ``cmd_w``, ``cmd_v``, ``cmd_acc`` from the estimates (RotorPy's
+    ``Environment`` expects these keys); ``quadpath_status`` is the inner status code.
+
+    The controller samples every ``dt``: calls in between return the held command (zero-order
+    hold, e.g. a RotorPy step shorter than dt); a gap longer than dt raises ValueError.
+
+    Args:
+        path: a quadpath Path; speed: V* (m/s); quad_params: RotorPy parameter dict (mass,
+            inertia, allocation); dt: controller sample time (s).
+        gains: ``quadpath.control.tuning.Gains`` (default ``default_gains()``).
+        attitude: ``"estimate"`` (default, observer-consistent reconstruction) or ``"level"``
+            (Theta = (yaw, 0, 0), Theta' = 0; an ablation).
+        implementation: ``"python"`` (``quadpath.control.ObserverController``) or ``"c"``
+            (``quadpath.control.c_controller.CController``, the generated C in double).
+        g, l: gravity and thrust saturation level; further keyword arguments go to the inner
+            controller.
+    """
+
+    def __init__(self, path: Any, speed: float, quad_params: Mapping, dt: float,
+                 gains: Any = None, *, attitude: str = "estimate", implementation: str = "python",
+                 g: float = G, l: float = 0.5, **inner_kwargs: Any) -> None:
+        if attitude not in ("estimate", "level"):
+            raise ValueError(f"attitude: expected 'estimate' or 'level', got {attitude!r}")
+        if not (math.isfinite(dt) and dt > 0.0):
+            raise ValueError(f"dt: expected a positive finite sample time (s), got {dt!r}")
+        if gains is None:
+            from quadpath.control.tuning import default_gains
+
+            gains = default_gains()
+        self.vehicle = rotorpy_vehicle(quad_params)
+        if implementation == "python":
+            from quadpath.control import ObserverController
+
+            self.inner = ObserverController(path, self.vehicle, gains, speed, dt, g=g, l=l,
+                                            **inner_kwargs)
+        elif implementation == "c":
+            from quadpath.control.c_controller import CController
+
+            self.inner = CController(path, self.vehicle, gains, speed, dt, g=g, l=l,
+                                     **inner_kwargs)
+        else:
+            raise ValueError(f"implementation: expected 'python' or 'c', got {implementation!r}")
+        self._c = implementation == "c"
+        self.path = path
+        self.speed = float(speed)
+        self.dt = float(dt)
+        self.g = float(g)
+        self.attitude = attitude
+        self.mass = float(quad_params["mass"])
+        self.inertia = inertia_matrix(quad_params)
+        k = quad_params["k_m"] / quad_params["k_eta"]
+        rotors = [np.asarray(quad_params["rotor_pos"][key], dtype=float)
+                  for key in quad_params["rotor_pos"]]
+        f_to_tm = np.vstack((
+            np.ones((1, len(rotors))),
+            np.array([np.cross(r, [0.0, 0.0, 1.0])[0:2] for r in rotors]).T,
+            k * np.asarray(quad_params["rotor_directions"], dtype=float).reshape(1, -1),
+        ))
+        self._tm_to_f = np.linalg.inv(f_to_tm)
+        self._k_eta = float(quad_params["k_eta"])
+        self._recon = (StateReconstruction(g=g, l=l,
+                                           yaw_reference=bool(getattr(path, "has_yaw_reference",
+                                                                      False)))
+                       if attitude == "estimate" else None)
+        self.y = np.zeros(8)
+        """Last reconstruction (vx, vy, vz, theta, psi, phi', theta', psi')."""
+        self._t_next: float | None = None
+        self._last: dict | None = None
+
+    def _extension(self) -> np.ndarray:
+        """Extension (ubar1, rho1, u2, rho2) before the step: the one this sample's forces come
+        from (architecture step 8; step 9 then advances it to the next sample)."""
+        return np.array(self.inner.extension if self._c else self.inner.ext, dtype=float)
+
+    def _observer(self) -> np.ndarray:
+        """Observer state z (4, 5) after the step: the estimates at this sample, updated with its
+        measurement, that the control law used (architecture steps 6 and 7)."""
+        return np.array(self.inner.z if self._c else self.inner.observer.z, dtype=float)
+
+    def update(self, t: float, state: Mapping, flat_output: Any = None) -> dict:
+        t = float(t)
+        if self._last is not None and self._t_next is not None:
+            if t < self._t_next - 1e-6 * self.dt:
+                return dict(self._last)
+            if t > self._t_next + 0.5 * self.dt:
+                raise ValueError(f"t: controller sampled every dt = {self.dt} s but called at "
+                                 f"{t} after {self._t_next - self.dt}; use a RotorPy step <= dt")
+        position = np.array(state["x"], dtype=float)
+        yaw = yaw_from_quaternion(state["q"])
+        inner = self.inner
+        was_initialised = bool(inner.initialised)
+        extension = self._extension()
+        F, status = inner.step(t, float(position[0]), float(position[1]), float(position[2]),
+                               yaw)
+        z = self._observer()
+        from quadpath.flight.vehicle import forces_to_controls
+
+        u = forces_to_controls(self.vehicle, F, self.g)
+        if self._recon is not None and was_initialised and status == 0:
+            xi_hat = z[:, 0:4].T.copy()
+            xi_hat[1, 0] += self.speed
+            s = float(inner.s)
+            jet = self.path.jet(s)
+            yaw_jet = self.path.yaw_jet(s) if self._recon.yaw_reference else None
+            sigma = float(inner.sigma if self._c else inner.sigma_acc)
+            self.y = self._recon.solve(position, yaw, extension, sigma, jet, xi_hat, self.y,
+                                       yaw_jet)
+        Theta = np.array([yaw, self.y[3], self.y[4]])
+        Theta_dot = self.y[5:8] if self._recon is not None else np.zeros(3)
+        if self._recon is None:
+            Theta[1:] = 0.0
+        thrust, moment = virtual_to_ctbm(u, Theta, Theta_dot, self.mass, self.inertia, self.g)
+        rotor_thrusts = self._tm_to_f @ np.concatenate(([thrust], moment))
+        speeds = rotor_thrusts / self._k_eta
+        from scipy.spatial.transform import Rotation
+
+        rot = Rotation.from_euler("ZYX", Theta)
+        self._last = {
+            "cmd_thrust": thrust,
+            "cmd_moment": moment,
+            "cmd_motor_thrusts": rotor_thrusts,
+            "cmd_motor_speeds": np.sign(speeds) * np.sqrt(np.abs(speeds)),
+            "cmd_q": rot.as_quat(),
+            "cmd_w": euler_rate_matrix(Theta) @ Theta_dot,
+            "cmd_v": self.y[0:3].copy(),
+            "cmd_acc": rot.as_matrix()[:, 2] * (u[0] + self.g),
+            "quadpath_status": int(status),
+        }
+        self._t_next = (t if self._t_next is None else self._t_next) + self.dt
+        return dict(self._last)

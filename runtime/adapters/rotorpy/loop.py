@@ -1,0 +1,81 @@
+"""A fixed-step closed loop on RotorPy's ``Multirotor.step`` and its hover initial state."""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Mapping
+from typing import Any
+
+import numpy as np
+from quadpath.adapters.rotorpy.mapping import as_vector
+from quadpath.flight.vehicle import G
+
+
+def hover_state(position: Any, yaw: float, quad_params: Mapping) -> dict:
+    """RotorPy initial state at rest at ``position`` with heading ``yaw``, rotors at hover speed."""
+    from scipy.spatial.transform import Rotation
+
+    position = as_vector("position", position, 3)
+    w_hover = math.sqrt(quad_params["mass"] * G / (quad_params["num_rotors"] * quad_params["k_eta"]))
+    return {
+        "x": position.copy(),
+        "v": np.zeros(3),
+        "q": Rotation.from_euler("z", float(yaw)).as_quat(),
+        "w": np.zeros(3),
+        "wind": np.zeros(3),
+        "rotor_speeds": np.full(quad_params["num_rotors"], w_hover),
+    }
+
+
+def fly(
+    vehicle: Any,
+    controller: Any,
+    trajectory: Any,
+    wind: Any,
+    initial_state: Mapping,
+    t_final: float,
+    dt: float,
+    progress: Callable[[int, int], None] | None = None,
+) -> dict:
+    """Fixed-step closed loop on RotorPy's ``Multirotor.step`` (same order as ``simulate``).
+
+    Per step: ``control = controller.update(t, state, trajectory.update(t))``; the wind at
+    ``t + dt`` is written into the state (RotorPy's convention); ``state = vehicle.step(...)``.
+    Stops early (``status`` "diverged") like RotorPy's safety exit: |v| > 20 m/s, |w| > 100 rad/s
+    or a non-finite state. Returns arrays ``t`` (N,), ``x``, ``v`` (N, 3), ``q`` (N, 4), ``w``,
+    ``wind``, ``rotor_speeds``, ``cmd_thrust`` (N,), ``cmd_moment`` (N, 3), and ``status``.
+    """
+    if not (math.isfinite(dt) and dt > 0.0):
+        raise ValueError(f"dt: expected a positive finite step (s), got {dt!r}")
+    if not (math.isfinite(t_final) and t_final > 0.0):
+        raise ValueError(f"t_final: expected a positive finite duration (s), got {t_final!r}")
+    n = round(t_final / dt)
+    state = {k: np.array(v, dtype=float) for k, v in initial_state.items()}
+    state["wind"] = np.asarray(wind.update(0.0, state["x"]), dtype=float)
+    keys = ("x", "v", "q", "w", "wind", "rotor_speeds")
+    rec: dict[str, list] = {k: [] for k in keys + ("t", "cmd_thrust", "cmd_moment")}
+    status = "ok"
+    for i in range(n + 1):
+        t = i * dt
+        control = controller.update(t, state, trajectory.update(t))
+        rec["t"].append(t)
+        for k in keys:
+            rec[k].append(np.array(state[k], dtype=float))
+        rec["cmd_thrust"].append(float(control["cmd_thrust"]))
+        rec["cmd_moment"].append(np.array(control["cmd_moment"], dtype=float))
+        if i == n:
+            break
+        state["wind"] = np.asarray(wind.update(t + dt, state["x"]), dtype=float)
+        state = vehicle.step(state, control, dt)
+        if (
+            not all(np.all(np.isfinite(state[k])) for k in keys)
+            or np.any(np.abs(state["v"]) > 20.0)
+            or np.any(np.abs(state["w"]) > 100.0)
+        ):
+            status = "diverged"
+            break
+        if progress is not None:
+            progress(i + 1, n)
+    out = {k: np.array(v) for k, v in rec.items()}
+    out["status"] = status
+    return out
