@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from collections.abc import Mapping
 
 import casadi as ca
@@ -12,7 +13,7 @@ from .chain import Chain
 _UNARY = {
     sp.sin: ca.sin, sp.cos: ca.cos, sp.tan: ca.tan, sp.exp: ca.exp, sp.log: ca.log,
     sp.tanh: ca.tanh, sp.sinh: ca.sinh, sp.cosh: ca.cosh, sp.atan: ca.atan,
-    sp.asin: ca.asin, sp.acos: ca.acos, sp.Abs: ca.fabs,
+    sp.asin: ca.asin, sp.acos: ca.acos, sp.Abs: ca.fabs, sp.asinh: ca.asinh,
 }
 
 
@@ -73,6 +74,11 @@ class Translator:
         for function, casadi_function in _UNARY.items():
             if isinstance(expr, function):
                 return casadi_function(self._walk(expr.args[0]))
+        if expr.is_number:  # any other constant (E, EulerGamma, ...): its real value
+            value = complex(expr)
+            if value.imag != 0.0 or not math.isfinite(value.real):
+                raise ValueError(f"cannot translate the non-real constant {expr}")
+            return ca.SX(value.real)
         raise ValueError(f"cannot translate {type(expr).__name__}: {expr}")
 
     @staticmethod

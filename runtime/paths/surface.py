@@ -51,6 +51,7 @@ from typing import Any
 import casadi as ca
 import numpy as np
 import sympy as sp
+from quadpath.derive.to_casadi import Translator
 from quadpath.paths.base import JET_ORDER, as_number, as_point
 from quadpath.paths.expression import parse_expression
 from quadpath.paths.spline import PiecewisePolynomialPath
@@ -61,57 +62,14 @@ X, Y, Z = sp.symbols("x y z", real=True)
 ORDER = 6  # derivatives carried at the nodes; Hermite degree 2 * ORDER + 1
 _HERMITE_DEGREE = 2 * ORDER + 1
 
-_CA_FUNCTIONS: dict[Any, Any] = {
-    sp.sin: ca.sin,
-    sp.cos: ca.cos,
-    sp.tan: ca.tan,
-    sp.asin: ca.asin,
-    sp.acos: ca.acos,
-    sp.atan: ca.atan,
-    sp.sinh: ca.sinh,
-    sp.cosh: ca.cosh,
-    sp.tanh: ca.tanh,
-    sp.asinh: ca.asinh,
-    sp.exp: ca.exp,
-    sp.log: ca.log,
-}
-
-
 def sympy_to_casadi(expr: sp.Expr, env: dict[sp.Symbol, Any]) -> Any:
-    """Translate a SymPy expression tree into CasADi (SX) by walking it; ``env`` maps symbols."""
-    if expr.is_Symbol:
-        if expr not in env:
-            raise ValueError(f"unexpected symbol {expr} in a surface expression")
-        return env[expr]
-    if expr.is_number:
-        value = complex(expr)
-        if value.imag != 0.0 or not math.isfinite(value.real):
-            raise ValueError(f"non-real constant {expr} in a surface expression")
-        return value.real
-    args = [sympy_to_casadi(a, env) for a in expr.args]
-    if expr.is_Add:
-        out = args[0]
-        for a in args[1:]:
-            out = out + a
-        return out
-    if expr.is_Mul:
-        out = args[0]
-        for a in args[1:]:
-            out = out * a
-        return out
-    if expr.is_Pow:
-        _base, power = expr.args
-        if power.is_Integer:
-            n = int(power)
-            return ca.power(args[0], n) if n >= 0 else 1.0 / ca.power(args[0], -n)
-        if power == sp.Rational(1, 2):
-            return ca.sqrt(args[0])
-        return ca.power(args[0], args[1])
-    if expr.func is sp.atan2:
-        return ca.atan2(args[0], args[1])
-    if expr.func in _CA_FUNCTIONS:
-        return _CA_FUNCTIONS[expr.func](*args)
-    raise ValueError(f"unsupported function {expr.func} in a surface expression")
+    """A SymPy expression in CasADi SX (:class:`quadpath.derive.to_casadi.Translator`, the
+    project's one translator); ``env`` maps the symbols. ValueError names what cannot be
+    translated."""
+    try:
+        return Translator(env)(expr)
+    except ValueError as exc:
+        raise ValueError(f"surface expression {expr}: {exc}") from None
 
 
 def _hermite_matrix() -> np.ndarray:
