@@ -107,6 +107,7 @@ class Plant:
         The classical RK4 written out for eqs. 4 and 8: with F held the angular accelerations
         (u2, u3, u4) are constant, so the stage angles and rates are explicit and only the
         thrust direction is evaluated per stage (same stages as :meth:`derivative` would give).
+        A deliberate twin of :meth:`steps_generic` (this one is the fast path; tests compare them).
         """
         d, u2, u3, u4 = self.accelerations(self.clip(F))
         g = self.g
@@ -162,7 +163,8 @@ class Plant:
 
     def steps_generic(self, t: float, state: Sequence[float], F: Sequence[float], h: float,
                       n: int) -> list[float]:
-        """:meth:`steps` through the generic :meth:`derivative` (reference for tests)."""
+        """:meth:`steps` through the generic :meth:`derivative`: its deliberate twin, the reference
+        the tests compare it with."""
         acc = self.accelerations(self.clip(F))
         f = self._derivative
         h2 = 0.5 * h

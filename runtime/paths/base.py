@@ -100,7 +100,9 @@ class Path(ABC):
     """A smooth regular curve eta: R -> R^3 with its jet, arc length and range.
 
     Subclasses implement ``_jet_scalar(s: float) -> (6, 3)`` and, for speed,
-    ``_jet_array(s: ndarray) -> s.shape + (6, 3)`` (the default loops). They may override
+    ``_jet_array(s: ndarray) -> s.shape + (6, 3)`` (the default loops): deliberate twins, the
+    scalar one for the controller step, the array one for grids and truth columns (tests check
+    they agree). They may override
     ``_arc_breakpoints()`` (panel boundaries for the arc-length table, e.g. spline knots) or
     ``arc_length`` itself when it has a closed form.
     """
@@ -138,7 +140,7 @@ class Path(ABC):
 
     def jet2(self, s: float) -> list[list[float]]:
         """[eta, eta', eta''] at a finite float s as nested lists of floats: the part of the jet
-        the closest-point Newton needs, without array overhead (used by Projector.track)."""
+        the closest-point Newton needs, without array overhead (:mod:`quadpath.paths.projection`)."""
         return self._jet_scalar(s)[:3].tolist()
 
     def position(self, s: float | np.ndarray) -> np.ndarray:
