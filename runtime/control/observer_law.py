@@ -64,7 +64,8 @@ from quadpath.paths.projection import SEARCH_SAMPLES, arc_increment, global_sear
 
 
 class ObserverController:
-    """The paper's realizable output-feedback law (deliberate twin of the C ``qp_step``) (the saturated control with the extended observers),
+    """The paper's realizable output-feedback law (the saturated control with the extended
+    observers; a deliberate twin of the C ``qp_step``),
     docs/architecture.md "Observer-based controller step", measuring only (t, x, y, z, yaw).
 
     Args:
