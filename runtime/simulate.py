@@ -26,7 +26,9 @@ Modes:
 
 Recorded columns (SI units, rad), one row per recorded sample, the state at the sample time and
 the forces applied from it: ``t, x, y, z, vx, vy, vz, yaw, pitch, roll, yaw_rate, pitch_rate,
-roll_rate, ubar1, rho1, u2, rho2, F1..F4, status, s_controller`` and, computed afterwards from
+roll_rate, ubar1, rho1, u2, rho2, F1..F4, status, s_controller``, what the controller was
+given, ``t_meas, x_meas, y_meas, z_meas, yaw_meas`` (timestamp, position and yaw after noise and
+faults; the true ones for the state feedback) and, computed afterwards from
 the *true* state (independently of the generated code): ``s`` (closest-point parameter,
 continued along the flight, unwrapped on closed paths), ``sigma`` (arc length from the point
 closest to the start, so ``sigma(0) = 0``, by 4-point Gauss-Legendre between samples),
@@ -47,6 +49,7 @@ from typing import Any
 
 import numpy as np
 from quadpath.control.protocol import ContinuousController, Controller
+from quadpath.flight.faults import fault_schedule
 from quadpath.flight.plant import Plant
 from quadpath.paths.frames import frame_at, wrap_angle
 from quadpath.paths.projection import arc_increment, newton
@@ -55,7 +58,8 @@ from quadpath.results.truth import TRUTH_COLUMNS, truth_columns
 
 BASE_COLUMNS = ("t", "x", "y", "z", "vx", "vy", "vz", "yaw", "pitch", "roll", "yaw_rate",
                 "pitch_rate", "roll_rate", "ubar1", "rho1", "u2", "rho2",
-                "F1", "F2", "F3", "F4", "status", "s_controller")
+                "F1", "F2", "F3", "F4", "status", "s_controller",
+                "t_meas", "x_meas", "y_meas", "z_meas", "yaw_meas")
 DERIVED_COLUMNS = TRUTH_COLUMNS
 COLUMNS = BASE_COLUMNS + DERIVED_COLUMNS
 """All columns of a SimulationResult, in CSV order."""
@@ -140,8 +144,14 @@ def simulate(
     noise=None,
     record_every: int = 1,
     progress: bool = False,
+    engine: str = "python",
+    faults=None,
 ) -> SimulationResult:
     """Fly ``controller`` on ``plant`` for ``duration`` seconds from ``state0`` (12,).
+
+    ``engine="c"`` flies the sampled loop in C (:mod:`quadpath.flight.engine`, observer-based
+    controller only); ``faults`` are ``[[faults]]`` entries (:mod:`quadpath.flight.faults`),
+    applied by either engine in sampled mode.
 
     See the module docstring for the modes and columns. The controller is reset first. Raises
     ValueError naming the argument on bad input; in continuous mode a state feedback that
@@ -167,6 +177,10 @@ def simulate(
         plant = Plant(controller.vehicle, g=controller.g, limit_forces=controller.limit_forces)
     elif not isinstance(plant, Plant):
         raise ValueError(f"plant: expected a quadpath.flight.plant.Plant, got {type(plant)}")
+    if engine not in ("python", "c"):
+        raise ValueError(f'engine: expected "python" or "c", got {engine!r}')
+    if (faults or engine == "c") and mode != "sampled":
+        raise ValueError('mode: faults and engine = "c" need mode = "sampled"')
     if noise is not None and not callable(noise):
         raise ValueError("noise: expected a MeasurementNoise (callable (x, y, z, yaw) -> noisy)")
     controller.reset()
@@ -189,8 +203,15 @@ def simulate(
         if cdt is None:
             raise ValueError("controller: the sampled mode needs a controller with dt")
         substeps, h = _plant_substeps(cdt, dt)
-        rows, n_steps = _run_sampled(controller, plant, x0, duration, cdt, substeps, h, noise,
-                                     record_every, progress)
+        n_steps = round(duration / cdt)
+        schedule = fault_schedule(faults, n_steps, cdt) if faults else None
+        if engine == "c":
+            from quadpath.flight.engine import fly
+
+            rows = fly(controller, plant, x0, n_steps, cdt, substeps, h, noise, schedule, record_every)
+        else:
+            rows, n_steps = _run_sampled(controller, plant, x0, duration, cdt, substeps, h, noise,
+                                         record_every, progress, schedule)
         controller_dt = cdt
     wall_loop = time.perf_counter() - wall0
 
@@ -220,6 +241,8 @@ def simulate(
         "noise": None if noise is None else {"position": getattr(noise, "position", None),
                                              "yaw": getattr(noise, "yaw", None)},
         "steps": n_steps,
+        "engine": engine,
+        "faults": [] if not faults else [{"type": e[0], "time": e[1], "sample": e[2]} for e in schedule.events],
         "wall_time_s": wall,
         "wall_time_loop_s": wall_loop,
         "real_time_factor": duration / wall if wall > 0 else float("inf"),
@@ -228,7 +251,8 @@ def simulate(
     return SimulationResult(columns=cols, meta=meta)
 
 
-def _run_sampled(controller, plant, x, duration, cdt, substeps, h, noise, record_every, progress):
+def _run_sampled(controller, plant, x, duration, cdt, substeps, h, noise, record_every, progress,
+                 faults=None):
     n = round(duration / cdt)
     observer = controller.measures == "position_yaw"
     rows = []
@@ -239,17 +263,23 @@ def _run_sampled(controller, plant, x, duration, cdt, substeps, h, noise, record
     clip = plant.clip
     for k in range(n + 1):
         t = k * cdt
+        if faults is not None:
+            x = _fault_plant(faults, k, x, controller)
         if observer:
             yaw = wrap_angle(x[6])
-            if noise is None:
-                F, status = step_ctrl(t, x[0], x[1], x[2], yaw)
+            if faults is not None:
+                m = _fault_measure(faults, k, x, yaw, noise)
+            elif noise is None:
+                m = (t, x[0], x[1], x[2], yaw)
             else:
-                F, status = step_ctrl(t, *noise(x[0], x[1], x[2], yaw))
+                m = (t, *noise(x[0], x[1], x[2], yaw))
+            F, status = step_ctrl(*m)
         else:
+            m = (t, x[0], x[1], x[2], x[6])
             F, status = step_ctrl(t, x)
         if k % record_every == 0:
             s_ctrl = controller.s if controller.initialised else math.nan
-            rows.append([t, *x, *controller.ext_sample, *clip(F), status, s_ctrl])
+            rows.append([t, *x, *controller.ext_sample, *clip(F), status, s_ctrl, *m])
         if k == n:
             break
         x = steps_plant(t, x, F, h, substeps)
@@ -258,6 +288,25 @@ def _run_sampled(controller, plant, x, duration, cdt, substeps, h, noise, record
     if bar is not None:
         bar.close()
     return rows, n
+
+
+def _fault_plant(faults, k: int, x: list[float], controller) -> list[float]:
+    """Sample k's plant events of the fault schedule: teleport, then the controller restart."""
+    jump = faults.teleport[k]
+    if jump.any():
+        x = [x[0] + float(jump[0]), x[1] + float(jump[1]), x[2] + float(jump[2]), *x[3:]]
+    if faults.restart[k]:
+        controller.reset()
+    return x
+
+
+def _fault_measure(faults, k: int, x: list[float], yaw: float, noise) -> tuple[float, ...]:
+    """Sample k's measurement (t, x, y, z, yaw): noise, then the offset, then the dropout."""
+    m = (x[0], x[1], x[2], yaw) if noise is None else noise(x[0], x[1], x[2], yaw)
+    if faults.dropout[k]:
+        return (float(faults.clock[k]), math.nan, math.nan, math.nan, math.nan)
+    o = faults.offset[k]
+    return (float(faults.clock[k]), m[0] + float(o[0]), m[1] + float(o[1]), m[2] + float(o[2]), m[3])
 
 
 def _run_continuous(path, ctrl, plant, x12, duration, h, record_every, progress):
@@ -285,7 +334,7 @@ def _run_continuous(path, ctrl, plant, x12, duration, h, record_every, progress)
         t = k * h
         k1, F = rhs(t, x)
         if k % record_every == 0:
-            rows.append([t, *x, *F, 0, s_step])
+            rows.append([t, *x, *F, 0, s_step, t, x[0], x[1], x[2], x[6]])
         if k == n:
             break
         h2 = 0.5 * h
