@@ -55,8 +55,8 @@ class Plant:
         self.g = float(g)
         self.fmax = vehicle.Fmax if limit_forces else None
         self.external_force = external_force
-        self._mixing = Mixing(vehicle)
-        self._inv_m = self._mixing.inv_m
+        self.mixing = Mixing(vehicle)  # eq. 4 for this vehicle (also read by the C flight engine)
+        self._inv_m = self.mixing.inv_m
 
     def clip(self, F: Sequence[float]) -> tuple[float, float, float, float]:
         """Rotor forces after the per-rotor limits [0, Fmax] (unchanged without limits)."""
@@ -71,7 +71,7 @@ class Plant:
 
     def accelerations(self, F: Sequence[float]) -> tuple[float, float, float, float]:
         """(d, u2, u3, u4) of eq. 4 for already-limited forces; d = u1 + g = sum(F)/m."""
-        return self._mixing.controls(*F)
+        return self.mixing.controls(*F)
 
     def derivative(self, t: float, state: Sequence[float], F: Sequence[float]) -> list[float]:
         """State derivative (eqs. 4, 8) for already-limited forces F."""

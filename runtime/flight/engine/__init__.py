@@ -110,7 +110,8 @@ def fly(controller: Any, plant: Plant, x0: list[float], n: int, cdt: float, subs
     n_samples = n + 1
     table = force_table(plant.external_force, n_samples, cdt, substeps, h)
     keep: list[Any] = []
-    cplant = _Plant(plant._inv_m, plant._c_rho, plant._a_pitch, plant._a_roll, plant.g,
+    mix = plant.mixing
+    cplant = _Plant(mix.inv_m, mix.c_rho, mix.a_pitch, mix.a_roll, plant.g,
                     plant.fmax if plant.fmax is not None else 0.0, 0, 0, None, None)
     if table is not None:
         drag, profile = (np.ascontiguousarray(a) for a in table)
