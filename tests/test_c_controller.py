@@ -16,16 +16,16 @@ import subprocess
 import numpy as np
 import pytest
 import scipy.linalg
+from quadpath.control import ObserverController
 from quadpath.control.c_config import observer_tables
 from quadpath.control.c_controller import CController, build_library, controller_source_dir
-from quadpath.control.controllers import ObserverController
 from quadpath.control.observer import discretize_foh, open_loop_matrices
 from quadpath.control.tuning import default_gains
 from quadpath.derive import render_controller as render_controller_module
 from quadpath.derive.curve_printer import emit_curve
 from quadpath.derive.render_controller import render_controller
 from quadpath.flight.vehicle import crazyflie
-from quadpath.paths.curves import Circle, Helix
+from quadpath.paths import Circle, Helix
 from quadpath.paths.expression import ExpressionPath
 from quadpath.paths.spline import SplinePath
 from quadpath.simulate import initial_state, simulate

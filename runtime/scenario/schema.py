@@ -210,7 +210,7 @@ CONTROLLER_TYPES: dict[str, Variant] = {
         ),
     ),
 }
-"""Controller laws (:mod:`quadpath.control.controllers`)."""
+"""Controller laws (:mod:`quadpath.control`)."""
 
 _FAULT_FIELDS = {
     "offset": Field("offset", Vector(3), REQUIRED, _M, "[dx, dy, dz]"),
@@ -350,11 +350,11 @@ SCHEMA: tuple[Section, ...] = (
         "objective",
         "thresholds of objective (5), checked from the transient on",
         (
-            Field("dist_max", Number(positive=True), metrics.DEFAULT_DIST_MAX, "m",
+            Field("dist_max", Number(positive=True), metrics.DEFAULT_OBJECTIVE.dist_max, "m",
                   "distance to the path"),
-            Field("speed_error_max", Number(positive=True), metrics.DEFAULT_SPEED_ERROR_MAX,
+            Field("speed_error_max", Number(positive=True), metrics.DEFAULT_OBJECTIVE.speed_error_max,
                   "", "|sigma' - V*| as a fraction of V* (reference.speed)"),
-            Field("yaw_error_max_deg", Number(positive=True), metrics.DEFAULT_YAW_ERROR_MAX_DEG,
+            Field("yaw_error_max_deg", Number(positive=True), metrics.DEFAULT_OBJECTIVE.yaw_error_max_deg,
                   "degrees", "yaw error"),
             Field("transient", Number(nonnegative=True), None, "s",
                   "conditions checked from here on (before simulation.duration) "
