@@ -1,4 +1,4 @@
-"""Closed-loop simulation speed (issue 3, "Performance"): a 20 s flight of the observer-based
+"""Closed-loop simulation speed: a 20 s flight of the observer-based
 controller at 500 Hz (plant RK4 at 1 ms) in Python, target <= 1 s wall (>= 20x real time).
 
     python -m bench.bench_simulation            # default: 5 repetitions

@@ -1,4 +1,4 @@
-"""Side-by-side on RotorPy (issue 5): quadpath's observer-based path-following controller against
+"""Side-by-side on RotorPy: quadpath's observer-based path-following controller against
 RotorPy's SE3Control tracking the same path timed at the same speed.
 
     python -m bench.compare            # `make compare`; writes docs/comparison.md,

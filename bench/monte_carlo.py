@@ -1,4 +1,4 @@
-"""Monte Carlo robustness batch (issue 5, "Benchmark report"): the observer-based controller on the
+"""Monte Carlo robustness batch: the observer-based controller on the
 built-in paths under random initial offsets, measurement noise, mass mismatch and wind, scored
 against the paper's objective (5).
 

@@ -1,4 +1,4 @@
-"""Benchmark report (issue 5): every figure of `make bench`, each with the command that produced
+"""Benchmark report: every figure of `make bench`, each with the command that produced
 it, written to docs/benchmarks.md.
 
     python -m bench.report                     # `make bench`: all sections, writes docs/benchmarks.md

@@ -1,4 +1,4 @@
-"""C jet function of a scenario's curve (issue 4): analytic from its expressions, or a spline table.
+"""C jet function of a scenario's curve: analytic from its expressions, or a spline table.
 
 ``emit_curve(path, out_dir)`` takes a :class:`quadpath.paths.expression.ExpressionPath` (the
 ``path.type = "parametric"`` scenario curve, ``x, y, z`` in ``s``) and writes ``<name>.h`` and

@@ -1,7 +1,7 @@
 """The quadcopter model of the paper in SymPy: state, inputs, vector field and mixing.
 
 Conventions are fixed in docs/architecture.md. The plant is eq. 8 (the correct form of eq. 3) and
-eq. 4 (second-order attitude, paper-notes: eq. 9 as printed is a typo), extended by the two double
+eq. 4 (second-order attitude, docs/paper-notes.md: eq. 9 as printed is a typo), extended by the two double
 integrators of Statement 1 (eq. 10) so that every regulated output has relative degree 4.
 """
 

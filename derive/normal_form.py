@@ -1,6 +1,6 @@
 """Exact normal form of the deviation model (Statement 1, eqs. 12-18) derived in SymPy.
 
-Outputs xi1 = (sigma, e1, e2, dphi) (eq. 6, with the frame of eq. 7 and paper-notes), differentiated
+Outputs xi1 = (sigma, e1, e2, dphi) (eq. 6, with the frame of eq. 7 and docs/paper-notes.md), differentiated
 four times along the extended vector field through named intermediates (derive/chain.py):
 
     xi_{k+1} = L_f0 xi_k  (k = 1, 2, 3),      xi4' = q(x) + b(x) v,   q = L_f0 xi4,  b[:, j] = L_gj xi4.
@@ -78,7 +78,7 @@ def derive(yaw_reference: bool = False) -> NormalForm:
     position, velocity = x[0:3, 0], x[3:6, 0]
     eta0, eta1, eta2 = (jet[k, :].T for k in range(3))
 
-    # Path geometry at the closest point (paper-notes: exact s').
+    # Path geometry at the closest point (docs/paper-notes.md: exact s').
     rel = chain.define_matrix("rel", position - eta0)
     speed_sq = chain.define("speed_sq", eta1.dot(eta1))
     speed = chain.define_sqrt("speed", speed_sq)

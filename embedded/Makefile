@@ -1,4 +1,4 @@
-# Cortex-M4F proof of the quadpath C controller (issue 4), and its host counterparts.
+# Cortex-M4F proof of the quadpath C controller, and its host counterparts.
 #
 #   make -C embedded            cross-compile the float controller, fly the closed-loop test under
 #                               qemu-system-arm (mps2-an386) and check it against the host double

@@ -1,4 +1,4 @@
-"""The C controller (issue 4) on the host: rendering, building, equivalence with the Python
+"""The C controller on the host: rendering, building, equivalence with the Python
 ObserverController inside the Python simulator, the float build, the jet providers, robustness.
 
 Needs only the host C compiler (the README's baseline); builds go to a per-module cache folder.
@@ -223,7 +223,7 @@ def test_expm_in_c_matches_scipy():
 # --------------------------------------------------------------------------- equivalence
 @pytest.mark.parametrize("drive", ["python", "c"])
 def test_double_build_reproduces_python_forces_over_a_flight(drive):
-    """Issue 4: the C controller in double, stepped inside quadpath.simulate, gives the Python
+    """The C controller in double, stepped inside quadpath.simulate, gives the Python
     controller's rotor forces to <= 1e-9 relative over a whole flight (20 s at 500 Hz, 0.5 m
     initial offset, 2 mm measurement noise and a 20 ms NaN dropout)."""
     path = helix()
@@ -254,7 +254,7 @@ def test_yaw_reference_and_curve_provider_match_python():
 
 
 def test_float_build_meets_objective_within_1mm_of_double():
-    """Issue 4: the float build (embedded variant) meets objective (5) and its path error stays
+    """The float build (embedded variant) meets objective (5) and its path error stays
     within 1 mm of the double run."""
     path = helix()
     x0 = initial_state(path, offset_e1=0.3, offset_e2=0.4)

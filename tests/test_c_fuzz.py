@@ -1,4 +1,4 @@
-"""Robustness fuzz of the C controller (issue 4): >= 100k random inputs (NaN, Inf, huge and
+"""Robustness fuzz of the C controller: >= 100k random inputs (NaN, Inf, huge and
 random-bit measurements, far positions, time jumps, re-initialisations with invalid parameters,
 jet queries) into qp_step under AddressSanitizer and UndefinedBehaviorSanitizer, in double and in
 float (embedded/fuzz_host.c states the checks: statuses, forces within [0, Fmax], rejected input

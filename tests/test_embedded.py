@@ -1,4 +1,4 @@
-"""The Cortex-M4F proof (issue 4): `make -C embedded` cross-compiles the float controller, flies
+"""The Cortex-M4F proof: `make -C embedded` cross-compiles the float controller, flies
 the closed-loop test under qemu-system-arm (mps2-an386) against the host double reference, checks
 the image for double-precision code, and reports sizes, stack and instruction counts.
 

@@ -53,7 +53,7 @@ GENERATED_DIR = pathlib.Path(_generated.__file__).resolve().parent
 """The quadpath.generated package folder (generated/ in a source checkout)."""
 
 STRICT_FLAGS = ("-std=c99", "-O2", "-Wall", "-Wextra", "-Werror", "-pedantic")
-# CasADi's generated code only fails the strict set on unused parameters (peers.md).
+# CasADi's generated code only fails the strict set on unused parameters (its work-array arguments).
 GENERATED_FLAGS = ("-std=c99", "-O2", "-Wall", "-Wextra", "-Wno-unused-parameter")
 PRECISIONS = ("double", "float")
 
