@@ -240,6 +240,44 @@ def test_double_build_reproduces_python_forces_over_a_flight(drive):
     assert np.max(res["dist"][res["t"] > 10.0]) < 0.2  # a sane flight (noise, dropout)
 
 
+def test_c_controller_describes_itself_like_the_python_one():
+    """The Controller protocol members of CController (what simulate and the adapters read)."""
+    path = helix()
+    py = ObserverController(path, crazyflie(), default_gains(), SPEED, DT)
+    c = CController(path, crazyflie(), default_gains(), SPEED, DT)
+    for name in ("speed", "dt", "g", "l", "limit_forces", "measures"):
+        assert getattr(c, name) == getattr(py, name), name
+    assert c.path is path and c.vehicle == py.vehicle
+    g = default_gains()
+    assert c.gains_summary() == {"gamma": list(g.gamma), "k": g.k, "a": list(g.a), "N": list(g.N)}
+    x0 = initial_state(path, offset_e1=0.1)
+    for k in range(5):
+        m = (k * DT, x0[0] + 0.001 * k, x0[1], x0[2], x0[6])
+        before = c.extension
+        _F, status = c.step(*m)
+        py.step(*m)
+        assert np.array_equal(c.ext_sample, before) and status == 0
+        assert c.initialised and c.s == pytest.approx(py.s, abs=1e-12)
+        assert np.allclose(c.ext_sample, py.ext_sample, rtol=1e-9, atol=1e-12)
+
+
+def test_simulate_flies_the_c_controller_directly():
+    """With the Controller protocol, simulate() takes a CController as it is (no wrapper), and
+    the C and Python controllers report the same sigma and observer state."""
+    protocol = pytest.importorskip("quadpath.control.protocol")
+    path = helix()
+    x0 = initial_state(path, offset_e1=0.3)
+    cc = CController(path, crazyflie(), default_gains(), SPEED, DT)
+    py = ObserverController(path, crazyflie(), default_gains(), SPEED, DT)
+    assert isinstance(cc, protocol.Controller) and isinstance(cc, protocol.ObserverEstimates)
+    c = simulate(path, cc, 4.0, x0)
+    p = simulate(path, py, 4.0, x0)
+    assert c.meta["controller"] == "CController"
+    assert np.max(np.abs(c["dist"] - p["dist"])) <= 1e-9
+    assert cc.sigma == pytest.approx(py.sigma, rel=1e-9)
+    assert np.allclose(cc.z, py.z, rtol=1e-6, atol=1e-9)
+
+
 def test_yaw_reference_and_curve_provider_match_python():
     """Remark 2 frame (deviations_yawref, nominal_b_yawref) through the generated C curve."""
     path = ExpressionPath("1.5*cos(s)", "1.5*sin(s)", "1.0 + 0.2*s", (0.0, 18.0),

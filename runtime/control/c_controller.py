@@ -317,6 +317,12 @@ class CController:
 
         config = controller_config(vehicle, gains, speed, dt, g=g, l=l, pos_limit=pos_limit,
                                    limit_forces=limit_forces)
+        # the Controller protocol's description of the controller (quadpath.control.protocol)
+        self.vehicle, self.gains = vehicle, gains
+        self.speed, self.dt = config["qp_gains"]["V_star"], config["qp_params"]["dt"]
+        self.g, self.l = config["qp_params"]["g"], config["qp_params"]["l"]
+        self.limit_forces, self.pos_limit = bool(limit_forces), config["qp_params"]["pos_limit"]
+        self.search_samples = int(search_samples)
         self._params, self._gains, self._observer = (_fill(T[key](), config[name]) for key, name in (
             ("Params", "qp_params"), ("Gains", "qp_gains"), ("Observer", "qp_observer")))
         self._init_errors = list(contract["init_errors"].values())
@@ -332,6 +338,13 @@ class CController:
         if rc != 0:
             what = {e["code"]: e["rejected"] for e in self._init_errors}.get(rc, "arguments")
             raise ValueError(f"{what}: rejected by qp_init (code {rc})")
+        self._ext_sample = tuple(self._c.ext)
+
+    def gains_summary(self) -> dict[str, Any]:
+        """The gains as JSON-ready data (the Controller protocol; as the Python observer law's)."""
+        g = self.gains
+        return {"gamma": [float(v) for v in g.gamma], "k": float(g.k), "a": [float(v) for v in g.a],
+                "N": [float(v) for v in g.N]}
 
     def _install_callbacks(self, cpath: Any, jet: bool, yaw: bool) -> None:
         T, path = self._T, self.path
@@ -381,10 +394,14 @@ class CController:
         cpath.jet = ctypes.cast(self._lib.qp_spline_jet, ctypes.c_void_p)
         cpath.ctx = ctypes.cast(ctypes.byref(spline), ctypes.c_void_p)
 
+    measures = "position_yaw"
+    """What ``step`` takes (the Controller protocol): time, position and yaw."""
+
     def step(self, t: float, x: float, y: float, z: float, yaw: float) -> tuple[np.ndarray, int]:
         """One controller sample: the rotor forces F1..F4 (N) and the status code."""
         m = self._meas
         m.t, m.x, m.y, m.z, m.yaw = t, x, y, z, yaw
+        self._ext_sample = tuple(self._c.ext)  # the extension the forces of this step come from (step 8)
         status = self._lib.qp_step(ctypes.byref(self._c), ctypes.byref(m), self._F)
         return np.array(self._F[:], dtype=float), int(status)
 
@@ -419,6 +436,11 @@ class CController:
     def z(self) -> np.ndarray:
         """Observer state (4, 5): per channel xi^1..xi^4 and sigma^."""
         return np.array(self._c.z[:], dtype=float).reshape(4, 5)
+
+    @property
+    def ext_sample(self) -> np.ndarray:
+        """(ubar1, rho1, u2, rho2) the last returned forces came from: the extension before step 9's update."""
+        return np.array(self._ext_sample, dtype=float)
 
     @property
     def extension(self) -> np.ndarray:
