@@ -27,6 +27,13 @@ FLOAT_MATH_FUNCTIONS = ("sin", "cos", "tan", "asin", "acos", "atan", "atan2", "s
                         "exp", "log", "sqrt", "fabs", "pow", "fmin", "fmax", "floor", "ceil", "fmod")
 # The one table of C variants of the generated model; carried into the manifest ("c_variants"),
 # from which the build lists, qp_model.h and quadpath.control.c_controller take their flags.
+# CasADi's C fails -Wextra only on its unused work-array parameters: MODEL_WARNINGS is the waiver the
+# build lists carry, so a -Wall -Wextra -Werror build compiles it.
+MODEL_WARNINGS = ["-Wno-unused-parameter"]
+# Unused functions and data stay out of the image: the build lists set these (the sizes in
+# embedded/README.md are as built with them).
+SECTION_FLAGS = ["-ffunction-sections", "-fdata-sections"]
+LINK_FLAGS = ["-Wl,--gc-sections"]
 VARIANTS = {
     # host: double, CasADi's default index type (casadi.external and ctypes use it)
     "host": {"file": "quadpath_model", "casadi_real": "double", "casadi_int": "long long", "include": None,
@@ -109,6 +116,7 @@ def generate(out_dir: Path) -> list[Path]:
              "sz_w": f.sz_w(), "serialized": f"functions/{name}.casadi"}
             for name, f in functions.items()
         ],
+        "c_flags": {"model_warnings": MODEL_WARNINGS, "sections": SECTION_FLAGS, "link": LINK_FLAGS},
         "ad_baseline_n_instructions": {"normal_form": baseline, "normal_form_yawref": baseline_yawref},
     }
     manifest_path = out_dir / "manifest.json"

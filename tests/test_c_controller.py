@@ -502,8 +502,8 @@ def test_sources_mk_names_everything_a_build_needs(tmp_path, variant):
     (tmp_path / "Makefile").write_text(
         "include generated/sources.mk\n"
         f"app: main.c $(QUADPATH_{variant}_SRCS) $(QUADPATH_OBSERVER_EXPM_SRCS)\n"
-        f"\t$(CC) -O0 $(QUADPATH_{variant}_CFLAGS) main.c $(QUADPATH_{variant}_SRCS) $(QUADPATH_OBSERVER_EXPM_SRCS)"
-        " -lm -o app\n")
+        f"\t$(CC) -O0 -Wall -Wextra -Werror $(QUADPATH_{variant}_CFLAGS) main.c $(QUADPATH_{variant}_SRCS)"
+        " $(QUADPATH_OBSERVER_EXPM_SRCS) $(QUADPATH_LDFLAGS) -lm -o app\n")
     proc = subprocess.run(["make", "-C", str(tmp_path), "app"], capture_output=True, text=True,
                           check=False)
     assert proc.returncode == 0, proc.stderr
@@ -513,11 +513,12 @@ def test_sources_mk_names_everything_a_build_needs(tmp_path, variant):
 
 
 def test_cmake_snippet_builds_both_libraries(tmp_path):
+    """Both libraries build under -Wall -Wextra -Werror (the model's waiver is in the snippet)."""
     if shutil.which("cmake") is None:
         pytest.skip("cmake is missing")
     _render_tree(tmp_path)
     (tmp_path / "CMakeLists.txt").write_text(
-        "cmake_minimum_required(VERSION 3.13)\nproject(fw C)\n"
+        "cmake_minimum_required(VERSION 3.13)\nproject(fw C)\nset(CMAKE_C_FLAGS \"-Wall -Wextra -Werror\")\n"
         "include(generated/quadpath_controller.cmake)\n"
         "add_executable(app_host main.c ${QUADPATH_OBSERVER_EXPM_SOURCES})\n"
         "target_link_libraries(app_host PRIVATE quadpath_controller_host)\n"
