@@ -2,6 +2,7 @@
 
     quadpath simulate [SCENARIO] [--out DIR] [--no-plots] [--quiet]
     quadpath codegen-curve SCENARIO --out DIR
+    quadpath codegen-gains SCENARIO --out DIR
 
 ``simulate`` flies a scenario file (default: the shipped ``scenarios/default.toml``, the
 observer-based controller on the 3D figure-eight from a 0.5 m offset) and writes
@@ -14,7 +15,9 @@ observer-based controller on the 3D figure-eight from a 0.5 m offset) and writes
 - ``DIR/scenario.toml``: a copy of the scenario flown;
 
 and prints the summary. ``codegen-curve`` emits the C jet function of the scenario's curve
-(:func:`quadpath.derive.curve_printer.emit_curve`).
+(:func:`quadpath.derive.curve_printer.emit_curve`); ``codegen-gains`` writes ``DIR/qp_config.h``: the
+scenario controller's params, gains and observer tables for ``qp_init``
+(:func:`quadpath.control.c_config.emit_config`).
 
 Bad input (missing file, TOML syntax error, invalid field, bad flag) exits with status 2 and a
 single line on stderr: ``quadpath: error: <file>: <field>: <what was expected>``. A flight that
@@ -90,6 +93,13 @@ def _build_parser() -> argparse.ArgumentParser:
     )
     cg.add_argument("scenario", help="scenario TOML file")
     cg.add_argument("--out", required=True, help="output directory for the C sources")
+    gains = sub.add_parser(
+        "codegen-gains",
+        help="emit a C header of the scenario controller's params, gains and observer tables",
+        description="Write DIR/qp_config.h for qp_init (quadpath.control.c_config.emit_config).",
+    )
+    gains.add_argument("scenario", help="scenario TOML file")
+    gains.add_argument("--out", required=True, help="output directory for the header")
     return parser
 
 
@@ -243,15 +253,32 @@ def _codegen_curve(args: argparse.Namespace) -> int:
     return 0
 
 
+def _codegen_gains(args: argparse.Namespace) -> int:
+    from quadpath.control.c_config import emit_config
+    from quadpath.scenario.build import build_controller, build_vehicles
+
+    scenario = load_scenario(args.scenario)
+    path = build_path(scenario.path, scenario.source)
+    controller = build_controller(scenario, path, build_vehicles(scenario)[0])
+    try:
+        written = emit_config(controller, args.out, f"quadpath codegen-gains {FilePath(args.scenario).name}")
+    except ValueError as exc:
+        raise ScenarioError(f"{scenario.source}: {str(exc).splitlines()[0]}") from None
+    print(f"wrote {written}")
+    return 0
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the ``quadpath`` console script; returns the exit status."""
     parser = _build_parser()
     try:
         args = parser.parse_args(argv)
         if args.command is None:
-            raise _UsageError("expected a command: simulate or codegen-curve (see quadpath -h)")
+            raise _UsageError("expected a command: simulate, codegen-curve or codegen-gains (see quadpath -h)")
         if args.command == "simulate":
             return _simulate(args)
+        if args.command == "codegen-gains":
+            return _codegen_gains(args)
         return _codegen_curve(args)
     except (_UsageError, ScenarioError) as exc:
         message = " ".join(str(exc).split("\n")[0].split())

@@ -11,6 +11,7 @@ Field names and order are those of the controller contract (``quadpath.derive.co
 from __future__ import annotations
 
 import math
+import pathlib
 from typing import Any
 
 import numpy as np
@@ -18,7 +19,7 @@ from quadpath.control.observer import discretize_foh, open_loop_matrices
 from quadpath.control.tuning import Gains
 from quadpath.flight.vehicle import G, Vehicle
 
-__all__ = ["controller_config", "header_text", "observer_tables"]
+__all__ = ["config_of", "controller_config", "emit_config", "header_text", "observer_tables"]
 
 
 def _finite(name: str, value: Any) -> float:
@@ -68,3 +69,27 @@ def header_text(config: dict[str, dict[str, Any]], prefix: str, guard: str, sour
     structs = {name: {key: np.asarray(value, dtype=float).tolist() for key, value in values.items()}
                for name, values in config.items()}
     return render_text("controller_config.h.jinja", source=source, prefix=prefix, guard=guard, structs=structs)
+
+
+def config_of(controller: Any) -> dict[str, dict[str, Any]]:
+    """:func:`controller_config` of an observer-based controller (its ``vehicle``, ``gains``,
+    ``speed``, ``dt``, ``g``, ``l``, ``pos_limit``, ``limit_forces``)."""
+    if getattr(controller, "measures", None) != "position_yaw" or not hasattr(controller, "gains") \
+            or getattr(controller, "dt", None) is None:
+        raise ValueError("controller: expected the observer-based controller (controller.type = \"observer\"), "
+                         f"got {type(controller).__name__}")
+    return controller_config(controller.vehicle, controller.gains, controller.speed, controller.dt,
+                             g=controller.g, l=controller.l, pos_limit=controller.pos_limit,
+                             limit_forces=controller.limit_forces)
+
+
+def emit_config(controller: Any, out_dir: str | pathlib.Path, source: str, name: str = "qp_config") -> pathlib.Path:
+    """Write ``out_dir/<name>.h`` (:func:`header_text` of :func:`config_of`): ``<name>_params``,
+    ``<name>_gains`` and ``<name>_observer``, ready for ``qp_init``; returns the path."""
+    if not name.isidentifier():
+        raise ValueError(f"name: expected a C identifier, got {name!r}")
+    out = pathlib.Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    path = out / f"{name}.h"
+    path.write_text(header_text(config_of(controller), name, name.upper() + "_H", source), encoding="utf-8")
+    return path
