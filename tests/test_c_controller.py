@@ -1,4 +1,4 @@
-"""The C controller (issue 4) on the host: rendering, building, equivalence with the Python
+"""The C controller on the host: rendering, building, equivalence with the Python
 ObserverController inside the Python simulator, the float build, the jet providers, robustness.
 
 Needs only the host C compiler (the README's baseline); builds go to a per-module cache folder.
@@ -223,7 +223,7 @@ def test_expm_in_c_matches_scipy():
 # --------------------------------------------------------------------------- equivalence
 @pytest.mark.parametrize("drive", ["python", "c"])
 def test_double_build_reproduces_python_forces_over_a_flight(drive):
-    """Issue 4: the C controller in double, stepped inside quadpath.simulate, gives the Python
+    """The C controller in double, stepped inside quadpath.simulate, gives the Python
     controller's rotor forces to <= 1e-9 relative over a whole flight (20 s at 500 Hz, 0.5 m
     initial offset, 2 mm measurement noise and a 20 ms NaN dropout)."""
     path = helix()
@@ -240,6 +240,44 @@ def test_double_build_reproduces_python_forces_over_a_flight(drive):
     assert np.max(res["dist"][res["t"] > 10.0]) < 0.2  # a sane flight (noise, dropout)
 
 
+def test_c_controller_describes_itself_like_the_python_one():
+    """The Controller protocol members of CController (what simulate and the adapters read)."""
+    path = helix()
+    py = ObserverController(path, crazyflie(), default_gains(), SPEED, DT)
+    c = CController(path, crazyflie(), default_gains(), SPEED, DT)
+    for name in ("speed", "dt", "g", "l", "limit_forces", "measures"):
+        assert getattr(c, name) == getattr(py, name), name
+    assert c.path is path and c.vehicle == py.vehicle
+    g = default_gains()
+    assert c.gains_summary() == {"gamma": list(g.gamma), "k": g.k, "a": list(g.a), "N": list(g.N)}
+    x0 = initial_state(path, offset_e1=0.1)
+    for k in range(5):
+        m = (k * DT, x0[0] + 0.001 * k, x0[1], x0[2], x0[6])
+        before = c.extension
+        _F, status = c.step(*m)
+        py.step(*m)
+        assert np.array_equal(c.ext_sample, before) and status == 0
+        assert c.initialised and c.s == pytest.approx(py.s, abs=1e-12)
+        assert np.allclose(c.ext_sample, py.ext_sample, rtol=1e-9, atol=1e-12)
+
+
+def test_simulate_flies_the_c_controller_directly():
+    """With the Controller protocol, simulate() takes a CController as it is (no wrapper), and
+    the C and Python controllers report the same sigma and observer state."""
+    protocol = pytest.importorskip("quadpath.control.protocol")
+    path = helix()
+    x0 = initial_state(path, offset_e1=0.3)
+    cc = CController(path, crazyflie(), default_gains(), SPEED, DT)
+    py = ObserverController(path, crazyflie(), default_gains(), SPEED, DT)
+    assert isinstance(cc, protocol.Controller) and isinstance(cc, protocol.ObserverEstimates)
+    c = simulate(path, cc, 4.0, x0)
+    p = simulate(path, py, 4.0, x0)
+    assert c.meta["controller"] == "CController"
+    assert np.max(np.abs(c["dist"] - p["dist"])) <= 1e-9
+    assert cc.sigma == pytest.approx(py.sigma, rel=1e-9)
+    assert np.allclose(cc.z, py.z, rtol=1e-6, atol=1e-9)
+
+
 def test_yaw_reference_and_curve_provider_match_python():
     """Remark 2 frame (deviations_yawref, nominal_b_yawref) through the generated C curve."""
     path = ExpressionPath("1.5*cos(s)", "1.5*sin(s)", "1.0 + 0.2*s", (0.0, 18.0),
@@ -254,7 +292,7 @@ def test_yaw_reference_and_curve_provider_match_python():
 
 
 def test_float_build_meets_objective_within_1mm_of_double():
-    """Issue 4: the float build (embedded variant) meets objective (5) and its path error stays
+    """The float build (embedded variant) meets objective (5) and its path error stays
     within 1 mm of the double run."""
     path = helix()
     x0 = initial_state(path, offset_e1=0.3, offset_e2=0.4)
@@ -464,8 +502,8 @@ def test_sources_mk_names_everything_a_build_needs(tmp_path, variant):
     (tmp_path / "Makefile").write_text(
         "include generated/sources.mk\n"
         f"app: main.c $(QUADPATH_{variant}_SRCS) $(QUADPATH_OBSERVER_EXPM_SRCS)\n"
-        f"\t$(CC) -O0 $(QUADPATH_{variant}_CFLAGS) main.c $(QUADPATH_{variant}_SRCS) $(QUADPATH_OBSERVER_EXPM_SRCS)"
-        " -lm -o app\n")
+        f"\t$(CC) -O0 -Wall -Wextra -Werror $(QUADPATH_{variant}_CFLAGS) main.c $(QUADPATH_{variant}_SRCS)"
+        " $(QUADPATH_OBSERVER_EXPM_SRCS) $(QUADPATH_LDFLAGS) -lm -o app\n")
     proc = subprocess.run(["make", "-C", str(tmp_path), "app"], capture_output=True, text=True,
                           check=False)
     assert proc.returncode == 0, proc.stderr
@@ -475,11 +513,12 @@ def test_sources_mk_names_everything_a_build_needs(tmp_path, variant):
 
 
 def test_cmake_snippet_builds_both_libraries(tmp_path):
+    """Both libraries build under -Wall -Wextra -Werror (the model's waiver is in the snippet)."""
     if shutil.which("cmake") is None:
         pytest.skip("cmake is missing")
     _render_tree(tmp_path)
     (tmp_path / "CMakeLists.txt").write_text(
-        "cmake_minimum_required(VERSION 3.13)\nproject(fw C)\n"
+        "cmake_minimum_required(VERSION 3.13)\nproject(fw C)\nset(CMAKE_C_FLAGS \"-Wall -Wextra -Werror\")\n"
         "include(generated/quadpath_controller.cmake)\n"
         "add_executable(app_host main.c ${QUADPATH_OBSERVER_EXPM_SOURCES})\n"
         "target_link_libraries(app_host PRIVATE quadpath_controller_host)\n"
