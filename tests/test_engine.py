@@ -80,23 +80,28 @@ FAULTS = [
 ]
 
 
-def test_c_engine_is_bit_identical_given_the_python_jets():
+@pytest.mark.parametrize(("name", "faults"), [
+    ("circle-disturbed", FAULTS),
+    ("default", [{"type": "teleport", "time": 0.5, "offset": [-1.5, 0.0, 0.0]}]),  # lost: status 2
+    ("default", [{"type": "outlier", "time": 0.5, "offset": [1000.0, 0.0, 0.0]}]),
+], ids=["all-faults-disturbed", "teleport-inward", "outlier-1km"])
+def test_c_engine_is_bit_identical_given_the_python_jets(name, faults):
     """With the path's Python jet (callback provider) every operation is the Python engine's:
-    mismatch, noise, wind, every fault type; all columns equal to the bit."""
-    sc, path, controller, plant, x0 = _setup("circle-disturbed")
+    mismatch, noise, wind, every fault type, failing flights; all columns equal to the bit."""
+    sc, path, controller, plant, x0 = _setup(name)
     c_ctrl = CController(path, controller.vehicle, controller.gains, controller.speed, controller.dt,
                          g=controller.g, l=controller.l, limit_forces=controller.limit_forces,
                          provider="callback", observer_matrices="python",
                          extra_sources=engine.ENGINE_SOURCES, extra_include_dirs=[engine.ENGINE_DIR])
-    args = {"plant": plant, "dt": sc.simulation.dt, "faults": FAULTS}
+    args = {"plant": plant, "dt": sc.simulation.dt, "faults": faults}
     py = simulate(path, controller, 2.0, x0, noise=build_noise(sc), **args)
     engine._controllers[controller] = c_ctrl
     try:
         c = simulate(path, controller, 2.0, x0, noise=build_noise(sc), engine="c", **args)
     finally:
         del engine._controllers[controller]
-    for name in py.columns:
-        assert np.array_equal(py[name], c[name], equal_nan=True), name
+    for column in py.columns:
+        assert np.array_equal(py[column], c[column], equal_nan=True), column
 
 
 def test_noise_table_is_the_measurement_noise_stream():
