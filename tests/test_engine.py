@@ -301,3 +301,25 @@ def test_bad_scenario_faults_and_engine_fail_naming_the_field(controller, engine
 
     with pytest.raises(ScenarioError, match=field):
         parse_scenario(SCENARIO.format(controller=controller, engine=engine_name, fault=fault))
+
+
+@pytest.mark.parametrize("path_table", [
+    'type = "circle"\nradius = 1.5\ncenter = [0.0, 0.0, 1.0]\nyaw = "s + pi/2 + 0.1*sin(s)"',
+    'type = "viviani"\na = 1.0\ncenter = [0.0, 0.0, 1.0]\nyaw = "0.5*s"',
+])
+def test_builtin_curve_with_a_yaw_reference_gets_c_jets(path_table):
+    from quadpath.flight.engine.jets import SymbolicCurve, c_jet_path
+    from quadpath.scenario import parse_scenario
+
+    text = SCENARIO.replace('type = "helix"\nradius = 1.5\npitch = 1.5\nturns = 3.0\ncenter = [0.0, 0.0, 1.0]',
+                            path_table)
+    sc = parse_scenario(text.format(controller="observer", engine="c", fault='type = "restart"\ntime = 0.7'))
+    path = build_path(sc.path, sc.source)
+    assert isinstance(c_jet_path(path), SymbolicCurve) and path.has_yaw_reference
+    model = build_vehicles(sc)[0]
+    controller = build_controller(sc, path, model)
+    x0 = initial_state(path, 0.1, 0.0)
+    r = {e: simulate(path, controller, 1.0, x0, engine=e) for e in ("python", "c")}
+    assert engine.engine_controller(controller).provider == "curve"
+    assert np.max(np.abs(_positions(r["c"]) - _positions(r["python"]))) <= 1e-9
+    assert np.max(np.abs(r["c"]["dyaw"] - r["python"]["dyaw"])) <= 1e-9
