@@ -91,7 +91,7 @@ def test_c_engine_is_bit_identical_given_the_python_jets(name, faults):
     sc, path, controller, plant, x0 = _setup(name)
     c_ctrl = CController(path, controller.vehicle, controller.gains, controller.speed, controller.dt,
                          g=controller.g, l=controller.l, limit_forces=controller.limit_forces,
-                         provider="callback", observer_matrices="python",
+                         provider="callback",
                          extra_sources=engine.ENGINE_SOURCES, extra_include_dirs=[engine.ENGINE_DIR])
     args = {"plant": plant, "dt": sc.simulation.dt, "faults": faults}
     py = simulate(path, controller, 2.0, x0, noise=build_noise(sc), **args)
