@@ -2,8 +2,8 @@
 RK4 at 1 ms), target >= 500x real time for the whole ``simulate(..., engine="c")`` call including
 the post-processing of the recorded states; the Python engine's figure for comparison.
 
-    python bench/bench_engine.py                      # figure-eight, 9 C runs, 3 Python runs
-    python bench/bench_engine.py --path helix --repeat 15
+    python -m bench.bench_engine                      # figure-eight, 9 C runs, 3 Python runs
+    python -m bench.bench_engine --path helix --repeat 15
 
 Prints each engine's median wall time, its real-time factor and the CPU time of the process over
 the same runs (wall time depends on the load of the machine's other processes; the CPU time

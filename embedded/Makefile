@@ -31,6 +31,9 @@ ifeq ($(QP_SRC),)
 $(error could not locate the rendered controller (is quadpath installed for $(PYTHON)?))
 endif
 
+# the plant: the flight engine's (quadpath.flight.engine, qp_plant.c), the arithmetic of the Python plant
+ENGINE_SRC := $(shell $(PYTHON) -c "from quadpath.flight.engine import ENGINE_DIR; print(ENGINE_DIR)")
+
 # the flight's qp_init arguments: params, quadpath.control.tuning.default_gains() and the observer
 # tables Python computes for them, written as a header (flight_gains.py, quadpath.control.c_config)
 TUNING := $(shell $(PYTHON) -c "import quadpath.control.tuning as t, quadpath.control.c_config as c, quadpath.control.observer as o; print(t.__file__, c.__file__, o.__file__)")
@@ -43,19 +46,19 @@ CONTROLLER = $(QP_SRC)/quadpath_controller.c $(QP_SRC)/qp_spline.c
 OBSERVER_EXPM = $(QP_SRC)/qp_observer_expm.c
 MODEL_HOST = $(QP_SRC)/host/quadpath_model.c
 MODEL_F32 = $(QP_SRC)/embedded/quadpath_model_f32.c
-HARNESS = flight.c plant.c
-DEPS = $(wildcard $(QP_SRC)/*.h $(QP_SRC)/*.c $(QP_SRC)/host/* $(QP_SRC)/embedded/*) flight.h plant.h $(HARNESS) Makefile $(GAINS)
+HARNESS = flight.c $(ENGINE_SRC)/qp_plant.c
+DEPS = $(wildcard $(QP_SRC)/*.h $(QP_SRC)/*.c $(QP_SRC)/host/* $(QP_SRC)/embedded/*) flight.h $(ENGINE_SRC)/qp_plant.h $(HARNESS) Makefile $(GAINS)
 
 STRICT = -std=c99 -O2 -Wall -Wextra -Werror -pedantic
 GENERATED = -std=c99 -O2 -Wall -Wextra -Wno-unused-parameter
 # own float code writes every literal QP_R(...); only CasADi's model needs -fsingle-precision-constant
 FLOAT = -DQP_SINGLE
 FLOAT_MODEL = -DQP_SINGLE -fsingle-precision-constant
-INC_HOST = -I$(QP_SRC) -I$(QP_SRC)/host -I$(CURVE_DIR) -I$(BUILD) -I.
-INC_F32 = -I$(QP_SRC) -I$(QP_SRC)/embedded -I$(CURVE_DIR) -I$(BUILD) -I.
+INC_HOST = -I$(QP_SRC) -I$(QP_SRC)/host -I$(ENGINE_SRC) -I$(CURVE_DIR) -I$(BUILD) -I.
+INC_F32 = -I$(QP_SRC) -I$(QP_SRC)/embedded -I$(ENGINE_SRC) -I$(CURVE_DIR) -I$(BUILD) -I.
 M4 = -mcpu=cortex-m4 -mthumb -mfloat-abi=hard -mfpu=fpv4-sp-d16 -O2 -ffunction-sections -fdata-sections
 M4_OBJ = $(BUILD)/m4
-M4_OWN = quadpath_controller qp_spline qp_curve flight plant m4_main semihost
+M4_OWN = quadpath_controller qp_spline qp_curve flight qp_plant m4_main semihost
 M4_OBJECTS = $(M4_OWN:%=$(M4_OBJ)/%.o) $(M4_OBJ)/quadpath_model_f32.o $(M4_OBJ)/startup.o
 CONTROLLER_OBJECTS = $(M4_OBJ)/quadpath_controller.o $(M4_OBJ)/qp_spline.o $(M4_OBJ)/quadpath_model_f32.o
 ELF = $(BUILD)/quadpath_m4.elf
@@ -108,6 +111,10 @@ $(M4_OBJ)/qp_spline.o: $(QP_SRC)/qp_spline.c $(DEPS)
 	$(ARM_CC) $(M4) $(STRICT) $(FLOAT) -Wdouble-promotion -fstack-usage $(INC_F32) -c $< -o $@
 
 $(M4_OBJ)/qp_curve.o: $(CURVE) $(DEPS)
+	@mkdir -p $(M4_OBJ)
+	$(ARM_CC) $(M4) $(STRICT) $(FLOAT) -Wdouble-promotion -fstack-usage $(INC_F32) -c $< -o $@
+
+$(M4_OBJ)/qp_plant.o: $(ENGINE_SRC)/qp_plant.c $(DEPS)
 	@mkdir -p $(M4_OBJ)
 	$(ARM_CC) $(M4) $(STRICT) $(FLOAT) -Wdouble-promotion -fstack-usage $(INC_F32) -c $< -o $@
 

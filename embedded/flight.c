@@ -1,15 +1,17 @@
 /* flight.c - see flight.h. */
 #include "flight.h"
-#include "plant.h"
+#include "qp_plant.h" /* the flight engine's plant (quadpath.flight.engine) */
 #include "qp_curve.h"
 #include "flight_gains.h" /* build/: written by flight_gains.py (quadpath.control.c_config) */
 
 #define QP_DT (qp_flight_params.dt)
 #define QP_V_STAR (qp_flight_gains.V_star)
 
+/* Crazyflie-class vehicle: m = 0.030 kg, l_arm = 0.0304 m, J0 = Jpsi = 1.43e-5 kg m^2,
+   C/rho = 1173.01 rad s^-2 N^-1, Fmax = 0.144 N; no external force */
 static const qp_plant qp_vehicle = {
-    QP_R(0.030), QP_R(0.0304), QP_R(1.43e-5), QP_R(1.43e-5), QP_R(1173.0103806228374),
-    QP_R(0.144), QP_R(9.81)};
+    QP_R(1.0) / QP_R(0.030), QP_R(1173.0103806228374), QP_R(0.0304) / QP_R(1.43e-5),
+    QP_R(0.0304) / QP_R(1.43e-5), QP_R(9.81), QP_R(0.144), 0, 0, 0, 0};
 
 int qp_flight_init(qp_controller *c)
 {
@@ -88,7 +90,7 @@ int qp_flight_run(qp_flight_log *log, const qp_flight_timer *timer)
             status = qp_step(&c, &m, F);
         }
         if (status >= 0 && status < 4) log->status_count[status] += 1;
-        qp_plant_step(&qp_vehicle, state, F, QP_DT);
+        qp_plant_steps(&qp_vehicle, state, F, QP_DT, 1, 0);
         t = QP_DT * (qp_real)(k + 1);
         {
             qp_real P[3], jet[18], yj[5], d0, d1, d2, dist, num, den, sdot, speed_err, yaw_err;

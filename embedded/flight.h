@@ -1,6 +1,6 @@
 /* flight.h - the closed-loop test flown by the host and the Cortex-M4F images: the C
  * controller (quadpath_controller.h) on the analytic curve emitted from flight_helix.toml
- * (build/curve/qp_curve.c: a helix with a designer yaw reference), the plant of plant.h, a
+ * (build/curve/qp_curve.c: a helix with a designer yaw reference), the flight engine's plant (qp_plant.h), a
  * Crazyflie-class vehicle, quadpath.control.tuning's default gains (flight_gains.h), 500 Hz, 20 s, a 0.4 m initial offset and a 40 ms
  * measurement dropout (NaN yaw) at t = 12 s. */
 #ifndef QP_FLIGHT_H
