@@ -2,6 +2,7 @@
 
     quadpath simulate [SCENARIO] [--out DIR] [--no-plots] [--quiet]
     quadpath codegen-curve SCENARIO --out DIR
+    quadpath campaign CAMPAIGN.toml --out DIR [--workers N] [--scheduler ADDRESS] [--quiet]
 
 ``simulate`` flies a scenario file (default: the shipped ``scenarios/default.toml``, the
 observer-based controller on the 3D figure-eight from a 0.5 m offset) and writes
@@ -14,7 +15,8 @@ observer-based controller on the 3D figure-eight from a 0.5 m offset) and writes
 - ``DIR/scenario.toml``: a copy of the scenario flown;
 
 and prints the summary. ``codegen-curve`` emits the C jet function of the scenario's curve
-(:func:`quadpath.derive.curve_printer.emit_curve`, issue 4).
+(:func:`quadpath.derive.curve_printer.emit_curve`, issue 4). ``campaign`` flies a campaign file
+(:mod:`quadpath.campaign`).
 
 Bad input (missing file, TOML syntax error, invalid field, bad flag) exits with status 2 and a
 single line on stderr: ``quadpath: error: <file>: <field>: <what was expected>``. A flight that
@@ -90,6 +92,16 @@ def _build_parser() -> argparse.ArgumentParser:
     )
     cg.add_argument("scenario", help="scenario TOML file")
     cg.add_argument("--out", required=True, help="output directory for the C sources")
+    cp = sub.add_parser(
+        "campaign",
+        help="fly a campaign of drawn and swept scenarios on Dask -> flights.parquet, report.md",
+        description="Fly a campaign file (quadpath.campaign) on Dask; a rerun resumes.",
+    )
+    cp.add_argument("campaign", help="campaign TOML file (e.g. scenarios/campaigns/monte-carlo.toml)")
+    cp.add_argument("--out", required=True, help="output directory (flights.parquet, report.md, plots/)")
+    cp.add_argument("--workers", type=int, default=2, help="LocalCluster worker processes (default 2)")
+    cp.add_argument("--scheduler", help="address of a running Dask scheduler, e.g. tcp://host:8786")
+    cp.add_argument("--quiet", action="store_true", help="no progress bar")
     return parser
 
 
@@ -250,6 +262,13 @@ def main(argv: Sequence[str] | None = None) -> int:
             raise _UsageError("expected a command: simulate or codegen-curve (see quadpath -h)")
         if args.command == "simulate":
             return _simulate(args)
+        if args.command == "campaign":
+            from quadpath.campaign import load_campaign, run_campaign
+
+            run_campaign(load_campaign(args.campaign), args.out, workers=args.workers,
+                         scheduler=args.scheduler, progress=not args.quiet)
+            print(f"wrote {FilePath(args.out) / 'flights.parquet'} and {FilePath(args.out) / 'report.md'}")
+            return 0
         return _codegen_curve(args)
     except (_UsageError, ScenarioError) as exc:
         message = " ".join(str(exc).split("\n")[0].split())

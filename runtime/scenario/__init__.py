@@ -1205,8 +1205,11 @@ def path_points(path, samples: int = 2000):
     return path.position(np.linspace(a, b, int(samples)))
 
 
-def run_scenario(scenario: Scenario, progress: bool = False) -> Flight:
+def run_scenario(scenario: Scenario, progress: bool = False, path=None) -> Flight:
     """Build everything the scenario describes and fly it (:func:`quadpath.simulate.simulate`).
+
+    ``path``: the :func:`build_path` of ``scenario.path`` built earlier (a campaign builds each
+    base's path once per worker); None builds it here.
 
     ``progress`` shows a tqdm bar (on stderr) for runs of more than 2000 steps. Bad values that
     only the runtime can detect (a vertical tangent, a curve that cannot be evaluated, a rotor
@@ -1217,7 +1220,8 @@ def run_scenario(scenario: Scenario, progress: bool = False) -> Flight:
     from quadpath.simulate import initial_state, simulate
 
     source = scenario.source
-    path = build_path(scenario.path, source)
+    if path is None:
+        path = build_path(scenario.path, source)
     model, plant_vehicle, limit = build_vehicles(scenario)
     controller = build_controller(scenario, path, model)
     plant = Plant(plant_vehicle, limit_forces=limit, external_force=build_external_force(scenario))
