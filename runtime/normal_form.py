@@ -12,12 +12,14 @@ hover thrust, same yaw and path point; docs/architecture.md) and btilde = b - b0
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from functools import cache
 from importlib import resources
 
 import casadi as ca
 import numpy as np
+from quadpath import model_c
 
 STATE_SIZE = 16
 JET_SHAPE = (6, 3)
@@ -44,19 +46,23 @@ def generated_function(name: str) -> ca.Function:
     return ca.Function.load(str(path))
 
 
-def _array(value: object, name: str, shape: tuple[int, ...]) -> np.ndarray:
+def _array(value: object, name: str, shape: tuple[int, ...], finite: bool = True) -> np.ndarray:
     try:
         array = np.asarray(value, dtype=float)
     except (TypeError, ValueError):
         raise ValueError(f"{name}: expected a numeric array of shape {shape}") from None
     if array.shape != shape:
         raise ValueError(f"{name}: expected shape {shape}, got {array.shape}")
-    if not np.all(np.isfinite(array)):
+    if finite and not np.isfinite(array).all():
         raise ValueError(f"{name}: expected finite values, got NaN or Inf")
     return array
 
 
 def _scalar(value: object, name: str) -> float:
+    if type(value) is float or type(value) is int:  # the common case, without numpy
+        if math.isfinite(value):
+            return float(value)
+        raise ValueError(f"{name}: expected finite values, got NaN or Inf")
     return float(_array(value, name, ()))
 
 
@@ -69,22 +75,23 @@ def _check_parameters(g: object, l: object) -> tuple[float, float]:
     return g_value, l_value
 
 
-def _check_geometry(position: np.ndarray, jet: np.ndarray, yaw_jet: np.ndarray | None, name: str) -> None:
-    """The closest-point model needs a regular curve, a point inside the tube and a defined yaw reference."""
-    tangent = jet[..., 1, :]
-    speed_sq = np.sum(tangent * tangent, axis=-1)
-    if np.any(speed_sq <= 0):
+def _check_geometry(position: list[float], jet: list[float], has_yaw: bool, name: str) -> None:
+    """The closest-point model needs a regular curve, a point inside the tube and a defined yaw
+    reference; ``position`` (3) and ``jet`` (18, flattened (6, 3)) as Python floats."""
+    t0, t1, t2 = jet[3:6]
+    speed_sq = t0 * t0 + t1 * t1 + t2 * t2
+    if speed_sq <= 0:
         raise ValueError(f"{name}: eta'(s) = 0, the curve is not regular at s")
-    tube = speed_sq - np.sum((position - jet[..., 0, :]) * jet[..., 2, :], axis=-1)
-    if np.any(tube <= 1e-12 * speed_sq):
+    tube = speed_sq - sum((p - e) * k for p, e, k in zip(position, jet[0:3], jet[6:9], strict=True))
+    if tube <= 1e-12 * speed_sq:
         raise ValueError(f"{name}: the position is outside the tube of the path (1 - kappa e <= 0): "
                          "s is not a regular closest point")
-    if yaw_jet is None and np.any(np.hypot(tangent[..., 0], tangent[..., 1]) <= 1e-9 * np.sqrt(speed_sq)):
+    if not has_yaw and math.hypot(t0, t1) <= 1e-9 * math.sqrt(speed_sq):
         raise ValueError(f"{name}: the tangent is vertical, the yaw reference is undefined: pass yaw_jet (Remark 2)")
 
 
 def _result(xi: np.ndarray, q: np.ndarray, b: np.ndarray, b0: np.ndarray) -> NormalFormResult:
-    if not (np.all(np.isfinite(xi)) and np.all(np.isfinite(q)) and np.all(np.isfinite(b))):
+    if not (np.isfinite(xi).all() and np.isfinite(q).all() and np.isfinite(b).all()):
         raise ValueError("x: the normal form is not finite at this state (b is singular here, see README)")
     return NormalFormResult(xi=xi, q=q, b=b, b0=b0, btilde=b - b0)
 
@@ -96,18 +103,37 @@ def normal_form(x: object, s: object, sigma: object, jet: object, g: float = 9.8
     x: (16,) extended state; s: closest-point parameter (the jet is taken there; s itself does not enter);
     sigma: arc length at s; jet: (6, 3), jet[k] = d^k eta/ds^k; yaw_jet: optional (5,) designer yaw
     reference jet (Remark 2). Raises ValueError naming the argument on bad input.
+
+    Evaluated by the generated host C (:mod:`quadpath.model_c`, compiled on first use); the same
+    graphs as :func:`generated_function`.
     """
-    x_arr = _array(x, "x", (STATE_SIZE,))
+    x_arr = _array(x, "x", (STATE_SIZE,), finite=False)
     _scalar(s, "s")
     sigma_value = _scalar(sigma, "sigma")
-    jet_arr = _array(jet, "jet", JET_SHAPE)
+    jet_arr = _array(jet, "jet", JET_SHAPE, finite=False)
     params = _check_parameters(g, l)
-    yaw_arr = None if yaw_jet is None else _array(yaw_jet, "yaw_jet", (YAW_JET_SIZE,))
-    _check_geometry(x_arr[0:3], jet_arr, yaw_arr, "x")
-    suffix, extra = ("", []) if yaw_arr is None else ("_yawref", [yaw_arr])
-    xi, q, b = generated_function("normal_form" + suffix)(x_arr, sigma_value, jet_arr.reshape(-1), params, *extra)
-    b0 = generated_function("nominal_b" + suffix)(x_arr[6], jet_arr.reshape(-1), params, *extra)
-    return _result(np.array(xi).reshape(4, 4), np.array(q).reshape(4), np.array(b), np.array(b0))
+    yaw_arr = None if yaw_jet is None else _array(yaw_jet, "yaw_jet", (YAW_JET_SIZE,), finite=False)
+    model = model_c.normal_form_c(yaw_arr is not None)
+    with model.lock:
+        inputs = model.inputs
+        inputs[model_c.X:model_c.SIGMA] = x_arr
+        inputs[model_c.SIGMA] = sigma_value
+        inputs[model_c.JET:model_c.PARAMS] = jet_arr.reshape(-1)
+        inputs[model_c.PARAMS:model_c.YAW_JET] = params
+        if yaw_arr is not None:
+            inputs[model_c.YAW_JET:] = yaw_arr
+        packed = inputs.tolist()
+        if not math.isfinite(sum(packed)):  # one cheap check for all (NaN/Inf propagate); then name the argument
+            for value, name in ((x_arr, "x"), (jet_arr, "jet"), (yaw_arr, "yaw_jet")):
+                if value is not None:
+                    _array(value, name, value.shape)
+        _check_geometry(packed[0:3], packed[model_c.JET:model_c.PARAMS], yaw_arr is not None, "x")
+        out = model.evaluate()
+    if not math.isfinite(out[: model_c.B0].sum()) and not np.isfinite(out[: model_c.B0]).all():
+        raise ValueError("x: the normal form is not finite at this state (b is singular here, see README)")
+    b = out[model_c.B:model_c.B0].reshape(4, 4).T
+    b0 = out[model_c.B0:].reshape(4, 4).T
+    return NormalFormResult(xi=out[: model_c.Q].reshape(4, 4), q=out[model_c.Q:model_c.B], b=b, b0=b0, btilde=b - b0)
 
 
 def normal_form_batch(x: object, s: object, sigma: object, jet: object, g: float = 9.81, l: float = 0.5,
@@ -123,7 +149,8 @@ def normal_form_batch(x: object, s: object, sigma: object, jet: object, g: float
     jet_arr = _array(jet, "jet", (n, *JET_SHAPE))
     params = np.tile(np.array(_check_parameters(g, l))[:, None], (1, n))
     yaw_arr = None if yaw_jet is None else _array(yaw_jet, "yaw_jet", (n, YAW_JET_SIZE))
-    _check_geometry(x_arr[:, 0:3], jet_arr, yaw_arr, "x")
+    for x_row, jet_row in zip(x_arr[:, 0:3].tolist(), jet_arr.reshape(n, 18).tolist(), strict=True):
+        _check_geometry(x_row, jet_row, yaw_arr is not None, "x")
     suffix, extra = ("", []) if yaw_arr is None else ("_yawref", [yaw_arr.T])
     jets = jet_arr.reshape(n, 18).T
     xi, q, b = generated_function("normal_form" + suffix).map(n)(x_arr.T, sigma_arr[None, :], jets, params, *extra)
