@@ -15,7 +15,7 @@ observer-based controller on the 3D figure-eight from a 0.5 m offset) and writes
 - ``DIR/scenario.toml``: a copy of the scenario flown;
 
 and prints the summary. ``codegen-curve`` emits the C jet function of the scenario's curve
-(:func:`quadpath.derive.curve_printer.emit_curve`, issue 4). ``campaign`` flies a campaign file
+(:func:`quadpath.derive.curve_printer.emit_curve`). ``campaign`` flies a campaign file
 (:mod:`quadpath.campaign`).
 
 Bad input (missing file, TOML syntax error, invalid field, bad flag) exits with status 2 and a

@@ -126,23 +126,17 @@ def _parse_draw(source: str, key: str, spec: Any) -> Draw:
 
 
 def _resolve_base(source: str, entry: Any, folder: FilePath) -> Base:
-    """A built-in scenario name (scenarios/<name>.toml) or a scenario file (relative to the campaign)."""
-    from quadpath.scenario import example_scenario_paths
+    """A scenario file (relative to the campaign's folder) or a built-in scenario name."""
+    from quadpath.scenario import resolve_scenario
 
     if not isinstance(entry, str) or not entry.strip():
         raise CampaignError(f"{source}: campaign.base: expected scenario names or files, got {entry!r}")
-    builtin = {p.stem: p for p in example_scenario_paths()}
-    if entry in builtin:
-        file = builtin[entry]
-    else:
-        file = FilePath(entry)
-        if not file.is_absolute():
-            file = folder / file
-        if not file.is_file():
-            raise CampaignError(f"{source}: campaign.base: {entry!r} is neither a built-in scenario "
-                                f"({', '.join(sorted(builtin))}) nor a scenario file")
+    local = folder / entry
     try:
+        file = local if local.is_file() else resolve_scenario(entry)
         data = tomllib.loads(file.read_text(encoding="utf-8"))
+    except ScenarioError as exc:
+        raise CampaignError(f"{source}: campaign.base: {exc}") from None
     except (OSError, UnicodeDecodeError, tomllib.TOMLDecodeError) as exc:
         raise CampaignError(f"{source}: campaign.base: cannot read {entry!r}: {exc}") from None
     return Base(name=file.stem, file=file, data=data)
