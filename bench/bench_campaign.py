@@ -2,7 +2,7 @@
 built-in scenario, offset, mass, noise, step wind and gust) with N flights of 20 s on a
 LocalCluster (target: 1000 flights in <= 60 s wall on 2 cores).
 
-    .venv/bin/python bench/bench_campaign.py --flights 1000 --workers 2 [--engine c]
+    python -m bench.bench_campaign --flights 1000 --workers 2 [--engine c]
 
 Prints the wall time of the whole ``run_campaign`` call (validation of every flight, cluster
 start, flights, Parquet rows; the report is skipped), flights per second, the median flight on

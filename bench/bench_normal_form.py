@@ -1,7 +1,7 @@
 """``quadpath.normal_form`` speed: one validated call over the compiled host C (target <= 10 us),
 beside the two generated C functions alone and the CasADi functions alone.
 
-    .venv/bin/python bench/bench_normal_form.py            # median of 7 runs of 20000 calls
+    python -m bench.bench_normal_form            # median of 7 runs of 20000 calls
 
 Wall time per call depends on the machine's load (other processes on the 2 cores); the load
 average is printed with the figures.
