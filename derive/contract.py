@@ -14,9 +14,10 @@ from __future__ import annotations
 from typing import Any
 
 __all__ = [
-    "CONTROLLER_FUNCTIONS", "DIMENSIONS", "FUNCTION_INPUTS", "GL4_NODES", "GL4_WEIGHTS", "INIT_ERRORS", "NEWTON_MAX_ITER", "NEWTON_TOL",
-    "NEWTON_TOL_SINGLE", "SEARCH_SAMPLES", "STATUS", "STATUS_BAD_MEASUREMENT", "STATUS_NAMES",
-    "STATUS_NOT_INITIALISED", "STATUS_OK", "STATUS_PROJECTION_FAILED", "STRUCTS", "YAW_REFERENCE_INPUT",
+    "CONTROLLER_FUNCTIONS", "DIMENSIONS", "FUNCTION_INPUTS", "GL4_NODES", "GL4_WEIGHTS", "INIT_ERRORS", "MAGIC", "NEWTON_MAX_ITER", "NEWTON_TOL",
+    "NEWTON_TOL_SINGLE", "SEARCH_SAMPLES", "STATUS", "STATUS_BAD_MEASUREMENT", "STATUS_INVALID_ARGUMENT",
+    "STATUS_NAMES", "STATUS_NOT_CONFIGURED", "STATUS_NOT_INITIALISED", "STATUS_OK", "STATUS_PROJECTION_FAILED",
+    "STATUS_STATE_RESET", "STRUCTS", "YAW_REFERENCE_INPUT",
     "as_manifest",
 ]
 
@@ -25,10 +26,24 @@ STATUS_OK = 0
 STATUS_BAD_MEASUREMENT = 1
 STATUS_PROJECTION_FAILED = 2
 STATUS_NOT_INITIALISED = 3
+# C only: a NULL argument of qp_step (F_out, when given, gets zeros; nothing else is written).
+STATUS_INVALID_ARGUMENT = 4
+# C only: the struct never went through a successful qp_init (``magic`` differs from MAGIC, e.g. a
+# zeroed struct); F_out gets zeros, the struct is not written.
+STATUS_NOT_CONFIGURED = 5
+# Non-finite internal state found at the end of a step: the controller is reset to its state after
+# qp_init (the next valid sample starts again with the global search) and outputs hover forces.
+STATUS_STATE_RESET = 6
 STATUS = {"OK": STATUS_OK, "BAD_MEASUREMENT": STATUS_BAD_MEASUREMENT,
-          "PROJECTION_FAILED": STATUS_PROJECTION_FAILED, "NOT_INITIALISED": STATUS_NOT_INITIALISED}
+          "PROJECTION_FAILED": STATUS_PROJECTION_FAILED, "NOT_INITIALISED": STATUS_NOT_INITIALISED,
+          "INVALID_ARGUMENT": STATUS_INVALID_ARGUMENT, "NOT_CONFIGURED": STATUS_NOT_CONFIGURED,
+          "STATE_RESET": STATUS_STATE_RESET}
 STATUS_NAMES = {STATUS_OK: "ok", STATUS_BAD_MEASUREMENT: "bad measurement",
-                STATUS_PROJECTION_FAILED: "projection failed", STATUS_NOT_INITIALISED: "not initialised"}
+                STATUS_PROJECTION_FAILED: "projection failed", STATUS_NOT_INITIALISED: "not initialised",
+                STATUS_INVALID_ARGUMENT: "invalid argument", STATUS_NOT_CONFIGURED: "not configured",
+                STATUS_STATE_RESET: "state reset"}
+# qp_controller.magic after a successful qp_init ("QPC1"); qp_step refuses any other value.
+MAGIC = 0x51504331
 
 # Error codes of qp_init (negative, ``QP_<NAME>``): code -> what was rejected.
 INIT_ERRORS = {
@@ -128,6 +143,7 @@ STRUCTS: dict[str, list[tuple[str, str, tuple[str, ...], str]]] = {
          "zero innovation: z_k = T z_{k-1} + c bu_{k-1}, T[i][l] = tz[l - i], tz = (1, dt, .., dt^4/24)"),
     ],
     "qp_controller": [
+        ("magic", "int", (), "MAGIC once qp_init succeeded (qp_step refuses a struct without it)"),
         ("params", "qp_params", (), ""),
         ("gains", "qp_gains", (), ""),
         ("path", "qp_path", (), ""),
@@ -155,6 +171,7 @@ def as_manifest() -> dict[str, Any]:
     return {
         "status": dict(STATUS),
         "status_names": {str(code): name for code, name in STATUS_NAMES.items()},
+        "magic": MAGIC,
         "init_errors": {name: {"code": code, "rejected": what} for name, (code, what) in INIT_ERRORS.items()},
         "newton": {"tol": NEWTON_TOL, "tol_single": NEWTON_TOL_SINGLE, "max_iter": NEWTON_MAX_ITER},
         "search_samples": SEARCH_SAMPLES,

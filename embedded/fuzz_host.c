@@ -13,8 +13,16 @@
  *   - far: finite positions anywhere within pos_limit (projection may fail: status 0 or 2);
  *     followed by a re-initialisation;
  *   - reinit: qp_init with random, partly invalid parameters: invalid ones must be rejected
- *     without touching the controller.
- * After every step each force must lie in [0, F_max], and every status in {0, 1, 2, 3}.
+ *     without touching the controller; qp_step with NULL arguments (status 4) and on a zeroed,
+ *     never-initialised struct (status 5) must give zero forces;
+ *   - flaky: good and junk measurements while the jet provider fails at random (returns non-zero,
+ *     or writes NaN, +-Inf or huge values), then a new flight;
+ *   - huge: measurements on the path with huge, non-monotonic or frozen timestamps (1e38 makes the
+ *     reference term overflow in float), then a new flight.
+ * After every step each force must lie in [0, F_max], every status in {0, ..., 6}, and the
+ * controller's state (observer, extension, y_prev, bu_prev, b0, s_prev, sigma) must be finite: a
+ * step that leaves it non-finite is a poisoned-state event (target 0: the controller must detect
+ * it, reset and report status 6).
  * Exit code 0 when all checks pass; the sanitizers abort on any memory or UB error. */
 #include <stdio.h>
 #include <stdlib.h>
@@ -134,12 +142,101 @@ static void set_path(qp_path *path, int which)
     }
 }
 
-static long failures = 0;
+static long failures = 0, poison_events = 0;
 
 static void fail(const char *what, long i, int status)
 {
     if (failures < 20) fprintf(stderr, "FAIL at input %ld: %s (status %d)\n", i, what, status);
     ++failures;
+}
+
+/* Flaky jet provider: the path's own provider behind a wrapper that, while flaky_rate > 0, fails
+   at random: returns 1, or writes NaN / +-Inf / huge / random-bit values and returns 0. */
+static qp_path flaky_inner;
+static double flaky_rate = 0.0;
+static long flaky_faults = 0;
+
+static int flaky_fault(qp_real *out, int n)
+{
+    int i, mode;
+    if (!(flaky_rate > 0.0) || rng_uniform() >= flaky_rate) return -1;
+    ++flaky_faults;
+    mode = (int)(rng_next() % 4u);
+    if (mode == 0) return 1;
+    for (i = 0; i < n; ++i)
+        out[i] = mode == 1 ? rng_invalid() : mode == 2 ? (qp_real)rng_range(-3.0e38, 3.0e38) : rng_junk();
+    return 0;
+}
+
+static int flaky_jet(const void *ctx, qp_real s, int order, qp_real jet[18])
+{
+    int rc = flaky_inner.jet(flaky_inner.ctx, s, order, jet), f;
+    (void)ctx;
+    f = flaky_fault(jet, 3 * (order + 1));
+    return f < 0 ? rc : f;
+}
+
+static int flaky_yaw_jet(const void *ctx, qp_real s, qp_real yaw_jet[5])
+{
+    int rc = flaky_inner.yaw_jet(flaky_inner.ctx, s, yaw_jet), f;
+    (void)ctx;
+    f = flaky_fault(yaw_jet, 5);
+    return f < 0 ? rc : f;
+}
+
+static void set_flaky(qp_path *flaky, const qp_path *path)
+{
+    flaky_inner = *path;
+    *flaky = *path;
+    flaky->jet = flaky_jet;
+    flaky->yaw_jet = path->yaw_jet != 0 ? flaky_yaw_jet : 0;
+    flaky->ctx = 0;
+}
+
+/* 1 when any state the next step reads is not finite */
+static int poisoned(const qp_controller *c)
+{
+    int i, j, bad = !isfinite(c->s_prev) || !isfinite(c->sigma_acc) || !isfinite(c->t0);
+    for (i = 0; i < 4; ++i) {
+        for (j = 0; j < 5; ++j) bad |= !isfinite(c->z[i][j]);
+        bad |= !isfinite(c->ext[i]) || !isfinite(c->y_prev[i]) || !isfinite(c->bu_prev[i]);
+    }
+    for (i = 0; i < 16; ++i) bad |= !isfinite(c->b0[i]);
+    return bad;
+}
+
+/* checks after a step of the flaky and huge blocks: status range, forces, finite state */
+static void check_step(const qp_controller *c, int status, const qp_real F[4], qp_real F_max, long i,
+                       long counts[7])
+{
+    int r;
+    if (status < 0 || status > 6) fail("status out of range", i, status);
+    else ++counts[status];
+    for (r = 0; r < 4; ++r)
+        if (!(F[r] >= QP_R(0.0) && F[r] <= F_max)) fail("force outside [0, F_max]", i, status);
+    if (poisoned(c)) {
+        ++poison_events;
+        fail(status == QP_OK ? "status 0 on poisoned state" : "poisoned state after the step", i, status);
+    }
+}
+
+/* the measurement on the path at s (the path's yaw reference or tangent heading) */
+static qp_measurement on_path(const qp_path *path, qp_real s, qp_real t)
+{
+    qp_measurement m;
+    qp_real jet[18], yj[5];
+    path->jet(path->ctx, s, 1, jet);
+    m.t = t;
+    m.x = jet[0];
+    m.y = jet[1];
+    m.z = jet[2];
+    if (path->yaw_jet != 0) {
+        path->yaw_jet(path->ctx, s, yj);
+        m.yaw = yj[0];
+    } else {
+        m.yaw = QP_ATAN2(jet[4], jet[3]);
+    }
+    return m;
 }
 
 int main(int argc, char **argv)
@@ -148,8 +245,8 @@ int main(int argc, char **argv)
     qp_params params;
     qp_gains gains;
     qp_path path;
-    long n = argc > 1 ? atol(argv[1]) : 100000, i = 0, counts[4] = {0, 0, 0, 0}, recovered = 0;
-    long jet_queries = 0, rejected_inits = 0, blocks = 0;
+    long n = argc > 1 ? atol(argv[1]) : 100000, i = 0, counts[7] = {0, 0, 0, 0, 0, 0, 0}, recovered = 0;
+    long jet_queries = 0, rejected_inits = 0, blocks = 0, counts_null = 0;
     qp_real t = QP_R(0.0), s_track = QP_R(0.5), F[4];
     int which = 0, k, rc, after_junk = 0, accepted = 0;
     if (argc > 2) rng_state = (uint64_t)strtoull(argv[2], 0, 10) * 2654435761ull + 1ull;
@@ -165,7 +262,7 @@ int main(int argc, char **argv)
         return 1;
     }
     while (i < n) {
-        int kind = (int)(rng_next() % 10u), len = 1 + (int)(rng_next() % 120u);
+        int kind = (int)(rng_next() % 12u), len = 1 + (int)(rng_next() % 120u);
         ++blocks;
         if (kind <= 4) { /* good block */
             for (k = 0; k < len && i < n; ++k, ++i) {
@@ -184,7 +281,7 @@ int main(int argc, char **argv)
                     m.yaw = QP_ATAN2(jet[4], jet[3]) + (qp_real)rng_range(-0.3, 0.3);
                 }
                 status = qp_step(&c, &m, F);
-                if (status < 0 || status > 3) fail("status out of range", i, status);
+                if (status < 0 || status > 6) fail("status out of range", i, status);
                 else ++counts[status];
                 if (was_init && status != QP_OK) {
                     fail("good measurement near the path not accepted", i, status);
@@ -196,6 +293,10 @@ int main(int argc, char **argv)
                 after_junk = 0;
                 for (rc = 0; rc < 4; ++rc)
                     if (!(F[rc] >= QP_R(0.0) && F[rc] <= params.F_max)) fail("force outside [0, F_max]", i, status);
+                if (poisoned(&c)) {
+                    ++poison_events;
+                    fail("poisoned state after the step", i, status);
+                }
                 t += params.dt;
                 s_track += QP_R(0.002) * (qp_real)rng_range(0.0, 1.0);
                 if (!path.closed && s_track > path.s_max - QP_R(0.5)) { /* end of the open path: new flight */
@@ -225,7 +326,7 @@ int main(int argc, char **argv)
                 default: m.x = (qp_real)rng_range(1001.0, 1.0e6); break;
                 }
                 status = qp_step(&c, &m, F);
-                if (status < 0 || status > 3) fail("status out of range", i, status);
+                if (status < 0 || status > 6) fail("status out of range", i, status);
                 else ++counts[status];
                 {
                     int finite = isfinite(m.t) && isfinite(m.x) && isfinite(m.y) && isfinite(m.z) && isfinite(m.yaw);
@@ -240,6 +341,10 @@ int main(int argc, char **argv)
                 }
                 for (rc = 0; rc < 4; ++rc)
                     if (!(F[rc] >= QP_R(0.0) && F[rc] <= params.F_max)) fail("force outside [0, F_max]", i, status);
+                if (poisoned(&c)) {
+                    ++poison_events;
+                    fail("poisoned state after the step", i, status);
+                }
                 t += params.dt;
             }
             after_junk = 1;
@@ -258,10 +363,14 @@ int main(int argc, char **argv)
                 m.z = (qp_real)rng_range(-570.0, 570.0);
                 m.yaw = (qp_real)rng_range(-100.0, 100.0);
                 status = qp_step(&c, &m, F);
-                if (status < 0 || status > 3) fail("status out of range", i, status);
+                if (status < 0 || status > 6) fail("status out of range", i, status);
                 else ++counts[status];
                 for (rc = 0; rc < 4; ++rc)
                     if (!(F[rc] >= QP_R(0.0) && F[rc] <= params.F_max)) fail("force outside [0, F_max]", i, status);
+                if (poisoned(&c)) {
+                    ++poison_events;
+                    fail("poisoned state after the step", i, status);
+                }
                 t += params.dt * (qp_real)rng_range(-1.0, 50.0);
             }
             which = 1 - which;
@@ -270,6 +379,45 @@ int main(int argc, char **argv)
             after_junk = 0;
             if (qp_init(&c, &params, &gains, &qp_flight_observer, &path) != 0) fail("qp_init failed on valid parameters", i, 0);
             ++i;
+        } else if (kind == 10) { /* flaky jet provider under good and junk measurements, then a new flight */
+            qp_path flaky;
+            set_flaky(&flaky, &path);
+            flaky_rate = rng_range(0.02, 0.6);
+            if (qp_init(&c, &params, &gains, &qp_flight_observer, &flaky) != 0) fail("qp_init (flaky) failed", i, 0);
+            for (k = 0; k < len && i < n; ++k, ++i) {
+                qp_measurement m;
+                int status;
+                flaky_rate = 0.0;
+                m = on_path(&path, s_track, t);
+                flaky_rate = rng_range(0.02, 0.6);
+                m.x += (qp_real)rng_range(-0.05, 0.05);
+                if (rng_next() % 4u == 0u) m.y = rng_junk();
+                status = qp_step(&c, &m, F);
+                check_step(&c, status, F, params.F_max, i, counts);
+                t += params.dt;
+                s_track += QP_R(0.002) * (qp_real)rng_range(0.0, 1.0);
+                if (!path.closed && s_track > path.s_max - QP_R(0.5)) s_track = path.s_min + QP_R(0.5);
+            }
+            flaky_rate = 0.0;
+            after_junk = 0;
+            if (qp_init(&c, &params, &gains, &qp_flight_observer, &path) != 0) fail("re-init failed", i, 0);
+        } else if (kind == 11) { /* huge, non-monotonic or frozen timestamps, then a new flight */
+            static const double huge_t[6] = {1.0e38, -1.0e38, 3.0e38, 1.0e20, -1.0e6, 1.0e9};
+            qp_real t_huge = (qp_real)huge_t[rng_next() % 6u];
+            for (k = 0; k < len && i < n; ++k, ++i) {
+                qp_measurement m = on_path(&path, s_track, t);
+                int status, which_t = (int)(rng_next() % 4u);
+                if (which_t == 0) m.t = t_huge;                          /* one huge stamp */
+                else if (which_t == 1) m.t = t - (qp_real)rng_range(0.0, 5.0); /* back in time */
+                else if (which_t == 2) m.t = t_huge * (qp_real)rng_range(-1.0, 1.0);
+                status = qp_step(&c, &m, F);
+                check_step(&c, status, F, params.F_max, i, counts);
+                if (which_t == 3) t += params.dt; /* otherwise frozen */
+                s_track += QP_R(0.002) * (qp_real)rng_range(0.0, 1.0);
+                if (!path.closed && s_track > path.s_max - QP_R(0.5)) s_track = path.s_min + QP_R(0.5);
+            }
+            after_junk = 0;
+            if (qp_init(&c, &params, &gains, &qp_flight_observer, &path) != 0) fail("re-init failed", i, 0);
         } else { /* reinit with random, partly invalid parameters */
             qp_params p2 = params;
             qp_gains g2 = gains;
@@ -285,6 +433,21 @@ int main(int argc, char **argv)
             case 5: path2.jet = 0; break;
             case 6: p2.m = rng_junk(); invalid = !(p2.m > 0 && isfinite(p2.m)) ? 1 : -1; break;
             default: g2.a[rng_next() % 5u] = (qp_real)rng_range(-1.0, 20.0); invalid = -1; break;
+            }
+            { /* NULL arguments and a zeroed, never-initialised struct: a status and zero forces */
+                static qp_controller zeroed;
+                qp_measurement m = on_path(&path, s_track, t);
+                int r, st;
+                memset(&zeroed, 0, sizeof zeroed);
+                for (r = 0; r < 4; ++r) F[r] = QP_R(1.0);
+                st = qp_step(&zeroed, &m, F);
+                if (st != QP_NOT_CONFIGURED || F[0] != 0 || F[1] != 0 || F[2] != 0 || F[3] != 0)
+                    fail("zeroed struct not refused with zero forces", i, st);
+                if (qp_step(0, &m, F) != QP_INVALID_ARGUMENT || qp_step(&c, 0, F) != QP_INVALID_ARGUMENT
+                    || qp_step(&c, &m, 0) != QP_INVALID_ARGUMENT)
+                    fail("NULL argument not refused", i, 0);
+                if (memcmp(&before, &c, sizeof c) != 0) fail("refused qp_step modified the controller", i, 0);
+                ++counts_null;
             }
             rc = init_on_device(&c, &p2, &g2, &path2);
             if (rc != 0) {
@@ -313,9 +476,11 @@ int main(int argc, char **argv)
             }
         }
     }
-    printf("fuzz (%s): %ld inputs in %ld blocks, status ok %ld bad %ld projfail %ld uninit %ld, "
-           "%ld recoveries after junk, %ld rejected inits, %ld jet queries, %ld failures\n",
+    printf("fuzz (%s): %ld inputs in %ld blocks, status ok %ld bad %ld projfail %ld uninit %ld reset %ld, "
+           "%ld recoveries after junk, %ld rejected inits, %ld NULL/zeroed checks, %ld jet faults, "
+           "%ld jet queries, %ld poisoned-state events, %ld failures\n",
            sizeof(qp_real) == 4 ? "float" : "double", i, blocks, counts[0], counts[1], counts[2],
-           counts[3], recovered, rejected_inits, jet_queries, failures);
+           counts[3], counts[6], recovered, rejected_inits, counts_null, flaky_faults, jet_queries,
+           poison_events, failures);
     return failures == 0 ? 0 : 1;
 }

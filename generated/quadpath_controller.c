@@ -273,6 +273,35 @@ static int qp_hover(qp_controller *c, qp_real F_out[QP_ROTORS], int status)
 
 /* ---------------------------------------------------------------- init */
 
+/* The state after qp_init: not initialised, everything zero (the configuration is kept). */
+static void qp_reset_state(qp_controller *c)
+{
+    int i, j;
+    c->initialised = 0;
+    c->s_prev = c->sigma_acc = c->t0 = c->s = QP_R(0.0);
+    for (i = 0; i < QP_CHANNELS; ++i) {
+        for (j = 0; j < QP_OBSERVER_ORDER; ++j) c->z[i][j] = QP_R(0.0);
+        c->ext[i] = c->F[i] = c->xi1[i] = c->U[i] = c->y_prev[i] = c->bu_prev[i] = QP_R(0.0);
+    }
+    for (i = 0; i < QP_B0; ++i) c->b0[i] = QP_R(0.0);
+    c->status = QP_NOT_INITIALISED;
+}
+
+/* 1 when every state the next step reads is finite (observer, extension, step-6 inputs, b0,
+   the projection and arc-length state, the forces). */
+static int qp_state_finite(const qp_controller *c)
+{
+    qp_real acc = c->s_prev * QP_R(0.0) + c->sigma_acc * QP_R(0.0) + c->t0 * QP_R(0.0);
+    int i, j;
+    for (i = 0; i < QP_CHANNELS; ++i) {
+        for (j = 0; j < QP_OBSERVER_ORDER; ++j) acc += c->z[i][j] * QP_R(0.0);
+        acc += c->ext[i] * QP_R(0.0) + c->y_prev[i] * QP_R(0.0) + c->bu_prev[i] * QP_R(0.0)
+               + c->F[i] * QP_R(0.0);
+    }
+    for (i = 0; i < QP_B0; ++i) acc += c->b0[i] * QP_R(0.0);
+    return acc == QP_R(0.0); /* x * 0 is NaN for x = +-Inf or NaN, and NaN propagates */
+}
+
 unsigned long qp_controller_size(void) { return (unsigned long)sizeof(qp_controller); }
 int qp_real_size(void) { return (int)sizeof(qp_real); }
 
@@ -313,28 +342,22 @@ int qp_init(qp_controller *c, const qp_params *params, const qp_gains *gains, co
     c->params = *params;
     c->gains = *gains;
     c->path = *path;
-    c->initialised = 0;
-    c->s_prev = c->sigma_acc = c->t0 = c->s = QP_R(0.0);
-    for (i = 0; i < QP_CHANNELS; ++i) {
-        for (j = 0; j < QP_OBSERVER_ORDER; ++j) c->z[i][j] = QP_R(0.0);
-        c->ext[i] = c->F[i] = c->xi1[i] = c->U[i] = c->y_prev[i] = c->bu_prev[i] = QP_R(0.0);
-    }
-    for (i = 0; i < QP_B0; ++i) c->b0[i] = QP_R(0.0);
-    c->status = QP_NOT_INITIALISED;
+    qp_reset_state(c);
+    c->magic = QP_MAGIC;
     return 0;
 }
 
 /* ---------------------------------------------------------------- step */
 
-int qp_step(qp_controller *c, const qp_measurement *meas, qp_real F_out[QP_ROTORS])
+static int qp_law_step(qp_controller *c, const qp_measurement *meas, qp_real F_out[QP_ROTORS])
 {
     const qp_params *p = &c->params;
     const qp_gains *gn = &c->gains;
     const qp_observer *ob = &c->observer;
     qp_real P[QP_SPACE], jet[QP_JET], yaw_jet[QP_YAW_JET], xi1[QP_CHANNELS], w[QP_CHANNELS], U[QP_CHANNELS], z_new[QP_OBSERVER_ORDER];
     qp_real LU[QP_AUGMENTED][QP_AUGMENTED], rhs[QP_AUGMENTED][QP_AUGMENTED];
-    qp_real s = c->s_prev, yaw_b0, dt = p->dt;
-    int status = QP_OK, first = 0, i, j;
+    qp_real b0[QP_B0], s = c->s_prev, yaw_b0, dt = p->dt;
+    int status = QP_OK, first = 0, jet_ok = 1, i, j;
 
     for (i = 0; i < QP_YAW_JET; ++i) yaw_jet[i] = QP_R(0.0);
     P[0] = meas->x;
@@ -436,7 +459,7 @@ int qp_step(qp_controller *c, const qp_measurement *meas, qp_real F_out[QP_ROTOR
         for (i = 0; i < QP_CHANNELS; ++i) xi1[i] = c->z[i][0];
         if (qp_jet(c, s, 5, jet) != 0
             || (c->path.yaw_jet != 0 && c->path.yaw_jet(c->path.ctx, s, yaw_jet) != 0)) {
-            for (i = 0; i < QP_JET; ++i) jet[i] = QP_R(0.0);
+            jet_ok = 0; /* no frame at s_prev: b0 of the previous step stands */
             yaw_b0 = QP_R(0.0);
         } else {
             yaw_b0 = qp_frame_yaw(c, jet, yaw_jet) + c->z[3][0];
@@ -447,8 +470,12 @@ int qp_step(qp_controller *c, const qp_measurement *meas, qp_real F_out[QP_ROTOR
     for (i = 0; i < QP_CHANNELS; ++i)
         w[i] = -c->z[i][4] - gn->gamma[0] * xi1[i] - gn->gamma[1] * c->z[i][1]
                - gn->gamma[2] * c->z[i][2] - gn->gamma[3] * c->z[i][3];
-    if (qp_eval_nominal_b(c, yaw_b0, jet, yaw_jet, c->b0) != 0) {
-        for (i = 0; i < QP_B0; ++i) c->b0[i] = QP_R(0.0);
+    /* a failed evaluation keeps the previous b0 (zero before the first one: then U = 0) */
+    if (jet_ok && qp_eval_nominal_b(c, yaw_b0, jet, yaw_jet, b0) == 0) {
+        qp_real acc = QP_R(0.0);
+        for (i = 0; i < QP_B0; ++i) acc += b0[i] * QP_R(0.0);
+        if (acc == QP_R(0.0))
+            for (i = 0; i < QP_B0; ++i) c->b0[i] = b0[i];
     }
     for (i = 0; i < QP_CHANNELS; ++i) {
         for (j = 0; j < QP_CHANNELS; ++j) LU[i][j] = c->b0[i + QP_CHANNELS * j]; /* column-major b0 */
@@ -489,5 +516,21 @@ int qp_step(qp_controller *c, const qp_measurement *meas, qp_real F_out[QP_ROTOR
     }
     for (i = 0; i < QP_ROTORS; ++i) F_out[i] = c->F[i];
     c->status = status;
+    return status;
+}
+
+int qp_step(qp_controller *c, const qp_measurement *meas, qp_real F_out[QP_ROTORS])
+{
+    int i, status;
+    if (c == 0 || meas == 0 || F_out == 0 || c->magic != QP_MAGIC) {
+        if (F_out != 0)
+            for (i = 0; i < QP_ROTORS; ++i) F_out[i] = QP_R(0.0);
+        return (c == 0 || meas == 0 || F_out == 0) ? QP_INVALID_ARGUMENT : QP_NOT_CONFIGURED;
+    }
+    status = qp_law_step(c, meas, F_out);
+    if (!qp_state_finite(c)) { /* never report a step on poisoned state as valid */
+        qp_reset_state(c);
+        return qp_hover(c, F_out, QP_STATE_RESET);
+    }
     return status;
 }

@@ -39,6 +39,10 @@ extern "C" {
 #define QP_BAD_MEASUREMENT 1
 #define QP_PROJECTION_FAILED 2
 #define QP_NOT_INITIALISED 3
+#define QP_INVALID_ARGUMENT 4
+#define QP_NOT_CONFIGURED 5
+#define QP_STATE_RESET 6
+#define QP_MAGIC 1364214577  /* qp_controller.magic after a successful qp_init */
 
 /* Error codes of qp_init (negative; the field named is the one that was rejected). */
 #define QP_EINVAL_PARAMS (-1)  /* params (vehicle, g, l, dt, pos_limit) */
@@ -115,6 +119,7 @@ typedef struct {
 } qp_observer;
 
 typedef struct {
+    int magic;  /* MAGIC once qp_init succeeded (qp_step refuses a struct without it) */
     qp_params params;
     qp_gains gains;
     qp_path path;
@@ -141,6 +146,9 @@ typedef struct {
    qp_observer_expm.c for firmware that retunes k or dt on the device). */
 int qp_init(qp_controller *c, const qp_params *params, const qp_gains *gains, const qp_observer *observer,
             const qp_path *path);
+/* One sample: F_out = rotor forces, returns a status. QP_INVALID_ARGUMENT for a NULL argument and
+   QP_NOT_CONFIGURED for a struct without a successful qp_init (F_out zeros, c not written);
+   QP_STATE_RESET when the state became non-finite: c is reset as by qp_init, F_out = hover. */
 int qp_step(qp_controller *c, const qp_measurement *meas, qp_real F_out[QP_ROTORS]);
 
 /* sizeof(qp_controller) and sizeof(qp_real), for bindings that check their struct layout. */

@@ -368,6 +368,115 @@ def test_statuses_and_bounded_outputs():
     assert st == 0
 
 
+# --------------------------------------------------------------------------- C state hardening
+def _state_finite(c: CController) -> bool:
+    parts = (c.z, c.extension, c.y_prev, c.bu_prev, c.b0, [c.s_prev, c.sigma])
+    return all(np.all(np.isfinite(np.asarray(v, dtype=float))) for v in parts)
+
+
+def _fly_on_path(c: CController, path, n: int, t0: float = 0.0, s0: float = 0.0) -> list[int]:
+    """n samples on the path (tangent heading), moving at SPEED; the statuses."""
+    statuses = []
+    for k in range(n):
+        jet = path.jet(s0 + SPEED * DT * k)
+        _F, st = c.step(t0 + DT * k, jet[0, 0], jet[0, 1], jet[0, 2], math.atan2(jet[1, 1], jet[1, 0]))
+        statuses.append(st)
+    return statuses
+
+
+class FlakyPath:
+    """A path whose jet fails (raises ValueError, as a provider may) while ``failing`` is set."""
+
+    def __init__(self, path) -> None:
+        self.inner, self.failing = path, False
+        self.s_range, self.closed = path.s_range, path.closed
+
+    def jet(self, s):
+        if self.failing:
+            raise ValueError("jet unavailable")
+        return self.inner.jet(s)
+
+
+def test_null_arguments_and_a_zeroed_struct_get_a_status_and_zero_forces():
+    from quadpath.derive.contract import STATUS_INVALID_ARGUMENT, STATUS_NOT_CONFIGURED
+
+    c = CController(helix(), crazyflie(), default_gains(), SPEED, DT, provider="callback")
+    lib, T = c._lib, c._T
+    m = T["Measurement"](0.0, 1.5, 0.0, 1.0, 0.0)
+    F = (c._real * 4)(1.0, 1.0, 1.0, 1.0)
+    assert lib.qp_step(None, ctypes.byref(m), F) == STATUS_INVALID_ARGUMENT
+    assert list(F) == [0.0] * 4
+    assert lib.qp_step(ctypes.byref(c._c), None, F) == STATUS_INVALID_ARGUMENT
+    assert lib.qp_step(ctypes.byref(c._c), ctypes.byref(m), None) == STATUS_INVALID_ARGUMENT
+    assert not c.initialised and c.status == 3  # the real struct was not written
+    zeroed = T["Controller"]()  # never given to qp_init
+    F[:] = [1.0] * 4
+    for _ in range(3):
+        assert lib.qp_step(ctypes.byref(zeroed), ctypes.byref(m), F) == STATUS_NOT_CONFIGURED
+        assert list(F) == [0.0] * 4
+    assert bytes(zeroed) == bytes(T["Controller"]())  # not written either
+    assert c.step(0.0, 1.5, 0.0, 1.0, math.pi / 2)[1] == 0  # the configured one still flies
+
+
+@pytest.mark.parametrize("precision", ["double", "float"])
+def test_a_failing_jet_during_a_bad_sample_does_not_poison_b0_or_the_observer(precision):
+    """Bad sample (NaN yaw) while the provider fails: the frame at s_prev is unavailable, so the
+    previous b0 stands; the observer coasts on finite numbers and good samples are accepted again."""
+    flaky = FlakyPath(helix())
+    c = CController(flaky, crazyflie(), default_gains(), SPEED, DT, precision=precision, provider="callback")
+    assert _fly_on_path(c, flaky.inner, 50)[1:] == [0] * 49
+    b0 = c.b0
+    flaky.failing = True
+    for k in range(5):
+        F, st = c.step(0.1 + DT * k, math.nan, 0.0, 1.0, 0.0)
+        assert st == 1
+        assert np.all((F >= 0) & (F <= crazyflie().Fmax))
+        assert _state_finite(c), (c.b0, c.z, c.bu_prev)
+        assert np.array_equal(c.b0, b0)
+    flaky.failing = False
+    statuses = _fly_on_path(c, flaky.inner, 50, t0=0.11, s0=0.11 * SPEED)
+    assert statuses == [0] * 50
+    assert _state_finite(c)
+
+
+def test_float_timestamp_of_1e38_is_reported_and_does_not_poison():
+    from quadpath.derive.contract import STATUS_STATE_RESET
+
+    path = helix()
+    c = CController(path, crazyflie(), default_gains(), SPEED, DT, precision="float", provider="callback")
+    assert _fly_on_path(c, path, 50)[1:] == [0] * 49
+    jet = path.jet(0.1)
+    F, st = c.step(1e38, jet[0, 0], jet[0, 1], jet[0, 2], math.atan2(jet[1, 1], jet[1, 0]))
+    assert st != 0 or _state_finite(c)
+    assert _state_finite(c)
+    assert np.all(np.isfinite(F)) and np.all((F >= 0) & (F <= crazyflie().Fmax))
+    if st == STATUS_STATE_RESET:
+        assert np.allclose(F, crazyflie().m * 9.81 / 4, rtol=1e-6) and not c.initialised
+    statuses = _fly_on_path(c, path, 50, t0=0.102, s0=0.102 * SPEED)
+    assert statuses[1:] == [0] * 49 and _state_finite(c)
+
+
+@pytest.mark.parametrize("field", ["z", "ext", "y_prev", "bu_prev", "sigma_acc"])
+def test_non_finite_state_is_reported_reset_and_recovered(field):
+    from quadpath.derive.contract import STATUS_STATE_RESET
+
+    path = helix()
+    veh = crazyflie()
+    c = CController(path, veh, default_gains(), SPEED, DT, provider="callback")
+    assert _fly_on_path(c, path, 20)[1:] == [0] * 19
+    target = getattr(c._c, field)
+    if isinstance(target, float):
+        setattr(c._c, field, math.inf)
+    else:
+        np.ctypeslib.as_array(target).reshape(-1)[0] = math.nan
+    jet = path.jet(0.04)
+    F, st = c.step(0.04, jet[0, 0], jet[0, 1], jet[0, 2], math.atan2(jet[1, 1], jet[1, 0]))
+    assert st == STATUS_STATE_RESET
+    assert np.allclose(F, veh.m * 9.81 / 4)
+    assert not c.initialised and _state_finite(c)
+    assert _fly_on_path(c, path, 20, t0=0.042, s0=0.042 * SPEED) == [0] * 20
+
+
 def test_recovers_after_a_long_dropout_in_closed_loop():
     """0.2 s of NaN measurements at t = 4 s: status 1 meanwhile, forces within [0, Fmax], and
     the objective (5) distance again from t = 15 s. With the zero-innovation chain of integrators

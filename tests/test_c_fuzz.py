@@ -1,8 +1,9 @@
-"""Robustness fuzz of the C controller (issue 4): >= 100k random inputs (NaN, Inf, huge and
-random-bit measurements, far positions, time jumps, re-initialisations with invalid parameters,
-jet queries) into qp_step under AddressSanitizer and UndefinedBehaviorSanitizer, in double and in
-float (embedded/fuzz_host.c states the checks: statuses, forces within [0, Fmax], rejected input
-leaves the state alone, recovery when good measurements return).
+"""Robustness fuzz of the C controller: >= 100k random inputs (NaN, Inf, huge and random-bit
+measurements, far positions, time jumps, huge and frozen timestamps, a flaky jet provider,
+re-initialisations with invalid parameters, NULL arguments, a zeroed struct, jet queries) into
+qp_step under AddressSanitizer and UndefinedBehaviorSanitizer, in double and in float
+(embedded/fuzz_host.c states the checks: statuses, forces within [0, Fmax], rejected input leaves
+the state alone, recovery when good measurements return, no step leaves non-finite state).
 """
 
 from __future__ import annotations
@@ -49,16 +50,21 @@ def test_fuzz_is_clean_in_double_and_float(fuzz_run):
     assert fuzz_run.returncode == 0, out[-4000:]
     assert "ERROR: AddressSanitizer" not in out and "runtime error" not in out
     lines = re.findall(r"fuzz \((double|float)\): (\d+) inputs .*?, (\d+) recoveries after junk, "
-                       r"(\d+) rejected inits, (\d+) jet queries, (\d+) failures", out)
+                       r"(\d+) rejected inits, (\d+) NULL/zeroed checks, (\d+) jet faults, (\d+) jet queries, "
+                       r"(\d+) poisoned-state events, (\d+) failures", out)
     print("\n".join(line for line in out.splitlines() if line.startswith("fuzz (")))
     assert {p for p, *_ in lines} == {"double", "float"}
-    for _precision, n, recoveries, rejected, jets, failures in lines:
+    for _precision, n, recoveries, rejected, nulls, jet_faults, jets, poisoned, failures in lines:
         assert int(n) >= 100_000
+        assert int(poisoned) == 0
         assert int(failures) == 0
         assert int(recoveries) > 10 and int(rejected) > 10 and int(jets) > 1000
+        assert int(nulls) > 10 and int(jet_faults) > 1000
 
 
 def test_fuzz_counts_every_status(fuzz_run):
     out = fuzz_run.stdout
-    for m in re.finditer(r"status ok (\d+) bad (\d+) projfail (\d+) uninit (\d+)", out):
-        assert all(int(v) > 100 for v in m.groups()), m.group(0)
+    found = list(re.finditer(r"status ok (\d+) bad (\d+) projfail (\d+) uninit (\d+) reset (\d+)", out))
+    assert len(found) == 2, out[-2000:]
+    for m in found:
+        assert all(int(v) > 100 for v in m.groups()[:4]), m.group(0)
