@@ -27,10 +27,10 @@ STATUS_BAD_MEASUREMENT = 1
 STATUS_PROJECTION_FAILED = 2
 STATUS_NOT_INITIALISED = 3
 # C only: a NULL argument of qp_step (F_out, when given, gets zeros; nothing else is written).
-STATUS_INVALID_ARGUMENT = 4
+STATUS_INVALID_ARGUMENT = 8
 # C only: the struct never went through a successful qp_init (``magic`` differs from MAGIC, e.g. a
 # zeroed struct); F_out gets zeros, the struct is not written.
-STATUS_NOT_CONFIGURED = 5
+STATUS_NOT_CONFIGURED = 9
 # Non-finite internal state found at the end of a step: the controller is reset to its state after
 # qp_init (the next valid sample starts again with the global search) and outputs hover forces.
 STATUS_STATE_RESET = 6

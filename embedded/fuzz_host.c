@@ -13,13 +13,13 @@
  *   - far: finite positions anywhere within pos_limit (projection may fail: status 0 or 2);
  *     followed by a re-initialisation;
  *   - reinit: qp_init with random, partly invalid parameters: invalid ones must be rejected
- *     without touching the controller; qp_step with NULL arguments (status 4) and on a zeroed,
- *     never-initialised struct (status 5) must give zero forces;
+ *     without touching the controller; qp_step with NULL arguments (status 8) and on a zeroed,
+ *     never-initialised struct (status 9) must give zero forces;
  *   - flaky: good and junk measurements while the jet provider fails at random (returns non-zero,
  *     or writes NaN, +-Inf or huge values), then a new flight;
  *   - huge: measurements on the path with huge, non-monotonic or frozen timestamps (1e38 makes the
  *     reference term overflow in float), then a new flight.
- * After every step each force must lie in [0, F_max], every status in {0, ..., 6}, and the
+ * After every step each force must lie in [0, F_max], every status in {0, ..., 9}, and the
  * controller's state (observer, extension, y_prev, bu_prev, b0, s_prev, sigma) must be finite: a
  * step that leaves it non-finite is a poisoned-state event (target 0: the controller must detect
  * it, reset and report status 6).
@@ -207,10 +207,10 @@ static int poisoned(const qp_controller *c)
 
 /* checks after a step of the flaky and huge blocks: status range, forces, finite state */
 static void check_step(const qp_controller *c, int status, const qp_real F[4], qp_real F_max, long i,
-                       long counts[7])
+                       long counts[10])
 {
     int r;
-    if (status < 0 || status > 6) fail("status out of range", i, status);
+    if (status < 0 || status > 9) fail("status out of range", i, status);
     else ++counts[status];
     for (r = 0; r < 4; ++r)
         if (!(F[r] >= QP_R(0.0) && F[r] <= F_max)) fail("force outside [0, F_max]", i, status);
@@ -245,7 +245,7 @@ int main(int argc, char **argv)
     qp_params params;
     qp_gains gains;
     qp_path path;
-    long n = argc > 1 ? atol(argv[1]) : 100000, i = 0, counts[7] = {0, 0, 0, 0, 0, 0, 0}, recovered = 0;
+    long n = argc > 1 ? atol(argv[1]) : 100000, i = 0, counts[10] = {0, 0, 0, 0, 0, 0, 0, 0, 0, 0}, recovered = 0;
     long jet_queries = 0, rejected_inits = 0, blocks = 0, counts_null = 0;
     qp_real t = QP_R(0.0), s_track = QP_R(0.5), F[4];
     int which = 0, k, rc, after_junk = 0, accepted = 0;
@@ -281,7 +281,7 @@ int main(int argc, char **argv)
                     m.yaw = QP_ATAN2(jet[4], jet[3]) + (qp_real)rng_range(-0.3, 0.3);
                 }
                 status = qp_step(&c, &m, F);
-                if (status < 0 || status > 6) fail("status out of range", i, status);
+                if (status < 0 || status > 9) fail("status out of range", i, status);
                 else ++counts[status];
                 if (was_init && status != QP_OK) {
                     fail("good measurement near the path not accepted", i, status);
@@ -326,7 +326,7 @@ int main(int argc, char **argv)
                 default: m.x = (qp_real)rng_range(1001.0, 1.0e6); break;
                 }
                 status = qp_step(&c, &m, F);
-                if (status < 0 || status > 6) fail("status out of range", i, status);
+                if (status < 0 || status > 9) fail("status out of range", i, status);
                 else ++counts[status];
                 {
                     int finite = isfinite(m.t) && isfinite(m.x) && isfinite(m.y) && isfinite(m.z) && isfinite(m.yaw);
@@ -363,7 +363,7 @@ int main(int argc, char **argv)
                 m.z = (qp_real)rng_range(-570.0, 570.0);
                 m.yaw = (qp_real)rng_range(-100.0, 100.0);
                 status = qp_step(&c, &m, F);
-                if (status < 0 || status > 6) fail("status out of range", i, status);
+                if (status < 0 || status > 9) fail("status out of range", i, status);
                 else ++counts[status];
                 for (rc = 0; rc < 4; ++rc)
                     if (!(F[rc] >= QP_R(0.0) && F[rc] <= params.F_max)) fail("force outside [0, F_max]", i, status);
