@@ -39,9 +39,9 @@ extern "C" {
 #define QP_BAD_MEASUREMENT 1
 #define QP_PROJECTION_FAILED 2
 #define QP_NOT_INITIALISED 3
-#define QP_INVALID_ARGUMENT 4
-#define QP_NOT_CONFIGURED 5
 #define QP_STATE_RESET 6
+#define QP_INVALID_ARGUMENT 8
+#define QP_NOT_CONFIGURED 9
 #define QP_MAGIC 1364214577  /* qp_controller.magic after a successful qp_init */
 
 /* Error codes of qp_init (negative; the field named is the one that was rejected). */
