@@ -1,52 +1,82 @@
 """The ``quadpath`` command line.
 
-    quadpath simulate [SCENARIO] [--out DIR] [--no-plots] [--quiet]
+    quadpath simulate [SCENARIO] [--set SECTION.KEY=VALUE ...] [--out DIR] [--check]
+                      [--no-plots] [--plot-format png|pdf|svg] [--record-rate HZ]
+                      [--timeseries csv|parquet] [--quiet]
+    quadpath scenarios                 the built-in scenarios with their descriptions
+    quadpath schema                    every scenario key, its kind, unit and default
     quadpath codegen-curve SCENARIO --out DIR
+    quadpath --version
 
-``simulate`` flies a scenario file (default: the shipped ``scenarios/default.toml``, the
-observer-based controller on the 3D figure-eight from a 0.5 m offset) and writes
+SCENARIO is a TOML file or the name of a built-in scenario (``quadpath scenarios``); without it
+``simulate`` flies ``default``. ``--set`` overrides one key, validated like the file
+(:mod:`quadpath.scenario.overrides`). ``simulate`` writes, into ``out/<scenario name>/`` unless
+``--out`` says otherwise (the folder is written in a fresh temporary folder and moved into
+place, so it never mixes two runs and is never half-written):
 
-- ``DIR/timeseries.csv``: one row per controller sample, columns :data:`TIMESERIES_COLUMNS`
-  (SI units, angles in rad);
-- ``DIR/summary.json``: the metrics of objective (5) with the thresholds used
-  (:data:`quadpath.scenario.SUMMARY_KEYS`);
-- ``DIR/path_3d.png``, ``deviations.png``, ``speed_attitude.png``, ``rotor_forces.png``;
-- ``DIR/scenario.toml``: a copy of the scenario flown;
+- ``timeseries.csv`` (or ``.parquet``): columns :data:`quadpath.scenario.TIMESERIES_COLUMNS`
+  and the rest of the flight's columns, SI units (docs/outputs.md);
+- ``summary.json``: objective (5) metrics with units, thresholds, gains, seeds, the quadpath
+  version and the scenario's hash; ``scenario.toml`` (the file flown) and ``scenario.json`` (the
+  data flown, overrides applied);
+- figures ``path_3d``, ``deviations``, ``speed_attitude``, ``rotor_forces`` and, with wind or
+  noise, ``disturbances``.
 
-and prints the summary. ``codegen-curve`` emits the C jet function of the scenario's curve
-(:func:`quadpath.derive.curve_printer.emit_curve`).
-
-Bad input (missing file, TOML syntax error, invalid field, bad flag) exits with status 2 and a
-single line on stderr: ``quadpath: error: <file>: <field>: <what was expected>``. A flight that
-cannot complete (e.g. the vehicle leaves the tube of the path in continuous mode) exits with
-status 1 and one line.
+Exit status: 0 done; 1 the flight could not complete; 2 bad input (one line on stderr,
+``quadpath: error: <file>: <field>: <what was expected>``, nothing written); 3 with ``--check``
+when objective (5) is not met. A flight that diverged (left the tube of the path or ended more
+than 1 m from it) is reported on stderr and in ``summary.json`` (``diverged``).
 """
 
 from __future__ import annotations
 
 import argparse
+import contextlib
 import csv
+import hashlib
 import importlib
+import importlib.util
 import json
 import math
+import os
+import shutil
+import signal
 import sys
-from collections.abc import Mapping, Sequence
+import tempfile
+from collections.abc import Iterator, Mapping, Sequence
 from pathlib import Path as FilePath
 from typing import Any, NoReturn
 
 import numpy as np
+from quadpath import __version__
 from quadpath.scenario import (
     TIMESERIES_COLUMNS,
     ScenarioError,
     build_path,
-    default_scenario_path,
+    builtin_names,
+    example_scenario_paths,
+    format_schema,
     load_scenario,
-    run_scenario,
+    parse_scenario,
+    resolve_scenario,
 )
+from quadpath.scenario.overrides import apply_overrides, parse_assignments
+from quadpath.scenario.reader import read_toml
+from quadpath.scenario.run import fly, prepare
 
 __all__ = ["format_summary", "main", "write_summary", "write_timeseries"]
 
+EXIT_RUN_FAILED = 1
 EXIT_BAD_INPUT = 2
+EXIT_OBJECTIVE_NOT_MET = 3
+BUILD_SECONDS = 6
+"""Longest time the scenario's objects may take to build (an expression too complex to
+differentiate is refused instead of hanging)."""
+PLOT_FORMATS = ("png", "pdf", "svg")
+OUTPUT_FILES = ("timeseries.csv", "timeseries.parquet", "summary.json", "scenario.toml",
+                "scenario.json")
+"""Files of an output folder besides the figures; a folder holding anything else is not
+replaced."""
 
 
 class _UsageError(Exception):
@@ -69,26 +99,42 @@ def _build_parser() -> argparse.ArgumentParser:
         prog="quadpath",
         description="Coordinated path-following control of quadcopters (Kim, Pyrkin, Borisov).",
     )
+    parser.add_argument("--version", action="version", version=f"quadpath {__version__}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
     sim = sub.add_parser(
         "simulate",
-        help="fly a scenario and write timeseries.csv, summary.json and plots",
-        description="Fly a scenario file and write timeseries.csv, summary.json and PNG plots.",
+        help="fly a scenario and write the time series, summary and figures",
+        description="Fly a scenario (a TOML file or a built-in name) and write timeseries, "
+        "summary.json and figures into one output folder.",
     )
-    sim.add_argument(
-        "scenario",
-        nargs="?",
-        help="scenario TOML file (default: the shipped scenarios/default.toml)",
-    )
-    sim.add_argument("--out", default="out", help="output directory (default: ./out)")
-    sim.add_argument("--no-plots", action="store_true", help="skip the PNG plots")
+    sim.add_argument("scenario", nargs="?",
+                     help="scenario TOML file or built-in name (default: default)")
+    sim.add_argument("--set", dest="overrides", action="append", default=[],
+                     metavar="SECTION.KEY=VALUE",
+                     help="override one scenario key (repeatable), e.g. --set reference.speed=0.5")
+    sim.add_argument("--out", help="output folder (default: out/<scenario name>)")
+    sim.add_argument("--check", action="store_true",
+                     help="exit with status 3 when objective (5) is not met")
+    sim.add_argument("--no-plots", action="store_true", help="write no figures")
+    sim.add_argument("--plot-format", choices=PLOT_FORMATS, default="png",
+                     help="figure format (default png, 200 dpi)")
+    sim.add_argument("--record-rate", type=float, metavar="HZ",
+                     help="rows per second written to the time series (a divisor of "
+                     "controller.rate; default: every controller sample)")
+    sim.add_argument("--timeseries", choices=("csv", "parquet"), default="csv",
+                     help="time-series format (parquet needs pyarrow: pip install "
+                     "'quadpath[parquet]')")
     sim.add_argument("--quiet", action="store_true", help="no progress bar, no printed summary")
+    sub.add_parser("scenarios", help="list the built-in scenarios",
+                   description="List the built-in scenarios with their descriptions.")
+    sub.add_parser("schema", help="print the scenario schema",
+                   description="Print every scenario key with its kind, unit and default.")
     cg = sub.add_parser(
         "codegen-curve",
         help="emit the C jet function of a scenario's curve",
         description="Emit the C jet function of the scenario's curve (quadpath.derive.curve_printer).",
     )
-    cg.add_argument("scenario", help="scenario TOML file")
+    cg.add_argument("scenario", help="scenario TOML file or built-in name")
     cg.add_argument("--out", required=True, help="output directory for the C sources")
     return parser
 
@@ -98,16 +144,29 @@ def _build_parser() -> argparse.ArgumentParser:
 # ---------------------------------------------------------------------------------------------
 
 
-def write_timeseries(ts: Mapping[str, np.ndarray], file: str | FilePath) -> FilePath:
-    """Write the time series as CSV: header :data:`TIMESERIES_COLUMNS` (then any extra columns),
-    one row per sample, full double precision (``repr`` of each float)."""
+def _table(ts: Mapping[str, np.ndarray], every: int = 1) -> tuple[list[str], np.ndarray]:
     missing = [c for c in TIMESERIES_COLUMNS if c not in ts]
     if missing:
         raise ValueError(f"timeseries: missing column(s) {', '.join(missing)}")
     columns = list(TIMESERIES_COLUMNS) + [c for c in ts if c not in TIMESERIES_COLUMNS]
     n = len(ts["t"])
     data = np.column_stack([np.asarray(ts[c], dtype=float).reshape(n) for c in columns])
+    return columns, data[::every]
+
+
+def write_timeseries(ts: Mapping[str, np.ndarray], file: str | FilePath, every: int = 1
+                     ) -> FilePath:
+    """Write the time series as CSV (or Parquet for a ``.parquet`` name): header
+    :data:`TIMESERIES_COLUMNS`, then the other columns, every ``every``-th row, full double
+    precision (``repr`` of each float in CSV)."""
+    columns, data = _table(ts, every)
     file = FilePath(file)
+    if file.suffix == ".parquet":
+        import pyarrow as pa
+        import pyarrow.parquet as pq
+
+        pq.write_table(pa.table({c: data[:, i] for i, c in enumerate(columns)}), file)
+        return file
     with file.open("w", newline="", encoding="utf-8") as fh:
         writer = csv.writer(fh)
         writer.writerow(columns)
@@ -140,10 +199,12 @@ def write_summary(summary: Mapping[str, Any], file: str | FilePath) -> FilePath:
 
 
 def format_summary(summary: Mapping[str, Any]) -> str:
-    """The summary as aligned ``key: value`` lines for the terminal."""
+    """The summary as aligned ``key: value`` lines for the terminal (tables of units, gains
+    and seeds left to summary.json)."""
+    shown = {k: v for k, v in summary.items() if k not in ("units", "gains", "seeds")}
+    width = max(len(k) for k in shown)
     lines = []
-    width = max(len(k) for k in summary)
-    for key, value in summary.items():
+    for key, value in shown.items():
         if isinstance(value, dict):
             inner = ", ".join(f"{k}={_fmt(v)}" for k, v in value.items())
             lines.append(f"{key:<{width}}  {inner}")
@@ -161,60 +222,187 @@ def _fmt(value: Any) -> str:
 
 
 # ---------------------------------------------------------------------------------------------
+# The output folder: checked before flying, written aside, moved into place.
+# ---------------------------------------------------------------------------------------------
+
+
+def _ours(entry: FilePath) -> bool:
+    stem_ok = entry.suffix.lstrip(".") in PLOT_FORMATS
+    return entry.is_file() and (entry.name in OUTPUT_FILES or stem_ok)
+
+
+def _check_out(out: FilePath) -> FilePath:
+    """The output folder, refused (exit 2) when it cannot be (re)written safely."""
+    if not str(out).strip():
+        raise _UsageError("--out: expected a folder name, got ''")
+    target = out.resolve()
+    here = FilePath.cwd().resolve()
+    if target == here or target in here.parents:
+        raise _UsageError(f"--out {out}: is the current folder or one above it; name a new folder")
+    if target.exists():
+        if not target.is_dir():
+            raise _UsageError(f"--out {out}: exists and is not a folder")
+        foreign = [e.name for e in target.iterdir() if not _ours(e)]
+        if foreign:
+            raise _UsageError(f"--out {out}: holds {foreign[0]!r}, which quadpath did not write; "
+                              "name another folder")
+    parent = target.parent
+    while not parent.exists():
+        parent = parent.parent
+    if not parent.is_dir() or not os.access(parent, os.W_OK | os.X_OK):
+        raise _UsageError(f"--out {out}: cannot create it ({parent} is not a writable folder)")
+    return target
+
+
+@contextlib.contextmanager
+def _fresh_folder(target: FilePath) -> Iterator[FilePath]:
+    """A temporary folder beside ``target``; on success it replaces ``target`` (never half
+    written: a failure leaves ``target`` as it was)."""
+    target.parent.mkdir(parents=True, exist_ok=True)
+    tmp = FilePath(tempfile.mkdtemp(prefix=f".{target.name}.", dir=target.parent))
+    umask = os.umask(0)
+    os.umask(umask)
+    tmp.chmod(0o777 & ~umask)
+    try:
+        yield tmp
+        old = None
+        if target.exists():
+            old = FilePath(tempfile.mkdtemp(prefix=f".{target.name}.old.", dir=target.parent))
+            target.rename(old / "previous")
+        tmp.rename(target)
+        if old is not None:
+            shutil.rmtree(old, ignore_errors=True)
+    finally:
+        if tmp.exists():
+            shutil.rmtree(tmp, ignore_errors=True)
+
+
+class _Expired(Exception):
+    """The deadline of :func:`_deadline` passed (not a ValueError: nothing on the way catches it)."""
+
+
+@contextlib.contextmanager
+def _deadline(seconds: int, what: str) -> Iterator[None]:
+    """Raise ScenarioError(what) if the block runs longer than ``seconds`` (SIGALRM, so only in
+    the main thread; elsewhere the block runs unguarded). An alarm set by the caller is kept."""
+    import threading
+    import time
+
+    if not hasattr(signal, "SIGALRM") or threading.current_thread() is not threading.main_thread():
+        yield
+        return
+
+    def expired(signum: int, frame: Any) -> NoReturn:
+        raise _Expired
+
+    start = time.monotonic()
+    previous = signal.signal(signal.SIGALRM, expired)
+    outer = signal.alarm(seconds)
+    try:
+        yield
+    except _Expired:
+        raise ScenarioError(what) from None
+    finally:
+        signal.alarm(0)
+        signal.signal(signal.SIGALRM, previous)
+        if outer:
+            signal.alarm(max(1, round(outer - (time.monotonic() - start))))
+
+
+# ---------------------------------------------------------------------------------------------
 # Commands.
 # ---------------------------------------------------------------------------------------------
 
 
+def _load(name_or_file: str | None, assignments: Sequence[str]):
+    """(scenario, file, text, data flown) for a file or built-in name with ``--set`` applied."""
+    file = resolve_scenario(name_or_file or "default")
+    overrides = parse_assignments(assignments)
+    if not overrides:
+        scenario = load_scenario(file)
+        text = file.read_text(encoding="utf-8")
+        return scenario, file, text, read_toml(text, str(file))
+    text = file.read_text(encoding="utf-8")
+    data = apply_overrides(read_toml(text, str(file)), overrides)
+    return parse_scenario(data, source=f"{file} (with --set)"), file, text, data
+
+
+def _record_every(rate_hz: float | None, scenario) -> int:
+    if rate_hz is None:
+        return 1
+    sim = scenario.simulation
+    sample_rate = scenario.controller.rate if sim.mode == "sampled" else 1.0 / sim.dt
+    every = round(sample_rate / rate_hz) if math.isfinite(rate_hz) and rate_hz > 0 else 0
+    if every < 1 or abs(every * rate_hz - sample_rate) > 1e-9 * sample_rate:
+        raise _UsageError(f"--record-rate: expected {sample_rate:g} Hz divided by a whole number, "
+                          f"got {rate_hz:g}")
+    return every
+
+
 def _simulate(args: argparse.Namespace) -> int:
-    file = FilePath(args.scenario) if args.scenario else default_scenario_path()
-    scenario = load_scenario(file)
-    out = FilePath(args.out)
+    scenario, file, text, data = _load(args.scenario, args.overrides)
+    every = _record_every(args.record_rate, scenario)
+    if args.timeseries == "parquet" and importlib.util.find_spec("pyarrow") is None:
+        raise _UsageError("--timeseries parquet: needs pyarrow (pip install 'quadpath[parquet]')")
+    target = _check_out(FilePath(args.out) if args.out is not None
+                        else FilePath("out") / scenario.name)
+    with _deadline(BUILD_SECONDS, f"{scenario.source}: path: the scenario took more than "
+                   f"{BUILD_SECONDS} s to build (an expression too complex to differentiate?)"):
+        prepared = prepare(scenario)
     try:
-        out.mkdir(parents=True, exist_ok=True)
-    except OSError as exc:
-        raise ScenarioError(f"{out}: cannot create the output directory: {exc.strerror}") from None
-    try:
-        flight = run_scenario(scenario, progress=not args.quiet)
-    except ScenarioError:
-        raise
+        flight = fly(prepared, progress=not args.quiet)
     except ValueError as exc:  # the flight itself failed (e.g. left the tube in continuous mode)
         raise _RunError(f"{file}: simulation failed: {str(exc).splitlines()[0]}") from None
-    write_timeseries(flight.timeseries, out / "timeseries.csv")
-    write_summary(flight.summary, out / "summary.json")
-    (out / "scenario.toml").write_text(file.read_text(encoding="utf-8"), encoding="utf-8")
-    if not args.no_plots:
-        from quadpath.results.plots import write_plots
+    canonical = json.dumps(data, sort_keys=True, separators=(",", ":"), default=str)
+    summary = {
+        **flight.summary,
+        "quadpath_version": __version__,
+        "scenario_file": str(file),
+        "scenario_sha256": hashlib.sha256(canonical.encode()).hexdigest(),
+        "overrides": list(args.overrides),
+    }
+    with _fresh_folder(target) as tmp:
+        write_timeseries(flight.timeseries, tmp / f"timeseries.{args.timeseries}", every)
+        write_summary(summary, tmp / "summary.json")
+        (tmp / "scenario.toml").write_text(text, encoding="utf-8")
+        (tmp / "scenario.json").write_text(json.dumps(data, indent=2, default=str) + "\n",
+                                           encoding="utf-8")
+        if not args.no_plots:
+            from quadpath.results.plots import write_plots
 
-        obj = scenario.objective
-        write_plots(
-            flight.timeseries,
-            flight.path_points,
-            out,
-            reference_speed=scenario.reference.speed,
-            dist_max=obj.dist_max,
-            speed_error_max=obj.speed_error_max * scenario.reference.speed,
-            yaw_error_max=math.radians(obj.yaw_error_max_deg),
-            transient=obj.transient,
-            rotor_max=flight.rotor_max,
-            title=f"{scenario.name}: {scenario.path.type}, V* = {scenario.reference.speed:g} m/s",
-        )
+            write_plots(flight, tmp, fmt=args.plot_format)
+    if flight.summary["diverged"]:
+        print(f"quadpath: warning: {scenario.name}: the flight diverged "
+              f"({flight.summary['diverged_reason']})", file=sys.stderr)
     if not args.quiet:
         meta = flight.result.meta
         print(f"scenario {scenario.name} ({file})")
-        print(format_summary(flight.summary))
+        print(format_summary(summary))
         wall = meta.get("wall_time_s")
         if wall:
             sim_s = scenario.simulation.duration
             print(f"simulated {sim_s:g} s in {wall:.2f} s wall ({sim_s / wall:.1f}x real time)")
-        print(
-            f"wrote {out / 'timeseries.csv'}, {out / 'summary.json'}"
-            + ("" if args.no_plots else " and plots")
-        )
+        print(f"wrote {target}{os.sep}")
+    if args.check and not flight.summary["objective_5_met"]:
+        return EXIT_OBJECTIVE_NOT_MET
+    return 0
+
+
+def _scenarios(args: argparse.Namespace) -> int:
+    files = example_scenario_paths()
+    width = max(len(f.stem) for f in files)
+    for f, name in zip(files, builtin_names()):
+        print(f"{name:<{width}}  {load_scenario(f).description}")
+    return 0
+
+
+def _schema(args: argparse.Namespace) -> int:
+    sys.stdout.write(format_schema())
     return 0
 
 
 def _codegen_curve(args: argparse.Namespace) -> int:
-    scenario = load_scenario(args.scenario)
+    scenario, *_ = _load(args.scenario, ())
     try:
         module = importlib.import_module("quadpath.derive.curve_printer")
     except ModuleNotFoundError as exc:
@@ -224,9 +412,11 @@ def _codegen_curve(args: argparse.Namespace) -> int:
             "quadpath: error: codegen-curve: quadpath.derive.curve_printer is not installed",
             file=sys.stderr,
         )
-        return 1
+        return EXIT_RUN_FAILED
     path = build_path(scenario.path, scenario.source)
     out = FilePath(args.out)
+    if not str(args.out).strip() or (out.exists() and not out.is_dir()):
+        raise _UsageError(f"--out {args.out}: expected a folder")
     out.mkdir(parents=True, exist_ok=True)
     try:
         written = module.emit_curve(path, out)
@@ -241,26 +431,31 @@ def _codegen_curve(args: argparse.Namespace) -> int:
     return 0
 
 
+_COMMANDS = {"simulate": _simulate, "scenarios": _scenarios, "schema": _schema,
+             "codegen-curve": _codegen_curve}
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the ``quadpath`` console script; returns the exit status."""
     parser = _build_parser()
     try:
         args = parser.parse_args(argv)
         if args.command is None:
-            raise _UsageError("expected a command: simulate or codegen-curve (see quadpath -h)")
-        if args.command == "simulate":
-            return _simulate(args)
-        return _codegen_curve(args)
+            raise _UsageError(f"expected a command: {', '.join(_COMMANDS)} (see quadpath -h)")
+        return _COMMANDS[args.command](args)
     except (_UsageError, ScenarioError) as exc:
         message = " ".join(str(exc).split("\n")[0].split())
         print(f"quadpath: error: {message}", file=sys.stderr)
         return EXIT_BAD_INPUT
     except _RunError as exc:
         print(f"quadpath: error: {exc}", file=sys.stderr)
-        return 1
+        return EXIT_RUN_FAILED
     except KeyboardInterrupt:
         print("quadpath: interrupted", file=sys.stderr)
         return 130
+    except (MemoryError, RecursionError, OverflowError) as exc:
+        print(f"quadpath: error: {type(exc).__name__}: {exc}", file=sys.stderr)
+        return EXIT_RUN_FAILED
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -163,17 +163,21 @@ def test_simulate_prints_the_summary(capsys, tmp_path):
     assert not (tmp_path / "o" / "path_3d.png").exists()
 
 
-def test_simulate_without_a_scenario_flies_the_default(capsys, tmp_path, monkeypatch):
-    """No SCENARIO argument: the shipped default (here swapped for a short one to keep it fast;
-    the real default file is flown in test_example_scenario_meets_objective_5)."""
-    f = tmp_path / "default.toml"
-    f.write_text(SHORT.replace('name = "short"', 'name = "stand-in default"'))
-    monkeypatch.setattr(cli, "default_scenario_path", lambda: f)
+def test_simulate_without_a_scenario_flies_the_builtin_default():
+    """No SCENARIO argument: the shipped default (loaded here; it is flown in full in
+    test_example_scenario_meets_objective_5)."""
+    scenario, file, _, _ = cli._load(None, [])
+    assert file == default_scenario_path() and scenario.name == "default"
+
+
+def test_default_output_folder_is_named_for_the_scenario(capsys, tmp_path, monkeypatch):
+    f = tmp_path / "short.toml"
+    f.write_text(SHORT)
     monkeypatch.chdir(tmp_path)
-    assert cli.main(["simulate", "--no-plots"]) == 0
+    assert cli.main(["simulate", str(f), "--no-plots"]) == 0
     printed = capsys.readouterr().out
-    assert printed.startswith("scenario stand-in default")
-    assert (tmp_path / "out" / "summary.json").is_file()
+    assert printed.startswith("scenario short")
+    assert (tmp_path / "out" / "short" / "summary.json").is_file()
 
 
 def test_console_script_is_installed_and_reports_bad_flags(tmp_path):

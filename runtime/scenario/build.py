@@ -118,13 +118,17 @@ def build_path(spec: PathSpec, source: str = "scenario.toml"):
     that does not parse or cannot be differentiated, coinciding waypoints, a vertical tangent).
     """
     from quadpath.paths import curves
+    from quadpath.scenario.smoothness import check_expression
 
     keys = {f.key for f in section("path").fields_for(spec.type)}
     try:
+        for key, text in _expressions_in_s(spec):
+            check_expression(text, key, spec.params["s_range"])
         path = PATH_BUILDERS[spec.type](spec.params, spec.yaw)
         if spec.yaw is not None and not path.has_yaw_reference:
             from quadpath.paths.expression import ExpressionYaw
 
+            check_expression(spec.yaw, "yaw", path.s_range)
             path = curves.with_yaw_reference(path, ExpressionYaw(spec.yaw))
         curves.check_vertical_tangent(path, spec.vertical_limit_deg)
     except (ValueError, ArithmeticError, TypeError, NameError, RecursionError) as exc:
@@ -134,6 +138,14 @@ def build_path(spec: PathSpec, source: str = "scenario.toml"):
     if path.has_yaw_reference:
         _check_yaw_frame(path, spec.yaw_offset_limit_deg, source)
     return path
+
+
+def _expressions_in_s(spec: PathSpec) -> list[tuple[str, str]]:
+    """(key, text) of the fields that are expressions in s over ``params["s_range"]``."""
+    if spec.type != "parametric":
+        return []
+    keys = ("x", "y", "z") + (("yaw",) if spec.yaw is not None else ())
+    return [(k, spec.yaw if k == "yaw" else spec.params[k]) for k in keys]
 
 
 def _check_yaw_frame(path, limit_deg: float, source: str, samples: int = 4001) -> None:

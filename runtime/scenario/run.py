@@ -7,6 +7,7 @@
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from typing import Any
 
@@ -20,7 +21,18 @@ from quadpath.scenario.build import (
 )
 from quadpath.scenario.spec import Scenario
 
-__all__ = ["SUMMARY_KEYS", "TIMESERIES_COLUMNS", "Flight", "path_points", "run_scenario"]
+__all__ = [
+    "DIVERGED_DISTANCE",
+    "SUMMARY_KEYS",
+    "SUMMARY_UNITS",
+    "TIMESERIES_COLUMNS",
+    "Flight",
+    "Prepared",
+    "fly",
+    "path_points",
+    "prepare",
+    "run_scenario",
+]
 
 TIMESERIES_COLUMNS = (
     "t",
@@ -61,14 +73,60 @@ SUMMARY_KEYS = (
     "objective_5_met",
     "thresholds",
     "rotor_saturation_time",
+    "diverged",
+    "units",
 )
-"""Keys every ``summary.json`` carries (:func:`quadpath.results.metrics.summarize` adds a few more)."""
+"""Keys every ``summary.json`` carries (docs/outputs.md lists them all with their units)."""
+
+DIVERGED_DISTANCE = 1.0
+"""A flight that ends farther than this from the path (m) counts as diverged."""
+
+SUMMARY_UNITS = {
+    "reference_speed": "m/s",
+    "max_dist": "m",
+    "max_dist_after_transient": "m",
+    "rms_dist": "m",
+    "rms_dist_after_transient": "m",
+    "final_dist": "m",
+    "max_speed_error_after_transient": "m/s",
+    "max_speed_error_after_transient_pct": "% of reference_speed",
+    "max_yaw_error_after_transient": "rad",
+    "max_yaw_error_after_transient_deg": "deg",
+    "settling_time": "s",
+    "transient_s": "s",
+    "rotor_saturation_time": "s",
+    "rotor_saturation_fraction": "1",
+    "duration": "s",
+    "samples": "1",
+    "thresholds.dist_max": "m",
+    "thresholds.speed_error_max": "1 (fraction of reference_speed)",
+    "thresholds.speed_error_max_abs": "m/s",
+    "thresholds.yaw_error_max_deg": "deg",
+    "gains.gamma": "g1 s^-4, g2 s^-3, g3 s^-2, g4 s^-1",
+    "gains.k": "1/s",
+    "gains.rate": "Hz",
+}
+"""Unit of every numeric summary key (``units`` in summary.json)."""
+
+@dataclass
+class Prepared:
+    """Everything a scenario builds before it flies (:func:`prepare`)."""
+
+    scenario: Scenario
+    path: Any
+    controller: Any
+    plant: Any
+    state0: list[float]
+    noise: Any
+
 
 @dataclass
 class Flight:
-    """One simulated scenario: the :class:`quadpath.simulate.SimulationResult`, its objective
-    (5) summary (:func:`quadpath.results.metrics.summarize` with the scenario's thresholds), the
-    path and points along it for plots, and the rotor limit in force (N, or None)."""
+    """One simulated scenario: the :class:`quadpath.simulate.SimulationResult`, its summary
+    (objective (5) from :func:`quadpath.results.metrics.summarize` with the scenario's thresholds,
+    plus ``diverged``, units, gains and seeds), the path and points along it for plots, the
+    rotor limit in force (N, or None) and the disturbances flown (external force f(t, P, V),
+    measurement noise; None when absent)."""
 
     scenario: Scenario
     result: Any
@@ -76,6 +134,8 @@ class Flight:
     path: Any
     path_points: Any
     rotor_max: float | None
+    external_force: Any = None
+    noise: Any = None
 
     @property
     def timeseries(self) -> dict[str, Any]:
@@ -91,39 +151,74 @@ def path_points(path, samples: int = 2000):
     return path.position(np.linspace(a, b, int(samples)))
 
 
-def run_scenario(scenario: Scenario, progress: bool = False) -> Flight:
-    """Build everything the scenario describes and fly it (:func:`quadpath.simulate.simulate`).
-
-    ``progress`` shows a tqdm bar (on stderr) for runs of more than 2000 steps. Bad values that
-    only the built objects reveal (a vertical tangent, a curve that cannot be evaluated, a rotor
-    limit below hover, a start whose closest point is elsewhere) raise :class:`ScenarioError`
-    naming the field, before anything is flown.
-    """
+def prepare(scenario: Scenario) -> Prepared:
+    """Build the path, vehicles, controller, plant, noise and start of ``scenario``. Bad values
+    that only the built objects reveal (a vertical tangent, a curve that cannot be evaluated, a
+    rotor limit below hover, a start whose closest point is elsewhere) raise
+    :class:`ScenarioError` naming the field, before anything is flown."""
     from quadpath.flight.plant import Plant
-    from quadpath.results import metrics
-    from quadpath.simulate import simulate
 
-    source = scenario.source
-    path = build_path(scenario.path, source)
+    path = build_path(scenario.path, scenario.source)
     model, plant_vehicle, limit = build_vehicles(scenario)
     controller = build_controller(scenario, path, model)
     plant = Plant(plant_vehicle, limit_forces=limit, external_force=build_external_force(scenario))
-    state0 = build_initial_state(scenario, path, getattr(controller, "pos_limit", float("inf")))
+    state0 = build_initial_state(scenario, path, getattr(controller, "pos_limit", math.inf))
+    return Prepared(scenario, path, controller, plant, state0, build_noise(scenario))
+
+
+def _diverged(columns: dict[str, Any]) -> str:
+    """Why the flight diverged ("" when it did not): a non-finite state, a sample outside the
+    tube of the path (no regular closest point), or an end farther than DIVERGED_DISTANCE."""
+    import numpy as np
+
+    state = np.column_stack([columns[c] for c in ("x", "y", "z", "dist")])
+    if not np.all(np.isfinite(state)):
+        return "non-finite state"
+    outside = np.flatnonzero(np.asarray(columns["tube_ok"]) < 0.5)
+    if outside.size:
+        return f"left the tube of the path at t = {columns['t'][outside[0]]:.3g} s"
+    if columns["dist"][-1] > DIVERGED_DISTANCE:
+        return f"ended {columns['dist'][-1]:.3g} m from the path (more than {DIVERGED_DISTANCE:g} m)"
+    return ""
+
+
+def _provenance(scenario: Scenario, controller: Any) -> dict[str, Any]:
+    """The gains and seeds a flight used."""
+    gains = getattr(controller, "gains", None)
+    used: dict[str, Any] = {"rate": scenario.controller.rate, "l": scenario.controller.l}
+    if gains is not None:
+        used |= {"gamma": list(gains.gamma), "k": gains.k, "a": list(gains.a), "N": list(gains.N)}
+    d = scenario.disturbances
+    seeds = {"noise": d.seed} | {
+        f"wind[{i}]": w.seed for i, w in enumerate(d.wind) if w.type == "gust"
+    }
+    return {"gains": used, "seeds": seeds}
+
+
+def fly(prepared: Prepared, progress: bool = False) -> Flight:
+    """Fly a prepared scenario (:func:`quadpath.simulate.simulate`) and summarize it.
+
+    ``progress`` shows a tqdm bar (on stderr) for runs of more than 2000 steps.
+    """
+    from quadpath.results import metrics
+    from quadpath.simulate import simulate
+
+    scenario = prepared.scenario
     sim = scenario.simulation
     steps = sim.duration * (scenario.controller.rate if sim.mode == "sampled" else 1.0 / sim.dt)
     result = simulate(
-        path,
-        controller,
+        prepared.path,
+        prepared.controller,
         sim.duration,
-        state0,
-        plant=plant,
+        prepared.state0,
+        plant=prepared.plant,
         dt=sim.dt,
         mode=sim.mode,
-        noise=build_noise(scenario),
+        noise=prepared.noise,
         progress=bool(progress) and steps > 2000,
     )
     obj = scenario.objective
-    summary = {
+    summary: dict[str, Any] = {
         "scenario": scenario.name,
         "path": scenario.path.type,
         "controller": scenario.controller.type,
@@ -136,11 +231,29 @@ def run_scenario(scenario: Scenario, progress: bool = False) -> Flight:
         speed_error_max=obj.speed_error_max,
         yaw_error_max_deg=obj.yaw_error_max_deg,
     )
+    reason = _diverged(result.columns)
+    speed_error = summary["max_speed_error_after_transient"]
+    summary |= {
+        "max_speed_error_after_transient_pct": 100.0 * speed_error / scenario.reference.speed,
+        "max_yaw_error_after_transient_deg": math.degrees(summary["max_yaw_error_after_transient"]),
+        "final_dist": float(result.columns["dist"][-1]),
+        "diverged": bool(reason),
+        "diverged_reason": reason,
+        **_provenance(scenario, prepared.controller),
+        "units": SUMMARY_UNITS,
+    }
     return Flight(
         scenario=scenario,
         result=result,
         summary=summary,
-        path=path,
-        path_points=path_points(path),
-        rotor_max=plant.fmax,
+        path=prepared.path,
+        path_points=path_points(prepared.path),
+        rotor_max=prepared.plant.fmax,
+        external_force=prepared.plant.external_force,
+        noise=prepared.noise,
     )
+
+
+def run_scenario(scenario: Scenario, progress: bool = False) -> Flight:
+    """Build everything the scenario describes (:func:`prepare`) and fly it (:func:`fly`)."""
+    return fly(prepare(scenario), progress=progress)
