@@ -291,3 +291,189 @@ def test_open_path_too_short_for_the_flight_is_bad_input(capsys, tmp_path):
     assert "simulation.duration: the flight needs reference.speed x duration = 1 m of path" in line
     summary_keys = run_scenario(parse_scenario(SHORT), progress=False).summary
     assert summary_keys["scenario"] == "short" and summary_keys["controller"] == "observer"
+
+
+# ---------------------------------------------------------------------------------------------
+# Built-in names, listing, schema, overrides, version.
+# ---------------------------------------------------------------------------------------------
+
+SHORT_SET = ["--set", "simulation.duration=1", "--set", "objective.transient=0.5"]
+
+
+def test_builtin_name_and_overrides(capsys, tmp_path):
+    out = tmp_path / "o"
+    argv = ["simulate", "circle", *SHORT_SET, "--set", "reference.speed=0.5", "--out", str(out),
+            "--quiet", "--no-plots"]
+    assert cli.main(argv) == 0
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["scenario"] == "circle" and summary["reference_speed"] == 0.5
+    assert summary["overrides"][-1] == "reference.speed=0.5"
+    flown = json.loads((out / "scenario.json").read_text())
+    assert flown["simulation"]["duration"] == 1 and flown["reference"]["speed"] == 0.5
+
+
+@pytest.mark.parametrize(
+    ("setting", "fragment"),
+    [
+        ("reference.speed=-1", "reference.speed: expected a positive number"),
+        ("path.raduis=2", "path.raduis: unknown key"),
+        ("reference.speed", "--set reference.speed: expected section.key=value"),
+        ("path..x=1", "expected a dotted key"),
+        ("disturbances.wind[3].start=1", "out of range"),
+    ],
+)
+def test_bad_overrides_are_bad_input(capsys, tmp_path, setting, fragment):
+    line = _bad_input(capsys, ["simulate", "circle", "--set", setting, "--out", str(tmp_path / "o")])
+    assert fragment in line
+    assert not (tmp_path / "o").exists()
+
+
+def test_unknown_builtin_name_lists_the_names(capsys):
+    line = _bad_input(capsys, ["simulate", "circel"])
+    assert "circel: no such scenario file or built-in scenario" in line and "figure-eight" in line
+
+
+def test_scenarios_lists_every_builtin_with_its_description(capsys):
+    assert cli.main(["scenarios"]) == 0
+    printed = capsys.readouterr().out.splitlines()
+    assert len(printed) == len(example_scenario_paths())
+    line = next(p for p in printed if p.startswith("circle "))
+    assert load_scenario(next(f for f in example_scenario_paths() if f.stem == "circle")
+                         ).description in line
+
+
+def test_schema_prints_every_section_and_registry(capsys):
+    from quadpath.scenario import CONTROLLER_TYPES, PATH_TYPES, SCHEMA, WIND_TYPES
+
+    assert cli.main(["schema"]) == 0
+    text = capsys.readouterr().out
+    for sec in SCHEMA:
+        if sec.name:
+            assert f"[{sec.name}]" in text, sec.name
+        for f in sec.fields:
+            assert f"  {f.key} = " in text, f.key
+    for name in (*PATH_TYPES, *WIND_TYPES, *CONTROLLER_TYPES):
+        assert f'type = "{name}"' in text
+    assert "poles = positive number (1/s)" in text  # a number, not a list
+
+
+def test_controller_table_is_optional():
+    sc = parse_scenario(SHORT.replace('[controller]\ntype = "observer"\n', ""))
+    assert sc.controller.type == "observer" and sc.controller.rate == 500.0
+
+
+def test_version_and_python_m(capsys):
+    import quadpath
+
+    with pytest.raises(SystemExit) as info:
+        cli.main(["--version"])
+    assert info.value.code == 0
+    assert capsys.readouterr().out.strip() == f"quadpath {quadpath.__version__}"
+    done = subprocess.run([sys.executable, "-m", "quadpath", "--version"], check=False,
+                          capture_output=True, text=True)
+    assert done.returncode == 0 and done.stdout.strip() == f"quadpath {quadpath.__version__}"
+
+
+# ---------------------------------------------------------------------------------------------
+# The output folder.
+# ---------------------------------------------------------------------------------------------
+
+
+def _short_file(tmp_path) -> Path:
+    f = tmp_path / "short.toml"
+    f.write_text(SHORT)
+    return f
+
+
+def test_a_rerun_leaves_nothing_stale(tmp_path, capsys):
+    f, out = _short_file(tmp_path), tmp_path / "o"
+    assert cli.main(["simulate", str(f), "--out", str(out), "--quiet"]) == 0
+    assert (out / "path_3d.png").is_file()
+    assert cli.main(["simulate", str(f), "--out", str(out), "--quiet", "--no-plots"]) == 0
+    assert sorted(p.name for p in out.iterdir()) == ["scenario.json", "scenario.toml",
+                                                     "summary.json", "timeseries.csv"]
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["o", "short.toml"]  # no temporaries
+
+
+@pytest.mark.parametrize("kind", ["empty", "file", "foreign", "dir-named-like-output", "cwd"])
+def test_bad_out_is_bad_input_and_touches_nothing(tmp_path, capsys, monkeypatch, kind):
+    f = _short_file(tmp_path)
+    monkeypatch.chdir(tmp_path)
+    out = tmp_path / "o"
+    if kind == "empty":
+        arg = ""
+    elif kind == "file":
+        out.write_text("mine")
+        arg = str(out)
+    elif kind == "cwd":
+        arg = "."
+    else:
+        out.mkdir()
+        (out / ("notes.txt" if kind == "foreign" else "timeseries.csv")).mkdir()
+        arg = str(out)
+    before = sorted(str(p) for p in tmp_path.rglob("*"))
+    line = _bad_input(capsys, ["simulate", str(f), "--out", arg])
+    assert "--out" in line
+    assert sorted(str(p) for p in tmp_path.rglob("*")) == before
+
+
+def test_check_exits_3_when_objective_5_is_not_met(tmp_path, capsys):
+    f = _short_file(tmp_path)  # 1 s from a 0.1 m offset: not yet within 2 cm at 0.5 s
+    status = cli.main(["simulate", str(f), "--out", str(tmp_path / "o"), "--quiet", "--no-plots",
+                       "--check"])
+    assert status == 3
+    assert json.loads((tmp_path / "o" / "summary.json").read_text())["objective_5_met"] is False
+
+
+def test_extreme_but_legal_request_flies_and_says_diverged(tmp_path, capsys):
+    f = _short_file(tmp_path)
+    wind = 'disturbances.wind=[{type = "constant", velocity = [1e6, 0, 0], drag = 0.01}]'
+    status = cli.main(["simulate", str(f), "--set", wind, "--out", str(tmp_path / "o"),
+                       "--quiet", "--no-plots"])
+    assert status == 0
+    err = capsys.readouterr().err
+    assert err.startswith("quadpath: warning: short: the flight diverged")
+    summary = json.loads((tmp_path / "o" / "summary.json").read_text())
+    assert summary["diverged"] is True and summary["diverged_reason"]
+
+
+def test_summary_units_provenance_and_record_rate(tmp_path, capsys):
+    import quadpath
+
+    f, out = _short_file(tmp_path), tmp_path / "o"
+    assert cli.main(["simulate", str(f), "--out", str(out), "--quiet", "--no-plots",
+                     "--record-rate", "50"]) == 0
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["quadpath_version"] == quadpath.__version__
+    assert len(summary["scenario_sha256"]) == 64 and summary["diverged"] is False
+    assert summary["units"]["max_yaw_error_after_transient"] == "rad"
+    assert summary["max_yaw_error_after_transient_deg"] == pytest.approx(
+        math.degrees(summary["max_yaw_error_after_transient"]))
+    assert summary["max_speed_error_after_transient_pct"] == pytest.approx(
+        100 * summary["max_speed_error_after_transient"] / 1.0)
+    assert summary["gains"]["k"] == 30.0 and summary["seeds"] == {"noise": 0}
+    with (out / "timeseries.csv").open() as fh:
+        rows = list(csv.reader(fh))[1:]
+    assert len(rows) == 51 and float(rows[1][0]) == pytest.approx(0.02)
+    line = _bad_input(capsys, ["simulate", str(f), "--out", str(tmp_path / "p"),
+                               "--record-rate", "300"])
+    assert "--record-rate" in line
+
+
+def test_parquet_timeseries(tmp_path, capsys):
+    pq = pytest.importorskip("pyarrow.parquet")
+    f, out = _short_file(tmp_path), tmp_path / "o"
+    assert cli.main(["simulate", str(f), "--out", str(out), "--quiet", "--no-plots",
+                     "--timeseries", "parquet"]) == 0
+    table = pq.read_table(out / "timeseries.parquet")
+    assert table.column_names[: len(TIMESERIES_COLUMNS)] == list(TIMESERIES_COLUMNS)
+    assert table.num_rows == 501
+
+
+@pytest.mark.parametrize("fmt", ["pdf", "svg"])
+def test_plot_formats(tmp_path, capsys, fmt):
+    f, out = _short_file(tmp_path), tmp_path / "o"
+    assert cli.main(["simulate", str(f), "--out", str(out), "--quiet", "--plot-format", fmt]) == 0
+    names = sorted(p.name for p in out.glob(f"*.{fmt}"))
+    assert names == sorted(f"{n}.{fmt}" for n in ("path_3d", "deviations", "speed_attitude",
+                                                  "rotor_forces"))
