@@ -46,8 +46,13 @@ def generated_function(name: str) -> ca.Function:
 
 def _array(value: object, name: str, shape: tuple[int, ...]) -> np.ndarray:
     try:
-        array = np.asarray(value, dtype=float)
-    except (TypeError, ValueError):
+        raw = np.asarray(value)
+        if np.iscomplexobj(raw) or (raw.dtype == object and any(isinstance(v, complex) for v in raw.flat)):
+            raise ValueError(f"{name}: expected real numbers, got complex values")
+        array = raw.astype(float)
+    except (TypeError, ValueError) as exc:
+        if "complex" in str(exc):
+            raise ValueError(f"{name}: expected real numbers, got complex values") from None
         raise ValueError(f"{name}: expected a numeric array of shape {shape}") from None
     if array.shape != shape:
         raise ValueError(f"{name}: expected shape {shape}, got {array.shape}")
@@ -69,18 +74,34 @@ def _check_parameters(g: object, l: object) -> tuple[float, float]:
     return g_value, l_value
 
 
+def _check_frame(jet: np.ndarray, yaw_jet: np.ndarray | None) -> None:
+    """The deviation frame needs a regular curve and a defined heading: the tangent heading (eq. 7,
+    undefined at a vertical tangent) or Remark 2's yaw reference, whose lateral axis
+    h = (-sin phi_ref, cos phi_ref, 0) must not be parallel to the tangent (docs/paper-notes.md)."""
+    tangent = jet[..., 1, :]
+    speed = np.sqrt(np.sum(tangent * tangent, axis=-1))
+    if np.any(~(speed > 0)):
+        raise ValueError("jet: eta'(s) = 0 (jet[1] is zero), the curve is not regular at s")
+    if yaw_jet is None:
+        if np.any(np.hypot(tangent[..., 0], tangent[..., 1]) <= 1e-9 * speed):
+            raise ValueError("jet: the tangent is vertical, the heading is undefined: pass yaw_jet (Remark 2)")
+        return
+    phi = yaw_jet[..., 0]
+    along = (-np.sin(phi) * tangent[..., 0] + np.cos(phi) * tangent[..., 1]) / speed
+    if np.any(np.sqrt(np.maximum(0.0, 1.0 - along * along)) <= 1e-6):
+        raise ValueError("yaw_jet: the yaw reference's lateral axis (-sin phi_ref, cos phi_ref, 0) is parallel "
+                         "to the tangent: the frame of Remark 2 is undefined here")
+
+
 def _check_geometry(position: np.ndarray, jet: np.ndarray, yaw_jet: np.ndarray | None, name: str) -> None:
     """The closest-point model needs a regular curve, a point inside the tube and a defined yaw reference."""
+    _check_frame(jet, yaw_jet)
     tangent = jet[..., 1, :]
     speed_sq = np.sum(tangent * tangent, axis=-1)
-    if np.any(speed_sq <= 0):
-        raise ValueError(f"{name}: eta'(s) = 0, the curve is not regular at s")
     tube = speed_sq - np.sum((position - jet[..., 0, :]) * jet[..., 2, :], axis=-1)
     if np.any(tube <= 1e-12 * speed_sq):
         raise ValueError(f"{name}: the position is outside the tube of the path (1 - kappa e <= 0): "
                          "s is not a regular closest point")
-    if yaw_jet is None and np.any(np.hypot(tangent[..., 0], tangent[..., 1]) <= 1e-9 * np.sqrt(speed_sq)):
-        raise ValueError(f"{name}: the tangent is vertical, the yaw reference is undefined: pass yaw_jet (Remark 2)")
 
 
 def _result(xi: np.ndarray, q: np.ndarray, b: np.ndarray, b0: np.ndarray) -> NormalFormResult:
@@ -113,11 +134,13 @@ def normal_form(x: object, s: object, sigma: object, jet: object, g: float = 9.8
 def normal_form_batch(x: object, s: object, sigma: object, jet: object, g: float = 9.81, l: float = 0.5,
                       yaw_jet: object | None = None) -> NormalFormResult:
     """normal_form for N states at once: x (N, 16), s (N,), sigma (N,), jet (N, 6, 3), yaw_jet (N, 5)."""
-    x_arr = np.asarray(x, dtype=float)
+    x_arr = np.asarray(x)
     if x_arr.ndim != 2:
         raise ValueError(f"x: expected shape (N, 16), got {x_arr.shape}")
     n = x_arr.shape[0]
-    x_arr = _array(x_arr, "x", (n, STATE_SIZE))
+    if n == 0:
+        raise ValueError("x: expected at least one state, got an empty batch (shape (0, 16))")
+    x_arr = _array(x, "x", (n, STATE_SIZE))
     _array(s, "s", (n,))
     sigma_arr = _array(sigma, "sigma", (n,))
     jet_arr = _array(jet, "jet", (n, *JET_SHAPE))
@@ -136,19 +159,27 @@ def normal_form_batch(x: object, s: object, sigma: object, jet: object, g: float
 
 
 def deviations(position: object, yaw: object, sigma: object, jet: object, yaw_jet: object | None = None) -> np.ndarray:
-    """xi1 = (sigma, e1, e2, dphi) (eq. 6 with the frame of eq. 7); dphi is not wrapped."""
-    args = [_array(position, "position", (3,)), _scalar(yaw, "yaw"), _scalar(sigma, "sigma"),
-            _array(jet, "jet", JET_SHAPE).reshape(-1)]
+    """xi1 = (sigma, e1, e2, dphi) (eq. 6 with the frame of eq. 7); dphi is not wrapped. ValueError
+    naming the argument when the frame is undefined (zero or vertical tangent without yaw_jet, a
+    degenerate yaw reference)."""
+    jet_arr = _array(jet, "jet", JET_SHAPE)
+    args = [_array(position, "position", (3,)), _scalar(yaw, "yaw"), _scalar(sigma, "sigma"), jet_arr.reshape(-1)]
     suffix = "" if yaw_jet is None else "_yawref"
-    if yaw_jet is not None:
-        args.append(_array(yaw_jet, "yaw_jet", (YAW_JET_SIZE,)))
+    yaw_arr = None if yaw_jet is None else _array(yaw_jet, "yaw_jet", (YAW_JET_SIZE,))
+    _check_frame(jet_arr, yaw_arr)
+    if yaw_arr is not None:
+        args.append(yaw_arr)
     return np.array(generated_function("deviations" + suffix)(*args)).reshape(4)
 
 
 def nominal_b(yaw: object, jet: object, g: float = 9.81, l: float = 0.5, yaw_jet: object | None = None) -> np.ndarray:
-    """b0 = b(0, phi) of the observer-based law (eq. after 21): b at the nominal state with yaw phi."""
-    args = [_scalar(yaw, "yaw"), _array(jet, "jet", JET_SHAPE).reshape(-1), _check_parameters(g, l)]
+    """b0 = b(0, phi) of the observer-based law (eq. after 21): b at the nominal state with yaw phi.
+    ValueError naming the argument when the frame is undefined (as for :func:`deviations`)."""
+    jet_arr = _array(jet, "jet", JET_SHAPE)
+    args = [_scalar(yaw, "yaw"), jet_arr.reshape(-1), _check_parameters(g, l)]
     suffix = "" if yaw_jet is None else "_yawref"
-    if yaw_jet is not None:
-        args.append(_array(yaw_jet, "yaw_jet", (YAW_JET_SIZE,)))
+    yaw_arr = None if yaw_jet is None else _array(yaw_jet, "yaw_jet", (YAW_JET_SIZE,))
+    _check_frame(jet_arr, yaw_arr)
+    if yaw_arr is not None:
+        args.append(yaw_arr)
     return np.array(generated_function("nominal_b" + suffix)(*args))
