@@ -2,12 +2,17 @@
 VENV   := .venv
 PYTHON := $(VENV)/bin/python
 STAMP  := $(VENV)/.installed
+RUNTIME_STAMP := $(VENV)/.runtime
 
 .PHONY: setup derive test lint run bench compare embedded embedded-bench fuzz clean
 
-$(STAMP): pyproject.toml constraints.txt
+$(RUNTIME_STAMP): pyproject.toml constraints.txt
 	python3 -m venv $(VENV)
 	$(VENV)/bin/pip install -q --upgrade pip
+	$(VENV)/bin/pip install -q -c constraints.txt -e .
+	touch $(RUNTIME_STAMP)
+
+$(STAMP): $(RUNTIME_STAMP)
 	$(VENV)/bin/pip install -q -c constraints.txt -e '.[test]'
 	touch $(STAMP)
 
@@ -22,8 +27,8 @@ test: $(STAMP)    ## the full test suite
 lint: $(STAMP)
 	$(PYTHON) -m ruff check derive runtime tests bench embedded
 
-run: $(STAMP)     ## the main job: the default scenario with the observer-based controller
-	$(VENV)/bin/quadpath simulate --out out/default
+run: $(RUNTIME_STAMP)  ## the main job: the default scenario (runtime dependencies only) -> out/default/
+	$(VENV)/bin/quadpath simulate default
 
 bench: $(STAMP)   ## the benchmark report: every figure with its command -> docs/benchmarks.md (~10 min)
 	$(PYTHON) bench/report.py
