@@ -477,3 +477,20 @@ def test_plot_formats(tmp_path, capsys, fmt):
     names = sorted(p.name for p in out.glob(f"*.{fmt}"))
     assert names == sorted(f"{n}.{fmt}" for n in ("path_3d", "deviations", "speed_attitude",
                                                   "rotor_forces"))
+
+
+def test_outputs_doc_names_every_column_and_summary_key(tmp_path, capsys):
+    """docs/outputs.md documents each CSV column and each summary.json key the CLI writes."""
+    doc = (Path(__file__).resolve().parents[1] / "docs" / "outputs.md").read_text()
+    documented = set()
+    for line in doc.splitlines():
+        if line.startswith("| `"):
+            first = line.split("|")[1]
+            documented |= {part.strip("` ") for part in first.split(",")}
+    f, out = _short_file(tmp_path), tmp_path / "o"
+    assert cli.main(["simulate", str(f), "--out", str(out), "--quiet", "--no-plots"]) == 0
+    with (out / "timeseries.csv").open() as fh:
+        header = next(csv.reader(fh))
+    summary = json.loads((out / "summary.json").read_text())
+    assert set(header) <= documented, set(header) - documented
+    assert set(summary) <= documented, set(summary) - documented
