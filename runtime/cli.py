@@ -70,8 +70,10 @@ EXIT_RUN_FAILED = 1
 EXIT_BAD_INPUT = 2
 EXIT_OBJECTIVE_NOT_MET = 3
 BUILD_SECONDS = 6
-"""Longest time the scenario's objects may take to build (an expression too complex to
+"""Longest CPU time the scenario's path may take to build (an expression too complex to
 differentiate is refused instead of hanging)."""
+_PATH_MODULES = ("quadpath.paths.curves", "quadpath.paths.spline", "quadpath.paths.expression",
+                 "quadpath.paths.surface", "quadpath.scenario.smoothness")
 PLOT_FORMATS = ("png", "pdf", "svg")
 OUTPUT_FILES = ("timeseries.csv", "timeseries.parquet", "summary.json", "scenario.toml",
                 "scenario.json")
@@ -282,31 +284,28 @@ class _Expired(Exception):
 
 
 @contextlib.contextmanager
-def _deadline(seconds: int, what: str) -> Iterator[None]:
-    """Raise ScenarioError(what) if the block runs longer than ``seconds`` (SIGALRM, so only in
-    the main thread; elsewhere the block runs unguarded). An alarm set by the caller is kept."""
+def _deadline(seconds: float, what: str) -> Iterator[None]:
+    """Raise ScenarioError(what) once the block has used ``seconds`` of CPU time (a profiling
+    timer, so a loaded machine does not count against it). Main thread only; elsewhere the block
+    runs unguarded."""
     import threading
-    import time
 
-    if not hasattr(signal, "SIGALRM") or threading.current_thread() is not threading.main_thread():
+    if not hasattr(signal, "SIGPROF") or threading.current_thread() is not threading.main_thread():
         yield
         return
 
     def expired(signum: int, frame: Any) -> NoReturn:
         raise _Expired
 
-    start = time.monotonic()
-    previous = signal.signal(signal.SIGALRM, expired)
-    outer = signal.alarm(seconds)
+    previous = signal.signal(signal.SIGPROF, expired)
+    signal.setitimer(signal.ITIMER_PROF, seconds)
     try:
         yield
     except _Expired:
         raise ScenarioError(what) from None
     finally:
-        signal.alarm(0)
-        signal.signal(signal.SIGALRM, previous)
-        if outer:
-            signal.alarm(max(1, round(outer - (time.monotonic() - start))))
+        signal.setitimer(signal.ITIMER_PROF, 0)
+        signal.signal(signal.SIGPROF, previous)
 
 
 # ---------------------------------------------------------------------------------------------
@@ -346,9 +345,14 @@ def _simulate(args: argparse.Namespace) -> int:
         raise _UsageError("--timeseries parquet: needs pyarrow (pip install 'quadpath[parquet]')")
     target = _check_out(FilePath(args.out) if args.out is not None
                         else FilePath("out") / scenario.name)
-    with _deadline(BUILD_SECONDS, f"{scenario.source}: path: the scenario took more than "
-                   f"{BUILD_SECONDS} s to build (an expression too complex to differentiate?)"):
-        prepared = prepare(scenario)
+    for module in _PATH_MODULES:  # imports (SymPy ...) take no part of the build's deadline
+        importlib.import_module(module)
+
+    with _deadline(BUILD_SECONDS, f"{scenario.source}: path: the curve took more than "
+                   f"{BUILD_SECONDS} s of CPU time to build (expressions too large to differentiate five "
+                   "times); simplify it"):
+        path = build_path(scenario.path, scenario.source)
+    prepared = prepare(scenario, path)
     try:
         flight = fly(prepared, progress=not args.quiet)
     except ValueError as exc:  # the flight itself failed (e.g. left the tube in continuous mode)

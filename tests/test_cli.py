@@ -494,3 +494,18 @@ def test_outputs_doc_names_every_column_and_summary_key(tmp_path, capsys):
     summary = json.loads((out / "summary.json").read_text())
     assert set(header) <= documented, set(header) - documented
     assert set(summary) <= documented, set(summary) - documented
+
+
+def test_a_curve_too_slow_to_build_is_bad_input(capsys, tmp_path, monkeypatch):
+    """The build of the path has a CPU-time budget: here shrunk so that an ordinary expression
+    curve exceeds it (the real budget catches expressions whose derivatives explode)."""
+    monkeypatch.setattr(cli, "BUILD_SECONDS", 0.01)
+    f = tmp_path / "expr.toml"
+    f.write_text(SHORT.replace(
+        'type = "circle"\nradius = 1.5\ncenter = [0.0, 0.0, 1.0]',
+        'type = "parametric"\nx = "1.5*cos(s) + 0.1*sin(3*s)"\ny = "1.5*sin(s)"\nz = "1"\n'
+        "s_range = [0, 6.283185307179586]\nclosed = true",
+    ))
+    line = _bad_input(capsys, ["simulate", str(f), "--out", str(tmp_path / "o")])
+    assert "path: the curve took more than 0.01 s of CPU time to build" in line
+    assert not (tmp_path / "o").exists()

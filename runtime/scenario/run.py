@@ -151,14 +151,16 @@ def path_points(path, samples: int = 2000):
     return path.position(np.linspace(a, b, int(samples)))
 
 
-def prepare(scenario: Scenario) -> Prepared:
-    """Build the path, vehicles, controller, plant, noise and start of ``scenario``. Bad values
+def prepare(scenario: Scenario, path: Any = None) -> Prepared:
+    """Build the path (unless given, from :func:`build_path`), vehicles, controller, plant, noise
+    and start of ``scenario``. Bad values
     that only the built objects reveal (a vertical tangent, a curve that cannot be evaluated, a
     rotor limit below hover, a start whose closest point is elsewhere) raise
     :class:`ScenarioError` naming the field, before anything is flown."""
     from quadpath.flight.plant import Plant
 
-    path = build_path(scenario.path, scenario.source)
+    if path is None:
+        path = build_path(scenario.path, scenario.source)
     model, plant_vehicle, limit = build_vehicles(scenario)
     controller = build_controller(scenario, path, model)
     plant = Plant(plant_vehicle, limit_forces=limit, external_force=build_external_force(scenario))
