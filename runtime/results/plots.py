@@ -93,7 +93,9 @@ def plot_path_3d(ts: Mapping[str, np.ndarray], path_points: np.ndarray, title: s
     ax.set_zlabel(r"$z$ [m]")
     # Equal scale on the three axes so the geometry is not distorted.
     allp = np.vstack([pts, np.column_stack([ts["x"], ts["y"], ts["z"]])])
-    allp = allp[np.all(np.isfinite(allp), axis=1)]
+    allp = allp[np.all(np.isfinite(allp), axis=1)]  # a diverged flight may end in NaN
+    if len(allp) < 2:
+        allp = pts
     centre = 0.5 * (allp.max(axis=0) + allp.min(axis=0))
     half = 0.5 * max(float(np.ptp(allp, axis=0).max()), 1e-3)
     ax.set_xlim(centre[0] - half, centre[0] + half)

@@ -104,6 +104,9 @@ SUMMARY_UNITS = {
     "thresholds.yaw_error_max_deg": "deg",
     "gains.gamma": "g1 s^-4, g2 s^-3, g3 s^-2, g4 s^-1",
     "gains.k": "1/s",
+    "gains.a": "1 (coefficients of a(p), p in units of k)",
+    "gains.N": "v1 m s^-4, v2 rad s^-4, v3 rad s^-2, v4 rad s^-2",
+    "gains.l": "1 (fraction of g)",
     "gains.rate": "Hz",
 }
 """Unit of every numeric summary key (``units`` in summary.json)."""
