@@ -210,14 +210,20 @@ def format_summary(summary: Mapping[str, Any]) -> str:
         if isinstance(value, dict):
             inner = ", ".join(f"{k}={_fmt(v)}" for k, v in value.items())
             lines.append(f"{key:<{width}}  {inner}")
+        elif isinstance(value, bool):  # the outcome to worry about in capitals
+            text = "yes" if value else "no"
+            lines.append(f"{key:<{width}}  {text.upper() if value is _BAD_WHEN.get(key) else text}")
         else:
             lines.append(f"{key:<{width}}  {_fmt(value)}")
     return "\n".join(lines)
 
 
+_BAD_WHEN = {"objective_5_met": False, "diverged": True}
+
+
 def _fmt(value: Any) -> str:
     if isinstance(value, bool):
-        return "yes" if value else "NO"
+        return "yes" if value else "no"
     if isinstance(value, float):
         return f"{value:.6g}"
     return str(value)
