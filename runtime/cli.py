@@ -423,7 +423,9 @@ def _codegen_curve(args: argparse.Namespace) -> int:
             file=sys.stderr,
         )
         return EXIT_RUN_FAILED
-    path = build_path(scenario.path, scenario.source)
+    from quadpath.flight.engine.jets import c_jet_path  # built-in curves: their SymPy form
+
+    path = c_jet_path(build_path(scenario.path, scenario.source))
     out = FilePath(args.out)
     if not str(args.out).strip() or (out.exists() and not out.is_dir()):
         raise _UsageError(f"--out {args.out}: expected a folder")
