@@ -51,6 +51,15 @@ PATHS: dict[str, dict[str, Any]] = {
     "surface": {"type": "surface", "surface1": "x**2 + y**2 - 1", "surface2": "z - 1",
                 "start": [1, 0, 1]},
 }
+FAULTS: dict[str, dict[str, Any]] = {
+    "teleport": {"type": "teleport", "time": 0.5, "offset": [0.01, 0, 0]},
+    "measurement_offset": {"type": "measurement_offset", "time": 0.5, "offset": [0.01, 0, 0]},
+    "outlier": {"type": "outlier", "time": 0.5, "offset": [0.01, 0, 0]},
+    "dropout": {"type": "dropout", "time": 0.5, "duration": 0.01},
+    "clock_step": {"type": "clock_step", "time": 0.5, "step": 0.01},
+    "clock_freeze": {"type": "clock_freeze", "time": 0.5, "duration": 0.01},
+    "restart": {"type": "restart", "time": 0.5},
+}
 WINDS: dict[str, dict[str, Any]] = {
     "constant": {"type": "constant", "force": [0.001, 0, 0]},
     "step": {"type": "step", "force": [0.001, 0, 0], "start": 0.5},
@@ -81,7 +90,7 @@ def _value(v: Any) -> str:
 
 def to_toml(data: dict[str, Any]) -> str:
     """TOML text of a scenario dict (tables one level deep, values inline)."""
-    lines = [f"{k} = {_value(v)}" for k, v in data.items() if not isinstance(v, dict)]
+    lines = [f"{k} = {_value(v)}" for k, v in data.items() if not isinstance(v, dict)]  # arrays inline
     for name, table in data.items():
         if isinstance(table, dict):
             lines.append(f"[{name}]")
@@ -139,6 +148,9 @@ def _base_for(section: str, variant: str | None) -> tuple[dict[str, Any], dict[s
     if section == "disturbances.wind":
         data["disturbances"] = {"wind": [copy.deepcopy(WINDS[variant])]}
         return data, data["disturbances"]["wind"][0]
+    if section == "faults":
+        data["faults"] = [copy.deepcopy(FAULTS[variant])]
+        return data, data["faults"][0]
     if not section:
         return data, data
     table = data.setdefault(section, {})
@@ -157,7 +169,7 @@ def _schema_cases() -> list[tuple[str, dict[str, Any], str]]:
         first = next(iter(sec.variants), None)
         groups.append((first, ([sec.type_field()] if sec.variants else []) + list(sec.fields)))
         groups += [(name, list(v.fields)) for name, v in sec.variants.items()]
-        prefix = "disturbances.wind[0]" if sec.name == "disturbances.wind" else sec.name
+        prefix = f"{sec.name}[0]" if sec.array else sec.name
         for variant, fields in groups:
             for f in fields:
                 for i, bad in enumerate(_bad_values(f.kind)):
@@ -274,6 +286,14 @@ CROSS: list[tuple[str, dict[str, Any], str]] = [
     ("wind-force-with-drag", _set("disturbances.wind", [{"type": "constant", "force": [1, 0, 0],
                                                          "drag": 0.1}]),
      "disturbances.wind[0].drag"),
+    ("engine-c-with-state", _set("simulation.engine", "c", _set("controller.type", "state")),
+     "simulation.engine"),
+    ("faults-in-continuous-mode", _set("faults", [FAULTS["dropout"]], _set(
+        "simulation", {"duration": 1.0, "mode": "continuous"}, _set("controller.type", "state"))),
+     "simulation.mode"),
+    ("faults-not-tables", _set("faults", 3), "faults"),
+    ("fault-unknown-key", _set("faults", [{**FAULTS["restart"], "offset": [1, 0, 0]}]),
+     "faults[0].offset"),
     ("gust-negative-std", _set("disturbances.wind", [{"type": "gust", "force": [-1, 0, 0]}]),
      "disturbances.wind[0].force"),
     # The start: every invalid start names initial.*
@@ -341,6 +361,8 @@ def test_the_suite_is_large_and_the_base_scenario_is_valid(tmp_path, capsys):
         from quadpath.scenario import parse_scenario
 
         parse_scenario(to_toml(_set("disturbances.wind", [wind])))
+    for fault in FAULTS.values():
+        parse_scenario(to_toml(_set("faults", [fault])))
 
 
 @pytest.mark.parametrize(("case", "data", "field"), CASES, ids=[c[0] for c in CASES])

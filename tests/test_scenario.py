@@ -344,3 +344,32 @@ def test_sinusoid_and_gust_winds():
     assert f1[0] != 0.0 and f1[1] != 0.0
     bad = _with(disturbances={"wind": {"type": "gust", "force": [-0.1, 0, 0]}})
     assert _error(bad).startswith("scenario.toml: disturbances.wind[0].force: expected standard")
+
+
+def test_faults_and_engine_reach_the_flight():
+    """[[faults]] entries and simulation.engine go to quadpath.simulate (both engines apply the
+    same fault schedule; tests/test_engine.py checks them against each other)."""
+    from quadpath.scenario import run_scenario
+
+    text = MINIMAL.replace("duration = 5.0", "duration = 1.0") + """
+[objective]
+transient = 0.5
+
+[[faults]]
+type = "dropout"
+time = 0.4
+duration = 0.05
+
+[[faults]]
+type = "clock_step"
+time = 0.6
+step = 0.01
+"""
+    sc = parse_scenario(text)
+    assert [f.type for f in sc.faults] == ["dropout", "clock_step"]
+    assert sc.faults[0].duration == 0.05 and sc.simulation.engine == "python"
+    flight = run_scenario(sc)
+    assert [e["type"] for e in flight.result.meta["faults"]] == ["dropout", "clock_step"]
+    assert flight.summary["engine"] == "python"
+    message = _error(text.replace("duration = 0.05", "duration = -1"))
+    assert message.startswith("scenario.toml: faults[0].duration: expected a positive number")

@@ -13,6 +13,7 @@ from collections.abc import Callable
 from pathlib import Path as FilePath
 from typing import Any
 
+from quadpath.flight.faults import Fault
 from quadpath.scenario.reader import ScenarioError, Table, describe, read_toml
 from quadpath.scenario.schema import SCHEMA, Section, section
 from quadpath.scenario.spec import (
@@ -157,7 +158,7 @@ def _read_array(t: Table, key: str, sec: Section) -> list[dict[str, Any]]:
 
 
 def _check_flight(source: str, sim: SimulationSpec, ctrl: ControllerSpec, dist: DisturbanceSpec,
-                  obj: ObjectiveSpec) -> None:
+                  obj: ObjectiveSpec, faults: tuple[Fault, ...]) -> None:
     """Checks across sections: modes, rates, sample counts, the objective's window."""
 
     def fail(field: str, message: str) -> ScenarioError:
@@ -166,6 +167,12 @@ def _check_flight(source: str, sim: SimulationSpec, ctrl: ControllerSpec, dist: 
     if sim.mode == "continuous" and ctrl.type != "state":
         raise fail("simulation.mode", '"continuous" needs controller.type = "state" '
                    "(the observer is a sampled controller)")
+    if sim.engine == "c" and ctrl.type != "observer":
+        raise fail("simulation.engine", '"c" flies the generated controller: it needs '
+                   'controller.type = "observer"')
+    if sim.mode == "continuous" and (sim.engine == "c" or faults):
+        raise fail("simulation.mode", '"continuous" runs neither [[faults]] nor '
+                   'simulation.engine = "c" (both need "sampled")')
     period = 1.0 / ctrl.rate if sim.mode == "sampled" else sim.dt
     if sim.mode == "sampled":
         substeps = round(period / sim.dt)
@@ -206,7 +213,9 @@ def parse_scenario(data: dict[str, Any] | str, source: str = "scenario.toml") ->
         data = read_toml(data, source)
     top = Table(data, "", source)
     head = _values(top, section(""))
-    tables = {s.name: _section(top, s.name) for s in SCHEMA if s.name and "." not in s.name}
+    tables = {s.name: _section(top, s.name) for s in SCHEMA
+              if s.name and "." not in s.name and not s.array}
+    faults = tuple(Fault(**f) for f in _read_array(top, "faults", section("faults")))
     for key in top.unknown():
         known = ", ".join(s.name for s in SCHEMA if "." not in s.name and s.name)
         raise top.error(key, f"unknown key (tables: {known}; keys: name, description)")
@@ -228,7 +237,7 @@ def parse_scenario(data: dict[str, Any] | str, source: str = "scenario.toml") ->
     simulation = SimulationSpec(**tables["simulation"])
     controller = ControllerSpec(**tables["controller"])
     objective = ObjectiveSpec(**tables["objective"])
-    _check_flight(source, simulation, controller, disturbances, objective)
+    _check_flight(source, simulation, controller, disturbances, objective, faults)
     return Scenario(
         name=head["name"] or FilePath(source).stem or "scenario",
         description=head["description"] or "",
@@ -241,6 +250,7 @@ def parse_scenario(data: dict[str, Any] | str, source: str = "scenario.toml") ->
         disturbances=disturbances,
         objective=objective,
         source=source,
+        faults=faults,
     )
 
 

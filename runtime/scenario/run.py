@@ -221,12 +221,15 @@ def fly(prepared: Prepared, progress: bool = False) -> Flight:
         mode=sim.mode,
         noise=prepared.noise,
         progress=bool(progress) and steps > 2000,
+        engine=sim.engine,
+        faults=list(scenario.faults) or None,
     )
     obj = scenario.objective
     summary: dict[str, Any] = {
         "scenario": scenario.name,
         "path": scenario.path.type,
         "controller": scenario.controller.type,
+        "engine": sim.engine,
         "reference_speed": scenario.reference.speed,
     }
     summary |= metrics.summarize(
@@ -259,6 +262,7 @@ def fly(prepared: Prepared, progress: bool = False) -> Flight:
     )
 
 
-def run_scenario(scenario: Scenario, progress: bool = False) -> Flight:
-    """Build everything the scenario describes (:func:`prepare`) and fly it (:func:`fly`)."""
-    return fly(prepare(scenario), progress=progress)
+def run_scenario(scenario: Scenario, progress: bool = False, path: Any = None) -> Flight:
+    """Build everything the scenario describes (:func:`prepare`; ``path``: one already built
+    from ``scenario.path``, e.g. shared by many flights) and fly it (:func:`fly`)."""
+    return fly(prepare(scenario, path), progress=progress)

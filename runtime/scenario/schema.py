@@ -14,6 +14,7 @@ from collections.abc import Iterator
 from dataclasses import dataclass, field
 from typing import Any
 
+from quadpath.flight.faults import FAULT_TYPES as _FAULT_KEYS
 from quadpath.flight.vehicle import PRESETS
 from quadpath.results import metrics
 from quadpath.scenario.reader import (
@@ -33,6 +34,7 @@ from quadpath.scenario.reader import (
 
 __all__ = [
     "CONTROLLER_TYPES",
+    "FAULT_TYPES",
     "PATH_TYPES",
     "SCHEMA",
     "WIND_TYPES",
@@ -210,6 +212,24 @@ CONTROLLER_TYPES: dict[str, Variant] = {
 }
 """Controller laws (:mod:`quadpath.control.controllers`)."""
 
+_OFFSET = Field("offset", Vector(3), REQUIRED, "m", "[dx, dy, dz]")
+_DURATION = Field("duration", Number(positive=True), REQUIRED, "s", "how long")
+
+FAULT_TYPES: dict[str, Variant] = {
+    "teleport": Variant("the true position jumps by offset at time", (_OFFSET,)),
+    "measurement_offset": Variant("the measured position is biased by offset from time on",
+                                  (_OFFSET,)),
+    "outlier": Variant("one measurement (the sample at time) is off by offset", (_OFFSET,)),
+    "dropout": Variant("the measurements are NaN for duration", (_DURATION,)),
+    "clock_step": Variant("the controller's timestamps jump by step from time on",
+                          (Field("step", Number(), REQUIRED, "s", "negative: back in time"),)),
+    "clock_freeze": Variant("the timestamps stay at their value at time for duration",
+                            (_DURATION,)),
+    "restart": Variant("the controller is re-initialised at time, from the state flown"),
+}
+"""Faults in mid-flight (:mod:`quadpath.flight.faults`; none is in the paper)."""
+assert {k: tuple(f.key for f in v.fields) for k, v in FAULT_TYPES.items()} == _FAULT_KEYS
+
 SCHEMA: tuple[Section, ...] = (
     Section(
         "",
@@ -277,6 +297,8 @@ SCHEMA: tuple[Section, ...] = (
                   "plant RK4 step (1/controller.rate a whole multiple)"),
             Field("mode", Choice(("sampled", "continuous")), "sampled", "",
                   "zero-order hold at controller.rate, or eq. 21 inside the integrator"),
+            Field("engine", Choice(("python", "c")), "python", "",
+                  'the sampled loop in Python or in C (the generated controller; "observer" only)'),
         ),
         required=True,
     ),
@@ -313,6 +335,13 @@ SCHEMA: tuple[Section, ...] = (
             Field("drag", Number(positive=True), None, "N s/m", "linear drag coefficient"),
         ),
         variants=WIND_TYPES,
+        array=True,
+    ),
+    Section(
+        "faults",
+        "faults in mid-flight, any number of entries, applied in order (sampled mode)",
+        (Field("time", Number(nonnegative=True), REQUIRED, "s", "when the fault acts"),),
+        variants=FAULT_TYPES,
         array=True,
     ),
     Section(

@@ -6,6 +6,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from typing import Any
 
+from quadpath.flight.faults import Fault
 from quadpath.results import metrics
 
 __all__ = [
@@ -84,6 +85,7 @@ class SimulationSpec:
     duration: float
     dt: float = 0.001
     mode: str = "sampled"
+    engine: str = "python"
 
 
 @dataclass(frozen=True)
@@ -164,3 +166,4 @@ class Scenario:
     disturbances: DisturbanceSpec
     objective: ObjectiveSpec
     source: str = "scenario.toml"
+    faults: tuple[Fault, ...] = ()
