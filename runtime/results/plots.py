@@ -209,20 +209,23 @@ def plot_disturbances(ts: Mapping[str, np.ndarray],
                       external_force: Callable[[float, Any, Any], Any] | None = None,
                       noise: Any = None) -> Figure:
     """The disturbances of the flight: the external force f(t, P, V) (N, wind and forces of
-    ``[[disturbances.wind]]``) along the flown states, and the measurement noise sequence the
-    seeded ``noise`` (:class:`quadpath.flight.disturbances.MeasurementNoise`) produced, position
-    in mm and yaw in mrad. Either may be None; with neither, ValueError."""
+    ``[[disturbances.wind]]``) along the flown states, and, with ``noise`` (the flight's
+    :class:`quadpath.flight.disturbances.MeasurementNoise`), the measurement error the controller
+    saw, measured minus true (columns x_meas ... yaw_meas), position in mm and yaw in mrad.
+    Either may be None; with neither, ValueError."""
     if external_force is None and noise is None:
         raise ValueError("external_force, noise: expected at least one disturbance")
-    _check(ts, ("t", "x", "y", "z", "vx", "vy", "vz", "yaw"))
+    _check(ts, ("t", "x", "y", "z", "vx", "vy", "vz", "yaw")
+           + (("x_meas", "y_meas", "z_meas", "yaw_meas") if noise is not None else ()))
     t = ts["t"]
     panels = (["force"] if external_force is not None else []) + (
         ["position noise", "yaw noise"] if noise is not None else [])
     fig = _figure(8.5, 2.6 * len(panels) + 0.8)
     axes = np.atleast_1d(fig.subplots(len(panels), 1, sharex=True))
     if noise is not None:
-        noise.reset()
-        n = np.asarray([noise(0.0, 0.0, 0.0, 0.0) for _ in t])
+        yaw_error = np.angle(np.exp(1j * (ts["yaw_meas"] - ts["yaw"])))  # wrapped, like the sensor
+        n = np.column_stack([ts["x_meas"] - ts["x"], ts["y_meas"] - ts["y"], ts["z_meas"] - ts["z"],
+                             yaw_error])
     for ax, panel in zip(axes, panels):
         if panel == "force":
             P = np.column_stack([ts["x"], ts["y"], ts["z"]])
@@ -235,12 +238,12 @@ def plot_disturbances(ts: Mapping[str, np.ndarray],
         elif panel == "position noise":
             for i, axis in enumerate("xyz"):
                 ax.plot(t, 1e3 * n[:, i], linewidth=0.5, alpha=0.7, label=f"$n_{axis}$")
-            ax.set_ylabel(r"position noise [mm]")
-            ax.set_title(f"measurement noise (disturbances.noise_position = {noise.position:g} m, "
+            ax.set_ylabel(r"position error [mm]")
+            ax.set_title(f"measured minus true (disturbances.noise_position = {noise.position:g} m, "
                          f"noise_yaw = {noise.yaw:g} rad)", fontsize="medium")
         else:
             ax.plot(t, 1e3 * n[:, 3], linewidth=0.5, color="tab:purple", label=r"$n_\phi$")
-            ax.set_ylabel(r"yaw noise [mrad]")
+            ax.set_ylabel(r"yaw error [mrad]")
         ax.legend(**_LEGEND)
         ax.grid(alpha=0.3)
     axes[-1].set_xlabel(r"$t$ [s]")
