@@ -31,10 +31,10 @@ run: $(RUNTIME_STAMP)  ## the main job: the default scenario (runtime dependenci
 	$(VENV)/bin/quadpath simulate default
 
 bench: $(STAMP)   ## the benchmark report: every figure with its command -> docs/benchmarks.md (~10 min)
-	$(PYTHON) bench/report.py
+	$(PYTHON) -m bench.report
 
 compare: $(STAMP)  ## quadpath vs RotorPy SE3Control on RotorPy's Crazyflie -> docs/comparison.md (~8 min)
-	$(PYTHON) bench/compare.py
+	$(PYTHON) -m bench.compare
 
 embedded: $(STAMP)  ## cross-compile the float controller for Cortex-M4F, fly it under QEMU, check against the host
 	$(MAKE) -C embedded check PYTHON=$(abspath $(PYTHON))

@@ -29,7 +29,6 @@ from __future__ import annotations
 import ctypes
 import hashlib
 import json
-import math
 import os
 import pathlib
 import shutil
@@ -40,16 +39,15 @@ from typing import Any
 
 import numpy as np
 from quadpath import generated as _generated
+from quadpath.control.c_config import controller_config
+from quadpath.derive.contract import SEARCH_SAMPLES
 from quadpath.flight.vehicle import G, Vehicle
 
 __all__ = [
-    "STATUS_NAMES",
     "CController",
     "build_library",
     "controller_source_dir",
 ]
-
-STATUS_NAMES = {0: "ok", 1: "bad measurement", 2: "projection failed", 3: "not initialised"}
 
 GENERATED_DIR = pathlib.Path(_generated.__file__).resolve().parent
 """The quadpath.generated package folder (generated/ in a source checkout)."""
@@ -57,7 +55,7 @@ GENERATED_DIR = pathlib.Path(_generated.__file__).resolve().parent
 STRICT_FLAGS = ("-std=c99", "-O2", "-Wall", "-Wextra", "-Werror", "-pedantic")
 # CasADi's generated code only fails the strict set on unused parameters (peers.md).
 GENERATED_FLAGS = ("-std=c99", "-O2", "-Wall", "-Wextra", "-Wno-unused-parameter")
-VARIANT_DIRS = {"double": ("host", "quadpath_model.c"), "float": ("embedded", "quadpath_model_f32.c")}
+PRECISIONS = ("double", "float")
 
 
 def _cache_root() -> pathlib.Path:
@@ -67,31 +65,11 @@ def _cache_root() -> pathlib.Path:
 
 
 def controller_source_dir() -> pathlib.Path:
-    """Folder with the rendered controller (``quadpath_controller.c`` ...) and the generated model.
-
-    ``generated/`` when ``make derive`` has rendered the controller there; otherwise the
-    templates are rendered (from ``generated/manifest.json``) into the cache, beside copies of
-    the generated model sources.
-    """
-    if (GENERATED_DIR / "quadpath_controller.c").is_file():
-        return GENERATED_DIR
-    manifest_file = GENERATED_DIR / "manifest.json"
-    if not manifest_file.is_file():
-        raise ValueError(f"generated/manifest.json not found in {GENERATED_DIR}: run `make derive`")
-    from quadpath.derive.render_controller import TEMPLATE_DIR, render_controller
-
-    manifest = json.loads(manifest_file.read_text(encoding="utf-8"))
-    digest = hashlib.sha256(manifest_file.read_bytes())
-    for template in sorted(TEMPLATE_DIR.glob("*.jinja")):
-        digest.update(template.read_bytes())
-    target = _cache_root() / f"rendered-{digest.hexdigest()[:16]}"
-    if not (target / "quadpath_controller.c").is_file():
-        tmp = pathlib.Path(tempfile.mkdtemp(prefix="render-", dir=_mkdir(_cache_root())))
-        for variant in ("host", "embedded"):
-            shutil.copytree(GENERATED_DIR / variant, tmp / variant)
-        render_controller(tmp, manifest["functions"], manifest.get("c_variants"))
-        _publish(tmp, target)
-    return target
+    """Folder with the rendered controller (``quadpath_controller.c`` ...) and the generated model
+    (``generated/``, written by ``make derive`` and shipped with the package)."""
+    if not (GENERATED_DIR / "quadpath_controller.c").is_file():
+        raise ValueError(f"generated/quadpath_controller.c not found in {GENERATED_DIR}: run `make derive`")
+    return GENERATED_DIR
 
 
 def _mkdir(p: pathlib.Path) -> pathlib.Path:
@@ -117,16 +95,18 @@ def build_library(
 ) -> pathlib.Path:
     """Compile the controller, the spline provider, the generated model variant and
     ``extra_sources`` (e.g. an emitted curve) into a shared library; returns its path (cached)."""
-    if precision not in VARIANT_DIRS:
+    if precision not in PRECISIONS:
         raise ValueError(f"precision: expected 'double' or 'float', got {precision!r}")
     cc = os.environ.get("CC", "cc")
     src = controller_source_dir()
-    variant_dir, model_c = VARIANT_DIRS[precision]
+    variant = next(v for v in _manifest()["c_variants"].values() if v["casadi_real"] == precision)
+    model_file = next(pathlib.PurePosixPath(f) for f in variant["files"] if f.endswith(".c"))
+    variant_dir, model_c = str(model_file.parent), model_file.name
     own = [src / "quadpath_controller.c", src / "qp_spline.c", *map(pathlib.Path, extra_sources)]
     model = src / variant_dir / model_c
-    defines = ("-DQP_SINGLE",) if precision == "float" else ()
-    # CasADi prints double literals ("2."); gcc can make them float (peers.md); clang cannot
-    model_defines = (*defines, "-fsingle-precision-constant") if precision == "float" and _is_gcc(cc) else defines
+    defines = tuple(f"-D{d}" for d in variant["defines"])
+    # the model's options (-fsingle-precision-constant for CasADi's double literals) are gcc's; clang has none
+    model_defines = (*defines, *variant["options"]) if _is_gcc(cc) else defines
     includes = [f"-I{src}", f"-I{src / variant_dir}", *(f"-I{d}" for d in extra_include_dirs)]
     headers = sorted(src.glob("*.h")) + sorted((src / variant_dir).glob("*.h"))
     for d in extra_include_dirs:
@@ -181,54 +161,48 @@ def _run(cmd: list[str]) -> None:
         raise RuntimeError(f"C build failed: {' '.join(cmd)}\n{proc.stdout}{proc.stderr}")
 
 
-def _structs(real: Any) -> dict[str, Any]:
-    """ctypes mirrors of the structs in quadpath_controller.h for one real type."""
+def _manifest() -> dict[str, Any]:
+    path = GENERATED_DIR / "manifest.json"
+    if not path.is_file():
+        raise ValueError(f"generated/manifest.json not found in {GENERATED_DIR}: run `make derive`")
+    return json.loads(path.read_text(encoding="utf-8"))
+
+
+def _structs(real: Any, contract: dict[str, Any]) -> dict[str, Any]:
+    """ctypes mirrors of the structs of quadpath_controller.h for one real type, built from the
+    manifest's ``contract`` (the same field table the C header is rendered from)."""
     jet_fn = ctypes.CFUNCTYPE(ctypes.c_int, ctypes.c_void_p, real, ctypes.c_int, ctypes.POINTER(real))
     yaw_fn = ctypes.CFUNCTYPE(ctypes.c_int, ctypes.c_void_p, real, ctypes.POINTER(real))
-
-    class Params(ctypes.Structure):
-        _fields_ = [(n, real) for n in
-                    ("g", "l", "m", "l_arm", "J0", "Jpsi", "C_rho", "F_max", "dt", "pos_limit")]
-
-    class Gains(ctypes.Structure):
-        _fields_ = [("gamma", real * 4), ("k", real), ("a", real * 5), ("N", real * 4),
-                    ("V_star", real)]
-
-    class PathStruct(ctypes.Structure):
-        _fields_ = [("jet", ctypes.c_void_p), ("yaw_jet", ctypes.c_void_p), ("ctx", ctypes.c_void_p),
-                    ("s_min", real), ("s_max", real), ("closed", ctypes.c_int),
-                    ("n_search", ctypes.c_int)]
-
-    class Measurement(ctypes.Structure):
-        _fields_ = [(n, real) for n in ("t", "x", "y", "z", "yaw")]
-
-    class Controller(ctypes.Structure):
-        _fields_ = [("params", Params), ("gains", Gains), ("path", PathStruct),
-                    ("Ad", real * 25), ("By0", real * 5), ("By1", real * 5), ("Bu", real * 5),
-                    ("tz", real * 5),
-                    ("initialised", ctypes.c_int), ("s_prev", real), ("sigma_acc", real),
-                    ("t0", real), ("z", real * 20), ("ext", real * 4), ("y_prev", real * 4),
-                    ("bu_prev", real * 4), ("F", real * 4),
-                    ("s", real), ("xi1", real * 4), ("U", real * 4), ("b0", real * 16),
-                    ("status", ctypes.c_int)]
+    dims = {name: d["value"] for name, d in contract["dimensions"].items()}
+    types: dict[str, Any] = {"real": real, "int": ctypes.c_int}
+    for name in contract["struct_order"]:
+        fields = []
+        for f in contract["structs"][name]:
+            ctype = types.get(f["type"], ctypes.c_void_p)  # callbacks and pointers: c_void_p
+            for d in reversed(f["shape"]):
+                ctype = ctype * dims[d]
+            fields.append((f["name"], ctype))
+        types[name] = type(name, (ctypes.Structure,), {"_fields_": fields})
 
     class Spline(ctypes.Structure):
         _fields_ = [("n_pieces", ctypes.c_int), ("degree", ctypes.c_int), ("closed", ctypes.c_int),
                     ("breakpoints", ctypes.POINTER(real)), ("coefficients", ctypes.POINTER(real))]
 
-    return {"jet_fn": jet_fn, "yaw_fn": yaw_fn, "Params": Params, "Gains": Gains,
-            "Path": PathStruct, "Measurement": Measurement, "Controller": Controller,
-            "Spline": Spline}
+    return {"jet_fn": jet_fn, "yaw_fn": yaw_fn, "Params": types["qp_params"], "Gains": types["qp_gains"],
+            "Path": types["qp_path"], "Measurement": types["qp_measurement"],
+            "Observer": types["qp_observer"], "Controller": types["qp_controller"], "Spline": Spline}
 
 
-def _finite(name: str, value: Any) -> float:
-    try:
-        v = float(value)
-    except (TypeError, ValueError):
-        raise ValueError(f"{name}: expected a finite number, got {value!r}") from None
-    if not math.isfinite(v):
-        raise ValueError(f"{name}: expected a finite number, got {value!r}")
-    return v
+def _fill(struct: Any, values: dict[str, Any]) -> Any:
+    """Set the fields of a ctypes struct from a field -> value dict (arrays of any shape)."""
+    for name, value in values.items():
+        current = getattr(struct, name)
+        if isinstance(current, ctypes.Array):
+            view = np.ctypeslib.as_array(current)
+            view[...] = np.asarray(value, dtype=float).reshape(view.shape)
+        else:
+            setattr(struct, name, value)
+    return struct
 
 
 class CController:
@@ -246,12 +220,11 @@ class CController:
         precision: ``"double"`` (host variant) or ``"float"`` (embedded variant on the host).
         provider: ``"auto"``, ``"callback"``, ``"spline"`` or ``"curve"`` (module docstring).
         search_samples: samples of the first-sample global search (step 2).
-        observer_matrices: ``None`` keeps the first-order-hold matrices qp_init computes in C
-            (8x8 augmented expm, Pade 13 with scaling and squaring, scaled coordinates);
-            ``"python"`` installs ``quadpath.control.observer.discretize_foh``'s (what the Python
-            controller uses); or an explicit ``(Ad, By0, By1, Bu)``.
         extra_sources, extra_include_dirs: more C linked into the library (e.g. the flight
             engine of ``quadpath.flight.engine``, which calls ``qp_step`` itself).
+
+    qp_init receives the observer tables of :func:`quadpath.control.c_config.observer_tables`,
+    the numbers the Python controller uses.
     """
 
     def __init__(
@@ -268,17 +241,14 @@ class CController:
         limit_forces: bool = True,
         precision: str = "double",
         provider: str = "auto",
-        search_samples: int = 512,
-        observer_matrices: Any = None,
+        search_samples: int = SEARCH_SAMPLES,
         extra_sources: Sequence[pathlib.Path] = (),
         extra_include_dirs: Sequence[pathlib.Path] = (),
     ) -> None:
-        if precision not in VARIANT_DIRS:
+        if precision not in PRECISIONS:
             raise ValueError(f"precision: expected 'double' or 'float', got {precision!r}")
         if provider not in ("auto", "callback", "spline", "curve"):
             raise ValueError(f"provider: expected auto, callback, spline or curve, got {provider!r}")
-        if not isinstance(vehicle, Vehicle):
-            raise ValueError(f"vehicle: expected a quadpath.flight.vehicle.Vehicle, got {type(vehicle)}")
         for attr in ("jet", "s_range", "closed"):
             if not hasattr(path, attr):
                 raise ValueError(f"path: expected a quadpath Path (missing {attr!r}), got {type(path)}")
@@ -295,7 +265,8 @@ class CController:
         self.precision = precision
         self._real = ctypes.c_float if precision == "float" else ctypes.c_double
         self._np_real = np.float32 if precision == "float" else np.float64
-        T = _structs(self._real)
+        contract = _manifest()["contract"]
+        T = _structs(self._real, contract)
         self._T = T
 
         extra_sources = [pathlib.Path(f) for f in extra_sources]
@@ -323,7 +294,8 @@ class CController:
         if lib.qp_controller_size() != ctypes.sizeof(T["Controller"]):
             raise RuntimeError("C controller: struct layout differs from the ctypes mirror")
         lib.qp_init.argtypes = [ctypes.POINTER(T["Controller"]), ctypes.POINTER(T["Params"]),
-                                ctypes.POINTER(T["Gains"]), ctypes.POINTER(T["Path"])]
+                                ctypes.POINTER(T["Gains"]), ctypes.POINTER(T["Observer"]),
+                                ctypes.POINTER(T["Path"])]
         lib.qp_step.argtypes = [ctypes.POINTER(T["Controller"]), ctypes.POINTER(T["Measurement"]),
                                 ctypes.POINTER(self._real)]
 
@@ -343,57 +315,23 @@ class CController:
                 cpath.yaw_jet = ctypes.cast(lib.qp_curve_yaw_jet, ctypes.c_void_p)
         self._cpath = cpath
 
-        params = T["Params"](
-            _finite("g", g), _finite("l", l), vehicle.m, vehicle.l_arm, vehicle.J0, vehicle.Jpsi,
-            vehicle.C_rho, vehicle.Fmax if (limit_forces and vehicle.Fmax is not None) else 0.0,
-            _finite("dt", dt),
-            float(pos_limit),
-        )
-        cg = T["Gains"]((self._real * 4)(*gains.gamma), float(gains.k), (self._real * 5)(*gains.a),
-                        (self._real * 4)(*gains.N), _finite("speed", speed))
-        self._params, self._gains = params, cg
+        config = controller_config(vehicle, gains, speed, dt, g=g, l=l, pos_limit=pos_limit,
+                                   limit_forces=limit_forces)
+        self._params, self._gains, self._observer = (_fill(T[key](), config[name]) for key, name in (
+            ("Params", "qp_params"), ("Gains", "qp_gains"), ("Observer", "qp_observer")))
+        self._init_errors = list(contract["init_errors"].values())
         self._c = T["Controller"]()
         self._meas = T["Measurement"]()
         self._F = (self._real * 4)()
-        self._observer_matrices = observer_matrices
         self.reset()
 
     def reset(self) -> None:
         """Back to the uninitialised state (qp_init again; status 3 until the first valid sample)."""
-        rc = self._lib.qp_init(ctypes.byref(self._c), ctypes.byref(self._params),
-                               ctypes.byref(self._gains), ctypes.byref(self._cpath))
+        rc = self._lib.qp_init(ctypes.byref(self._c), ctypes.byref(self._params), ctypes.byref(self._gains),
+                               ctypes.byref(self._observer), ctypes.byref(self._cpath))
         if rc != 0:
-            what = {-1: "params (vehicle, g, l, dt, pos_limit)", -2: "gains", -3: "path",
-                    -4: "observer discretization (k, a, dt)"}.get(rc, "arguments")
+            what = {e["code"]: e["rejected"] for e in self._init_errors}.get(rc, "arguments")
             raise ValueError(f"{what}: rejected by qp_init (code {rc})")
-        if self._observer_matrices is not None:
-            self.set_observer_matrices(self._observer_matrices)
-
-    def set_observer_matrices(self, matrices: Any) -> None:
-        """Install ``(Ad (5, 5), By0 (5,), By1 (5,), Bu (5,))`` of the step-6 observer
-        ``z_k = Ad z_{k-1} + By0 y_{k-1} + By1 y_k + Bu bu_{k-1}``, or ``"python"`` for
-        :func:`quadpath.control.observer.discretize_foh`'s."""
-        if isinstance(matrices, str):
-            if matrices != "python":
-                raise ValueError(
-                    f"observer_matrices: expected 'python' or (Ad, By0, By1, Bu), got {matrices!r}")
-            from quadpath.control.observer import discretize_foh
-
-            g = self._gains
-            matrices = discretize_foh(tuple(g.a), float(g.k), float(self._params.dt))
-        try:
-            Ad, By0, By1, Bu = (np.asarray(m, dtype=float) for m in matrices)
-        except (TypeError, ValueError):
-            raise ValueError("observer_matrices: expected (Ad (5, 5), By0 (5,), By1 (5,), Bu (5,))") from None
-        if Ad.shape != (5, 5) or By0.shape != (5,) or By1.shape != (5,) or Bu.shape != (5,):
-            raise ValueError(f"observer_matrices: expected shapes (5, 5), (5,), (5,), (5,), got "
-                             f"{Ad.shape}, {By0.shape}, {By1.shape}, {Bu.shape}")
-        R = self._real
-        cAd = ((R * 5) * 5)(*[(R * 5)(*row) for row in Ad.tolist()])
-        rc = self._lib.qp_set_observer_matrices(ctypes.byref(self._c), cAd, (R * 5)(*By0.tolist()),
-                                                (R * 5)(*By1.tolist()), (R * 5)(*Bu.tolist()))
-        if rc != 0:
-            raise ValueError("observer_matrices: entries must be finite")
 
     def _install_callbacks(self, cpath: Any, jet: bool, yaw: bool) -> None:
         T, path = self._T, self.path
@@ -514,15 +452,14 @@ class CController:
 
     @property
     def observer_matrices(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-        """(Ad (5, 5), By0 (5,), By1 (5,), Bu (5,)) in use (computed by qp_init unless installed)."""
-        c = self._c
-        return (np.array(c.Ad[:], dtype=float).reshape(5, 5), np.array(c.By0[:], dtype=float),
-                np.array(c.By1[:], dtype=float), np.array(c.Bu[:], dtype=float))
+        """(Ad (5, 5), By0 (5,), By1 (5,), Bu (5,)) in use (as given to qp_init)."""
+        ob = self._c.observer
+        return tuple(np.ctypeslib.as_array(getattr(ob, n)).astype(float) for n in ("Ad", "By0", "By1", "Bu"))
 
     @property
     def zero_innovation_matrices(self) -> tuple[np.ndarray, np.ndarray]:
         """(T (5, 5), c (5,)) of the bad-sample propagation ``z_k = T z_{k-1} + c bu_{k-1}``."""
-        tz = np.array(self._c.tz[:], dtype=float)
+        tz = np.array(self._c.observer.tz[:], dtype=float)
         T = np.zeros((5, 5))
         for i in range(5):
             for j in range(i, 5):

@@ -14,7 +14,7 @@ from collections.abc import Iterator
 from dataclasses import dataclass, field
 from typing import Any
 
-from quadpath.flight.faults import FAULT_TYPES as _FAULT_KEYS
+from quadpath.flight import faults
 from quadpath.flight.vehicle import PRESETS
 from quadpath.results import metrics
 from quadpath.scenario.reader import (
@@ -212,23 +212,24 @@ CONTROLLER_TYPES: dict[str, Variant] = {
 }
 """Controller laws (:mod:`quadpath.control.controllers`)."""
 
-_OFFSET = Field("offset", Vector(3), REQUIRED, "m", "[dx, dy, dz]")
-_DURATION = Field("duration", Number(positive=True), REQUIRED, "s", "how long")
-
-FAULT_TYPES: dict[str, Variant] = {
-    "teleport": Variant("the true position jumps by offset at time", (_OFFSET,)),
-    "measurement_offset": Variant("the measured position is biased by offset from time on",
-                                  (_OFFSET,)),
-    "outlier": Variant("one measurement (the sample at time) is off by offset", (_OFFSET,)),
-    "dropout": Variant("the measurements are NaN for duration", (_DURATION,)),
-    "clock_step": Variant("the controller's timestamps jump by step from time on",
-                          (Field("step", Number(), REQUIRED, "s", "negative: back in time"),)),
-    "clock_freeze": Variant("the timestamps stay at their value at time for duration",
-                            (_DURATION,)),
-    "restart": Variant("the controller is re-initialised at time, from the state flown"),
+_FAULT_FIELDS = {
+    "offset": Field("offset", Vector(3), REQUIRED, _M, "[dx, dy, dz]"),
+    "duration": Field("duration", Number(positive=True), REQUIRED, "s", "how long it lasts"),
+    "step": Field("step", Number(), REQUIRED, "s", "timestamp jump (negative: back)"),
 }
-"""Faults in mid-flight (:mod:`quadpath.flight.faults`; none is in the paper)."""
-assert {k: tuple(f.key for f in v.fields) for k, v in FAULT_TYPES.items()} == _FAULT_KEYS
+FAULT_TYPES: dict[str, Variant] = {
+    name: Variant(doc, tuple(_FAULT_FIELDS[k] for k in faults.FAULT_TYPES[name]))
+    for name, doc in (
+        ("teleport", "the true position jumps by offset"),
+        ("measurement_offset", "the measured position is biased by offset from time on"),
+        ("outlier", "one measurement (the sample at time) is off by offset"),
+        ("dropout", "the measurements are NaN for duration"),
+        ("clock_step", "the controller's timestamps jump by step from time on"),
+        ("clock_freeze", "the controller's timestamps are held for duration"),
+        ("restart", "the controller is re-initialised (the vehicle flies on as it is)"),
+    )
+}
+"""Faults in mid-flight (:mod:`quadpath.flight.faults`)."""
 
 SCHEMA: tuple[Section, ...] = (
     Section(
@@ -298,7 +299,8 @@ SCHEMA: tuple[Section, ...] = (
             Field("mode", Choice(("sampled", "continuous")), "sampled", "",
                   "zero-order hold at controller.rate, or eq. 21 inside the integrator"),
             Field("engine", Choice(("python", "c")), "python", "",
-                  'the sampled loop in Python or in C (the generated controller; "observer" only)'),
+                  "the sampled loop in Python (the reference) or in C (quadpath.flight.engine; "
+                  "observer controller)"),
         ),
         required=True,
     ),
@@ -339,8 +341,8 @@ SCHEMA: tuple[Section, ...] = (
     ),
     Section(
         "faults",
-        "faults in mid-flight, any number of entries, applied in order (sampled mode)",
-        (Field("time", Number(nonnegative=True), REQUIRED, "s", "when the fault acts"),),
+        "faults in mid-flight, any number of entries, from the first sample at or after time",
+        (Field("time", Number(nonnegative=True), REQUIRED, "s", "when it happens"),),
         variants=FAULT_TYPES,
         array=True,
     ),

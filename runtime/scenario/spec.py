@@ -80,7 +80,8 @@ class ControllerSpec:
 @dataclass(frozen=True)
 class SimulationSpec:
     """``[simulation]``: duration (s), plant RK4 step dt (s), ``mode`` "sampled" (controller at its
-    own rate, zero-order hold) or "continuous" (controller inside the integrator)."""
+    own rate, zero-order hold) or "continuous" (controller inside the integrator), ``engine``
+    "python" or "c" (the sampled loop in C, quadpath.flight.engine)."""
 
     duration: float
     dt: float = 0.001
@@ -166,4 +167,4 @@ class Scenario:
     disturbances: DisturbanceSpec
     objective: ObjectiveSpec
     source: str = "scenario.toml"
-    faults: tuple[Fault, ...] = ()
+    faults: tuple[Fault, ...] = ()  # [[faults]] entries (quadpath.flight.faults)
