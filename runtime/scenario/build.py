@@ -47,31 +47,31 @@ def scenario_error(exc: Exception, source: str, section_name: str, keys: Iterabl
 
 # --------------------------------------------------------------------------------------- path
 def _line(p: dict[str, Any], yaw: str | None):
-    from quadpath.paths.curves import Line
+    from quadpath.paths import Line
 
     return Line(p["start"], p["end"])
 
 
 def _circle(p: dict[str, Any], yaw: str | None):
-    from quadpath.paths.curves import Circle
+    from quadpath.paths import Circle
 
     return Circle(p["radius"], center=p["center"], normal=p["normal"])
 
 
 def _helix(p: dict[str, Any], yaw: str | None):
-    from quadpath.paths.curves import Helix
+    from quadpath.paths import Helix
 
     return Helix(p["radius"], p["pitch"], turns=p["turns"], center=p["center"])
 
 
 def _figure_eight(p: dict[str, Any], yaw: str | None):
-    from quadpath.paths.curves import FigureEight
+    from quadpath.paths import FigureEight
 
     return FigureEight(a=p["a"], b=p["b"], height=p["height"], center=p["center"])
 
 
 def _viviani(p: dict[str, Any], yaw: str | None):
-    from quadpath.paths.curves import Viviani
+    from quadpath.paths import Viviani
 
     return Viviani(a=p["a"], center=p["center"])
 
@@ -110,14 +110,14 @@ assert set(PATH_BUILDERS) == set(PATH_TYPES)
 
 
 def build_path(spec: PathSpec, source: str = "scenario.toml"):
-    """The :class:`quadpath.paths.curves.Path` for ``[path]``, with the yaw reference attached
+    """The :class:`quadpath.paths.Path` for ``[path]``, with the yaw reference attached
     and the frame checks of Remark 2 applied (``path.vertical_limit_deg`` without a yaw
     reference, ``path.yaw_offset_limit_deg`` with one).
 
     Raises :class:`ScenarioError` naming the field when the curve is invalid (an expression
     that does not parse or cannot be differentiated, coinciding waypoints, a vertical tangent).
     """
-    from quadpath.paths import curves
+    from quadpath import paths as curves
     from quadpath.scenario.smoothness import check_expression
 
     keys = {f.key for f in section("path").fields_for(spec.type)}
@@ -148,26 +148,19 @@ def _expressions_in_s(spec: PathSpec) -> list[tuple[str, str]]:
     return [(k, spec.yaw if k == "yaw" else spec.params[k]) for k in keys]
 
 
-def _check_yaw_frame(path, limit_deg: float, source: str, samples: int = 4001) -> None:
+def _check_yaw_frame(path, limit_deg: float, source: str) -> None:
     """Remark 2's frame needs the lateral axis h = (-sin phi_ref, cos phi_ref, 0) transverse to
-    the tangent t: n1 = (h - (h.t) t)/|h - (h.t) t| is undefined where h is parallel to t (e.g.
-    a constant yaw reference on a closed horizontal loop), and b becomes singular before that
-    (seen: a state-feedback flight with h 15 degrees from t). Refuse a yaw reference whose
-    offset from the tangent, 90 deg - angle(h, t) (= |phi_ref - alpha| on a level path), exceeds
-    ``limit_deg`` (path.yaw_offset_limit_deg)."""
-    import numpy as np
+    the tangent: it is undefined where h is parallel to t (e.g. a constant yaw reference on a
+    closed horizontal loop), and b becomes singular before that (seen: a state-feedback flight
+    with h 15 degrees from t). Refuse a yaw reference whose largest offset from the tangent
+    (:func:`quadpath.paths.frames.max_yaw_offset`) exceeds ``limit_deg``
+    (path.yaw_offset_limit_deg)."""
+    from quadpath.paths.frames import max_yaw_offset
 
-    a, b = path.s_range
-    grid = np.linspace(a, b, samples)
-    d1 = path.jet(grid)[:, 1, :]
-    t = d1 / np.linalg.norm(d1, axis=1, keepdims=True)
-    phi = np.array([path.yaw_jet(float(si))[0] for si in grid])
-    cos_angle = np.abs(-np.sin(phi) * t[:, 0] + np.cos(phi) * t[:, 1])
-    i = int(np.argmax(cos_angle))
-    offset = 90.0 - math.degrees(math.acos(min(1.0, float(cos_angle[i]))))
+    s, offset = max_yaw_offset(path)
     if offset > limit_deg:
         raise ScenarioError(
-            f"{source}: path.yaw: at s = {grid[i]:.6g} the yaw reference is {offset:.3g} deg off "
+            f"{source}: path.yaw: at s = {s:.6g} the yaw reference is {offset:.3g} deg off "
             f"the tangent (limit path.yaw_offset_limit_deg = {limit_deg:g}): its lateral axis "
             "h = (-sin phi_ref, cos phi_ref, 0) nears the tangent, where the deviation frame of "
             "Remark 2 and b degenerate; let phi_ref follow the heading more closely"
@@ -247,7 +240,7 @@ def build_gains(spec: ControllerSpec, source: str = "scenario.toml"):
 
 
 def _observer(scenario: Scenario, path, model, gains):
-    from quadpath.control.controllers import ObserverController
+    from quadpath.control import ObserverController
 
     spec = scenario.controller
     return ObserverController(path, model, gains, scenario.reference.speed, 1.0 / spec.rate,
@@ -255,7 +248,7 @@ def _observer(scenario: Scenario, path, model, gains):
 
 
 def _state(scenario: Scenario, path, model, gains):
-    from quadpath.control.controllers import StateFeedbackController
+    from quadpath.control import StateFeedbackController
 
     spec = scenario.controller
     dt = None if scenario.simulation.mode == "continuous" else 1.0 / spec.rate
@@ -270,8 +263,8 @@ assert set(CONTROLLER_BUILDERS) == set(CONTROLLER_TYPES)
 
 def build_controller(scenario: Scenario, path, model):
     """The controller of ``[controller]`` on ``path`` with the vehicle ``model``:
-    :class:`quadpath.control.controllers.ObserverController` (the observer-based law) or
-    :class:`quadpath.control.controllers.StateFeedbackController` (eq. 21)."""
+    :class:`quadpath.control.ObserverController` (the observer-based law) or
+    :class:`quadpath.control.StateFeedbackController` (eq. 21)."""
     gains = build_gains(scenario.controller, scenario.source)
     try:
         return CONTROLLER_BUILDERS[scenario.controller.type](scenario, path, model, gains)
