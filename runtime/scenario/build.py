@@ -148,26 +148,19 @@ def _expressions_in_s(spec: PathSpec) -> list[tuple[str, str]]:
     return [(k, spec.yaw if k == "yaw" else spec.params[k]) for k in keys]
 
 
-def _check_yaw_frame(path, limit_deg: float, source: str, samples: int = 4001) -> None:
+def _check_yaw_frame(path, limit_deg: float, source: str) -> None:
     """Remark 2's frame needs the lateral axis h = (-sin phi_ref, cos phi_ref, 0) transverse to
-    the tangent t: n1 = (h - (h.t) t)/|h - (h.t) t| is undefined where h is parallel to t (e.g.
-    a constant yaw reference on a closed horizontal loop), and b becomes singular before that
-    (seen: a state-feedback flight with h 15 degrees from t). Refuse a yaw reference whose
-    offset from the tangent, 90 deg - angle(h, t) (= |phi_ref - alpha| on a level path), exceeds
-    ``limit_deg`` (path.yaw_offset_limit_deg)."""
-    import numpy as np
+    the tangent: it is undefined where h is parallel to t (e.g. a constant yaw reference on a
+    closed horizontal loop), and b becomes singular before that (seen: a state-feedback flight
+    with h 15 degrees from t). Refuse a yaw reference whose largest offset from the tangent
+    (:func:`quadpath.paths.frames.max_yaw_offset`) exceeds ``limit_deg``
+    (path.yaw_offset_limit_deg)."""
+    from quadpath.paths.frames import max_yaw_offset
 
-    a, b = path.s_range
-    grid = np.linspace(a, b, samples)
-    d1 = path.jet(grid)[:, 1, :]
-    t = d1 / np.linalg.norm(d1, axis=1, keepdims=True)
-    phi = np.array([path.yaw_jet(float(si))[0] for si in grid])
-    cos_angle = np.abs(-np.sin(phi) * t[:, 0] + np.cos(phi) * t[:, 1])
-    i = int(np.argmax(cos_angle))
-    offset = 90.0 - math.degrees(math.acos(min(1.0, float(cos_angle[i]))))
+    s, offset = max_yaw_offset(path)
     if offset > limit_deg:
         raise ScenarioError(
-            f"{source}: path.yaw: at s = {grid[i]:.6g} the yaw reference is {offset:.3g} deg off "
+            f"{source}: path.yaw: at s = {s:.6g} the yaw reference is {offset:.3g} deg off "
             f"the tangent (limit path.yaw_offset_limit_deg = {limit_deg:g}): its lateral axis "
             "h = (-sin phi_ref, cos phi_ref, 0) nears the tangent, where the deviation frame of "
             "Remark 2 and b degenerate; let phi_ref follow the heading more closely"
