@@ -20,7 +20,7 @@ Construction (all parameterized by arc length, so |eta'| = 1 and sigma(s) = s - 
    min(0.2 (b - a), 2) beyond each end where it stays regular, so that the projection works
    near the ends.
    The surfaces must meet transversally along the curve (grad f1 x grad f2 != 0): Viviani's
-   sphere and cylinder touch at its double point, so use ``quadpath.paths.curves.Viviani`` for it.
+   sphere and cylinder touch at its double point, so use ``quadpath.paths.builtin.Viviani`` for it.
 3. Between the traced nodes the position comes from the two-point Hermite polynomial of
    degree 13 that matches eta and its derivatives 1..6 at both nodes (a piecewise-polynomial
    table ``breakpoints``, ``coefficients`` as in ``quadpath.paths.spline.PiecewisePolynomialPath``).
@@ -51,7 +51,8 @@ from typing import Any
 import casadi as ca
 import numpy as np
 import sympy as sp
-from quadpath.paths.curves import JET_ORDER, _as_point, _as_positive
+from quadpath.derive.to_casadi import Translator
+from quadpath.paths.base import JET_ORDER, as_number, as_point
 from quadpath.paths.expression import parse_expression
 from quadpath.paths.spline import PiecewisePolynomialPath
 
@@ -61,57 +62,14 @@ X, Y, Z = sp.symbols("x y z", real=True)
 ORDER = 6  # derivatives carried at the nodes; Hermite degree 2 * ORDER + 1
 _HERMITE_DEGREE = 2 * ORDER + 1
 
-_CA_FUNCTIONS: dict[Any, Any] = {
-    sp.sin: ca.sin,
-    sp.cos: ca.cos,
-    sp.tan: ca.tan,
-    sp.asin: ca.asin,
-    sp.acos: ca.acos,
-    sp.atan: ca.atan,
-    sp.sinh: ca.sinh,
-    sp.cosh: ca.cosh,
-    sp.tanh: ca.tanh,
-    sp.asinh: ca.asinh,
-    sp.exp: ca.exp,
-    sp.log: ca.log,
-}
-
-
 def sympy_to_casadi(expr: sp.Expr, env: dict[sp.Symbol, Any]) -> Any:
-    """Translate a SymPy expression tree into CasADi (SX) by walking it; ``env`` maps symbols."""
-    if expr.is_Symbol:
-        if expr not in env:
-            raise ValueError(f"unexpected symbol {expr} in a surface expression")
-        return env[expr]
-    if expr.is_number:
-        value = complex(expr)
-        if value.imag != 0.0 or not math.isfinite(value.real):
-            raise ValueError(f"non-real constant {expr} in a surface expression")
-        return value.real
-    args = [sympy_to_casadi(a, env) for a in expr.args]
-    if expr.is_Add:
-        out = args[0]
-        for a in args[1:]:
-            out = out + a
-        return out
-    if expr.is_Mul:
-        out = args[0]
-        for a in args[1:]:
-            out = out * a
-        return out
-    if expr.is_Pow:
-        _base, power = expr.args
-        if power.is_Integer:
-            n = int(power)
-            return ca.power(args[0], n) if n >= 0 else 1.0 / ca.power(args[0], -n)
-        if power == sp.Rational(1, 2):
-            return ca.sqrt(args[0])
-        return ca.power(args[0], args[1])
-    if expr.func is sp.atan2:
-        return ca.atan2(args[0], args[1])
-    if expr.func in _CA_FUNCTIONS:
-        return _CA_FUNCTIONS[expr.func](*args)
-    raise ValueError(f"unsupported function {expr.func} in a surface expression")
+    """A SymPy expression in CasADi SX (:class:`quadpath.derive.to_casadi.Translator`, the
+    project's one translator); ``env`` maps the symbols. ValueError names what cannot be
+    translated."""
+    try:
+        return Translator(env)(expr)
+    except ValueError as exc:
+        raise ValueError(f"surface expression {expr}: {exc}") from None
 
 
 def _hermite_matrix() -> np.ndarray:
@@ -163,8 +121,8 @@ class SurfacePath(PiecewisePolynomialPath):
         if direction not in (1, -1):
             raise ValueError(f"direction: expected +1 or -1, got {direction!r}")
         self._prefix = field_prefix
-        self.max_step = _as_positive(max_step, "max_step")
-        self.max_length = _as_positive(max_length, "max_length")
+        self.max_step = as_number(max_step, "max_step", positive=True)
+        self.max_length = as_number(max_length, "max_length", positive=True)
         self.surface_expressions = (f1, f2)
         grad1 = sp.Matrix([f1]).jacobian([X, Y, Z]).T
         grad2 = sp.Matrix([f2]).jacobian([X, Y, Z]).T
@@ -199,7 +157,7 @@ class SurfacePath(PiecewisePolynomialPath):
         jet2_fn = ca.Function("jet2", [p], [ca.horzcat(p, *fields[:2])])
         self._query2 = ca.Function("surface_query2", [p], [jet2_fn(corrected)])
 
-        p0 = self._project(_as_point(start, f"{field_prefix}.start"), f"{field_prefix}.start")
+        p0 = self._project(as_point(start, f"{field_prefix}.start"), f"{field_prefix}.start")
         if s_range is None:
             s_nodes, nodes = self._trace_closed(p0)
             closed = True

@@ -47,31 +47,31 @@ def scenario_error(exc: Exception, source: str, section_name: str, keys: Iterabl
 
 # --------------------------------------------------------------------------------------- path
 def _line(p: dict[str, Any], yaw: str | None):
-    from quadpath.paths.curves import Line
+    from quadpath.paths import Line
 
     return Line(p["start"], p["end"])
 
 
 def _circle(p: dict[str, Any], yaw: str | None):
-    from quadpath.paths.curves import Circle
+    from quadpath.paths import Circle
 
     return Circle(p["radius"], center=p["center"], normal=p["normal"])
 
 
 def _helix(p: dict[str, Any], yaw: str | None):
-    from quadpath.paths.curves import Helix
+    from quadpath.paths import Helix
 
     return Helix(p["radius"], p["pitch"], turns=p["turns"], center=p["center"])
 
 
 def _figure_eight(p: dict[str, Any], yaw: str | None):
-    from quadpath.paths.curves import FigureEight
+    from quadpath.paths import FigureEight
 
     return FigureEight(a=p["a"], b=p["b"], height=p["height"], center=p["center"])
 
 
 def _viviani(p: dict[str, Any], yaw: str | None):
-    from quadpath.paths.curves import Viviani
+    from quadpath.paths import Viviani
 
     return Viviani(a=p["a"], center=p["center"])
 
@@ -110,14 +110,14 @@ assert set(PATH_BUILDERS) == set(PATH_TYPES)
 
 
 def build_path(spec: PathSpec, source: str = "scenario.toml"):
-    """The :class:`quadpath.paths.curves.Path` for ``[path]``, with the yaw reference attached
+    """The :class:`quadpath.paths.Path` for ``[path]``, with the yaw reference attached
     and the frame checks of Remark 2 applied (``path.vertical_limit_deg`` without a yaw
     reference, ``path.yaw_offset_limit_deg`` with one).
 
     Raises :class:`ScenarioError` naming the field when the curve is invalid (an expression
     that does not parse or cannot be differentiated, coinciding waypoints, a vertical tangent).
     """
-    from quadpath.paths import curves
+    from quadpath import paths as curves
 
     keys = {f.key for f in section("path").fields_for(spec.type)}
     try:
@@ -235,7 +235,7 @@ def build_gains(spec: ControllerSpec, source: str = "scenario.toml"):
 
 
 def _observer(scenario: Scenario, path, model, gains):
-    from quadpath.control.controllers import ObserverController
+    from quadpath.control import ObserverController
 
     spec = scenario.controller
     return ObserverController(path, model, gains, scenario.reference.speed, 1.0 / spec.rate,
@@ -243,7 +243,7 @@ def _observer(scenario: Scenario, path, model, gains):
 
 
 def _state(scenario: Scenario, path, model, gains):
-    from quadpath.control.controllers import StateFeedbackController
+    from quadpath.control import StateFeedbackController
 
     spec = scenario.controller
     dt = None if scenario.simulation.mode == "continuous" else 1.0 / spec.rate
@@ -258,8 +258,8 @@ assert set(CONTROLLER_BUILDERS) == set(CONTROLLER_TYPES)
 
 def build_controller(scenario: Scenario, path, model):
     """The controller of ``[controller]`` on ``path`` with the vehicle ``model``:
-    :class:`quadpath.control.controllers.ObserverController` (the observer-based law) or
-    :class:`quadpath.control.controllers.StateFeedbackController` (eq. 21)."""
+    :class:`quadpath.control.ObserverController` (the observer-based law) or
+    :class:`quadpath.control.StateFeedbackController` (eq. 21)."""
     gains = build_gains(scenario.controller, scenario.source)
     try:
         return CONTROLLER_BUILDERS[scenario.controller.type](scenario, path, model, gains)
