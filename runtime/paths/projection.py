@@ -45,7 +45,8 @@ from quadpath.paths.base import Path, as_point
 __all__ = [
     "GL4_NODES", "GL4_WEIGHTS", "NEWTON_MAX_ITER", "NEWTON_TOL", "SEARCH_SAMPLES",
     "ProjectionResult", "ProjectionStatus", "Projector", "arc_increment", "arc_lengths",
-    "global_search", "nearest_sample", "newton", "newton_steps", "project_points", "sample_grid",
+    "global_search", "nearest_sample", "newton", "newton_points", "newton_steps", "project_points",
+    "sample_grid",
 ]
 
 NEWTON_TOL = 1e-12
@@ -178,14 +179,15 @@ def arc_increment(path, a: float, b: float) -> float:
 def project_points(path, P: np.ndarray, s_guess: np.ndarray | None = None,
                    samples: int = SEARCH_SAMPLES) -> tuple[np.ndarray, np.ndarray]:
     """Closest-point parameters (N,) of the rows of ``P`` (N, 3) and whether each is regular
-    (Newton converged with ``g' < 0``). Newton (:func:`newton_steps`) starts at ``s_guess``
-    where it is finite, else at the row's :func:`nearest_sample`; a failed row keeps its start."""
+    (Newton converged with ``g' < 0``). Newton (:func:`newton_points` over the rows with a
+    finite ``s_guess``; :func:`newton_steps` for the others) starts at ``s_guess`` where it is
+    finite, else at the row's :func:`nearest_sample`; a failed row keeps its start."""
     P = np.asarray(P, dtype=float)
     start = np.full(len(P), np.nan) if s_guess is None else np.asarray(s_guess, dtype=float)
-    s_out = np.empty(len(P))
-    regular = np.zeros(len(P), dtype=bool)
+    s_out, regular = newton_points(path, P, start)
     grid = points = None
-    for i, (p, s0) in enumerate(zip(P.tolist(), start.tolist())):
+    for i in np.flatnonzero(~regular).tolist():
+        p, s0 = P[i].tolist(), float(start[i])
         if not math.isfinite(s0):
             if grid is None:
                 grid = sample_grid(path, samples)
@@ -195,6 +197,34 @@ def project_points(path, P: np.ndarray, s_guess: np.ndarray | None = None,
         regular[i] = status == ProjectionStatus.OK
         s_out[i] = s if regular[i] else s0
     return s_out, regular
+
+
+def newton_points(path, P: np.ndarray, s: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`newton_steps` (``min_margin`` 0) for every row of ``P`` (N, 3) from ``s`` (N,) at
+    once, its vectorized twin (the same per-row arithmetic): ``(s, ok)``; rows with a non-finite
+    start are not iterated (ok False), a row stops at its first TUBE_LIMIT or convergence."""
+    s = np.array(s, dtype=float)
+    ok = np.zeros(len(s), dtype=bool)
+    active = np.isfinite(s)
+    for _ in range(NEWTON_MAX_ITER):
+        idx = np.flatnonzero(active)
+        if idx.size == 0:
+            break
+        J = path.jet(s[idx])
+        e, d1, d2 = J[:, 0, :], J[:, 1, :], J[:, 2, :]
+        d0 = P[idx] - e
+        g = d0[:, 0] * d1[:, 0] + d0[:, 1] * d1[:, 1] + d0[:, 2] * d1[:, 2]
+        sp2 = d1[:, 0] * d1[:, 0] + d1[:, 1] * d1[:, 1] + d1[:, 2] * d1[:, 2]
+        gp = d0[:, 0] * d2[:, 0] + d0[:, 1] * d2[:, 1] + d0[:, 2] * d2[:, 2] - sp2
+        inside = gp < 0.0
+        active[idx[~inside]] = False
+        idx, g, gp = idx[inside], g[inside], gp[inside]
+        ds = -g / gp
+        s[idx] = s[idx] + ds
+        done = np.abs(ds) < NEWTON_TOL * (1.0 + np.abs(s[idx]))
+        ok[idx[done]] = np.isfinite(s[idx[done]])
+        active[idx[done]] = False
+    return s, ok
 
 
 def arc_lengths(path, s: np.ndarray) -> np.ndarray:
