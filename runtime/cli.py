@@ -6,6 +6,8 @@
     quadpath scenarios                 the built-in scenarios with their descriptions
     quadpath schema                    every scenario key, its kind, unit and default
     quadpath codegen-curve SCENARIO --out DIR
+    quadpath codegen-gains SCENARIO --out DIR
+    quadpath campaign CAMPAIGN.toml --out DIR [--workers N] [--scheduler ADDRESS] [--quiet]
     quadpath --version
 
 SCENARIO is a TOML file or the name of a built-in scenario (``quadpath scenarios``); without it
@@ -21,6 +23,12 @@ place, so it never mixes two runs and is never half-written):
   data flown, overrides applied);
 - figures ``path_3d``, ``deviations``, ``speed_attitude``, ``rotor_forces`` and, with wind or
   noise, ``disturbances``.
+
+``codegen-curve`` emits the C jet function of the scenario's curve
+(:func:`quadpath.derive.curve_printer.emit_curve`); ``codegen-gains`` writes ``DIR/qp_config.h``: the
+scenario controller's params, gains and observer tables for ``qp_init``
+(:func:`quadpath.control.c_config.emit_config`). ``campaign`` flies a campaign file
+(:mod:`quadpath.campaign`).
 
 Exit status: 0 done; 1 the flight could not complete; 2 bad input (one line on stderr,
 ``quadpath: error: <file>: <field>: <what was expected>``, nothing written); 3 with ``--check``
@@ -71,7 +79,8 @@ EXIT_OBJECTIVE_NOT_MET = 3
 BUILD_SECONDS = 6
 """Longest CPU time the scenario's path may take to build (an expression too complex to
 differentiate is refused instead of hanging)."""
-_PATH_MODULES = ("quadpath.paths", "quadpath.paths.spline", "quadpath.paths.expression",
+_PATH_MODULES = ("quadpath.paths.base", "quadpath.paths.builtin", "quadpath.paths.spline",
+                 "quadpath.paths.expression",
                  "quadpath.paths.surface", "quadpath.scenario.smoothness")
 PLOT_FORMATS = ("png", "pdf", "svg")
 OUTPUT_FILES = ("timeseries.csv", "timeseries.parquet", "summary.json", "scenario.toml",
@@ -137,6 +146,23 @@ def _build_parser() -> argparse.ArgumentParser:
     )
     cg.add_argument("scenario", help="scenario TOML file or built-in name")
     cg.add_argument("--out", required=True, help="output directory for the C sources")
+    gains = sub.add_parser(
+        "codegen-gains",
+        help="emit a C header of the scenario controller's params, gains and observer tables",
+        description="Write DIR/qp_config.h for qp_init (quadpath.control.c_config.emit_config).",
+    )
+    gains.add_argument("scenario", help="scenario TOML file")
+    gains.add_argument("--out", required=True, help="output directory for the header")
+    cp = sub.add_parser(
+        "campaign",
+        help="fly a campaign of drawn and swept scenarios on Dask -> flights.parquet, report.md",
+        description="Fly a campaign file (quadpath.campaign) on Dask; a rerun resumes.",
+    )
+    cp.add_argument("campaign", help="campaign TOML file (e.g. scenarios/campaigns/monte-carlo.toml)")
+    cp.add_argument("--out", required=True, help="output directory (flights.parquet, report.md, plots/)")
+    cp.add_argument("--workers", type=int, default=2, help="LocalCluster worker processes (default 2)")
+    cp.add_argument("--scheduler", help="address of a running Dask scheduler, e.g. tcp://host:8786")
+    cp.add_argument("--quiet", action="store_true", help="no progress bar")
     return parser
 
 
@@ -433,8 +459,32 @@ def _codegen_curve(args: argparse.Namespace) -> int:
     return 0
 
 
+def _codegen_gains(args: argparse.Namespace) -> int:
+    from quadpath.control.c_config import emit_config
+    from quadpath.scenario.build import build_controller, build_vehicles
+
+    scenario = load_scenario(args.scenario)
+    path = build_path(scenario.path, scenario.source)
+    controller = build_controller(scenario, path, build_vehicles(scenario)[0])
+    try:
+        written = emit_config(controller, args.out, f"quadpath codegen-gains {FilePath(args.scenario).name}")
+    except ValueError as exc:
+        raise ScenarioError(f"{scenario.source}: {str(exc).splitlines()[0]}") from None
+    print(f"wrote {written}")
+    return 0
+
+
+def _campaign(args: argparse.Namespace) -> int:
+    from quadpath.campaign import load_campaign, run_campaign
+
+    run_campaign(load_campaign(args.campaign), args.out, workers=args.workers,
+                 scheduler=args.scheduler, progress=not args.quiet)
+    print(f"wrote {FilePath(args.out) / 'flights.parquet'} and {FilePath(args.out) / 'report.md'}")
+    return 0
+
+
 _COMMANDS = {"simulate": _simulate, "scenarios": _scenarios, "schema": _schema,
-             "codegen-curve": _codegen_curve}
+             "codegen-curve": _codegen_curve, "codegen-gains": _codegen_gains, "campaign": _campaign}
 
 
 def main(argv: Sequence[str] | None = None) -> int:
