@@ -78,7 +78,7 @@ DIMENSIONS = {
     "AUGMENTED": (8, "augmented first-order-hold system (z, y, delta, bu); leading dimension of qp_lu_solve"),
 }
 
-# C structs in declaration order: name -> fields (name, type, shape, comment). ``type`` is "real"
+# C structs in declaration order (quadpath_controller.h): name -> fields (name, type, shape, comment). ``type`` is "real"
 # (qp_real), "int", a pointer type written as in C, or another struct of this table; ``shape``
 # lists DIMENSIONS names (empty for a scalar).
 _R = "real"
@@ -91,6 +91,13 @@ STRUCTS: dict[str, list[tuple[str, str, tuple[str, ...], str]]] = {
         ("s_max", _R, (), ""),
         ("closed", "int", (), "1: periodic with period s_max - s_min (search excludes s_max)"),
         ("n_search", "int", (), "samples of the global search (0: QP_DEFAULT_SEARCH)"),
+    ],
+    "qp_spline": [
+        ("n_pieces", "int", (), "pieces of the piecewise-polynomial path (qp_spline.h)"),
+        ("degree", "int", (), "0 .. QP_SPLINE_MAX_DEGREE"),
+        ("closed", "int", (), "1: periodic"),
+        ("breakpoints", "const qp_real *", (), "n_pieces + 1, increasing"),
+        ("coefficients", "const qp_real *", (), "n_pieces * (degree + 1) * QP_SPACE, power basis per piece"),
     ],
     "qp_params": [
         ("g", _R, (), "gravity (m s^-2)"),

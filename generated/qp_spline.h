@@ -17,13 +17,7 @@ extern "C" {
 
 #define QP_SPLINE_MAX_DEGREE 15
 
-typedef struct {
-    int n_pieces;
-    int degree;                   /* 0 .. QP_SPLINE_MAX_DEGREE */
-    int closed;
-    const qp_real *breakpoints;   /* n_pieces + 1 */
-    const qp_real *coefficients;  /* n_pieces * (degree + 1) * 3 */
-} qp_spline;
+/* qp_spline (the table) is declared in quadpath_controller.h, from the controller contract. */
 
 /* Returns 0 when the table is usable (sizes, finite increasing breakpoints). */
 int qp_spline_check(const qp_spline *spline);

@@ -78,6 +78,14 @@ typedef struct {
 } qp_path;
 
 typedef struct {
+    int n_pieces;  /* pieces of the piecewise-polynomial path (qp_spline.h) */
+    int degree;  /* 0 .. QP_SPLINE_MAX_DEGREE */
+    int closed;  /* 1: periodic */
+    const qp_real *breakpoints;  /* n_pieces + 1, increasing */
+    const qp_real *coefficients;  /* n_pieces * (degree + 1) * QP_SPACE, power basis per piece */
+} qp_spline;
+
+typedef struct {
     qp_real g;  /* gravity (m s^-2) */
     qp_real l;  /* thrust saturation level l in (0, 1): u1 = l g tanh(ubar1 / (l g)) */
     qp_real m;  /* vehicle mass (kg); eq. 4: M = diag(1/m, C_rho, l_arm/J0, l_arm/Jpsi) */

@@ -184,13 +184,9 @@ def _structs(real: Any, contract: dict[str, Any]) -> dict[str, Any]:
             fields.append((f["name"], ctype))
         types[name] = type(name, (ctypes.Structure,), {"_fields_": fields})
 
-    class Spline(ctypes.Structure):
-        _fields_ = [("n_pieces", ctypes.c_int), ("degree", ctypes.c_int), ("closed", ctypes.c_int),
-                    ("breakpoints", ctypes.POINTER(real)), ("coefficients", ctypes.POINTER(real))]
-
     return {"jet_fn": jet_fn, "yaw_fn": yaw_fn, "Params": types["qp_params"], "Gains": types["qp_gains"],
             "Path": types["qp_path"], "Measurement": types["qp_measurement"],
-            "Observer": types["qp_observer"], "Controller": types["qp_controller"], "Spline": Spline}
+            "Observer": types["qp_observer"], "Controller": types["qp_controller"], "Spline": types["qp_spline"]}
 
 
 def _fill(struct: Any, values: dict[str, Any]) -> Any:
@@ -384,9 +380,8 @@ class CController:
         if coef.ndim != 3 or coef.shape[2] != 3 or brk.shape != (coef.shape[0] + 1,):
             raise ValueError(f"path.coefficients: expected (m, degree + 1, 3) with m + 1 breakpoints, "
                              f"got {coef.shape} and {brk.shape}")
-        ptr = ctypes.POINTER(self._real)
-        spline = T["Spline"](coef.shape[0], coef.shape[1] - 1, int(bool(path.closed)),
-                             brk.ctypes.data_as(ptr), coef.ctypes.data_as(ptr))
+        spline = T["Spline"](coef.shape[0], coef.shape[1] - 1, int(bool(path.closed)), brk.ctypes.data,
+                             coef.ctypes.data)
         self._lib.qp_spline_check.argtypes = [ctypes.POINTER(T["Spline"])]
         if self._lib.qp_spline_check(ctypes.byref(spline)) != 0:
             raise ValueError("path: the spline table is not usable (sizes, increasing breakpoints)")
