@@ -56,7 +56,7 @@ def make_path(name: str):
     varying curvature: an ellipse 3 m x 2 m with altitude +-0.3 m (radius of curvature 1.33 to
     4.5 m, an expression path) and a 3D figure-eight 8 m x 3 m with altitude +-0.5 m (radius from
     1.0 m at the lobes to infinity at the crossing, where the curvature changes sign)."""
-    from quadpath.paths.curves import Circle, FigureEight, Helix
+    from quadpath.paths import Circle, FigureEight, Helix
 
     if name == "circle":
         return Circle(1.5, center=(0.0, 0.0, 1.0))
@@ -97,40 +97,14 @@ def make_wind(condition: str):
 
 
 # ------------------------------------------------------------------------------ metrics
-def closest_points(path, P: np.ndarray, samples: int = 20000) -> np.ndarray:
-    """Closest-point parameter for each row of P (N, 3): dense search then 8 Newton steps."""
-    from scipy.spatial import cKDTree
-
-    a, b = path.s_range
-    grid = np.linspace(a, b, samples, endpoint=not path.closed)
-    tree = cKDTree(path.jet(grid)[:, 0, :])
-    _, idx = tree.query(P)
-    s = grid[idx]
-    for _ in range(8):
-        jet = path.jet(s)
-        d = P - jet[:, 0, :]
-        g = np.sum(d * jet[:, 1, :], axis=1)
-        gp = np.sum(d * jet[:, 2, :], axis=1) - np.sum(jet[:, 1, :] ** 2, axis=1)
-        s = s - g / gp
-        if not path.closed:
-            s = np.clip(s, a, b)
-    return s
-
-
 def path_errors(path, t: np.ndarray, x: np.ndarray, v: np.ndarray, speed: float) -> dict:
-    """dist (N,), sigma_dot (N,) and along-path position error sigma - V* t (N,)."""
-    s = closest_points(path, x)
-    jet = path.jet(s)
-    d = x - jet[:, 0, :]
-    dist = np.linalg.norm(d, axis=1)
-    e1 = jet[:, 1, :]
-    s_dot = np.sum(e1 * v, axis=1) / (np.sum(e1 * e1, axis=1) - np.sum(d * jet[:, 2, :], axis=1))
-    sigma_dot = np.linalg.norm(e1, axis=1) * s_dot
-    if path.closed:  # unwrap the laps
-        s = np.concatenate(([s[0]], s[0] + np.cumsum(
-            (np.diff(s) + 0.5 * path.period) % path.period - 0.5 * path.period)))
-    sigma = np.asarray(path.arc_length(s)) - path.arc_length(s[0])
-    return {"dist": dist, "sigma_dot": sigma_dot, "sigma_error": sigma - speed * t}
+    """dist (N,), sigma_dot (N,) and along-path position error sigma - V* t (N,), the truth
+    columns of quadpath.results.truth (closest point searched afresh at every sample)."""
+    from quadpath.results.truth import truth_columns
+
+    cols = truth_columns(path, t, x, v, speed, samples=20000)
+    return {"dist": cols["dist"], "sigma_dot": cols["sigma_dot"],
+            "sigma_error": cols["sigma_error"]}
 
 
 def summarize(t: np.ndarray, err: dict, speed: float) -> dict:

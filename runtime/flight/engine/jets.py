@@ -18,7 +18,7 @@ from __future__ import annotations
 from typing import Any
 
 import sympy as sp
-from quadpath.paths import curves
+from quadpath import paths
 from quadpath.paths.expression import S
 
 __all__ = ["SymbolicCurve", "c_jet_path", "curve_expressions"]
@@ -30,21 +30,21 @@ def _f(v: float) -> sp.Float:
 
 def curve_expressions(path: Any) -> list[sp.Expr] | None:
     """eta(s) of a built-in curve as three SymPy expressions in ``quadpath.paths.expression.S``
-    (the formulas of quadpath.paths.curves), or None for other paths."""
+    (the formulas of quadpath.paths.builtin), or None for other paths."""
     s = S
-    if isinstance(path, curves.Line):
+    if isinstance(path, paths.Line):
         return [_f(p) + s * _f(d) for p, d in zip(path._p, path._d)]
-    if isinstance(path, curves.Circle):
+    if isinstance(path, paths.Circle):
         return [_f(c) + sp.cos(s) * _f(u) + sp.sin(s) * _f(v)
                 for c, u, v in zip(path._c, path._ru, path._rv)]
-    if isinstance(path, curves.Helix):
+    if isinstance(path, paths.Helix):
         c, r = path._c, _f(path.radius)
         return [_f(c[0]) + r * sp.cos(s), _f(c[1]) + r * sp.sin(s), _f(c[2]) + _f(path._rate) * s]
-    if isinstance(path, curves.FigureEight):
+    if isinstance(path, paths.FigureEight):
         c = path._c
         return [_f(c[0]) + _f(path.a) * sp.sin(s), _f(c[1]) + _f(0.5 * path.b) * sp.sin(2 * s),
                 _f(c[2]) + _f(path.height) * sp.cos(s)]
-    if isinstance(path, curves.Viviani):
+    if isinstance(path, paths.Viviani):
         c, a = path._c, _f(path.a)
         return [_f(c[0]) + a * (1 + sp.cos(s)), _f(c[1]) + a * sp.sin(s),
                 _f(c[2]) + 2 * a * sp.sin(s / 2)]
@@ -58,7 +58,7 @@ class SymbolicCurve:
     def __init__(self, path: Any, expressions: list[sp.Expr], yaw: Any = None) -> None:
         self.path = path
         self.expressions = expressions
-        self.jet_expressions = [[sp.diff(e, S, k) for e in expressions] for k in range(curves.JET_ORDER + 1)]
+        self.jet_expressions = [[sp.diff(e, S, k) for e in expressions] for k in range(paths.JET_ORDER + 1)]
         self.yaw_expression = None if yaw is None else yaw.expression
         self.yaw_jet_expressions = None if yaw is None else list(yaw.jet_expressions)
 
@@ -70,7 +70,7 @@ def c_jet_path(path: Any) -> Any:
     """The object whose C jet the C controller and engine use for ``path`` (module docstring):
     a :class:`SymbolicCurve` for a built-in curve, else ``path`` itself."""
     base, yaw = path, None
-    if isinstance(path, curves.YawReferencedPath):
+    if isinstance(path, paths.YawReferencedPath):
         base, yaw = path.base, path._yaw
         if not hasattr(yaw, "jet_expressions"):  # a yaw reference without SymPy form
             return path
