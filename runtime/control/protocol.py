@@ -14,10 +14,13 @@ from __future__ import annotations
 from collections.abc import Sequence
 from typing import Any, Literal, Protocol, runtime_checkable
 
-STATUS_OK = 0
-STATUS_BAD_MEASUREMENT = 1
-STATUS_PROJECTION_FAILED = 2
-STATUS_NOT_INITIALISED = 3
+# the status codes of the controller contract (the C controller's QP_OK ...)
+from quadpath.derive.contract import STATUS_BAD_MEASUREMENT, STATUS_NOT_INITIALISED, STATUS_OK, STATUS_PROJECTION_FAILED
+
+__all__ = [
+    "STATUS_BAD_MEASUREMENT", "STATUS_NOT_INITIALISED", "STATUS_OK", "STATUS_PROJECTION_FAILED",
+    "ContinuousController", "Controller", "Measures", "ObserverEstimates",
+]
 
 Measures = Literal["position_yaw", "state"]
 
