@@ -19,7 +19,7 @@ from __future__ import annotations
 import math
 from collections.abc import Callable, Sequence
 
-from quadpath.flight.vehicle import G, Vehicle
+from quadpath.flight.vehicle import G, Mixing, Vehicle
 
 ExternalForce = Callable[[float, Sequence[float], Sequence[float]], tuple[float, float, float]]
 """``f(t, P, V) -> (fx, fy, fz)`` in newtons, world frame."""
@@ -55,10 +55,8 @@ class Plant:
         self.g = float(g)
         self.fmax = vehicle.Fmax if limit_forces else None
         self.external_force = external_force
-        self._inv_m = 1.0 / vehicle.m
-        self._c_rho = vehicle.C_rho
-        self._a_pitch = vehicle.l_arm / vehicle.J0
-        self._a_roll = vehicle.l_arm / vehicle.Jpsi
+        self.mixing = Mixing(vehicle)  # eq. 4 for this vehicle (also read by the C flight engine)
+        self._inv_m = self.mixing.inv_m
 
     def clip(self, F: Sequence[float]) -> tuple[float, float, float, float]:
         """Rotor forces after the per-rotor limits [0, Fmax] (unchanged without limits)."""
@@ -73,13 +71,7 @@ class Plant:
 
     def accelerations(self, F: Sequence[float]) -> tuple[float, float, float, float]:
         """(d, u2, u3, u4) of eq. 4 for already-limited forces; d = u1 + g = sum(F)/m."""
-        f1, f2, f3, f4 = F
-        return (
-            (f1 + f2 + f3 + f4) * self._inv_m,
-            self._c_rho * (f1 - f2 + f3 - f4),
-            self._a_pitch * (-f1 - f2 + f3 + f4),
-            self._a_roll * (-f1 + f2 + f3 - f4),
-        )
+        return self.mixing.controls(*F)
 
     def derivative(self, t: float, state: Sequence[float], F: Sequence[float]) -> list[float]:
         """State derivative (eqs. 4, 8) for already-limited forces F."""
@@ -115,6 +107,7 @@ class Plant:
         The classical RK4 written out for eqs. 4 and 8: with F held the angular accelerations
         (u2, u3, u4) are constant, so the stage angles and rates are explicit and only the
         thrust direction is evaluated per stage (same stages as :meth:`derivative` would give).
+        A deliberate twin of :meth:`steps_generic` (this one is the fast path; tests compare them).
         """
         d, u2, u3, u4 = self.accelerations(self.clip(F))
         g = self.g
@@ -170,7 +163,8 @@ class Plant:
 
     def steps_generic(self, t: float, state: Sequence[float], F: Sequence[float], h: float,
                       n: int) -> list[float]:
-        """:meth:`steps` through the generic :meth:`derivative` (reference for tests)."""
+        """:meth:`steps` through the generic :meth:`derivative`: its deliberate twin, the reference
+        the tests compare it with."""
         acc = self.accelerations(self.clip(F))
         f = self._derivative
         h2 = 0.5 * h
