@@ -18,7 +18,7 @@ import timeit
 import numpy as np
 import quadpath
 from quadpath import model_c
-from quadpath.paths.curves import Helix
+from quadpath.paths.builtin import Helix
 
 nf = importlib.import_module("quadpath.normal_form")
 
