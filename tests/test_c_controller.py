@@ -1,4 +1,4 @@
-"""The C controller (issue 4) on the host: rendering, building, equivalence with the Python
+"""The C controller on the host: rendering, building, equivalence with the Python
 ObserverController inside the Python simulator, the float build, the jet providers, robustness.
 
 Needs only the host C compiler (the README's baseline); builds go to a per-module cache folder.
@@ -223,7 +223,7 @@ def test_expm_in_c_matches_scipy():
 # --------------------------------------------------------------------------- equivalence
 @pytest.mark.parametrize("drive", ["python", "c"])
 def test_double_build_reproduces_python_forces_over_a_flight(drive):
-    """Issue 4: the C controller in double, stepped inside quadpath.simulate, gives the Python
+    """The C controller in double, stepped inside quadpath.simulate, gives the Python
     controller's rotor forces to <= 1e-9 relative over a whole flight (20 s at 500 Hz, 0.5 m
     initial offset, 2 mm measurement noise and a 20 ms NaN dropout)."""
     path = helix()
@@ -240,6 +240,44 @@ def test_double_build_reproduces_python_forces_over_a_flight(drive):
     assert np.max(res["dist"][res["t"] > 10.0]) < 0.2  # a sane flight (noise, dropout)
 
 
+def test_c_controller_describes_itself_like_the_python_one():
+    """The Controller protocol members of CController (what simulate and the adapters read)."""
+    path = helix()
+    py = ObserverController(path, crazyflie(), default_gains(), SPEED, DT)
+    c = CController(path, crazyflie(), default_gains(), SPEED, DT)
+    for name in ("speed", "dt", "g", "l", "limit_forces", "measures"):
+        assert getattr(c, name) == getattr(py, name), name
+    assert c.path is path and c.vehicle == py.vehicle
+    g = default_gains()
+    assert c.gains_summary() == {"gamma": list(g.gamma), "k": g.k, "a": list(g.a), "N": list(g.N)}
+    x0 = initial_state(path, offset_e1=0.1)
+    for k in range(5):
+        m = (k * DT, x0[0] + 0.001 * k, x0[1], x0[2], x0[6])
+        before = c.extension
+        _F, status = c.step(*m)
+        py.step(*m)
+        assert np.array_equal(c.ext_sample, before) and status == 0
+        assert c.initialised and c.s == pytest.approx(py.s, abs=1e-12)
+        assert np.allclose(c.ext_sample, py.ext_sample, rtol=1e-9, atol=1e-12)
+
+
+def test_simulate_flies_the_c_controller_directly():
+    """With the Controller protocol, simulate() takes a CController as it is (no wrapper), and
+    the C and Python controllers report the same sigma and observer state."""
+    protocol = pytest.importorskip("quadpath.control.protocol")
+    path = helix()
+    x0 = initial_state(path, offset_e1=0.3)
+    cc = CController(path, crazyflie(), default_gains(), SPEED, DT)
+    py = ObserverController(path, crazyflie(), default_gains(), SPEED, DT)
+    assert isinstance(cc, protocol.Controller) and isinstance(cc, protocol.ObserverEstimates)
+    c = simulate(path, cc, 4.0, x0)
+    p = simulate(path, py, 4.0, x0)
+    assert c.meta["controller"] == "CController"
+    assert np.max(np.abs(c["dist"] - p["dist"])) <= 1e-9
+    assert cc.sigma == pytest.approx(py.sigma, rel=1e-9)
+    assert np.allclose(cc.z, py.z, rtol=1e-6, atol=1e-9)
+
+
 def test_yaw_reference_and_curve_provider_match_python():
     """Remark 2 frame (deviations_yawref, nominal_b_yawref) through the generated C curve."""
     path = ExpressionPath("1.5*cos(s)", "1.5*sin(s)", "1.0 + 0.2*s", (0.0, 18.0),
@@ -254,7 +292,7 @@ def test_yaw_reference_and_curve_provider_match_python():
 
 
 def test_float_build_meets_objective_within_1mm_of_double():
-    """Issue 4: the float build (embedded variant) meets objective (5) and its path error stays
+    """The float build (embedded variant) meets objective (5) and its path error stays
     within 1 mm of the double run."""
     path = helix()
     x0 = initial_state(path, offset_e1=0.3, offset_e2=0.4)
@@ -368,6 +406,115 @@ def test_statuses_and_bounded_outputs():
     assert st == 0
 
 
+# --------------------------------------------------------------------------- C state hardening
+def _state_finite(c: CController) -> bool:
+    parts = (c.z, c.extension, c.y_prev, c.bu_prev, c.b0, [c.s_prev, c.sigma])
+    return all(np.all(np.isfinite(np.asarray(v, dtype=float))) for v in parts)
+
+
+def _fly_on_path(c: CController, path, n: int, t0: float = 0.0, s0: float = 0.0) -> list[int]:
+    """n samples on the path (tangent heading), moving at SPEED; the statuses."""
+    statuses = []
+    for k in range(n):
+        jet = path.jet(s0 + SPEED * DT * k)
+        _F, st = c.step(t0 + DT * k, jet[0, 0], jet[0, 1], jet[0, 2], math.atan2(jet[1, 1], jet[1, 0]))
+        statuses.append(st)
+    return statuses
+
+
+class FlakyPath:
+    """A path whose jet fails (raises ValueError, as a provider may) while ``failing`` is set."""
+
+    def __init__(self, path) -> None:
+        self.inner, self.failing = path, False
+        self.s_range, self.closed = path.s_range, path.closed
+
+    def jet(self, s):
+        if self.failing:
+            raise ValueError("jet unavailable")
+        return self.inner.jet(s)
+
+
+def test_null_arguments_and_a_zeroed_struct_get_a_status_and_zero_forces():
+    from quadpath.derive.contract import STATUS_INVALID_ARGUMENT, STATUS_NOT_CONFIGURED
+
+    c = CController(helix(), crazyflie(), default_gains(), SPEED, DT, provider="callback")
+    lib, T = c._lib, c._T
+    m = T["Measurement"](0.0, 1.5, 0.0, 1.0, 0.0)
+    F = (c._real * 4)(1.0, 1.0, 1.0, 1.0)
+    assert lib.qp_step(None, ctypes.byref(m), F) == STATUS_INVALID_ARGUMENT
+    assert list(F) == [0.0] * 4
+    assert lib.qp_step(ctypes.byref(c._c), None, F) == STATUS_INVALID_ARGUMENT
+    assert lib.qp_step(ctypes.byref(c._c), ctypes.byref(m), None) == STATUS_INVALID_ARGUMENT
+    assert not c.initialised and c.status == 3  # the real struct was not written
+    zeroed = T["Controller"]()  # never given to qp_init
+    F[:] = [1.0] * 4
+    for _ in range(3):
+        assert lib.qp_step(ctypes.byref(zeroed), ctypes.byref(m), F) == STATUS_NOT_CONFIGURED
+        assert list(F) == [0.0] * 4
+    assert bytes(zeroed) == bytes(T["Controller"]())  # not written either
+    assert c.step(0.0, 1.5, 0.0, 1.0, math.pi / 2)[1] == 0  # the configured one still flies
+
+
+@pytest.mark.parametrize("precision", ["double", "float"])
+def test_a_failing_jet_during_a_bad_sample_does_not_poison_b0_or_the_observer(precision):
+    """Bad sample (NaN yaw) while the provider fails: the frame at s_prev is unavailable, so the
+    previous b0 stands; the observer coasts on finite numbers and good samples are accepted again."""
+    flaky = FlakyPath(helix())
+    c = CController(flaky, crazyflie(), default_gains(), SPEED, DT, precision=precision, provider="callback")
+    assert _fly_on_path(c, flaky.inner, 50)[1:] == [0] * 49
+    b0 = c.b0
+    flaky.failing = True
+    for k in range(5):
+        F, st = c.step(0.1 + DT * k, math.nan, 0.0, 1.0, 0.0)
+        assert st == 1
+        assert np.all((F >= 0) & (F <= crazyflie().Fmax))
+        assert _state_finite(c), (c.b0, c.z, c.bu_prev)
+        assert np.array_equal(c.b0, b0)
+    flaky.failing = False
+    statuses = _fly_on_path(c, flaky.inner, 50, t0=0.11, s0=0.11 * SPEED)
+    assert statuses == [0] * 50
+    assert _state_finite(c)
+
+
+def test_float_timestamp_of_1e38_is_reported_and_does_not_poison():
+    from quadpath.derive.contract import STATUS_STATE_RESET
+
+    path = helix()
+    c = CController(path, crazyflie(), default_gains(), SPEED, DT, precision="float", provider="callback")
+    assert _fly_on_path(c, path, 50)[1:] == [0] * 49
+    jet = path.jet(0.1)
+    F, st = c.step(1e38, jet[0, 0], jet[0, 1], jet[0, 2], math.atan2(jet[1, 1], jet[1, 0]))
+    assert st != 0 or _state_finite(c)
+    assert _state_finite(c)
+    assert np.all(np.isfinite(F)) and np.all((F >= 0) & (F <= crazyflie().Fmax))
+    if st == STATUS_STATE_RESET:
+        assert np.allclose(F, crazyflie().m * 9.81 / 4, rtol=1e-6) and not c.initialised
+    statuses = _fly_on_path(c, path, 50, t0=0.102, s0=0.102 * SPEED)
+    assert statuses[1:] == [0] * 49 and _state_finite(c)
+
+
+@pytest.mark.parametrize("field", ["z", "ext", "y_prev", "bu_prev", "sigma_acc"])
+def test_non_finite_state_is_reported_reset_and_recovered(field):
+    from quadpath.derive.contract import STATUS_STATE_RESET
+
+    path = helix()
+    veh = crazyflie()
+    c = CController(path, veh, default_gains(), SPEED, DT, provider="callback")
+    assert _fly_on_path(c, path, 20)[1:] == [0] * 19
+    target = getattr(c._c, field)
+    if isinstance(target, float):
+        setattr(c._c, field, math.inf)
+    else:
+        np.ctypeslib.as_array(target).reshape(-1)[0] = math.nan
+    jet = path.jet(0.04)
+    F, st = c.step(0.04, jet[0, 0], jet[0, 1], jet[0, 2], math.atan2(jet[1, 1], jet[1, 0]))
+    assert st == STATUS_STATE_RESET
+    assert np.allclose(F, veh.m * 9.81 / 4)
+    assert not c.initialised and _state_finite(c)
+    assert _fly_on_path(c, path, 20, t0=0.042, s0=0.042 * SPEED) == [0] * 20
+
+
 def test_recovers_after_a_long_dropout_in_closed_loop():
     """0.2 s of NaN measurements at t = 4 s: status 1 meanwhile, forces within [0, Fmax], and
     the objective (5) distance again from t = 15 s. With the zero-innovation chain of integrators
@@ -464,8 +611,8 @@ def test_sources_mk_names_everything_a_build_needs(tmp_path, variant):
     (tmp_path / "Makefile").write_text(
         "include generated/sources.mk\n"
         f"app: main.c $(QUADPATH_{variant}_SRCS) $(QUADPATH_OBSERVER_EXPM_SRCS)\n"
-        f"\t$(CC) -O0 $(QUADPATH_{variant}_CFLAGS) main.c $(QUADPATH_{variant}_SRCS) $(QUADPATH_OBSERVER_EXPM_SRCS)"
-        " -lm -o app\n")
+        f"\t$(CC) -O0 -Wall -Wextra -Werror $(QUADPATH_{variant}_CFLAGS) main.c $(QUADPATH_{variant}_SRCS)"
+        " $(QUADPATH_OBSERVER_EXPM_SRCS) $(QUADPATH_LDFLAGS) -lm -o app\n")
     proc = subprocess.run(["make", "-C", str(tmp_path), "app"], capture_output=True, text=True,
                           check=False)
     assert proc.returncode == 0, proc.stderr
@@ -475,11 +622,12 @@ def test_sources_mk_names_everything_a_build_needs(tmp_path, variant):
 
 
 def test_cmake_snippet_builds_both_libraries(tmp_path):
+    """Both libraries build under -Wall -Wextra -Werror (the model's waiver is in the snippet)."""
     if shutil.which("cmake") is None:
         pytest.skip("cmake is missing")
     _render_tree(tmp_path)
     (tmp_path / "CMakeLists.txt").write_text(
-        "cmake_minimum_required(VERSION 3.13)\nproject(fw C)\n"
+        "cmake_minimum_required(VERSION 3.13)\nproject(fw C)\nset(CMAKE_C_FLAGS \"-Wall -Wextra -Werror\")\n"
         "include(generated/quadpath_controller.cmake)\n"
         "add_executable(app_host main.c ${QUADPATH_OBSERVER_EXPM_SOURCES})\n"
         "target_link_libraries(app_host PRIVATE quadpath_controller_host)\n"
