@@ -47,6 +47,12 @@ def generated_function(name: str) -> ca.Function:
 
 
 def _array(value: object, name: str, shape: tuple[int, ...], finite: bool = True) -> np.ndarray:
+    if type(value) is np.ndarray and value.dtype == np.float64:  # the common case: real already, no copy
+        if value.shape != shape:
+            raise ValueError(f"{name}: expected shape {shape}, got {value.shape}")
+        if finite and not np.isfinite(value).all():
+            raise ValueError(f"{name}: expected finite values, got NaN or Inf")
+        return value
     try:
         raw = np.asarray(value)
         if np.iscomplexobj(raw) or (raw.dtype == object and any(isinstance(v, complex) for v in raw.flat)):
