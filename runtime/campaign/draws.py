@@ -16,16 +16,16 @@ passes the value on unchanged (an integer stays an integer, e.g. a seed).
 
 from __future__ import annotations
 
-import copy
 import itertools
 import math
-from collections.abc import Callable, Iterable, Mapping
+from collections.abc import Callable, Iterable
 from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 from quadpath.campaign.spec import Campaign, CampaignError, Draw
 from quadpath.scenario import Scenario, ScenarioError, build_vehicles, parse_scenario
+from quadpath.scenario.overrides import apply_overrides
 
 
 @dataclass(frozen=True)
@@ -59,20 +59,6 @@ def grid_points(campaign: Campaign) -> list[dict[str, Any]]:
     """Every point of ``[campaign.grid]`` (key -> value), ``itertools.product`` order."""
     keys = [k for k, _ in campaign.grid]
     return [dict(zip(keys, values, strict=True)) for values in itertools.product(*(v for _, v in campaign.grid))]
-
-
-def with_overrides(data: Mapping[str, Any], overrides: Mapping[str, Any]) -> dict[str, Any]:
-    """A deep copy of the scenario table ``data`` with each dotted ``section.key`` set."""
-    out = copy.deepcopy(dict(data))
-    for dotted, value in overrides.items():
-        *tables, last = dotted.split(".")
-        node = out
-        for name in tables:
-            node = node.setdefault(name, {})
-            if not isinstance(node, dict):
-                raise ScenarioError(f"{dotted}: {name} is not a table in the base scenario")
-        node[last] = copy.deepcopy(value)
-    return out
 
 
 def _compile_set(campaign: Campaign, names: list[str]) -> Callable[[dict[str, float]], dict[str, Any]]:
@@ -166,7 +152,7 @@ def plan_flights(campaign: Campaign, flights: Iterable[int] | None = None) -> li
             overrides["simulation.engine"] = campaign.engine
         marker = f"{base.file}"
         try:
-            scenario = parse_scenario(with_overrides(base.data, overrides), source=marker)
+            scenario = parse_scenario(apply_overrides(base.data, overrides), source=marker)
         except ScenarioError as exc:
             message = str(exc).removeprefix(marker + ": ")
             field = message.split(": ", 1)[0].split(", ")[0]
