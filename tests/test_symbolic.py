@@ -65,7 +65,7 @@ def test_mixing_inverse_of_statement_2():
 
 
 def test_closest_point_rate_keeps_the_closest_point_condition(tangent_nf):
-    """s' = (eta'.V)/(|eta'|^2 - (P - eta).eta'') makes d/dt [(P - eta(s)).eta'(s)] = 0 (paper-notes)."""
+    """s' = (eta'.V)/(|eta'|^2 - (P - eta).eta'') makes d/dt [(P - eta(s)).eta'(s)] = 0 (docs/paper-notes.md)."""
     nf = tangent_nf
     position, velocity = nf.model.x[0:3, 0], nf.model.x[3:6, 0]
     eta0, eta1, eta2 = (nf.jet[k, :].T for k in range(3))
@@ -261,7 +261,7 @@ def _zero_deviation_line(nf, yaw_reference):
 
 @pytest.mark.parametrize("path", ["line", "circle", "helix"])
 def test_q_vanishes_at_zero_deviation(nf, path):
-    """q(0, phi) = 0 for lines, circles and helices at constant speed with yaw along the tangent (paper-notes)."""
+    """q(0, phi) = 0 for lines, circles and helices at constant speed with yaw along the tangent (docs/paper-notes.md)."""
     yaw_reference = nf.yaw_jet is not None
     if path == "line":
         point = _zero_deviation_line(nf, yaw_reference)

@@ -97,7 +97,7 @@ class Vehicle:
 
 
 def crazyflie() -> Vehicle:
-    """Crazyflie 2.x class vehicle, RotorPy's parameter set (peers.md).
+    """Crazyflie 2.x class vehicle, RotorPy 3.0.0's ``crazyflie_params``.
 
     m 0.030 kg, arm 0.043 m at 45 degrees (0.0304 m per axis), Ixx = Iyy = 1.43e-5 kg m^2,
     Izz = 2.89e-5 kg m^2, torque/thrust ratio k_m/k_eta = 0.0339 m, 0.144 N per rotor
@@ -110,7 +110,7 @@ def crazyflie() -> Vehicle:
 
 
 def one_kg() -> Vehicle:
-    """About 1 kg class vehicle (peers.md): m 1.2 kg, arm 0.16 m in an X frame
+    """About 1 kg class vehicle (typical published parameters): m 1.2 kg, arm 0.16 m in an X frame
     (0.16/sqrt 2 m per axis), Ixx = Iyy = 0.0123, Izz = 0.0224 kg m^2, torque/thrust 0.0152 m,
     9.18 N per rotor (thrust/weight 3.1)."""
     return Vehicle(

@@ -13,7 +13,7 @@ waypoint parameters.
   close to arc length), centripetal (sqrt of chord, "centripetal"), or explicit ``s_values``
   (strictly increasing; for a closed path one more value than waypoints, closing the loop).
 
-Piecewise-polynomial table (for the C controller's spline jet provider, issue 4):
+Piecewise-polynomial table (for the C controller's spline jet provider):
 
 - ``breakpoints``: (m + 1,) increasing, the waypoint parameters;
 - ``coefficients``: (m, 8, 3), power basis in the local variable w = s - breakpoints[i], ascending:
