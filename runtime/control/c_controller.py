@@ -34,6 +34,7 @@ import pathlib
 import shutil
 import subprocess
 import tempfile
+import weakref
 from collections.abc import Sequence
 from typing import Any
 
@@ -189,6 +190,36 @@ def _structs(real: Any, contract: dict[str, Any]) -> dict[str, Any]:
             "Observer": types["qp_observer"], "Controller": types["qp_controller"], "Spline": types["qp_spline"]}
 
 
+_CURVES: weakref.WeakKeyDictionary[Any, pathlib.Path] = weakref.WeakKeyDictionary()
+
+
+def _emitted_curve(path: Any) -> pathlib.Path:
+    """The cache folder holding ``path``'s emitted C jet (qp_curve.c/.h), named by the hash of its
+    text; printed once per path object (the SymPy printing is the slow part)."""
+    try:
+        stable = _CURVES.get(path)
+    except TypeError:
+        stable = None
+    if stable is not None and stable.is_dir():
+        return stable
+    from quadpath.derive.curve_printer import emit_curve
+
+    curve_dir = pathlib.Path(tempfile.mkdtemp(prefix="curve-", dir=_mkdir(_cache_root())))
+    try:
+        emit_curve(path, curve_dir)
+        text = (curve_dir / "qp_curve.c").read_text() + (curve_dir / "qp_curve.h").read_text()
+        stable = _cache_root() / f"curve-{hashlib.sha256(text.encode()).hexdigest()[:16]}"
+        _publish(curve_dir, stable) if not stable.exists() else shutil.rmtree(curve_dir)
+    except BaseException:
+        shutil.rmtree(curve_dir, ignore_errors=True)
+        raise
+    try:
+        _CURVES[path] = stable
+    except TypeError:
+        pass
+    return stable
+
+
 def _fill(struct: Any, values: dict[str, Any]) -> Any:
     """Set the fields of a ctypes struct from a field -> value dict (arrays of any shape)."""
     for name, value in values.items():
@@ -268,17 +299,7 @@ class CController:
         extra_sources = [pathlib.Path(f) for f in extra_sources]
         extra_includes = [pathlib.Path(d) for d in extra_include_dirs]
         if provider == "curve":
-            from quadpath.derive.curve_printer import emit_curve
-
-            curve_dir = pathlib.Path(tempfile.mkdtemp(prefix="curve-", dir=_mkdir(_cache_root())))
-            try:
-                emit_curve(path, curve_dir)
-                text = (curve_dir / "qp_curve.c").read_text() + (curve_dir / "qp_curve.h").read_text()
-                stable = _cache_root() / f"curve-{hashlib.sha256(text.encode()).hexdigest()[:16]}"
-                _publish(curve_dir, stable) if not stable.exists() else shutil.rmtree(curve_dir)
-            except BaseException:
-                shutil.rmtree(curve_dir, ignore_errors=True)
-                raise
+            stable = _emitted_curve(path)
             extra_sources.append(stable / "qp_curve.c")
             extra_includes.append(stable)
         self.library_path = build_library(precision, extra_sources, extra_includes)

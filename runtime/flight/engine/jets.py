@@ -15,6 +15,7 @@
 
 from __future__ import annotations
 
+import weakref
 from typing import Any
 
 import sympy as sp
@@ -66,9 +67,27 @@ class SymbolicCurve:
         return getattr(self.path, name)
 
 
+_SYMBOLIC: weakref.WeakKeyDictionary[Any, Any] = weakref.WeakKeyDictionary()
+
+
 def c_jet_path(path: Any) -> Any:
     """The object whose C jet the C controller and engine use for ``path`` (module docstring):
-    a :class:`SymbolicCurve` for a built-in curve, else ``path`` itself."""
+    a :class:`SymbolicCurve` for a built-in curve, else ``path`` itself. The same path object
+    gives the same SymbolicCurve (so the C controller emits and compiles its curve once per path,
+    e.g. once per base scenario in a campaign)."""
+    try:
+        return _SYMBOLIC[path]
+    except (KeyError, TypeError):
+        pass
+    result = _c_jet_path(path)
+    try:
+        _SYMBOLIC[path] = result
+    except TypeError:  # not weak-referenceable: no cache
+        pass
+    return result
+
+
+def _c_jet_path(path: Any) -> Any:
     base, yaw = path, None
     if isinstance(path, paths.YawReferencedPath):
         base, yaw = path.base, path._yaw
