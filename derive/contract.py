@@ -15,8 +15,9 @@ from typing import Any
 
 __all__ = [
     "CONTROLLER_FUNCTIONS", "DIMENSIONS", "FUNCTION_INPUTS", "GL4_NODES", "GL4_WEIGHTS", "INIT_ERRORS", "NEWTON_MAX_ITER", "NEWTON_TOL",
-    "NEWTON_TOL_SINGLE", "SEARCH_SAMPLES", "STATUS", "STATUS_BAD_MEASUREMENT", "STATUS_NAMES",
-    "STATUS_NOT_INITIALISED", "STATUS_OK", "STATUS_PROJECTION_FAILED", "STRUCTS", "YAW_REFERENCE_INPUT",
+    "NEWTON_TOL_SINGLE", "ROBUST", "SEARCH_SAMPLES", "STATUS", "STATUS_BAD_MEASUREMENT", "STATUS_NAMES",
+    "STATUS_NOT_INITIALISED", "STATUS_OK", "STATUS_PROJECTION_FAILED", "STATUS_REACQUIRED", "STATUS_REJECTED",
+    "STATUS_STATE_RESET", "STATUS_TIMESTAMP_FAULT", "STRUCTS", "YAW_REFERENCE_INPUT",
     "as_manifest",
 ]
 
@@ -25,10 +26,45 @@ STATUS_OK = 0
 STATUS_BAD_MEASUREMENT = 1
 STATUS_PROJECTION_FAILED = 2
 STATUS_NOT_INITIALISED = 3
+STATUS_REJECTED = 4  # gated: far outside what the estimate allows (zero innovation, like 1)
+STATUS_REACQUIRED = 5  # good sample; observer re-initialised (persistent jump, gap) or global re-search
+STATUS_STATE_RESET = 6  # non-finite internal state detected: reset, hover forces
+STATUS_TIMESTAMP_FAULT = 7  # good sample with a non-finite, frozen, backward or jumped timestamp (not used)
 STATUS = {"OK": STATUS_OK, "BAD_MEASUREMENT": STATUS_BAD_MEASUREMENT,
-          "PROJECTION_FAILED": STATUS_PROJECTION_FAILED, "NOT_INITIALISED": STATUS_NOT_INITIALISED}
+          "PROJECTION_FAILED": STATUS_PROJECTION_FAILED, "NOT_INITIALISED": STATUS_NOT_INITIALISED,
+          "REJECTED": STATUS_REJECTED, "REACQUIRED": STATUS_REACQUIRED, "STATE_RESET": STATUS_STATE_RESET,
+          "TIMESTAMP_FAULT": STATUS_TIMESTAMP_FAULT}
 STATUS_NAMES = {STATUS_OK: "ok", STATUS_BAD_MEASUREMENT: "bad measurement",
-                STATUS_PROJECTION_FAILED: "projection failed", STATUS_NOT_INITIALISED: "not initialised"}
+                STATUS_PROJECTION_FAILED: "projection failed", STATUS_NOT_INITIALISED: "not initialised",
+                STATUS_REJECTED: "rejected sample", STATUS_REACQUIRED: "re-acquired",
+                STATUS_STATE_RESET: "state reset", STATUS_TIMESTAMP_FAULT: "timestamp fault"}
+
+# Constants of the robust law (docs/architecture.md "Observer-based controller step"; ``QP_<NAME>``
+# in C): name -> (value, meaning).
+ROBUST = {
+    "OMEGA_R": (1.5, "reference filter (p + OMEGA_R)^3 from rest to the target speed (rad/s)"),
+    "TAU_H": (1.0, "time constant of the hover-thrust estimate d_f (s)"),
+    "MU_MIN": (0.5, "lower clamp of the hover-thrust ratio mu = d_f / g"),
+    "MU_MAX": (2.0, "upper clamp of mu"),
+    "SECH2_MIN": (0.5, "floor of sech^2(ubar1 / (l g)) in b0 at the reference flight state"),
+    "A_LAT_MARGIN": (0.6, "governor: share of the lateral acceleration the tanh cap allows"),
+    "R_MAX": (2.5, "governor: heading-rate bound V kappa (rad/s)"),
+    "LOOK": (1.5, "governor: look-ahead along the path at V* (s)"),
+    "GOV_SAMPLES": (8, "governor: look-ahead intervals (GOV_SAMPLES + 1 curvature samples)"),
+    "GOV_EVERY": (10, "governor: samples between two evaluations"),
+    "FF_MIN_HORIZONTAL": (0.01, "yaw feed-forward off where |t_xy|^2 < this (near-vertical tangent)"),
+    "GATE_POS": (0.15, "gate: position jump allowed beyond v_bound times the elapsed samples (m)"),
+    "GATE_YAW": (0.3, "gate: yaw jump allowed beyond YAW_RATE_BOUND times the elapsed samples (rad)"),
+    "V_BOUND_MIN": (5.0, "gate: v_bound = max(V_BOUND_MIN, V_BOUND_FACTOR V*) (m/s)"),
+    "V_BOUND_FACTOR": (3.0, "gate: see V_BOUND_MIN"),
+    "YAW_RATE_BOUND": (6.0, "gate: yaw rate bound (rad/s)"),
+    "N_JUMP": (25, "consistent rejected samples accepted as a persistent jump (re-acquisition)"),
+    "N_GAP": (10, "bad samples after which the next accepted one re-acquires"),
+    "N_RESEARCH": (5, "consecutive projection failures before a global re-search"),
+    "HOLD_K": (6.0, "control hold after a re-acquisition: floor(HOLD_K / (k dt) + 0.5) samples"),
+    "SYNC_K": (6.0, "reference re-sync to the observer's speed estimate floor(SYNC_K / (k dt) + 0.5) samples in"),
+    "CLOCK_TOL": (0.5, "timestamp fault when |t - t_prev - dt| > CLOCK_TOL dt"),
+}
 
 # Error codes of qp_init (negative, ``QP_<NAME>``): code -> what was rejected.
 INIT_ERRORS = {
@@ -158,6 +194,7 @@ def as_manifest() -> dict[str, Any]:
         "init_errors": {name: {"code": code, "rejected": what} for name, (code, what) in INIT_ERRORS.items()},
         "newton": {"tol": NEWTON_TOL, "tol_single": NEWTON_TOL_SINGLE, "max_iter": NEWTON_MAX_ITER},
         "search_samples": SEARCH_SAMPLES,
+        "robust": {name: {"value": value, "doc": doc} for name, (value, doc) in ROBUST.items()},
         "function_inputs": {name: list(inputs) for name, inputs in FUNCTION_INPUTS.items()},
         "yaw_reference_input": YAW_REFERENCE_INPUT,
         "controller_functions": {name: list(shape) for name, shape in CONTROLLER_FUNCTIONS.items()},
