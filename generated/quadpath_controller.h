@@ -39,6 +39,10 @@ extern "C" {
 #define QP_BAD_MEASUREMENT 1
 #define QP_PROJECTION_FAILED 2
 #define QP_NOT_INITIALISED 3
+#define QP_REJECTED 4
+#define QP_REACQUIRED 5
+#define QP_STATE_RESET 6
+#define QP_TIMESTAMP_FAULT 7
 
 /* Error codes of qp_init (negative; the field named is the one that was rejected). */
 #define QP_EINVAL_PARAMS (-1)  /* params (vehicle, g, l, dt, pos_limit) */
