@@ -1,0 +1,104 @@
+"""The observer's input gain b0 at the reference flight state, the hover-thrust estimate it is
+scaled by, and Statement 1's default level l (beyond the paper).
+
+The paper takes ``b0 = b`` on the path, level, at hover thrust. The sampled observer loop is
+stable only while the eigenvalues ``c`` of ``b b0^-1`` stay inside a window (0.513 .. 1.803 for
+the default gains, tests/test_robust_flight.py): at +30 % mass the thrust channel's
+``sech^2(ubar1 / (l g)) / mu`` leaves it, tilted flight at 3 m/s rotates it, 1 m off the path the
+tube factor leaves it. ``b0`` is therefore the generated normal form's ``b`` at the state the
+reference flight needs (attitude and thrust for the path's acceleration at the reference speed, at
+the measured position and yaw), divided by the estimated hover-thrust ratio ``mu``
+(docs/architecture.md "Observer-based controller step", steps 7a and 7d).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+
+from quadpath.derive.contract import ROBUST
+from quadpath.flight.vehicle import G, Vehicle
+
+TAU_H = ROBUST["TAU_H"][0]
+MU_MIN = ROBUST["MU_MIN"][0]
+MU_MAX = ROBUST["MU_MAX"][0]
+SECH2_MIN = ROBUST["SECH2_MIN"][0]
+_TMAX = math.sqrt(1 - SECH2_MIN)
+
+# Default l = min(L_TW_FACTOR T/W - 1, L_MAX): (1 + l) g must stay below about 0.87 of the rotors'
+# thrust to leave room for the attitude torques (l = 0.9 clipped the Crazyflie's rotors at 3 m/s);
+# l = 0.7 is the largest level measured to pass the mass range +-40 % and the speed targets.
+L_TW_FACTOR = 0.87
+L_MAX = 0.7
+L_MIN = 0.2
+
+
+def default_level(vehicle: Vehicle, g: float = G) -> float:
+    """Statement 1's level ``l`` from the vehicle's thrust/weight: ``min(0.87 T/W - 1, 0.7)``
+    (0.7 for both presets; 0.7 without a force limit)."""
+    tw = vehicle.thrust_to_weight(g)
+    if tw is None:
+        return L_MAX
+    l = min(L_TW_FACTOR * tw - 1.0, L_MAX)
+    if not l >= L_MIN:
+        raise ValueError(f"l: the vehicle's thrust/weight {tw:.3g} leaves no thrust margin for the default level "
+                         f"(needs T/W >= {(1 + L_MIN) / L_TW_FACTOR:.3g}); give l explicitly")
+    return l
+
+
+def _clamp(x: float, lo: float, hi: float) -> float:
+    return lo if x < lo else (hi if x > hi else x)
+
+
+class HoverEstimate:
+    """``d_f``: the specific thrust ``d = l g tanh(ubar1 / (l g)) + g`` low-passed with ``TAU_H``;
+    ``mu = d_f / g`` (clamped) estimates the plant's mass over the model's (step 7a)."""
+
+    def __init__(self, g: float, l: float, dt: float) -> None:
+        self.g, self.lg, self.kh = g, l * g, dt / TAU_H
+        self.reset()
+
+    def reset(self) -> None:
+        self.d_f = self.g
+
+    def update(self, ubar1: float) -> float:
+        """One sample with the extension's ``ubar1`` before its update; returns ``mu``."""
+        d = self.lg * math.tanh(ubar1 / self.lg) + self.g
+        self.d_f = self.d_f + self.kh * (d - self.d_f)
+        return _clamp(self.d_f / self.g, MU_MIN, MU_MAX)
+
+
+def reference_state(P: Sequence[float], yaw: float, jet: Sequence[float], vr: float, ar: float,
+                    mu: float, g: float, lg: float) -> list[float]:
+    """The extended state x (16) of step 7d: at ``P`` and ``yaw``, attitude and model thrust for
+    the acceleration ``ar T + vr^2 d^2 eta / d sigma^2`` (+ gravity), thrust times ``mu``, its
+    ``sech^2`` floored at ``SECH2_MIN``; velocities, rates and rho1, u2, rho2 zero (b does not depend
+    on them)."""
+    sp2 = jet[3] * jet[3] + jet[4] * jet[4] + jet[5] * jet[5]
+    sp = math.sqrt(sp2)
+    cd = (jet[3] * jet[6] + jet[4] * jet[7] + jet[5] * jet[8]) / sp2
+    vv = vr * vr
+    f0 = ar * (jet[3] / sp) + vv * ((jet[6] - cd * jet[3]) / sp2)
+    f1 = ar * (jet[4] / sp) + vv * ((jet[7] - cd * jet[4]) / sp2)
+    f2 = ar * (jet[5] / sp) + vv * ((jet[8] - cd * jet[5]) / sp2) + g
+    dn = math.sqrt(f0 * f0 + f1 * f1 + f2 * f2)
+    cy, sy = math.cos(yaw), math.sin(yaw)
+    bx = (cy * f0 + sy * f1) / dn
+    by = (-sy * f0 + cy * f1) / dn
+    bz = f2 / dn
+    psi = -math.asin(_clamp(by, -1.0, 1.0))
+    theta = math.atan2(bx, bz)
+    th = _clamp((mu * dn - g) / lg, -_TMAX, _TMAX)
+    ub = lg * math.atanh(th)
+    return [P[0], P[1], P[2], 0.0, 0.0, 0.0, yaw, theta, psi, 0.0, 0.0, 0.0, ub, 0.0, 0.0, 0.0]
+
+
+def scale_columns(b_ref: Sequence[float], mu: float) -> list[float] | None:
+    """``b0`` from ``b_ref`` (column-major): columns 0, 2, 3 times ``1 / mu``; None when an entry
+    is not finite (the caller falls back to the nominal b0)."""
+    im = 1 / mu
+    b0 = [b_ref[i] if 4 <= i < 8 else b_ref[i] * im for i in range(16)]
+    for v in b0:
+        if not math.isfinite(v):
+            return None
+    return b0

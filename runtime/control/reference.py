@@ -1,0 +1,126 @@
+"""The feasible along-path reference and its speed governor (beyond the paper).
+
+The paper's reference ``sigma*(t) = sigma(0) + V* t`` starts at full speed with the vehicle at
+rest and reads the measurement's clock. Here the reference ``ref = (sigma*, sigma*', sigma*'',
+sigma*''')`` is the state of a critically damped third-order filter ``(p + OMEGA_R)^3`` driven by
+its snap from rest to the target speed ``v_t``, advanced on the controller's own sample clock
+(exact zero-order hold of the snap), so clock faults cannot reach it. The governor lowers ``v_t``
+below V* ahead of curvature the vehicle's thrust/tilt envelope cannot sustain (docs/architecture.md
+"Observer-based controller step", steps 7b, 7c, 9).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+
+import numpy as np
+
+from quadpath.derive.contract import ROBUST
+
+OMEGA_R = ROBUST["OMEGA_R"][0]
+A_LAT_MARGIN = ROBUST["A_LAT_MARGIN"][0]
+R_MAX = ROBUST["R_MAX"][0]
+LOOK = ROBUST["LOOK"][0]
+GOV_SAMPLES = ROBUST["GOV_SAMPLES"][0]
+GOV_EVERY = ROBUST["GOV_EVERY"][0]
+
+_C3 = OMEGA_R * OMEGA_R * OMEGA_R
+_C2 = 3 * OMEGA_R * OMEGA_R
+_C1 = 3 * OMEGA_R
+
+
+def lateral_acceleration_bound(g: float, l: float) -> float:
+    """``a_lat = A_LAT_MARGIN g sqrt((1 + l)^2 - 1)``: the share of the lateral acceleration that
+    Statement 1's thrust cap ``(1 + l) g`` allows which the governor lets the path demand."""
+    return A_LAT_MARGIN * g * math.sqrt((1 + l) * (1 + l) - 1)
+
+
+def curvature(jet) -> float:
+    """``|eta' x eta''| / |eta'|^3`` from a flat jet (``jet[3 k + i]``; rows of an (18, N) array
+    give N curvatures)."""
+    a0, a1, a2, b0, b1, b2 = jet[3], jet[4], jet[5], jet[6], jet[7], jet[8]
+    c0, c1, c2 = a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0
+    p = np.sqrt(a0 * a0 + a1 * a1 + a2 * a2)
+    return np.sqrt(c0 * c0 + c1 * c1 + c2 * c2) / ((p * p) * p)
+
+
+def _look_ahead(path, s, sp, speed: float, i):
+    """Parameters ``s + i ds``, ``ds = ((V* LOOK) / |eta'|) / GOV_SAMPLES``, clamped to an open
+    path's range."""
+    si = s + i * (((speed * LOOK) / sp) / GOV_SAMPLES)
+    if not path.closed:
+        lo, hi = path.s_range
+        si = np.clip(si, lo, hi) if isinstance(si, np.ndarray) else (lo if si < lo else (hi if si > hi else si))
+    return si
+
+
+def speed_limit(K: float, speed: float, a_lat: float) -> float:
+    """``min(V*, sqrt(a_lat / K), R_MAX / K)``; V* unless ``K > 0``."""
+    if not K > 0.0:
+        return speed
+    return min(min(speed, math.sqrt(a_lat / K)), R_MAX / K)
+
+
+def governor(path, s: float, jet: Sequence[float], speed: float, a_lat: float) -> float:
+    """Target speed at ``s`` (step 7b): V* unless the largest curvature ``K`` over the next
+    ``LOOK`` seconds of path at V* needs more than ``a_lat`` of lateral acceleration or more than
+    ``R_MAX`` of heading rate: :func:`speed_limit`."""
+    sp = math.sqrt(jet[3] * jet[3] + jet[4] * jet[4] + jet[5] * jet[5])
+    K = 0.0
+    for i in range(GOV_SAMPLES + 1):
+        kap = float(curvature(jet if i == 0 else path.jet(_look_ahead(path, s, sp, speed, i)).ravel().tolist()))
+        if kap > K:
+            K = kap
+    return speed_limit(K, speed, a_lat)
+
+
+def governed_speeds(path, s: np.ndarray, speed: float, a_lat: float) -> np.ndarray:
+    """:func:`governor` at every parameter of ``s`` (vectorised jets; for the results: where and by
+    how much the governor lowers V*)."""
+    s = np.asarray(s, dtype=float)
+    out = np.full(s.shape, float(speed))
+    ok = np.isfinite(s)
+    if not np.any(ok):
+        return out
+    s = s[ok]
+    J = path.jet(s)  # (N, 6, 3)
+    sp = np.linalg.norm(J[:, 1, :], axis=1)
+    K = np.zeros(s.size)
+    for i in range(GOV_SAMPLES + 1):
+        Ji = J if i == 0 else path.jet(_look_ahead(path, s, sp, speed, i))
+        kap = curvature(Ji.reshape(-1, 18).T)
+        K = np.where(kap > K, kap, K)
+    out[ok] = [speed_limit(float(k), speed, a_lat) for k in K]
+    return out
+
+
+class Reference:
+    """``ref = (sigma*, sigma*', sigma*'', sigma*''')`` and the snap of the current sample."""
+
+    def __init__(self, dt: float) -> None:
+        self.dt = dt
+        self._h2 = dt * dt / 2
+        self._h3 = dt * dt * dt / 6
+        self._h4 = dt * dt * dt * dt / 24
+        self.reset()
+
+    def reset(self) -> None:
+        """At rest at the origin of the arc length."""
+        self.ref = [0.0, 0.0, 0.0, 0.0]
+        self.snap = 0.0
+
+    def set_snap(self, v_t: float) -> float:
+        """Step 7c: ``snap = OMEGA_R^3 (v_t - ref') - 3 OMEGA_R^2 ref'' - 3 OMEGA_R ref'''``."""
+        r = self.ref
+        self.snap = (_C3 * (v_t - r[1]) - _C2 * r[2]) - _C1 * r[3]
+        return self.snap
+
+    def propagate(self) -> None:
+        """Step 9: exact zero-order hold of the snap over one sample."""
+        r, sn, dt = self.ref, self.snap, self.dt
+        h2, h3, h4 = self._h2, self._h3, self._h4
+        r[0] += ((r[1] * dt + r[2] * h2) + r[3] * h3) + sn * h4
+        r[1] += (r[2] * dt + r[3] * h2) + sn * h3
+        r[2] += r[3] * dt + sn * h2
+        r[3] += sn * dt

@@ -1,0 +1,151 @@
+"""Closed-loop behaviour of the robust observer law (the default controller): faults in flight,
+model mismatch, speed and noise, flown through the scenario layer as a user would.
+
+Targets: after each fault the vehicle is back within 2 cm of the path within 5 s of the fault's
+end and stays there, forces always in [0, Fmax]; objective (5) under +-40 % mass, the reachable
+inertia range (x0.6..x1.5: the gain-ratio window of tests/test_robust_law.py excludes x0.5 and
+x2), the circle and the helix at 3 m/s; no divergence at any requested speed (the governor).
+The flights are short and some differ on purpose from the shipped scenarios (other radii,
+speeds, fault times and directions).
+"""
+
+from __future__ import annotations
+
+import math
+import tomllib
+from copy import deepcopy
+from functools import cache
+
+import numpy as np
+import pytest
+from quadpath.paths import project_points
+from quadpath.scenario import example_scenario_paths, parse_scenario, run_scenario
+
+SCENARIOS = {p.stem: p for p in example_scenario_paths()}
+
+
+@cache
+def _data(name: str) -> dict:
+    return tomllib.loads(SCENARIOS[name].read_text())
+
+
+def fly(name: str, *, speed=None, duration=None, transient=None, path=None, faults=None,
+        disturbances=None, vehicle=None):
+    data = deepcopy(_data(name))
+    if speed is not None:
+        data["reference"]["speed"] = speed
+    if duration is not None:
+        data["simulation"]["duration"] = duration
+        data.setdefault("objective", {})["transient"] = transient if transient is not None else duration / 2
+    data["path"].update(path or {})
+    data.setdefault("disturbances", {}).update(disturbances or {})
+    data.setdefault("vehicle", {}).update(vehicle or {})
+    if faults:
+        data["faults"] = faults
+    return run_scenario(parse_scenario(data, f"{name}.toml"))
+
+
+def _forces(result):
+    return np.stack([result[f"F{i}"] for i in range(1, 5)], axis=1)
+
+
+def _assert_forces_in_range(flight):
+    F = _forces(flight.result)
+    assert np.all(np.isfinite(F)) and F.min() >= 0.0 and F.max() <= flight.rotor_max
+
+
+def _fault_end(fault) -> float:
+    return fault["time"] + fault.get("duration", 0.0)
+
+
+# (path, speed, fault time, 1 m teleport direction): the helix as in the targets, the
+# figure-eight at another fault time and direction.
+FAULT_FLIGHTS = {"helix": (1.0, 8.0, (1.0, 0.0, 0.0)), "figure-eight": (None, 7.3, (0.0, 0.6, -0.8))}
+FAULTS = {
+    "teleport": lambda t, d: {"type": "teleport", "time": t, "offset": list(d)},
+    "outlier": lambda t, d: {"type": "outlier", "time": t, "offset": [0.0, 1000.0, 0.0]},
+    "dropout": lambda t, d: {"type": "dropout", "time": t, "duration": 3.0},
+    "clock+1": lambda t, d: {"type": "clock_step", "time": t, "step": 1.0},
+    "clock-1": lambda t, d: {"type": "clock_step", "time": t, "step": -1.0},
+    "freeze": lambda t, d: {"type": "clock_freeze", "time": t, "duration": 0.2},
+    "restart": lambda t, d: {"type": "restart", "time": t},
+    "offset": lambda t, d: {"type": "measurement_offset", "time": t, "offset": [0.5, 0.0, 0.0]},
+}
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("fault", list(FAULTS))
+@pytest.mark.parametrize("name", list(FAULT_FLIGHTS))
+def test_fault_recovery(name, fault):
+    speed, t_fault, direction = FAULT_FLIGHTS[name]
+    entry = FAULTS[fault](t_fault, direction)
+    t_back = _fault_end(entry) + 5.0
+    flight = fly(name, speed=speed, duration=t_back + 2.0, faults=[entry])
+    r = flight.result
+    t = r["t"]
+    _assert_forces_in_range(flight)
+    after = t >= t_back
+    if fault == "offset":
+        # the controller follows the measurement: the measured position is back on the path
+        Pm = np.stack([r["x_meas"], r["y_meas"], r["z_meas"]], axis=1)[after]
+        s, _ = project_points(flight.path, Pm, s_guess=r["s_controller"][after])
+        dist = np.linalg.norm(Pm - flight.path.jet(s)[:, 0, :], axis=1)
+        assert np.max(r["dist"]) < 0.6  # no divergence: the true position is off by the offset
+    else:
+        dist = r["dist"][after]
+    assert np.max(dist) <= 0.02, f"{fault}: {np.max(dist):.4f} m from the path after {t_back} s"
+    counts = flight.summary["degraded"]
+    if fault in ("teleport", "offset", "dropout"):
+        assert counts["reacquired"] >= 1
+    if fault in ("outlier", "teleport", "offset"):
+        assert counts["rejected"] >= 1
+    if fault.startswith("clock") or fault == "freeze":
+        assert counts["timestamp_faults"] >= 1
+
+
+@pytest.mark.parametrize("name, mass", [("circle", -0.4), ("circle", 0.4), ("helix", -0.4),
+                                        ("helix", 0.4), ("figure-eight", -0.4), ("figure-eight", 0.35)])
+def test_mass_mismatch_meets_objective_5(name, mass):
+    flight = fly(name, duration=16.0, transient=9.0, disturbances={"mass_mismatch": mass})
+    assert flight.summary["objective_5_met"], flight.summary
+    _assert_forces_in_range(flight)
+
+
+@pytest.mark.parametrize("name, inertia", [("circle", -0.4), ("circle", 0.5), ("figure-eight", -0.4),
+                                           ("helix", 0.45)])
+def test_reachable_inertia_mismatch_meets_objective_5(name, inertia):
+    flight = fly(name, duration=16.0, transient=9.0, disturbances={"inertia_mismatch": inertia})
+    assert flight.summary["objective_5_met"], flight.summary
+
+
+@pytest.mark.parametrize("name, speed, path", [("circle", 3.0, {}), ("helix", 3.0, {"turns": 6.0}),
+                                               ("circle", 2.6, {"radius": 1.2})])
+def test_fast_flight_meets_objective_5(name, speed, path):
+    flight = fly(name, speed=speed, duration=16.0, transient=9.0, path=path)
+    assert flight.summary["objective_5_met"], flight.summary
+    assert flight.summary["governor"]["active_fraction"] == 0.0
+    _assert_forces_in_range(flight)
+
+
+@pytest.mark.parametrize("name, speed, path", [("circle", 6.0, {}), ("helix", 6.0, {"turns": 12.0}),
+                                               ("figure-eight", 2.5, {})])
+def test_governor_prevents_divergence(name, speed, path):
+    flight = fly(name, speed=speed, duration=14.0, transient=8.0, path=path)
+    s = flight.summary
+    gov = s["governor"]
+    assert gov["active_fraction"] > 0.5 and gov["min_target_speed"] < speed
+    assert s["max_dist_after_transient"] < 0.06
+    _assert_forces_in_range(flight)
+    # where governed, the speed is judged against the governed target, not V*
+    r = flight.result
+    late = r["t"] >= 8.0
+    assert np.max(np.abs(r["sigma_dot"][late] - speed)) > s["max_speed_error_after_transient"]
+
+
+@pytest.mark.parametrize("name", ["circle", "helix", "figure-eight"])
+def test_noise_1mm_1mrad(name):
+    flight = fly(name, disturbances={"noise_position": 1e-3, "noise_yaw": 1e-3})
+    s = flight.summary
+    assert s["max_dist_after_transient"] <= 0.02 and math.degrees(s["max_yaw_error_after_transient"]) <= 1.0
+    assert s["max_speed_error_after_transient"] <= 0.04 * flight.scenario.reference.speed
+    _assert_forces_in_range(flight)
