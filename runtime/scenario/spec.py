@@ -146,9 +146,9 @@ class ObjectiveSpec:
     |yaw error| <= ``yaw_error_max_deg`` (degrees). ``transient`` None: the default of
     :func:`quadpath.results.metrics.summarize`."""
 
-    dist_max: float = metrics.DEFAULT_DIST_MAX
-    speed_error_max: float = metrics.DEFAULT_SPEED_ERROR_MAX
-    yaw_error_max_deg: float = metrics.DEFAULT_YAW_ERROR_MAX_DEG
+    dist_max: float = metrics.DEFAULT_OBJECTIVE.dist_max
+    speed_error_max: float = metrics.DEFAULT_OBJECTIVE.speed_error_max
+    yaw_error_max_deg: float = metrics.DEFAULT_OBJECTIVE.yaw_error_max_deg
     transient: float | None = None
 
 
