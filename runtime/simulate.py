@@ -36,7 +36,9 @@ closest to the start, so ``sigma(0) = 0``, by 4-point Gauss-Legendre between sam
 yaw-reference frame of Remark 2), ``dyaw`` (yaw minus the
 tangent heading or yaw reference, wrapped), ``dist = |P - eta(s)|``, ``sigma_dot =
 |eta'| (eta'.V) / (|eta'|^2 - (P - eta).eta'')``, ``speed_error = sigma_dot - V*``,
-``tube_ok`` (1 where the closest point is regular, g' < 0).
+``tube_ok`` (1 where the closest point is regular, g' < 0); with a controller whose
+``gains_summary()`` has ``governor`` (the observer law) also ``v_target``, the speed governor's
+target at ``s_controller`` (V* where it is inactive).
 """
 
 from __future__ import annotations
@@ -49,6 +51,7 @@ from typing import Any
 
 import numpy as np
 from quadpath.control.protocol import ContinuousController, Controller
+from quadpath.control.reference import governed_speeds
 from quadpath.flight.faults import fault_schedule
 from quadpath.flight.plant import Plant
 from quadpath.paths.frames import frame_at, wrap_angle
@@ -220,6 +223,12 @@ def simulate(
     cols.update(truth_columns(path, cols["t"], np.stack([cols["x"], cols["y"], cols["z"]], axis=1),
                               np.stack([cols["vx"], cols["vy"], cols["vz"]], axis=1),
                               controller.speed, cols["yaw"], cols["s_controller"]))
+    gains = controller.gains_summary()
+    if "governor" in gains:
+        # where and by how much the controller's speed governor lowers V* (objective (5) judges the
+        # speed against this target where it is below V*)
+        cols["v_target"] = governed_speeds(path, cols["s_controller"], controller.speed,
+                                           gains["governor"]["a_lat"])
     wall = time.perf_counter() - wall0
     statuses, counts = np.unique(cols["status"].astype(int), return_counts=True)
     meta = {
@@ -232,7 +241,7 @@ def simulate(
         "speed": controller.speed,
         "g": controller.g,
         "l": controller.l,
-        **controller.gains_summary(),
+        **gains,
         "vehicle": controller.vehicle.name,
         "plant_vehicle": plant.vehicle.name,
         "plant_mass": plant.vehicle.m,

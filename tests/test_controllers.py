@@ -13,18 +13,20 @@ from quadpath.control import (
     STATUS_NOT_INITIALISED,
     STATUS_OK,
     STATUS_PROJECTION_FAILED,
+    STATUS_REJECTED,
     ObserverController,
     StateFeedbackController,
 )
 from quadpath.control.compiled import fast_function, python_from_sx
+from quadpath.control.feedforward import yaw_feedforward
 from quadpath.control.linalg import lu_solve4
 from quadpath.control.observer import discretize_foh, open_loop_matrices
+from quadpath.control.reference import governor
 from quadpath.control.tuning import default_gains
 from quadpath.flight.plant import Plant
 from quadpath.flight.vehicle import controls_to_forces, crazyflie, one_kg
 from quadpath.normal_form import deviations as nf_deviations
 from quadpath.normal_form import generated_function
-from quadpath.normal_form import nominal_b as nf_nominal_b
 from quadpath.paths import Circle, FigureEight, Helix
 from quadpath.paths.frames import wrap_angle
 from quadpath.paths.projection import arc_increment, global_search, newton
@@ -116,13 +118,19 @@ def h_proj(path, P):
 
 # --------------------------------------------------------------------------- reference step
 class ReferenceStep:
-    """docs/architecture.md "Observer-based controller step", written out independently with
-    numpy, scipy and the CasADi functions behind quadpath.normal_form: a deliberate twin of
-    quadpath.control.observer_law (no shared code except the path)."""
+    """The robust observer step of docs/architecture.md written again for a flight without faults
+    (every sample good, no re-acquisition), with numpy and the CasADi functions behind
+    quadpath.normal_form: a deliberate twin of quadpath.control.observer_law. It shares with the
+    product only the path and the governor / yaw feed-forward formulas (each checked on its own in
+    tests/test_robust_law.py against a vectorised twin and numerical derivatives)."""
+
+    W, TAU, L = 1.5, 1.0, 0.7
 
     def __init__(self, path, vehicle, gains, V, dt):
         self.path, self.vehicle, self.gains, self.V, self.dt = path, vehicle, gains, V, dt
         self.Ad, self.By0, self.By1, self.Bu = discretize_foh(gains.a, gains.k, dt)
+        self.n_sync = round(6.0 / (gains.k * dt))
+        self.a_lat = 0.6 * G * math.sqrt((1 + self.L) ** 2 - 1)
         self.init = False
 
     def project(self, P, s):
@@ -142,43 +150,70 @@ class ReferenceStep:
         u = 0.5 * (a + b) + 0.5 * (b - a) * x
         return 0.5 * (b - a) * np.sum(w * np.linalg.norm(self.path.jet(u)[:, 1, :], axis=1))
 
+    def b0(self, P, yaw, jet, mu):
+        """b at the reference flight state (attitude and thrust for the path's acceleration at the
+        reference speed), thrust and attitude columns over mu."""
+        d1, d2 = jet[1], jet[2]
+        sp = np.linalg.norm(d1)
+        acc = self.ref[2] * d1 / sp + self.ref[1] ** 2 * (d2 - (d1 @ d2) / sp**2 * d1) / sp**2
+        f = acc + [0.0, 0.0, G]
+        body = np.array([[math.cos(yaw), math.sin(yaw), 0], [-math.sin(yaw), math.cos(yaw), 0], [0, 0, 1]]) @ f
+        body /= np.linalg.norm(f)
+        psi, theta = -math.asin(np.clip(body[1], -1, 1)), math.atan2(body[0], body[2])
+        lg = self.L * G
+        ub = lg * math.atanh(np.clip((mu * np.linalg.norm(f) - G) / lg, -math.sqrt(0.5), math.sqrt(0.5)))
+        x16 = [*P, 0, 0, 0, yaw, theta, psi, 0, 0, 0, ub, 0, 0, 0]
+        b = quadpath.normal_form(x16, 0.0, 0.0, jet, g=G, l=self.L).b
+        return b * np.array([1 / mu, 1.0, 1 / mu, 1 / mu])
+
     def step(self, t, P, yaw):
         P = np.asarray(P, dtype=float)
         if not self.init:
             s_grid = np.linspace(*self.path.s_range, 512, endpoint=not self.path.closed)
             s0 = s_grid[np.argmin(np.sum((self.path.jet(s_grid)[:, 0] - P) ** 2, axis=1))]
             self.s_prev = self.project(P, s0)
+            self.ref, self.d_f, self.k = np.zeros(4), G, 0
         s = self.project(P, self.s_prev)
         sigma = 0.0 if not self.init else self.sigma + self.arc(self.s_prev, s)
         jet = self.path.jet(s)
         xi1 = nf_deviations(P, yaw, sigma, jet)
-        if not self.init:
-            self.t0 = t
-        y = np.array([xi1[0] - self.V * (t - self.t0), xi1[1], xi1[2],
-                      (xi1[3] + math.pi) % (2 * math.pi) - math.pi])
+        y = np.array([xi1[0] - self.ref[0], xi1[1], xi1[2], (xi1[3] + math.pi) % (2 * math.pi) - math.pi])
         if not self.init:
             self.z = np.zeros((4, 5))
             self.z[:, 0] = y
-            self.z[0, 1] = -self.V
             self.ext = np.zeros(4)
             self.init = True
-        else:  # first-order hold on y from the previous sample, previous b0 U held
+        else:  # first-order hold on y from the previous sample, previous known input held
             self.z = (self.z @ self.Ad.T + np.outer(self.y_prev, self.By0)
                       + np.outer(y, self.By1) + np.outer(self.bu_prev, self.Bu))
+            if self.k == self.n_sync:  # the reference takes the estimated along-path speed
+                self.ref[1] += self.z[0, 1]
+                self.z[0, 1] = 0.0
         self.sigma = sigma
-        b0 = nf_nominal_b(yaw, jet)
+        lg = self.L * G
+        self.d_f += self.dt / self.TAU * (lg * math.tanh(self.ext[0] / lg) + G - self.d_f)
+        mu = min(max(self.d_f / G, 0.5), 2.0)
+        if self.k % 10 == 0:
+            self.v_t = governor(self.path, s, jet.ravel().tolist(), self.V, self.a_lat)
+        self.k += 1
+        W = self.W
+        snap = W**3 * (self.v_t - self.ref[1]) - 3 * W**2 * self.ref[2] - 3 * W * self.ref[3]
+        b0 = self.b0(P, yaw, jet, mu)
+        a4 = yaw_feedforward(jet.ravel().tolist(), None, self.ref, snap)
         g1, g2, g3, g4 = self.gains.gamma
         z = self.z
-        w = -z[:, 4] - g1 * y - g2 * z[:, 1] - g3 * z[:, 2] - g4 * z[:, 3]
+        w = -z[:, 4] - g1 * y - g2 * z[:, 1] - g3 * z[:, 2] - g4 * z[:, 3] + [snap, 0, 0, a4]
         N = np.array(self.gains.N)
         U = N * np.tanh(np.linalg.solve(b0, w) / N)
-        lg = 0.5 * G
         u = [lg * math.tanh(self.ext[0] / lg), self.ext[2], U[2], U[3]]
         F = np.clip(controls_to_forces(self.vehicle, u, G), 0.0, self.vehicle.Fmax)
-        self.y_prev, self.bu_prev = y, b0 @ U
+        self.y_prev, self.bu_prev = y, b0 @ U - [snap, 0, 0, a4]
         dt = self.dt
         self.ext = self.ext + [self.ext[1] * dt + U[0] * dt**2 / 2, U[0] * dt,
                                self.ext[3] * dt + U[1] * dt**2 / 2, U[1] * dt]
+        r = self.ref
+        self.ref = r + [r[1] * dt + r[2] * dt**2 / 2 + r[3] * dt**3 / 6 + snap * dt**4 / 24,
+                        r[2] * dt + r[3] * dt**2 / 2 + snap * dt**3 / 6, r[3] * dt + snap * dt**2 / 2, snap * dt]
         self.s_prev = s
         return F
 
@@ -215,12 +250,12 @@ def test_first_sample_initialises_from_a_global_search():
     F, status = c.step(0.5, *P, 2.0 + math.pi / 2)
     assert status == STATUS_OK and c.initialised
     assert c.s_prev == pytest.approx(2.0, abs=1e-12)
-    assert c.t0 == 0.5 and c.sigma_acc == 0.0
+    assert c.sigma_acc == 0.0
     assert c.ext_sample == [0.0] * 4
-    # z was set to (xi~1, 0, 0, 0, 0) with z_sigma[1] = -V*, not propagated yet
+    # z was set to (xi~1, 0, 0, 0, 0) (the reference starts at rest with the vehicle), not propagated yet
     z = c.observer.z
-    assert np.array_equal(z[:, 0], c.xi1) and z[0, 1] == -1.0
-    assert np.all(z[1:, 1:] == 0.0) and np.all(z[0, 2:] == 0.0)
+    assert np.array_equal(z[:, 0], c.xi1)
+    assert np.all(z[:, 1:] == 0.0)
     assert c.xi1[1] == pytest.approx(-0.3, abs=1e-12) and c.xi1[2] == pytest.approx(0.1, abs=1e-12)
     assert all(0.0 <= f <= crazyflie().Fmax for f in F)
 
@@ -237,26 +272,41 @@ def test_invalid_samples_before_and_after_initialisation():
         t = 0.002 * k
         F, status = c.step(t, 1.5 * math.cos(0.1), 1.5 * math.sin(0.1), 1.0, 0.1 + math.pi / 2)
         assert status == STATUS_OK
-    s_prev = c.s_prev
+    s_prev, sigma_prev = c.s_prev, c.sigma_acc
     z_before = c.observer.z.copy()
-    bu_before = np.array(c.b0).reshape(4, 4, order="F") @ c.U
+    bu_before = list(c._bu_prev)  # b0 U minus the reference and yaw feed-forwards
     F, status = c.step(0.02, math.inf, 0.0, 1.0, 0.0)
     assert status == STATUS_BAD_MEASUREMENT
-    assert c.s_prev == s_prev
-    # zero innovation: the chain of integrators driven by the previous b0 U; the estimate
+    # zero innovation: the chain of integrators driven by the previous known input; the estimate
     # stands in for the measurement
     T, cvec = open_loop_matrices(0.002)
-    expected = z_before @ T.T + np.outer(bu_before, cvec)
+    bu = np.array(bu_before)
+    expected = z_before @ T.T + np.outer(bu, cvec)
     assert np.allclose(c.observer.z, expected, rtol=1e-12, atol=1e-12)
     assert c.xi1 == c.observer.z[:, 0].tolist()
+    # dead reckoning: s follows the estimated arc length (circle: |eta'| = R)
+    assert abs(c.sigma_acc - sigma_prev) < 1e-3
+    assert c.s_prev - s_prev == pytest.approx((c.sigma_acc - sigma_prev) / 1.5, rel=1e-9, abs=1e-15)
     assert all(0.0 <= f <= crazyflie().Fmax for f in F)
-    # the centre of the circle has no regular closest point: projection failure
+    # a sample far from the last accepted one is rejected by the gate
     F, status = c.step(0.022, 0.0, 0.0, 1.0, 0.0)
-    assert status == STATUS_PROJECTION_FAILED and c.s_prev == s_prev
+    assert status == STATUS_REJECTED
     assert all(0.0 <= f <= crazyflie().Fmax for f in F)
     # recovery
     F, status = c.step(0.024, 1.5 * math.cos(0.1), 1.5 * math.sin(0.1), 1.0, 0.1 + math.pi / 2)
     assert status == STATUS_OK
+
+
+def test_projection_failure_inside_the_gate():
+    """The centre of a small circle is within the gate's reach but has no regular closest point."""
+    path = Circle(0.1, (0.0, 0.0, 1.0))
+    c = ObserverController(path, crazyflie(), default_gains(), 0.2, 0.002)
+    for k in range(5):
+        F, status = c.step(0.002 * k, 0.1, 0.0, 1.0, math.pi / 2)
+        assert status == STATUS_OK
+    F, status = c.step(0.01, 0.0, 0.0, 1.0, math.pi / 2)
+    assert status == STATUS_PROJECTION_FAILED
+    assert all(0.0 <= f <= crazyflie().Fmax for f in F)
 
 
 def test_controllers_reject_bad_arguments():

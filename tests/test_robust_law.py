@@ -103,7 +103,7 @@ def test_yaw_feedforward_is_the_fourth_time_derivative(path, s0):
         j = path.jet(s)
         return math.atan2(j[1][1], j[1][0])
 
-    h = 0.02
+    h = 0.005
     vals = np.unwrap([alpha(k * h) for k in range(-3, 4)])
     fd = np.dot([-1 / 6, 2, -13 / 2, 28 / 3, -13 / 2, 2, -1 / 6], vals) / h**4
     assert a4 == pytest.approx(fd, rel=2e-3, abs=1e-6)

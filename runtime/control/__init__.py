@@ -8,6 +8,10 @@ from quadpath.control.protocol import (
     STATUS_NOT_INITIALISED,
     STATUS_OK,
     STATUS_PROJECTION_FAILED,
+    STATUS_REACQUIRED,
+    STATUS_REJECTED,
+    STATUS_STATE_RESET,
+    STATUS_TIMESTAMP_FAULT,
     ContinuousController,
     Controller,
     ObserverEstimates,
@@ -17,6 +21,7 @@ from quadpath.control.tuning import Gains, default_gains
 
 __all__ = [
     "STATUS_BAD_MEASUREMENT", "STATUS_NOT_INITIALISED", "STATUS_OK", "STATUS_PROJECTION_FAILED",
+    "STATUS_REACQUIRED", "STATUS_REJECTED", "STATUS_STATE_RESET", "STATUS_TIMESTAMP_FAULT",
     "ContinuousController", "Controller", "Gains", "ObserverController", "ObserverEstimates",
     "StateFeedbackController", "default_gains",
 ]

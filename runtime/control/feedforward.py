@@ -38,7 +38,7 @@ def heading_derivatives(jet: Sequence[float]) -> tuple[float, float, float, floa
     for k in (2, 3, 4, 5):
         Xk, Yk = jet[3 * k], jet[3 * k + 1]
         w.append(((Xk * X0 + Yk * Y0) / r2, (Yk * X0 - Xk * Y0) / r2))
-    (w1r, w1i), (w2r, w2i), (w3r, w3i), (w4r, w4i) = w
+    (w1r, w1i), (w2r, w2i), (w3r, w3i), (_, w4i) = w
     qr, qi = _mul(w1r, w1i, w1r, w1i)
     al1 = w1i
     al2 = w2i - qi

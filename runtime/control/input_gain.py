@@ -47,7 +47,12 @@ def default_level(vehicle: Vehicle, g: float = G) -> float:
 
 
 def _clamp(x: float, lo: float, hi: float) -> float:
-    return lo if x < lo else (hi if x > hi else x)
+    """lo if x < lo, hi if x > hi, else x (NaN passes through, as in the C twin)."""
+    if x < lo:
+        return lo
+    if x > hi:
+        return hi
+    return x
 
 
 class HoverEstimate:

@@ -1,44 +1,41 @@
-"""The paper's realizable output-feedback law: ``U = sat_N[b(0, phi)^-1 (-sigma^ - g1 xi~1 -
-g2 xi^2 - g3 xi^3 - g4 xi^4)]`` with the order-5 extended observer of each regulated output
-(the display after eq. 21; eq. 19 deviations, eq. 20 target dynamics), ending in rotor forces.
-
-It acts through the dynamic extension of eq. 10 (:mod:`quadpath.control.extension`); the
-along-path reference is ``sigma*(t) = sigma(0) + V* (t - t0)`` with ``sigma`` the arc length
-flown since the first sample (so ``sigma(0) = 0``), ``xi2* = (V*, 0, 0, 0)``,
-``xi3* = xi4* = 0`` (eq. 19 with the reference corrected to a point moving at V*).
+"""The observer-based output-feedback law of the paper, made robust: ``U = sat_N[b0^-1 (-sigma^ -
+g1 xi~1 - g2 xi^2 - g3 xi^3 - g4 xi^4 + feed-forward)]`` with the order-5 extended observer of each
+regulated output (the display after eq. 21; eq. 19 deviations, eq. 20 target dynamics), ending in
+rotor forces through the dynamic extension of eq. 10 (:mod:`quadpath.control.extension`).
 
 :class:`ObserverController` measures only ``(t, x, y, z, yaw)`` and runs docs/architecture.md
 "Observer-based controller step" exactly; the C ``qp_step``
 (derive/templates/controller/quadpath_controller.c.jinja) is its deliberate twin, the same
-arithmetic in the same order (tests/test_c_controller.py checks the forces bit for bit). Points the
-architecture leaves open, fixed here and in the C identically:
+arithmetic in the same order (tests/test_c_controller.py checks the forces bit for bit).
 
-* step 1: ``|position|`` is the Euclidean norm; ``t`` must be finite too.
+Beyond the paper (each a measured failure of the paper's law; docs/paper-notes.md): the along-path
+reference is feasible and runs on the sample clock (:mod:`quadpath.control.reference`, with the
+speed governor), ``b0`` is taken at the reference flight state and scaled by a hover-thrust
+estimate (:mod:`quadpath.control.input_gain`), the heading's known fourth derivative is fed
+forward (:mod:`quadpath.control.feedforward`), samples are gated and persistent jumps or gaps
+re-acquire the path bumplessly (:mod:`quadpath.control.gating`), the control is held while the
+observer settles after a re-acquisition, and non-finite internal state resets the controller.
+Every degraded mode is a status (``quadpath.derive.contract.STATUS_NAMES``).
+
+Points the architecture leaves open, fixed here and in the C identically:
+
 * step 2: the global search samples ``search_samples`` (512) parameters
   ``s_min + i (s_max - s_min) / n`` (closed path, i < n) or ``/ (n - 1)`` (open path), takes the
-  first nearest sample and runs the step-3 Newton from it; then steps 3-5 run as for any sample
-  (warm start at that s), with ``sigma`` forced to 0 and ``t0 = t``. If the search fails the
-  output is hover with status 2 and the controller stays uninitialised; an invalid first sample
-  gives hover with status 3. Hover forces are ``m g / 4`` per rotor.
+  first nearest sample and runs the step-3 Newton from it. Hover forces are ``m g / 4`` per rotor.
 * step 3: each Newton iteration evaluates the jet at the current ``s``, fails unless
-  ``g' < 0``, updates ``s += -g/g'`` and stops when ``|ds| < 1e-12 (1 + |s_new|)``; the jet
-  used by steps 5 and 6 is then evaluated at the final ``s`` (the next sample's first Newton
-  iteration reuses it: same ``s``, same numbers). ``s`` is never wrapped on closed paths
-  (paths accept any real ``s``), so the arc length of step 4 stays continuous.
+  ``g' < 0``, updates ``s += -g/g'`` and stops when ``|ds| < 1e-12 (1 + |s|)``; the jet
+  used by steps 5 and 7 is then evaluated at the final ``s`` (the next sample's first Newton
+  iteration reuses it). ``s`` is never wrapped on closed paths, so the arc length stays continuous.
 * step 5: ``wrap(a) = a - 2 pi ceil((a - pi) / (2 pi))`` in (-pi, pi]; non-finite outputs of
   the generated ``deviations`` count as a failed projection (status 2).
-* step 6: ``Ad, By0, By1, Bu`` come from :func:`quadpath.control.observer.discretize_foh`, which
-  evaluates the step's ``expm`` in scaled coordinates (algebraically the same matrices,
-  accurate for large k); ``T, c`` of the zero-innovation case from
-  :func:`quadpath.control.observer.open_loop_matrices`.
-* step 7: ``b0`` is taken at the measured yaw; a singular ``b0`` (zero pivot in the LU with
-  partial pivoting) gives ``U = 0``; ``U`` entries that are not finite are set to 0.
+* step 6: ``Ad, By0, By1, Bu`` come from :func:`quadpath.control.observer.discretize_foh`;
+  ``T, c`` of the zero-innovation case from :func:`quadpath.control.observer.open_loop_matrices`.
+* step 7: a singular ``b0`` (zero pivot in the LU with partial pivoting) gives ``U = 0``; ``U``
+  entries that are not finite are set to 0; a failing generated function (ArithmeticError) counts
+  as a non-finite result.
 * step 8: with rotor limits, a force below 0 (or NaN) becomes 0 and one above Fmax becomes Fmax.
-* step 10: on status 1 or 2 the jet and ``b0`` are taken at ``s_prev`` with yaw
-  ``alpha(s_prev) + z[3][0]`` (``phi_ref(s_prev) + z[3][0]`` with a yaw reference), after the
-  zero-innovation propagation of step 6; ``s_prev`` is kept.
 
-The generated ``deviations`` and ``nominal_b`` are evaluated through
+The generated ``deviations``, ``normal_form`` and ``nominal_b`` are evaluated through
 :func:`quadpath.control.compiled.fast_function` (the same operations as the generated C).
 """
 
@@ -49,57 +46,75 @@ import math
 import numpy as np
 from quadpath.control.compiled import fast_function
 from quadpath.control.extension import ExtensionForces, check_model, propagate_extension
+from quadpath.control.feedforward import yaw_feedforward
+from quadpath.control.gating import JUMP, REJECT, Clock, Gate
+from quadpath.control.input_gain import HoverEstimate, default_level, reference_state, scale_columns
 from quadpath.control.linalg import lu_solve4
 from quadpath.control.observer import ObserverBank
-from quadpath.control.protocol import (
+from quadpath.control.reference import GOV_EVERY, Reference, governor, lateral_acceleration_bound
+from quadpath.control.tuning import Gains
+from quadpath.derive.contract import (
+    ROBUST,
     STATUS_BAD_MEASUREMENT,
     STATUS_NOT_INITIALISED,
     STATUS_OK,
     STATUS_PROJECTION_FAILED,
+    STATUS_REACQUIRED,
+    STATUS_REJECTED,
+    STATUS_STATE_RESET,
+    STATUS_TIMESTAMP_FAULT,
 )
-from quadpath.control.tuning import Gains
 from quadpath.flight.vehicle import G, Vehicle
 from quadpath.paths.frames import wrap_angle
 from quadpath.paths.projection import SEARCH_SAMPLES, arc_increment, global_search, newton
 
+N_RESEARCH = ROBUST["N_RESEARCH"][0]
+HOLD_K = ROBUST["HOLD_K"][0]
+SYNC_K = ROBUST["SYNC_K"][0]
+
+
+def _finite(values) -> bool:
+    isfinite = math.isfinite
+    for v in values:
+        if not isfinite(v):
+            return False
+    return True
+
 
 class ObserverController:
-    """The paper's realizable output-feedback law (the saturated control with the extended
-    observers; a deliberate twin of the C ``qp_step``),
+    """The robust realizable output-feedback law (a deliberate twin of the C ``qp_step``),
     docs/architecture.md "Observer-based controller step", measuring only (t, x, y, z, yaw).
 
     Args:
         path: a quadpath Path (with a yaw reference when ``path.has_yaw_reference``).
         vehicle: the controller's model of the vehicle (mixing, Statement 2, and Fmax).
         gains: :class:`quadpath.control.tuning.Gains` (gamma, a, k, N).
-        speed: V* (m/s).
+        speed: V* (m/s), the speed the reference accelerates to (the governor may lower it).
         dt: sample time (s).
-        g, l: gravity and the thrust saturation level of Statement 1.
+        g: gravity.
+        l: Statement 1's thrust saturation level; None: from the vehicle's thrust/weight
+            (:func:`quadpath.control.input_gain.default_level`, 0.7 for both presets).
         pos_limit: measurements with ``|(x, y, z)| > pos_limit`` (m) are rejected (status 1).
         limit_forces: clip the output to [0, vehicle.Fmax] (when the vehicle has Fmax).
-        search_samples: samples of the first-sample global search (step 2).
+        search_samples: samples of the global search (steps 2, 2b, 3).
 
-    The observer is propagated at the start of each sample over the previous one, with the
+    The observer is propagated at the start of each sample over the previous one with the
     measurement ramping linearly from the previous ``xi~1`` to the current one and the previous
-    ``b0 U`` held (first-order hold, :func:`quadpath.control.observer.discretize_foh`), so the control
-    uses estimates that have seen the current measurement (no one-sample delay). The update is
-    exact for a measurement that is linear between samples, stable for every ``k dt`` and
-    closes the loop up to ``k dt`` of about 0.5 (tests/test_closed_loop.py). A bad sample
-    propagates the observer with zero innovation (architecture step 6).
+    known input held (first-order hold), so the control uses estimates that have seen the current
+    measurement. A bad sample (status 1, 2, 4) propagates the observer with zero innovation.
 
-    ``step(t, x, y, z, yaw) -> (F, status)``; the state is public for inspection: ``s_prev``,
-    ``sigma_acc``, ``t0``, ``observer.z`` (4, 5), ``ext`` (ubar1, rho1, u2, rho2; after the
-    last update), ``ext_sample`` (the extension the last forces came from), ``F``,
-    ``xi1`` (the measurement used, or the estimate ``z[:, 0]`` on a bad sample; the next step's
-    ``y_prev``), ``U``, ``b0`` (column-major 16; ``b0 U`` is the next step's ``bu_prev``),
-    ``status``.
+    ``step(t, x, y, z, yaw) -> (F, status)``; state for inspection: ``s_prev``, ``sigma_acc``,
+    ``observer.z`` (4, 5), ``ext``, ``ext_sample``, ``reference.ref`` and ``.snap``, ``v_t``
+    (the governed target speed), ``hover.d_f``, ``a4``, ``F``, ``xi1``, ``U``, ``b0``, ``status``.
     """
 
     measures = "position_yaw"
 
     def __init__(self, path, vehicle: Vehicle, gains: Gains, speed: float, dt: float, *,
-                 g: float = G, l: float = 0.5, pos_limit: float = 1.0e4,
+                 g: float = G, l: float | None = None, pos_limit: float = 1.0e4,
                  limit_forces: bool = True, search_samples: int = SEARCH_SAMPLES) -> None:
+        if l is None and isinstance(vehicle, Vehicle):
+            l = default_level(vehicle, float(g))
         self.speed, self.g, self.l = check_model(path, vehicle, speed, g, l)
         if not isinstance(gains, Gains):
             raise ValueError(f"gains: expected quadpath.control.tuning.Gains, got {type(gains)}")
@@ -119,15 +134,26 @@ class ObserverController:
         suffix = "_yawref" if self.yaw_reference else ""
         self._deviations = fast_function("deviations" + suffix)
         self._nominal_b = fast_function("nominal_b" + suffix)
+        self._normal_form = fast_function("normal_form" + suffix)
         self._params = (self.g, self.l)
+        self._lg = self.l * self.g
         self._mixer = ExtensionForces(vehicle, self.g, self.l, self.limit_forces)
         self.observer = ObserverBank(gains.a, gains.k, dt)
+        self.a_lat = lateral_acceleration_bound(self.g, self.l)
+        self.n_hold = math.floor(HOLD_K / (gains.k * dt) + 0.5)
+        self.n_sync = math.floor(SYNC_K / (gains.k * dt) + 0.5)
+        self.reference = Reference(dt)
+        self.hover = HoverEstimate(self.g, self.l, dt)
+        self.gate = Gate(self.speed, dt)
+        self.clock = Clock(dt)
+        lo, hi = path.s_range
+        self._period = (hi - lo) if path.closed else None
         self.reset()
 
     def reset(self) -> None:
         """Back to the uninitialised state (status 3 until the first valid sample)."""
         self.initialised = False
-        self.s_prev = self.sigma_acc = self.t0 = self.s = 0.0
+        self.s_prev = self.sigma_acc = self.s = 0.0
         self.observer.reset(np.zeros((4, 5)))
         self.ext = [0.0, 0.0, 0.0, 0.0]
         self.ext_sample = [0.0, 0.0, 0.0, 0.0]
@@ -137,6 +163,13 @@ class ObserverController:
         self.b0 = [0.0] * 16
         self._y_prev = [0.0] * 4
         self._bu_prev = [0.0] * 4
+        self.reference.reset()
+        self.hover.reset()
+        self.gate.reset()
+        self.clock.reset()
+        self.v_t = self.speed
+        self.a4 = 0.0
+        self.gov_left = self.hold_left = self.sync_left = self.n_fail = 0
         self.status = STATUS_NOT_INITIALISED
         self._jet_cache: tuple[float | None, list[float]] = (None, [])
 
@@ -151,9 +184,11 @@ class ObserverController:
         return self.observer.z
 
     def gains_summary(self) -> dict:
-        """``gamma``, ``k``, ``a``, ``N`` of the gains (for ``SimulationResult.meta``)."""
+        """``gamma``, ``k``, ``a``, ``N`` of the gains and the governor's lateral acceleration bound
+        (for ``SimulationResult.meta``; ``simulate`` adds the governed target speed as ``v_target``)."""
         gains = self.gains
-        return {"gamma": list(gains.gamma), "k": gains.k, "a": list(gains.a), "N": list(gains.N)}
+        return {"gamma": list(gains.gamma), "k": gains.k, "a": list(gains.a), "N": list(gains.N),
+                "governor": {"a_lat": self.a_lat}}
 
     def _hover(self, status: int) -> tuple[tuple, int]:
         self.F = self._mixer.forces(0.0, 0.0, 0.0, 0.0)
@@ -172,24 +207,63 @@ class ObserverController:
             return None
         return xi1
 
+    def _search(self, P) -> float | None:
+        """Global search, unwrapped next to ``s_prev`` on a closed path."""
+        s0 = global_search(self.path, P, self.search_samples)
+        if s0 is not None and self._period is not None:
+            per = self._period
+            s0 = s0 + per * math.floor((self.s_prev - s0) / per + 0.5)
+        return s0
+
+    def _b0(self, P, yaw, jet, yaw_jet, mu) -> list[float]:
+        """Step 7d: b at the reference flight state over mu; the nominal b0 if that fails."""
+        ref = self.reference.ref
+        tail = () if yaw_jet is None else (yaw_jet,)
+        try:
+            x16 = reference_state(P, yaw, jet, ref[1], ref[2], mu, self.g, self._lg)
+            _, _, b_ref = self._normal_form(x16, 0.0, jet, self._params, *tail)
+            b0 = scale_columns(b_ref, mu)
+        except (ArithmeticError, ValueError):
+            b0 = None
+        if b0 is None:
+            try:
+                (b0,) = self._nominal_b(yaw, jet, self._params, *tail)
+            except (ArithmeticError, ValueError):
+                b0 = [0.0] * 16
+        return b0
+
     def step(self, t: float, x: float, y: float, z: float, yaw: float) -> tuple[tuple, int]:
         """One sample: measurement in, rotor forces (F1..F4) and status out."""
         path = self.path
         gains = self.gains
-        P = [x, y, z]
+        gate = self.gate
+        reference = self.reference
         status = STATUS_OK
-        first = False
-        # 1. validate the measurement
+        first = reacq = False
+        # 1. validate the measurement (t is not used by the law)
         try:
-            t, x, y, z, yaw = float(t), float(x), float(y), float(z), float(yaw)
+            x, y, z, yaw = float(x), float(y), float(z), float(yaw)
             isfinite = math.isfinite
-            valid = (isfinite(t) and isfinite(x) and isfinite(y) and isfinite(z) and isfinite(yaw)
+            valid = (isfinite(x) and isfinite(y) and isfinite(z) and isfinite(yaw)
                      and math.sqrt(x * x + y * y + z * z) <= self.pos_limit)
         except (TypeError, ValueError, OverflowError):
             valid = False
+        try:
+            t = float(t)
+        except (TypeError, ValueError, OverflowError):
+            t = math.nan
+        # 1a. timestamp check (reported only)
+        tfault = self.clock.check(t, self.initialised)
+        P = [x, y, z]
         if not valid:
             status = STATUS_BAD_MEASUREMENT
-        P = [x, y, z] if valid else P
+        elif self.initialised:
+            # 1b. innovation gate
+            verdict = gate.check(P, yaw)
+            if verdict == REJECT:
+                status = STATUS_REJECTED
+            elif verdict == JUMP or gate.gap:
+                reacq = True
         s = self.s_prev
         if not self.initialised:
             # 2. first valid sample: global search
@@ -201,69 +275,127 @@ class ObserverController:
             self.s_prev = s0
             first = True
         if status == STATUS_OK:
-            # 3. projection warm-started at s_prev; 4. arc length increment
+            # 2b. re-acquisition: warm start at the global search
+            s_warm = self.s_prev
+            if reacq:
+                s0 = self._search(P)
+                if s0 is not None:
+                    s_warm = s0
+            # 3. projection; a global re-search after N_RESEARCH failures
             cache = self._jet_cache
-            s_new = newton(path, P, self.s_prev,
-                                      cache[1] if cache[0] == self.s_prev else None)
+            s_new = newton(path, P, s_warm, cache[1] if cache[0] == s_warm else None)
+            if s_new is None and not first:
+                self.n_fail += 1
+                if self.n_fail >= N_RESEARCH:
+                    self.n_fail = 0
+                    s0 = self._search(P)
+                    if s0 is not None:
+                        s_new = newton(path, P, s0)
+                        reacq = s_new is not None
             xi1 = None
             if s_new is not None:
+                # 4. arc length increment from s_prev
                 s = s_new
                 dsigma = arc_increment(path, self.s_prev, s)
                 jet = path.jet(s).ravel().tolist()
                 yaw_jet = self._yaw_jet(s)
                 sigma = 0.0 if first else self.sigma_acc + dsigma
-                # 5. regulated outputs xi~1
+                # 5. regulated outputs xi~1 against the reference
                 xi1 = self._xi1(P, yaw, sigma, jet, yaw_jet)
                 if xi1 is not None:
-                    if first:
-                        self.t0 = t
-                    xi1[0] = xi1[0] - self.speed * (t - self.t0)
+                    xi1[0] = xi1[0] - reference.ref[0]
                     xi1[3] = wrap_angle(xi1[3])
-                    if not (math.isfinite(xi1[0]) and math.isfinite(xi1[1])
-                            and math.isfinite(xi1[2]) and math.isfinite(xi1[3])):
+                    if not _finite(xi1):
                         xi1 = None
             if xi1 is None:
                 status = STATUS_PROJECTION_FAILED
             else:
                 self._jet_cache = (s, jet)
                 self.sigma_acc = sigma
+                self.n_fail = 0
+                gate.good(P, yaw)
                 if first:
                     self.initialised = True
                     z0 = np.zeros((4, 5))
-                    z0[:, 0] = xi1
-                    z0[0, 1] = -self.speed  # vehicle assumed at rest
+                    z0[:, 0] = xi1  # the reference starts at rest with the vehicle
                     self.observer.reset(z0)
                     self.ext = [0.0, 0.0, 0.0, 0.0]
+                    reference.reset()
+                    self.hover.reset()
+                    self.v_t = self.speed
+                    self.gov_left = self.hold_left = 0
+                    self.sync_left = self.n_sync
             if first and status != STATUS_OK:
                 return self._hover(status)
-        # 6. observer over [t_{k-1}, t_k]: measurement ramping from y_prev to xi~1 (first-order
-        #    hold), b0 U of the previous sample held; zero innovation on a bad sample
+        good = status == STATUS_OK
+        if not good:
+            gate.bad()
+        # 6. observer over [t_{k-1}, t_k]
+        observer = self.observer
         if not first:
-            if status == STATUS_OK:
-                self.observer.update(self._y_prev, xi1, self._bu_prev)
+            if good and reacq:
+                # re-acquisition: position-level estimates to the measurement (bumpless)
+                observer.update_open_loop(self._bu_prev)
+                observer.z[:, 0] = xi1
+                self.hold_left = self.n_hold
+            elif good:
+                observer.update(self._y_prev, xi1, self._bu_prev)
             else:
-                self.observer.update_open_loop(self._bu_prev)
-        Z = self.observer.z.tolist()
-        if status == STATUS_OK:
+                observer.update_open_loop(self._bu_prev)
+            if self.sync_left > 0:
+                # the reference takes over the observer's along-path speed estimate
+                self.sync_left -= 1
+                if self.sync_left == 0:
+                    reference.ref[1] = reference.ref[1] + float(observer.z[0, 1])
+                    observer.z[0, 1] = 0.0
+        Z = observer.z.tolist()
+        if good:
             yaw_b0 = yaw
+            P_b0 = P
         else:
-            # 10. bad sample: the estimate stands in for the measurement, frame at s_prev
-            s = self.s_prev
+            # bad sample: the estimate stands in for the measurement; dead reckoning along the path
             xi1 = [Z[i][0] for i in range(4)]
             cache = self._jet_cache
-            jet = cache[1] if cache[0] == s else path.jet(s).ravel().tolist()
+            jet = cache[1] if cache[0] == self.s_prev else path.jet(self.s_prev).ravel().tolist()
+            dsig = (reference.ref[0] + xi1[0]) - self.sigma_acc
+            s = self.s_prev + dsig / math.sqrt(jet[3] * jet[3] + jet[4] * jet[4] + jet[5] * jet[5])
+            if math.isfinite(s):
+                jet = path.jet(s).ravel().tolist()
+                self._jet_cache = (s, jet)
+                self.s_prev = s
+                self.sigma_acc = self.sigma_acc + dsig
+                P_b0 = jet[0:3]
+            else:
+                s = self.s_prev
+                P_b0 = gate.P_last
             yaw_jet = self._yaw_jet(s)
             heading = yaw_jet[0] if yaw_jet is not None else math.atan2(jet[4], jet[3])
             yaw_b0 = heading + Z[3][0]
-        # 7. control U = sat_N(b0^-1 w)
+        # 7a. hover-thrust estimate; 7b. governor; 7c. reference snap
+        mu = self.hover.update(self.ext[0])
+        if self.gov_left == 0:
+            try:
+                self.v_t = governor(path, s, jet, self.speed, self.a_lat)
+            except ArithmeticError:
+                self.v_t = self.speed
+            self.gov_left = GOV_EVERY
+        self.gov_left -= 1
+        snap = reference.set_snap(self.v_t)
+        # 7d. b0 at the reference flight state; 7e. yaw feed-forward
+        b0 = self._b0(P_b0, yaw_b0, jet, yaw_jet, mu)
+        try:
+            a4 = yaw_feedforward(jet, yaw_jet, reference.ref, snap)
+        except ArithmeticError:
+            a4 = 0.0
+        # 7f. U = sat_N(b0^-1 (w + feed-forward)), held at 0 while the observer settles
         g1, g2, g3, g4 = gains.gamma
         w = [-Z[i][4] - g1 * xi1[i] - g2 * Z[i][1] - g3 * Z[i][2] - g4 * Z[i][3] for i in range(4)]
-        try:
-            args = (yaw_b0, jet, self._params) if yaw_jet is None else (yaw_b0, jet, self._params, yaw_jet)
-            (b0,) = self._nominal_b(*args)
-        except (ArithmeticError, ValueError):
-            b0 = [0.0] * 16
-        v = lu_solve4(b0, w)
+        wf = [w[0] + snap, w[1], w[2], w[3] + a4]
+        v = None
+        if self.hold_left > 0:
+            self.hold_left -= 1
+        else:
+            v = lu_solve4(b0, wf)
         if v is None:
             v = [0.0] * 4
         N = gains.N
@@ -273,14 +405,27 @@ class ObserverController:
             U.append(ui if math.isfinite(ui) else 0.0)
         # 8. forces from the extension state before its update
         F = self._mixer.from_extension(self.ext, U[2], U[3])
-        # 9. extension over [t_k, t_{k+1}] (exact ZOH); store y_prev and bu_prev for step 6
+        # 9. the observer's known input, extension and reference over [t_k, t_{k+1}]
         bu = [b0[i] * U[0] + b0[i + 4] * U[1] + b0[i + 8] * U[2] + b0[i + 12] * U[3]
               for i in range(4)]
+        bu[0] = bu[0] - snap
+        bu[3] = bu[3] - a4
         self._y_prev, self._bu_prev = list(xi1), bu
         self.ext_sample = list(self.ext)
         propagate_extension(self.ext, U[0], U[1], self.dt)
-        if status == STATUS_OK:
+        reference.propagate()
+        if good:
             self.s_prev = s
+            if reacq:
+                status = STATUS_REACQUIRED
+            elif tfault:
+                status = STATUS_TIMESTAMP_FAULT
         self.s = s
-        self.xi1, self.U, self.b0, self.F, self.status = xi1, U, b0, F, status
+        self.xi1, self.U, self.b0, self.F, self.status, self.a4 = xi1, U, b0, F, status, a4
+        # 10. non-finite internal state: reported and reset
+        if not (_finite(observer.z.ravel().tolist()) and _finite(self.ext) and _finite(reference.ref)
+                and _finite((self.hover.d_f, self.v_t, self.sigma_acc, self.s_prev))
+                and _finite(self._y_prev) and _finite(bu)):
+            self.reset()
+            return self._hover(STATUS_STATE_RESET)
         return F, status

@@ -4,9 +4,11 @@ Any object with these members is a controller: the observer-based law, the state
 (eq. 21), the generated C controller (:mod:`quadpath.control.c_controller`) or a user's own.
 Nothing checks the class; :func:`simulate` reads only what is declared here.
 
-Status codes returned by ``step`` (the C controller's ``qp_status`` values): 0 ok, 1 bad
-measurement (observer propagated with zero innovation), 2 projection failed, 3 not initialised
-(hover forces).
+Status codes returned by ``step`` (the C controller's ``qp_status`` values, defined once in
+:mod:`quadpath.derive.contract`): 0 ok, 1 bad measurement (observer propagated with zero
+innovation), 2 projection failed, 3 not initialised (hover forces), 4 rejected by the innovation
+gate (zero innovation), 5 re-acquired (observer re-initialised), 6 state reset (non-finite internal
+state; hover forces), 7 timestamp fault (sample used, timestamp not).
 """
 
 from __future__ import annotations
@@ -14,10 +16,22 @@ from __future__ import annotations
 from collections.abc import Sequence
 from typing import Any, Literal, Protocol, runtime_checkable
 
-STATUS_OK = 0
-STATUS_BAD_MEASUREMENT = 1
-STATUS_PROJECTION_FAILED = 2
-STATUS_NOT_INITIALISED = 3
+from quadpath.derive.contract import (
+    STATUS_BAD_MEASUREMENT,
+    STATUS_NOT_INITIALISED,
+    STATUS_OK,
+    STATUS_PROJECTION_FAILED,
+    STATUS_REACQUIRED,
+    STATUS_REJECTED,
+    STATUS_STATE_RESET,
+    STATUS_TIMESTAMP_FAULT,
+)
+
+__all__ = [
+    "STATUS_BAD_MEASUREMENT", "STATUS_NOT_INITIALISED", "STATUS_OK", "STATUS_PROJECTION_FAILED",
+    "STATUS_REACQUIRED", "STATUS_REJECTED", "STATUS_STATE_RESET", "STATUS_TIMESTAMP_FAULT",
+    "ContinuousController", "Controller", "Measures", "ObserverEstimates",
+]
 
 Measures = Literal["position_yaw", "state"]
 

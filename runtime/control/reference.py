@@ -15,7 +15,6 @@ import math
 from collections.abc import Sequence
 
 import numpy as np
-
 from quadpath.derive.contract import ROBUST
 
 OMEGA_R = ROBUST["OMEGA_R"][0]
@@ -51,7 +50,7 @@ def _look_ahead(path, s, sp, speed: float, i):
     si = s + i * (((speed * LOOK) / sp) / GOV_SAMPLES)
     if not path.closed:
         lo, hi = path.s_range
-        si = np.clip(si, lo, hi) if isinstance(si, np.ndarray) else (lo if si < lo else (hi if si > hi else si))
+        si = np.clip(si, lo, hi) if isinstance(si, np.ndarray) else min(max(si, lo), hi)
     return si
 
 
@@ -70,7 +69,7 @@ def governor(path, s: float, jet: Sequence[float], speed: float, a_lat: float) -
     K = 0.0
     for i in range(GOV_SAMPLES + 1):
         kap = float(curvature(jet if i == 0 else path.jet(_look_ahead(path, s, sp, speed, i)).ravel().tolist()))
-        if kap > K:
+        if kap > K:  # noqa: PLR1730 (a NaN curvature is skipped, as in the C twin)
             K = kap
     return speed_limit(K, speed, a_lat)
 

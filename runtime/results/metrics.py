@@ -4,12 +4,17 @@ Objective (5), as the project reads it (paper-notes): after a transient,
 
 * ``dist(P, S) <= dist_max`` (m), the distance to the closest point of the path;
 * ``|sigma' - V*| <= speed_error_max * V*``, the along-path speed error (a fraction of V*);
+  where the controller's speed governor lowered the target (column ``v_target`` < V*) the
+  speed is judged against that target instead (beyond the paper: a path the vehicle cannot fly at
+  V* is flown slower, and the summary's ``governor`` says where and by how much);
 * ``|yaw - phi*(s)| <= yaw_error_max_deg`` (degrees), phi* the tangent heading alpha(s) or the
   designer's yaw reference. Pitch and roll are not held at 0 (a turn needs tilt), so only the
   yaw part of ``Theta - Theta*`` is checked.
 
 :func:`summarize` takes a :class:`quadpath.simulate.SimulationResult` (columns t, dist,
-sigma_dot, dyaw, F1..F4) and returns a plain JSON-ready dict.
+sigma_dot, dyaw, F1..F4; optional status and v_target) and returns a plain JSON-ready dict,
+including the controller's degraded modes (:func:`degraded_modes`) and the governor's activity
+(:func:`governor_activity`).
 """
 
 from __future__ import annotations
@@ -19,6 +24,14 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
+from quadpath.derive.contract import (
+    STATUS_BAD_MEASUREMENT,
+    STATUS_PROJECTION_FAILED,
+    STATUS_REACQUIRED,
+    STATUS_REJECTED,
+    STATUS_STATE_RESET,
+    STATUS_TIMESTAMP_FAULT,
+)
 from quadpath.paths.base import as_number
 
 
@@ -64,10 +77,12 @@ def summarize(
         dist_max, speed_error_max, yaw_error_max_deg: thresholds (m, fraction of V*, degrees).
 
     Returns keys: max_dist, max_dist_after_transient, rms_dist, rms_dist_after_transient,
-    max_speed_error_after_transient (m/s), max_yaw_error_after_transient (rad),
+    max_speed_error_after_transient (m/s, against V* or the governed target),
+    max_yaw_error_after_transient (rad),
     settling_time (first time from which all three conditions hold to the end, or None),
     transient_s, objective_5_met, thresholds, rotor_saturation_time (s with any rotor at 0 or
-    Fmax; 0 without rotor limits), rotor_saturation_fraction, duration, samples.
+    Fmax; 0 without rotor limits), rotor_saturation_fraction, duration, samples, degraded
+    (samples per degraded controller status), governor (:func:`governor_activity`).
     """
     dist_max = as_number(dist_max, "dist_max", positive=True)
     speed_error_max = as_number(speed_error_max, "speed_error_max", positive=True)
@@ -83,10 +98,11 @@ def summarize(
         raise ValueError(f"transient: expected a time in [0, {t[-1]:g}) s, got {transient!r}")
     speed = float(result.meta["speed"])
     dist = np.asarray(result["dist"], dtype=float)
-    speed_err = np.abs(np.asarray(result["sigma_dot"], dtype=float) - speed)
+    target = _target_speed(result, speed)
+    speed_err = np.abs(np.asarray(result["sigma_dot"], dtype=float) - target)
     yaw_err = np.abs(np.asarray(result["dyaw"], dtype=float))
     yaw_max = math.radians(yaw_error_max_deg)
-    ok = (dist <= dist_max) & (speed_err <= speed_error_max * speed) & (yaw_err <= yaw_max)
+    ok = (dist <= dist_max) & (speed_err <= speed_error_max * target) & (yaw_err <= yaw_max)
     after = t >= transient
     bad = np.flatnonzero(~ok)
     if bad.size == 0:
@@ -128,4 +144,43 @@ def summarize(
         "rotor_saturation_fraction": sat_time / duration if duration > 0 else 0.0,
         "duration": duration,
         "samples": int(t.size),
+        "degraded": degraded_modes(result),
+        "governor": governor_activity(result),
     }
+
+
+def _target_speed(result: Any, speed: float) -> np.ndarray | float:
+    """V*, or the governed target where the column ``v_target`` is below V*."""
+    if "v_target" not in result.columns:
+        return speed
+    return np.minimum(np.asarray(result["v_target"], dtype=float), speed)
+
+
+DEGRADED = {"bad_measurements": STATUS_BAD_MEASUREMENT, "projection_failures": STATUS_PROJECTION_FAILED,
+            "rejected": STATUS_REJECTED, "reacquired": STATUS_REACQUIRED, "state_resets": STATUS_STATE_RESET,
+            "timestamp_faults": STATUS_TIMESTAMP_FAULT}
+"""Summary key -> controller status counted in ``degraded``."""
+
+
+def degraded_modes(result: Any) -> dict[str, int]:
+    """Samples per degraded status of the controller (``DEGRADED``; 0 when the column is absent)."""
+    status = np.asarray(result["status"], dtype=float) if "status" in result.columns else np.zeros(0)
+    return {key: int(np.count_nonzero(status == code)) for key, code in DEGRADED.items()}
+
+
+def governor_activity(result: Any, max_intervals: int = 20) -> dict[str, Any]:
+    """Where and by how much the speed governor lowered V* (column ``v_target``): the fraction of
+    samples governed, the lowest target, the largest lowering in percent of V*, and up to
+    ``max_intervals`` intervals ``[t_start, t_end, lowest target]``."""
+    speed = float(result.meta["speed"])
+    t = np.asarray(result["t"], dtype=float)
+    if "v_target" not in result.columns:
+        return {"active_fraction": 0.0, "min_target_speed": speed, "max_lowering_pct": 0.0, "intervals": []}
+    v = np.asarray(result["v_target"], dtype=float)
+    active = v < speed
+    edges = np.flatnonzero(np.diff(np.concatenate([[0], active.astype(int), [0]])))
+    intervals = [[float(t[a]), float(t[b - 1]), float(np.min(v[a:b]))]
+                 for a, b in zip(edges[0::2], edges[1::2])][:max_intervals]
+    vmin = float(np.min(v)) if v.size else speed
+    return {"active_fraction": float(np.mean(active)) if v.size else 0.0, "min_target_speed": vmin,
+            "max_lowering_pct": 100.0 * (speed - vmin) / speed if speed > 0 else 0.0, "intervals": intervals}

@@ -247,7 +247,8 @@ def _state(scenario: Scenario, path, model, gains):
 
     spec = scenario.controller
     dt = None if scenario.simulation.mode == "continuous" else 1.0 / spec.rate
-    return StateFeedbackController(path, model, gains, scenario.reference.speed, dt, l=spec.l,
+    level = {} if spec.l is None else {"l": spec.l}
+    return StateFeedbackController(path, model, gains, scenario.reference.speed, dt, **level,
                                    limit_forces=scenario.vehicle.rotor_limits)
 
 

@@ -283,8 +283,9 @@ SCHEMA: tuple[Section, ...] = (
                   "one number: every closed-loop pole at -poles (eq. 21) [tuning default]"),
             Field("gamma", Vector(4, positive=True), None, "",
                   "g1..g4 of p^4 + g4 p^3 + g3 p^2 + g2 p + g1 (instead of poles)"),
-            Field("l", Number(positive=True, below=1.0), 0.5, "",
-                  "thrust saturation level of Statement 1"),
+            Field("l", Number(positive=True, below=1.0), None, "",
+                  "thrust saturation level of Statement 1 [observer: min(0.87 T/W - 1, 0.7) of the "
+                  "model vehicle; state: 0.5]"),
         ),
         variants=CONTROLLER_TYPES,
         type_default="observer",

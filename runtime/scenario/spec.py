@@ -74,7 +74,7 @@ class ControllerSpec:
     k: float | None = None
     a: tuple[float, ...] | None = None
     saturation: tuple[float, ...] | None = None
-    l: float = 0.5
+    l: float | None = None
 
 
 @dataclass(frozen=True)
