@@ -15,9 +15,9 @@ from typing import Any
 
 __all__ = [
     "CONTROLLER_FUNCTIONS", "DIMENSIONS", "FUNCTION_INPUTS", "GL4_NODES", "GL4_WEIGHTS", "INIT_ERRORS", "MAGIC", "NEWTON_MAX_ITER", "NEWTON_TOL",
-    "NEWTON_TOL_SINGLE", "SEARCH_SAMPLES", "STATUS", "STATUS_BAD_MEASUREMENT", "STATUS_INVALID_ARGUMENT",
+    "NEWTON_TOL_SINGLE", "ROBUST", "SEARCH_SAMPLES", "STATUS", "STATUS_BAD_MEASUREMENT", "STATUS_INVALID_ARGUMENT",
     "STATUS_NAMES", "STATUS_NOT_CONFIGURED", "STATUS_NOT_INITIALISED", "STATUS_OK", "STATUS_PROJECTION_FAILED",
-    "STATUS_STATE_RESET", "STRUCTS", "YAW_REFERENCE_INPUT",
+    "STATUS_REACQUIRED", "STATUS_REJECTED", "STATUS_STATE_RESET", "STATUS_TIMESTAMP_FAULT", "STRUCTS", "YAW_REFERENCE_INPUT",
     "as_manifest",
 ]
 
@@ -26,24 +26,51 @@ STATUS_OK = 0
 STATUS_BAD_MEASUREMENT = 1
 STATUS_PROJECTION_FAILED = 2
 STATUS_NOT_INITIALISED = 3
-# C only: a NULL argument of qp_step (F_out, when given, gets zeros; nothing else is written).
-STATUS_INVALID_ARGUMENT = 8
-# C only: the struct never went through a successful qp_init (``magic`` differs from MAGIC, e.g. a
-# zeroed struct); F_out gets zeros, the struct is not written.
-STATUS_NOT_CONFIGURED = 9
-# Non-finite internal state found at the end of a step: the controller is reset to its state after
-# qp_init (the next valid sample starts again with the global search) and outputs hover forces.
-STATUS_STATE_RESET = 6
+STATUS_REJECTED = 4  # gated: far outside what the estimate allows (zero innovation, like 1)
+STATUS_REACQUIRED = 5  # good sample; observer re-initialised (persistent jump, gap) or global re-search
+STATUS_STATE_RESET = 6  # non-finite internal state detected: reset, hover forces
+STATUS_TIMESTAMP_FAULT = 7  # good sample with a non-finite, frozen, backward or jumped timestamp (not used)
+STATUS_INVALID_ARGUMENT = 8  # C only: a NULL argument of qp_step (F_out, when given, zeros; nothing else written)
+STATUS_NOT_CONFIGURED = 9  # C only: no successful qp_init on the struct (``magic`` != MAGIC); F_out zeros
 STATUS = {"OK": STATUS_OK, "BAD_MEASUREMENT": STATUS_BAD_MEASUREMENT,
           "PROJECTION_FAILED": STATUS_PROJECTION_FAILED, "NOT_INITIALISED": STATUS_NOT_INITIALISED,
-          "INVALID_ARGUMENT": STATUS_INVALID_ARGUMENT, "NOT_CONFIGURED": STATUS_NOT_CONFIGURED,
-          "STATE_RESET": STATUS_STATE_RESET}
+          "REJECTED": STATUS_REJECTED, "REACQUIRED": STATUS_REACQUIRED, "STATE_RESET": STATUS_STATE_RESET,
+          "TIMESTAMP_FAULT": STATUS_TIMESTAMP_FAULT, "INVALID_ARGUMENT": STATUS_INVALID_ARGUMENT,
+          "NOT_CONFIGURED": STATUS_NOT_CONFIGURED}
 STATUS_NAMES = {STATUS_OK: "ok", STATUS_BAD_MEASUREMENT: "bad measurement",
                 STATUS_PROJECTION_FAILED: "projection failed", STATUS_NOT_INITIALISED: "not initialised",
-                STATUS_INVALID_ARGUMENT: "invalid argument", STATUS_NOT_CONFIGURED: "not configured",
-                STATUS_STATE_RESET: "state reset"}
+                STATUS_REJECTED: "rejected sample", STATUS_REACQUIRED: "re-acquired",
+                STATUS_STATE_RESET: "state reset", STATUS_TIMESTAMP_FAULT: "timestamp fault",
+                STATUS_INVALID_ARGUMENT: "invalid argument", STATUS_NOT_CONFIGURED: "not configured"}
 # qp_controller.magic after a successful qp_init ("QPC1"); qp_step refuses any other value.
 MAGIC = 0x51504331
+
+# Constants of the robust law (docs/architecture.md "Observer-based controller step"; ``QP_<NAME>``
+# in C): name -> (value, meaning).
+ROBUST = {
+    "OMEGA_R": (1.5, "reference filter (p + OMEGA_R)^3 from rest to the target speed (rad/s)"),
+    "TAU_H": (1.0, "time constant of the hover-thrust estimate d_f (s)"),
+    "MU_MIN": (0.5, "lower clamp of the hover-thrust ratio mu = d_f / g"),
+    "MU_MAX": (2.0, "upper clamp of mu"),
+    "SECH2_MIN": (0.5, "floor of sech^2(ubar1 / (l g)) in b0 at the reference flight state"),
+    "A_LAT_MARGIN": (0.6, "governor: share of the lateral acceleration the tanh cap allows"),
+    "R_MAX": (2.5, "governor: heading-rate bound V kappa (rad/s)"),
+    "LOOK": (1.5, "governor: look-ahead along the path at V* (s)"),
+    "GOV_SAMPLES": (8, "governor: look-ahead intervals (GOV_SAMPLES + 1 curvature samples)"),
+    "GOV_EVERY": (10, "governor: samples between two evaluations"),
+    "FF_MIN_HORIZONTAL": (0.01, "yaw feed-forward off where |t_xy|^2 < this (near-vertical tangent)"),
+    "GATE_POS": (0.15, "gate: position jump allowed beyond v_bound times the elapsed samples (m)"),
+    "GATE_YAW": (0.3, "gate: yaw jump allowed beyond YAW_RATE_BOUND times the elapsed samples (rad)"),
+    "V_BOUND_MIN": (5.0, "gate: v_bound = max(V_BOUND_MIN, V_BOUND_FACTOR V*) (m/s)"),
+    "V_BOUND_FACTOR": (3.0, "gate: see V_BOUND_MIN"),
+    "YAW_RATE_BOUND": (6.0, "gate: yaw rate bound (rad/s)"),
+    "N_JUMP": (25, "consistent rejected samples accepted as a persistent jump (re-acquisition)"),
+    "N_GAP": (10, "bad samples after which the next accepted one re-acquires"),
+    "N_RESEARCH": (5, "consecutive projection failures before a global re-search"),
+    "HOLD_K": (6.0, "control hold after a re-acquisition: floor(HOLD_K / (k dt) + 0.5) samples"),
+    "SYNC_K": (6.0, "reference re-sync to the observer's speed estimate floor(SYNC_K / (k dt) + 0.5) samples in"),
+    "CLOCK_TOL": (0.5, "timestamp fault when |t - t_prev - dt| > CLOCK_TOL dt"),
+}
 
 # Error codes of qp_init (negative, ``QP_<NAME>``): code -> what was rejected.
 INIT_ERRORS = {
@@ -66,18 +93,21 @@ GL4_WEIGHTS = (0.34785484513745385737, 0.65214515486254614263, 0.652145154862546
 
 # Generated model functions (derive/functions.py) and their inputs in call order; the
 # ``_yawref`` variant of each (the yaw-reference frame, Remark 2) takes YAW_REFERENCE_INPUT last.
-# The C controller calls CONTROLLER_FUNCTIONS (with the outputs' shapes given).
+# The C controller calls CONTROLLER_FUNCTIONS (with the shapes of their outputs, in order).
 FUNCTION_INPUTS = {
     "normal_form": ("x", "sigma", "jet", "params"),
     "nominal_b": ("yaw", "jet", "params"),
     "deviations": ("P", "yaw", "sigma", "jet"),
 }
 YAW_REFERENCE_INPUT = "yaw_jet"
-CONTROLLER_FUNCTIONS = {"deviations": ("CHANNELS",), "nominal_b": ("CHANNELS", "CHANNELS")}
+CONTROLLER_FUNCTIONS = {"deviations": (("CHANNELS",),), "nominal_b": (("CHANNELS", "CHANNELS"),),
+                        "normal_form": (("STATE",), ("CHANNELS",), ("CHANNELS", "CHANNELS"))}
 
 # Dimensions (``QP_<NAME>`` in C): name -> (value, meaning).
 DIMENSIONS = {
     "SPACE": (3, "position (x, y, z)"),
+    "STATE": (16, "model state x16 (P, V, angles, body rates, extension) and xi of normal_form"),
+    "REFERENCE": (4, "along-path reference sigma* and its first three time derivatives"),
     "CHANNELS": (4, "regulated outputs (sigma, e1, e2, dphi) and inputs v1..v4"),
     "ROTORS": (4, "rotor forces F1..F4"),
     "GAMMA": (4, "gamma = (g1..g4) of p^4 + g4 p^3 + g3 p^2 + g2 p + g1 (eq. 21)"),
@@ -151,7 +181,6 @@ STRUCTS: dict[str, list[tuple[str, str, tuple[str, ...], str]]] = {
         ("initialised", "int", (), ""),
         ("s_prev", _R, (), "closest-point parameter of the last accepted sample"),
         ("sigma_acc", _R, (), "arc length flown since the first valid sample"),
-        ("t0", _R, (), "time of the first valid sample"),
         ("z", _R, ("CHANNELS", "OBSERVER_ORDER"), "observer per channel (sigma, e1, e2, dphi): xi^1..xi^4, sigma^"),
         ("ext", _R, ("EXTENSION",), "dynamic extension (ubar1, rho1, u2, rho2)"),
         ("y_prev", _R, ("CHANNELS",), "xi~1 used by the previous step (its measurement, or its estimate)"),
@@ -162,6 +191,20 @@ STRUCTS: dict[str, list[tuple[str, str, tuple[str, ...], str]]] = {
         ("U", _R, ("CHANNELS",), "saturated input"),
         ("b0", _R, ("B0",), "b0, column-major"),
         ("status", "int", (), "status of the last step"),
+        ("ref", _R, ("REFERENCE",), "feasible along-path reference: sigma* and its first three time derivatives"),
+        ("d_f", _R, (), "hover-thrust estimate d_f (m s^-2)"),
+        ("v_t", _R, (), "target speed of the governor (m/s)"),
+        ("gov_left", "int", (), "samples until the next governor evaluation"),
+        ("P_last", _R, ("SPACE",), "position of the last good sample (gate, bad-sample b0)"),
+        ("yaw_last", _R, (), "yaw of the last good sample"),
+        ("n_since", "int", (), "samples since the last good one"),
+        ("n_rej", "int", (), "consistent gate rejections in a row"),
+        ("P_cand", _R, ("SPACE",), "position of the last rejected sample (persistent-jump candidate)"),
+        ("has_cand", "int", (), "1: P_cand is set"),
+        ("n_fail", "int", (), "consecutive projection failures"),
+        ("hold_left", "int", (), "samples of control hold left after a re-acquisition"),
+        ("sync_left", "int", (), "samples until the reference re-sync"),
+        ("t_prev", _R, (), "last finite timestamp (NaN before one; diagnostics only)"),
     ],
 }
 
@@ -175,6 +218,7 @@ def as_manifest() -> dict[str, Any]:
         "init_errors": {name: {"code": code, "rejected": what} for name, (code, what) in INIT_ERRORS.items()},
         "newton": {"tol": NEWTON_TOL, "tol_single": NEWTON_TOL_SINGLE, "max_iter": NEWTON_MAX_ITER},
         "search_samples": SEARCH_SAMPLES,
+        "robust": {name: {"value": value, "doc": doc} for name, (value, doc) in ROBUST.items()},
         "function_inputs": {name: list(inputs) for name, inputs in FUNCTION_INPUTS.items()},
         "yaw_reference_input": YAW_REFERENCE_INPUT,
         "controller_functions": {name: list(shape) for name, shape in CONTROLLER_FUNCTIONS.items()},

@@ -113,9 +113,9 @@ def _controller_functions(manifest: Mapping[str, Any]) -> dict[str, dict[str, An
         if got != list(inputs):
             raise ValueError(f"functions[{name!r}].inputs: expected {list(inputs)}, got {got}")
         outputs = entry.get("outputs", ())
-        want_shape = [dims[d] for d in shape] + [1] * (2 - len(shape))
-        if len(outputs) != 1 or list(outputs[0].get("shape", ())) != want_shape:
-            raise ValueError(f"functions[{name!r}].outputs: expected one output of shape {want_shape}, "
+        want = [[dims[d] for d in out] + [1] * (2 - len(out)) for out in shape]
+        if [list(o.get("shape", ())) for o in outputs] != want:
+            raise ValueError(f"functions[{name!r}].outputs: expected outputs of shapes {want}, "
                              f"got {[o.get('shape') for o in outputs]}")
         if not str(entry["c_name"]).isidentifier():
             raise ValueError(f"functions[{name!r}].c_name: expected a C identifier, got {entry['c_name']!r}")

@@ -4,12 +4,13 @@
  *
  * The controller flies the helix of flight_helix.toml (generated curve) and a cubic spline path
  * (qp_spline provider) in alternation. Blocks of random length:
- *   - good: measurements near the path, moving along it, time advancing by dt;
- *     every one must give status 0 once the controller is initialised, also right after a
- *     junk block (recovery);
- *   - junk: NaN, +-Inf, huge or random-bit fields, positions beyond pos_limit; status must be 1
- *     (3 before the first valid sample) and s and sigma must not change (the observer runs on
- *     with zero innovation, docs/architecture.md step 6);
+ *   - good: measurements near the path (within the innovation gate), moving along it, time
+ *     advancing by dt; every one must be accepted (status 0, 5 re-acquired or 7 timestamp fault)
+ *     once the controller is initialised, also right after a junk block (recovery);
+ *   - junk: NaN, +-Inf, huge or random-bit fields, positions beyond pos_limit; an invalid position
+ *     or yaw must give status 1 (3 before the first valid sample) and leave s and sigma alone
+ *     (the observer runs on with zero innovation, docs/architecture.md step 6); a junk timestamp
+ *     is not part of validity (the law runs on the sample clock);
  *   - far: finite positions anywhere within pos_limit (projection may fail: status 0 or 2);
  *     followed by a re-initialisation;
  *   - reinit: qp_init with random, partly invalid parameters: invalid ones must be rejected
@@ -196,10 +197,10 @@ static void set_flaky(qp_path *flaky, const qp_path *path)
 /* 1 when any state the next step reads is not finite */
 static int poisoned(const qp_controller *c)
 {
-    int i, j, bad = !isfinite(c->s_prev) || !isfinite(c->sigma_acc) || !isfinite(c->t0);
+    int i, j, bad = !isfinite(c->s_prev) || !isfinite(c->sigma_acc) || !isfinite(c->d_f) || !isfinite(c->v_t);
     for (i = 0; i < 4; ++i) {
         for (j = 0; j < 5; ++j) bad |= !isfinite(c->z[i][j]);
-        bad |= !isfinite(c->ext[i]) || !isfinite(c->y_prev[i]) || !isfinite(c->bu_prev[i]);
+        bad |= !isfinite(c->ext[i]) || !isfinite(c->y_prev[i]) || !isfinite(c->bu_prev[i]) || !isfinite(c->ref[i]);
     }
     for (i = 0; i < 16; ++i) bad |= !isfinite(c->b0[i]);
     return bad;
@@ -218,6 +219,12 @@ static void check_step(const qp_controller *c, int status, const qp_real F[4], q
         ++poison_events;
         fail(status == QP_OK ? "status 0 on poisoned state" : "poisoned state after the step", i, status);
     }
+}
+
+/* an accepted sample: ok, re-acquired, or ok with a timestamp fault */
+static int accepted_status(int status)
+{
+    return status == QP_OK || status == QP_REACQUIRED || status == QP_TIMESTAMP_FAULT;
 }
 
 /* the measurement on the path at s (the path's yaw reference or tangent heading) */
@@ -271,25 +278,25 @@ int main(int argc, char **argv)
                 int status, was_init = c.initialised;
                 path.jet(path.ctx, s_track, 1, jet);
                 m.t = t;
-                m.x = jet[0] + (qp_real)rng_range(-0.2, 0.2);
-                m.y = jet[1] + (qp_real)rng_range(-0.2, 0.2);
-                m.z = jet[2] + (qp_real)rng_range(-0.2, 0.2);
+                m.x = jet[0] + (qp_real)rng_range(-0.03, 0.03);
+                m.y = jet[1] + (qp_real)rng_range(-0.03, 0.03);
+                m.z = jet[2] + (qp_real)rng_range(-0.03, 0.03);
                 if (path.yaw_jet != 0) {
                     path.yaw_jet(path.ctx, s_track, yj);
-                    m.yaw = yj[0] + (qp_real)rng_range(-0.3, 0.3);
+                    m.yaw = yj[0] + (qp_real)rng_range(-0.1, 0.1);
                 } else {
-                    m.yaw = QP_ATAN2(jet[4], jet[3]) + (qp_real)rng_range(-0.3, 0.3);
+                    m.yaw = QP_ATAN2(jet[4], jet[3]) + (qp_real)rng_range(-0.1, 0.1);
                 }
                 status = qp_step(&c, &m, F);
                 if (status < 0 || status > 9) fail("status out of range", i, status);
                 else ++counts[status];
-                if (was_init && status != QP_OK) {
+                if (was_init && !accepted_status(status)) {
                     fail("good measurement near the path not accepted", i, status);
                     if (failures < 4)
                         fprintf(stderr, "  path %d s_track %g s_prev %g P %g %g %g\n", which, (double)s_track,
                                 (double)c.s_prev, (double)m.x, (double)m.y, (double)m.z);
                 }
-                if (was_init && after_junk == 1 && status == QP_OK) ++recovered;
+                if (was_init && after_junk == 1 && accepted_status(status)) ++recovered;
                 after_junk = 0;
                 for (rc = 0; rc < 4; ++rc)
                     if (!(F[rc] >= QP_R(0.0) && F[rc] <= params.F_max)) fail("force outside [0, F_max]", i, status);
@@ -307,16 +314,10 @@ int main(int argc, char **argv)
         } else if (kind <= 6) { /* junk block: rejected, state untouched */
             int pure = (int)(rng_next() % 2u); /* 1: only NaN/Inf/out of range, 0: any junk */
             for (k = 0; k < len && i < n; ++k, ++i) {
-                qp_measurement m;
-                qp_real s_before = c.s_prev, sig_before = c.sigma_acc, jet[18];
+                qp_measurement m = on_path(&path, s_track, t); /* on the path, one field replaced by junk */
+                qp_real s_before = c.s_prev, sig_before = c.sigma_acc;
                 int status, field = (int)(rng_next() % 6u), was_init = c.initialised;
                 qp_real (*junk)(void) = pure ? rng_invalid : rng_junk;
-                path.jet(path.ctx, s_track, 0, jet); /* on the path, one field replaced by junk */
-                m.t = t;
-                m.x = jet[0];
-                m.y = jet[1];
-                m.z = jet[2];
-                m.yaw = QP_R(0.0);
                 switch (field) {
                 case 0: m.t = junk(); break;
                 case 1: m.x = junk(); break;
@@ -329,9 +330,9 @@ int main(int argc, char **argv)
                 if (status < 0 || status > 9) fail("status out of range", i, status);
                 else ++counts[status];
                 {
-                    int finite = isfinite(m.t) && isfinite(m.x) && isfinite(m.y) && isfinite(m.z) && isfinite(m.yaw);
+                    int finite = isfinite(m.x) && isfinite(m.y) && isfinite(m.z) && isfinite(m.yaw);
                     int inside = finite && QP_SQRT(m.x * m.x + m.y * m.y + m.z * m.z) <= params.pos_limit;
-                    if (inside) accepted = 1;
+                    if (inside && field != 0) accepted = 1; /* a junk timestamp alone leaves a good sample */
                     if (!inside) {
                         int expect = was_init ? QP_BAD_MEASUREMENT : QP_NOT_INITIALISED;
                         if (status != expect) fail("invalid measurement not rejected", i, status);

@@ -30,8 +30,10 @@ extern "C" {
 #define QP_MEASUREMENT 5  /* measured (t, x, y, z, yaw) */
 #define QP_MODEL_PARAMS 2  /* model parameters (g, l) of the generated functions */
 #define QP_OBSERVER_ORDER 5  /* observer states per channel: xi^1..xi^4, sigma^ (a1..a5) */
+#define QP_REFERENCE 4  /* along-path reference sigma* and its first three time derivatives */
 #define QP_ROTORS 4  /* rotor forces F1..F4 */
 #define QP_SPACE 3  /* position (x, y, z) */
+#define QP_STATE 16  /* model state x16 (P, V, angles, body rates, extension) and xi of normal_form */
 #define QP_YAW_JET 5  /* yaw-reference jet: yaw_jet[k] = d^k phi_ref / ds^k (Remark 2) */
 
 /* Status codes of qp_step (docs/architecture.md). */
@@ -39,10 +41,37 @@ extern "C" {
 #define QP_BAD_MEASUREMENT 1
 #define QP_PROJECTION_FAILED 2
 #define QP_NOT_INITIALISED 3
+#define QP_REJECTED 4
+#define QP_REACQUIRED 5
 #define QP_STATE_RESET 6
+#define QP_TIMESTAMP_FAULT 7
 #define QP_INVALID_ARGUMENT 8
 #define QP_NOT_CONFIGURED 9
 #define QP_MAGIC 1364214577  /* qp_controller.magic after a successful qp_init */
+
+/* Constants of the robust law (quadpath.derive.contract.ROBUST, docs/architecture.md). */
+#define QP_A_LAT_MARGIN QP_R(0.6)  /* governor: share of the lateral acceleration the tanh cap allows */
+#define QP_CLOCK_TOL QP_R(0.5)  /* timestamp fault when |t - t_prev - dt| > CLOCK_TOL dt */
+#define QP_FF_MIN_HORIZONTAL QP_R(0.01)  /* yaw feed-forward off where |t_xy|^2 < this (near-vertical tangent) */
+#define QP_GATE_POS QP_R(0.15)  /* gate: position jump allowed beyond v_bound times the elapsed samples (m) */
+#define QP_GATE_YAW QP_R(0.3)  /* gate: yaw jump allowed beyond YAW_RATE_BOUND times the elapsed samples (rad) */
+#define QP_GOV_EVERY 10  /* governor: samples between two evaluations */
+#define QP_GOV_SAMPLES 8  /* governor: look-ahead intervals (GOV_SAMPLES + 1 curvature samples) */
+#define QP_HOLD_K QP_R(6.0)  /* control hold after a re-acquisition: floor(HOLD_K / (k dt) + 0.5) samples */
+#define QP_LOOK QP_R(1.5)  /* governor: look-ahead along the path at V* (s) */
+#define QP_MU_MAX QP_R(2.0)  /* upper clamp of mu */
+#define QP_MU_MIN QP_R(0.5)  /* lower clamp of the hover-thrust ratio mu = d_f / g */
+#define QP_N_GAP 10  /* bad samples after which the next accepted one re-acquires */
+#define QP_N_JUMP 25  /* consistent rejected samples accepted as a persistent jump (re-acquisition) */
+#define QP_N_RESEARCH 5  /* consecutive projection failures before a global re-search */
+#define QP_OMEGA_R QP_R(1.5)  /* reference filter (p + OMEGA_R)^3 from rest to the target speed (rad/s) */
+#define QP_R_MAX QP_R(2.5)  /* governor: heading-rate bound V kappa (rad/s) */
+#define QP_SECH2_MIN QP_R(0.5)  /* floor of sech^2(ubar1 / (l g)) in b0 at the reference flight state */
+#define QP_SYNC_K QP_R(6.0)  /* reference re-sync to the observer's speed estimate floor(SYNC_K / (k dt) + 0.5) samples in */
+#define QP_TAU_H QP_R(1.0)  /* time constant of the hover-thrust estimate d_f (s) */
+#define QP_V_BOUND_FACTOR QP_R(3.0)  /* gate: see V_BOUND_MIN */
+#define QP_V_BOUND_MIN QP_R(5.0)  /* gate: v_bound = max(V_BOUND_MIN, V_BOUND_FACTOR V*) (m/s) */
+#define QP_YAW_RATE_BOUND QP_R(6.0)  /* gate: yaw rate bound (rad/s) */
 
 /* Error codes of qp_init (negative; the field named is the one that was rejected). */
 #define QP_EINVAL_PARAMS (-1)  /* params (vehicle, g, l, dt, pos_limit) */
@@ -127,7 +156,6 @@ typedef struct {
     int initialised;
     qp_real s_prev;  /* closest-point parameter of the last accepted sample */
     qp_real sigma_acc;  /* arc length flown since the first valid sample */
-    qp_real t0;  /* time of the first valid sample */
     qp_real z[QP_CHANNELS][QP_OBSERVER_ORDER];  /* observer per channel (sigma, e1, e2, dphi): xi^1..xi^4, sigma^ */
     qp_real ext[QP_EXTENSION];  /* dynamic extension (ubar1, rho1, u2, rho2) */
     qp_real y_prev[QP_CHANNELS];  /* xi~1 used by the previous step (its measurement, or its estimate) */
@@ -138,6 +166,20 @@ typedef struct {
     qp_real U[QP_CHANNELS];  /* saturated input */
     qp_real b0[QP_B0];  /* b0, column-major */
     int status;  /* status of the last step */
+    qp_real ref[QP_REFERENCE];  /* feasible along-path reference: sigma* and its first three time derivatives */
+    qp_real d_f;  /* hover-thrust estimate d_f (m s^-2) */
+    qp_real v_t;  /* target speed of the governor (m/s) */
+    int gov_left;  /* samples until the next governor evaluation */
+    qp_real P_last[QP_SPACE];  /* position of the last good sample (gate, bad-sample b0) */
+    qp_real yaw_last;  /* yaw of the last good sample */
+    int n_since;  /* samples since the last good one */
+    int n_rej;  /* consistent gate rejections in a row */
+    qp_real P_cand[QP_SPACE];  /* position of the last rejected sample (persistent-jump candidate) */
+    int has_cand;  /* 1: P_cand is set */
+    int n_fail;  /* consecutive projection failures */
+    int hold_left;  /* samples of control hold left after a re-acquisition */
+    int sync_left;  /* samples until the reference re-sync */
+    qp_real t_prev;  /* last finite timestamp (NaN before one; diagnostics only) */
 } qp_controller;
 
 /* Check the arguments, copy them and reset the state; c is left untouched on every error.

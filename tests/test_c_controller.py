@@ -352,20 +352,29 @@ def test_statuses_and_bounded_outputs():
     F, st = c.step(0.0, x0[0], x0[1], x0[2], x0[6])
     assert st == 0
     s, sigma = c.s, c.sigma
-    bad = [(0.002, math.nan, 0, 1, 0), (0.002, 0, math.inf, 1, 0), (0.002, 0, 0, 1, -math.inf),
-           (math.nan, 1.5, 0, 1, 0), (0.002, 1e5, 0, 1, 0), (0.002, 1e300, 1e300, 1e300, 0)]
-    for m in bad:
-        F, st = c.step(*m)
+    bad = [(math.nan, 0, 1, 0), (0, math.inf, 1, 0), (0, 0, 1, -math.inf), (1e5, 0, 1, 0), (1e300, 1e300, 1e300, 0)]
+    for k, m in enumerate(bad, start=1):
+        F, st = c.step(DT * k, *m)
         assert st == 1, m
         assert np.all((F >= 0) & (F <= veh.Fmax)), F
         assert c.s_prev == s
         assert c.sigma == sigma
-    # beyond the centre of curvature the closest point is not regular (g' >= 0): projection fails
-    F, st = c.step(0.004, -0.5 * x0[0], -0.5 * x0[1], x0[2], 0.0)
-    assert st == 2
-    assert np.all((F >= 0) & (F <= veh.Fmax))
-    F, st = c.step(0.006, x0[0], x0[1], x0[2], x0[6])
-    assert st == 0
+    t = DT * (len(bad) + 1)
+    # the timestamp is not part of validity: a NaN one with a good position is a timestamp fault
+    F, st = c.step(math.nan, x0[0], x0[1], x0[2], x0[6])
+    assert st == 7
+    # a jump far beyond what the estimate allows is rejected by the gate; N_JUMP consistent ones are a
+    # persistent jump: re-acquired there with a global search
+    statuses = []
+    for k in range(25):
+        F, st = c.step(t + DT * k, -0.5 * x0[0], -0.5 * x0[1], x0[2], 0.0)
+        statuses.append(st)
+        assert np.all((F >= 0) & (F <= veh.Fmax))
+    assert statuses == [4] * 24 + [5]
+    assert abs(c.s - s) > 1.0  # the other side of the helix
+    # and the jump back is gated again
+    F, st = c.step(t + DT * 25, x0[0], x0[1], x0[2], x0[6])
+    assert st == 4
 
 
 # --------------------------------------------------------------------------- C state hardening

@@ -26,6 +26,7 @@ typedef float qp_real;
 #define QP_POW powf
 #define QP_ASIN asinf
 #define QP_ASINH asinhf
+#define QP_ATANH atanhf
 #define QP_ACOS acosf
 #define QP_ATAN atanf
 #define QP_SINH sinhf
@@ -48,6 +49,7 @@ typedef double qp_real;
 #define QP_POW pow
 #define QP_ASIN asin
 #define QP_ASINH asinh
+#define QP_ATANH atanh
 #define QP_ACOS acos
 #define QP_ATAN atan
 #define QP_SINH sinh

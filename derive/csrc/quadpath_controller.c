@@ -1,7 +1,8 @@
 /* quadpath_controller.c - the observer-based controller step of docs/architecture.md,
- * "Observer-based controller step", numbered 1..9 as there. Python's
- * quadpath.control.controllers.ObserverController does the same arithmetic; the double build
- * reproduces it to rounding.
+ * "Observer-based controller step" (the robust law: feasible reference, hover-thrust estimate, b0 at
+ * the reference flight state, governor, yaw feed-forward, gate, re-acquisition, hold, timestamp and
+ * state checks), numbered 1..10 as there. Python's quadpath.control.ObserverController does the
+ * same arithmetic in the same order; the double build reproduces its forces bit for bit.
  * The generated model functions it calls are named in qp_model.h (rendered from
  * generated/manifest.json). Plain C: `make derive` copies it into generated/ unchanged.
  */
@@ -55,7 +56,20 @@ static int qp_call_nominal_b(const casadi_real **arg, casadi_real **res)
     casadi_real w[QP_MAX1(QP_MODEL_NOMINAL_B_SZ_W)];
     return QP_MODEL_NOMINAL_B(arg, res, iw, w, 0);
 }
+static int qp_call_normal_form(const casadi_real **arg, casadi_real **res)
+{
+    casadi_int iw[QP_MAX1(QP_MODEL_NORMAL_FORM_SZ_IW)];
+    casadi_real w[QP_MAX1(QP_MODEL_NORMAL_FORM_SZ_W)];
+    return QP_MODEL_NORMAL_FORM(arg, res, iw, w, 0);
+}
 #if QP_MODEL_YAW_REFERENCE
+
+static int qp_call_normal_form_yawref(const casadi_real **arg, casadi_real **res)
+{
+    casadi_int iw[QP_MAX1(QP_MODEL_NORMAL_FORM_YAWREF_SZ_IW)];
+    casadi_real w[QP_MAX1(QP_MODEL_NORMAL_FORM_YAWREF_SZ_W)];
+    return QP_MODEL_NORMAL_FORM_YAWREF(arg, res, iw, w, 0);
+}
 
 static int qp_call_deviations_yawref(const casadi_real **arg, casadi_real **res)
 {
@@ -110,6 +124,31 @@ static int qp_eval_nominal_b(const qp_controller *c, qp_real yaw, const qp_real 
     if (c->path.yaw_jet != 0) return 1;
 #endif
     return qp_call_nominal_b(arg, res);
+}
+
+/* b of the generated normal_form at x16 (sigma = 0; only b is used, step 7d). */
+static int qp_eval_normal_form_b(const qp_controller *c, const qp_real x16[QP_STATE], const qp_real jet[QP_JET],
+                                 const qp_real yaw_jet[QP_YAW_JET], qp_real b[QP_B0])
+{
+    const casadi_real *arg[5];
+    casadi_real *res[3];
+    qp_real model[QP_MODEL_PARAMS], xi[QP_STATE], q[QP_CHANNELS], sigma = QP_R(0.0);
+    model[0] = c->params.g;
+    model[1] = c->params.l;
+    arg[0] = x16;
+    arg[1] = &sigma;
+    arg[2] = jet;
+    arg[3] = model;
+    arg[4] = yaw_jet;
+    res[0] = xi;
+    res[1] = q;
+    res[2] = b;
+#if QP_MODEL_YAW_REFERENCE
+    if (c->path.yaw_jet != 0) return qp_call_normal_form_yawref(arg, res);
+#else
+    if (c->path.yaw_jet != 0) return 1;
+#endif
+    return qp_call_normal_form(arg, res);
 }
 
 /* ---------------------------------------------------------------- linear algebra */
@@ -270,32 +309,38 @@ static int qp_hover(qp_controller *c, qp_real F_out[QP_ROTORS], int status)
     return status;
 }
 
-/* ---------------------------------------------------------------- init */
-
-/* The state after qp_init: not initialised, everything zero (the configuration is kept). */
+/* The state after qp_init (docs/architecture.md, "Initialisation"): not initialised, every state 0
+   except d_f = g, v_t = V*, t_prev = NaN; the configuration is kept. */
 static void qp_reset_state(qp_controller *c)
 {
     int i, j;
     c->initialised = 0;
-    c->s_prev = c->sigma_acc = c->t0 = c->s = QP_R(0.0);
+    c->s_prev = c->sigma_acc = c->s = QP_R(0.0);
     for (i = 0; i < QP_CHANNELS; ++i) {
         for (j = 0; j < QP_OBSERVER_ORDER; ++j) c->z[i][j] = QP_R(0.0);
         c->ext[i] = c->F[i] = c->xi1[i] = c->U[i] = c->y_prev[i] = c->bu_prev[i] = QP_R(0.0);
     }
     for (i = 0; i < QP_B0; ++i) c->b0[i] = QP_R(0.0);
+    for (i = 0; i < QP_REFERENCE; ++i) c->ref[i] = QP_R(0.0);
+    for (i = 0; i < QP_SPACE; ++i) c->P_last[i] = c->P_cand[i] = QP_R(0.0);
+    c->d_f = c->params.g;
+    c->v_t = c->gains.V_star;
+    c->yaw_last = QP_R(0.0);
+    c->t_prev = (qp_real)NAN;
+    c->gov_left = c->n_since = c->n_rej = c->has_cand = c->n_fail = c->hold_left = c->sync_left = 0;
     c->status = QP_NOT_INITIALISED;
 }
 
-/* 1 when every state the next step reads is finite (observer, extension, step-6 inputs, b0,
-   the projection and arc-length state, the forces). */
+/* 1 when every state the next step reads is finite (step 10: observer, extension, reference,
+   hover estimate, target speed, arc length, s_prev, step-6 inputs; here also b0 and the forces). */
 static int qp_state_finite(const qp_controller *c)
 {
-    qp_real acc = c->s_prev * QP_R(0.0) + c->sigma_acc * QP_R(0.0) + c->t0 * QP_R(0.0);
+    qp_real acc = c->s_prev * QP_R(0.0) + c->sigma_acc * QP_R(0.0) + c->d_f * QP_R(0.0) + c->v_t * QP_R(0.0);
     int i, j;
     for (i = 0; i < QP_CHANNELS; ++i) {
         for (j = 0; j < QP_OBSERVER_ORDER; ++j) acc += c->z[i][j] * QP_R(0.0);
         acc += c->ext[i] * QP_R(0.0) + c->y_prev[i] * QP_R(0.0) + c->bu_prev[i] * QP_R(0.0)
-               + c->F[i] * QP_R(0.0);
+               + c->F[i] * QP_R(0.0) + c->ref[i] * QP_R(0.0);
     }
     for (i = 0; i < QP_B0; ++i) acc += c->b0[i] * QP_R(0.0);
     return acc == QP_R(0.0); /* x * 0 is NaN for x = +-Inf or NaN, and NaN propagates */
@@ -346,6 +391,143 @@ int qp_init(qp_controller *c, const qp_params *params, const qp_gains *gains, co
     return 0;
 }
 
+/* ---------------------------------------------------------------- robust law helpers */
+
+static qp_real qp_clamp(qp_real x, qp_real lo, qp_real hi) { return x < lo ? lo : (x > hi ? hi : x); }
+
+static qp_real qp_dot(const qp_real *a, const qp_real *b) { return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]; }
+
+/* samples of the control hold (HOLD_K) or the reference re-sync (SYNC_K): floor(K / (k dt) + 0.5) */
+static int qp_samples(qp_real K, const qp_controller *c)
+{
+    return (int)QP_FLOOR(K / (c->gains.k * c->params.dt) + QP_R(0.5));
+}
+
+/* closed path: the representative of s0 nearest s_prev (identity on open paths) */
+static qp_real qp_unwrap(const qp_controller *c, qp_real s0)
+{
+    qp_real period = c->path.s_max - c->path.s_min;
+    if (!c->path.closed) return s0;
+    return s0 + period * QP_FLOOR((c->s_prev - s0) / period + QP_R(0.5));
+}
+
+/* R6: target speed from the largest curvature over the next LOOK seconds of path at V*. */
+static qp_real qp_governor(const qp_controller *c, qp_real s, const qp_real jet[QP_JET])
+{
+    const qp_real V = c->gains.V_star, g = c->params.g, l = c->params.l;
+    qp_real a_lat = (QP_A_LAT_MARGIN * g) * QP_SQRT((QP_R(1.0) + l) * (QP_R(1.0) + l) - QP_R(1.0));
+    qp_real sp = QP_SQRT(qp_dot(jet + 3, jet + 3)), ds = ((V * QP_LOOK) / sp) / (qp_real)QP_GOV_SAMPLES;
+    qp_real K = QP_R(0.0), jt[QP_JET], r;
+    int i;
+    for (i = 0; i <= QP_GOV_SAMPLES; ++i) {
+        const qp_real *J = jet;
+        qp_real cr[3], p, kap;
+        if (i > 0) {
+            qp_real si = s + (qp_real)i * ds;
+            if (!c->path.closed) si = qp_clamp(si, c->path.s_min, c->path.s_max);
+            if (qp_jet(c, si, 2, jt) != 0) continue;
+            J = jt;
+        }
+        cr[0] = J[4] * J[8] - J[5] * J[7];
+        cr[1] = J[5] * J[6] - J[3] * J[8];
+        cr[2] = J[3] * J[7] - J[4] * J[6];
+        p = QP_SQRT(qp_dot(J + 3, J + 3));
+        kap = QP_SQRT(qp_dot(cr, cr)) / ((p * p) * p);
+        if (kap > K) K = kap;
+    }
+    if (!(K > QP_R(0.0))) return V;
+    r = QP_SQRT(a_lat / K);
+    r = r < V ? r : V;
+    return QP_R_MAX / K < r ? QP_R_MAX / K : r;
+}
+
+/* R7: d^4 (heading) / dt^4 along the reference motion (sig1..sig4 = ref[1..3], snap), analytic. */
+static qp_real qp_yaw_feed_forward(const qp_controller *c, const qp_real jet[QP_JET], const qp_real yaw_jet[QP_YAW_JET],
+                                   const qp_real sig[4])
+{
+    const qp_real *J1 = jet + 3, *J2 = jet + 6, *J3 = jet + 9, *J4 = jet + 12;
+    qp_real sp2 = qp_dot(J1, J1), sp = QP_SQRT(sp2);
+    qp_real S1 = qp_dot(J1, J2), S2 = qp_dot(J2, J2) + qp_dot(J1, J3), S3 = QP_R(3.0) * qp_dot(J2, J3) + qp_dot(J1, J4);
+    qp_real p1 = S1 / sp, p2 = (S2 - p1 * p1) / sp, p3 = (S3 - QP_R(3.0) * (p1 * p2)) / sp;
+    qp_real s1 = sig[0] / sp, s11 = s1 * s1, s2 = (sig[1] - p1 * s11) / sp;
+    qp_real s3 = ((sig[2] - p2 * (s11 * s1)) - QP_R(3.0) * (p1 * (s1 * s2))) / sp;
+    qp_real s4 = (((sig[3] - p3 * (s11 * s11)) - QP_R(6.0) * (p2 * (s11 * s2)))
+                  - p1 * (QP_R(3.0) * (s2 * s2) + QP_R(4.0) * (s1 * s3))) / sp;
+    qp_real al1, al2, al3, al4, a4;
+    if (c->path.yaw_jet != 0) {
+        al1 = yaw_jet[1];
+        al2 = yaw_jet[2];
+        al3 = yaw_jet[3];
+        al4 = yaw_jet[4];
+    } else {
+        qp_real X0 = jet[3], Y0 = jet[4], r2 = X0 * X0 + Y0 * Y0, wr[5], wi[5];
+        qp_real qr, qi, m12, m13, m22, mq1, mq2, mqq;
+        int k;
+        if (!(r2 >= QP_FF_MIN_HORIZONTAL * sp2)) return QP_R(0.0);
+        for (k = 1; k <= 4; ++k) {
+            qp_real Xk = jet[3 * (k + 1)], Yk = jet[3 * (k + 1) + 1];
+            wr[k] = (Xk * X0 + Yk * Y0) / r2;
+            wi[k] = (Yk * X0 - Xk * Y0) / r2;
+        }
+        qr = wr[1] * wr[1] - wi[1] * wi[1];                /* q = w1 w1 */
+        qi = wr[1] * wi[1] + wi[1] * wr[1];
+        m12 = wr[1] * wi[2] + wi[1] * wr[2];               /* imaginary parts of the products */
+        m13 = wr[1] * wi[3] + wi[1] * wr[3];
+        m22 = wr[2] * wi[2] + wi[2] * wr[2];
+        mq1 = qr * wi[1] + qi * wr[1];
+        mq2 = qr * wi[2] + qi * wr[2];
+        mqq = qr * qi + qi * qr;
+        al1 = wi[1];
+        al2 = wi[2] - qi;
+        al3 = (wi[3] - QP_R(3.0) * m12) + QP_R(2.0) * mq1;
+        al4 = (((wi[4] - QP_R(4.0) * m13) - QP_R(3.0) * m22) + QP_R(12.0) * mq2) - QP_R(6.0) * mqq;
+    }
+    a4 = ((al4 * (s11 * s11) + QP_R(6.0) * (al3 * (s11 * s2))) + al2 * (QP_R(3.0) * (s2 * s2) + QP_R(4.0) * (s1 * s3)))
+         + al1 * s4;
+    return qp_finite(a4) ? a4 : QP_R(0.0);
+}
+
+/* R4: b0 at the reference flight state (normal_form's b at P, the reference's acceleration and
+   the estimated hover thrust); nominal_b where that is not finite. 0 on success. */
+static int qp_reference_b0(const qp_controller *c, const qp_real P[QP_SPACE], qp_real yaw_b0, qp_real mu,
+                           const qp_real jet[QP_JET], const qp_real yaw_jet[QP_YAW_JET], qp_real b0[QP_B0])
+{
+    const qp_real *J1 = jet + 3, *J2 = jet + 6, g = c->params.g, lg = c->params.l * c->params.g;
+    const qp_real tmax = QP_SQRT(QP_R(1.0) - QP_SECH2_MIN);
+    qp_real sp2 = qp_dot(J1, J1), sp = QP_SQRT(sp2), cd = qp_dot(J1, J2) / sp2, vr = c->ref[1], ar = c->ref[2];
+    qp_real f[3], x16[QP_STATE], b_ref[QP_B0], dn, cy, sy, bx, by, bz, th, im, acc = QP_R(0.0);
+    int i, j;
+    for (i = 0; i < 3; ++i) {
+        qp_real T = J1[i] / sp, ess = (J2[i] - cd * J1[i]) / sp2;
+        f[i] = ar * T + (vr * vr) * ess;
+    }
+    f[2] = f[2] + g;
+    dn = QP_SQRT(qp_dot(f, f));
+    cy = QP_COS(yaw_b0);
+    sy = QP_SIN(yaw_b0);
+    bx = (cy * f[0] + sy * f[1]) / dn;
+    by = ((-sy) * f[0] + cy * f[1]) / dn;
+    bz = f[2] / dn;
+    th = qp_clamp((mu * dn - g) / lg, -tmax, tmax);
+    for (i = 0; i < QP_STATE; ++i) x16[i] = QP_R(0.0);
+    x16[0] = P[0];
+    x16[1] = P[1];
+    x16[2] = P[2];
+    x16[6] = yaw_b0;
+    x16[7] = QP_ATAN2(bx, bz);                          /* theta */
+    x16[8] = -QP_ASIN(qp_clamp(by, QP_R(-1.0), QP_R(1.0))); /* psi */
+    x16[12] = lg * QP_ATANH(th);                        /* ubar1 */
+    if (qp_eval_normal_form_b(c, x16, jet, yaw_jet, b_ref) == 0) {
+        im = QP_R(1.0) / mu;
+        for (j = 0; j < QP_CHANNELS; ++j)
+            for (i = 0; i < QP_CHANNELS; ++i)
+                b0[4 * j + i] = j == 1 ? b_ref[4 * j + i] : b_ref[4 * j + i] * im;
+        for (i = 0; i < QP_B0; ++i) acc += b0[i] * QP_R(0.0);
+        if (acc == QP_R(0.0)) return 0;
+    }
+    return qp_eval_nominal_b(c, yaw_b0, jet, yaw_jet, b0);
+}
+
 /* ---------------------------------------------------------------- step */
 
 static int qp_law_step(qp_controller *c, const qp_measurement *meas, qp_real F_out[QP_ROTORS])
@@ -353,72 +535,122 @@ static int qp_law_step(qp_controller *c, const qp_measurement *meas, qp_real F_o
     const qp_params *p = &c->params;
     const qp_gains *gn = &c->gains;
     const qp_observer *ob = &c->observer;
-    qp_real P[QP_SPACE], jet[QP_JET], yaw_jet[QP_YAW_JET], xi1[QP_CHANNELS], w[QP_CHANNELS], U[QP_CHANNELS], z_new[QP_OBSERVER_ORDER];
+    qp_real P[QP_SPACE], jet[QP_JET], yaw_jet[QP_YAW_JET], xi1[QP_CHANNELS], w[QP_CHANNELS], U[QP_CHANNELS];
+    qp_real z_new[QP_OBSERVER_ORDER], b0[QP_B0], sig[4];
     qp_real LU[QP_AUGMENTED][QP_AUGMENTED], rhs[QP_AUGMENTED][QP_AUGMENTED];
-    qp_real b0[QP_B0], s = c->s_prev, yaw_b0, dt = p->dt;
-    int status = QP_OK, first = 0, jet_ok = 1, i, j;
+    qp_real s = c->s_prev, warm = c->s_prev, s0, yaw_b0, dt = p->dt, lg = p->l * p->g, snap, a4, mu, d;
+    qp_real v_bound = QP_V_BOUND_FACTOR * gn->V_star > QP_V_BOUND_MIN ? QP_V_BOUND_FACTOR * gn->V_star : QP_V_BOUND_MIN;
+    int status = QP_OK, first = 0, jet_ok = 1, reacq = 0, tfault = 0, i, j;
 
     for (i = 0; i < QP_YAW_JET; ++i) yaw_jet[i] = QP_R(0.0);
     P[0] = meas->x;
     P[1] = meas->y;
     P[2] = meas->z;
 
-    /* 1. validate the measurement */
-    if (!qp_finite(meas->t) || !qp_finite(meas->x) || !qp_finite(meas->y) || !qp_finite(meas->z)
-        || !qp_finite(meas->yaw)
+    /* 1. validate the measurement (t is not part of it: the law runs on the sample clock) */
+    if (!qp_finite(meas->x) || !qp_finite(meas->y) || !qp_finite(meas->z) || !qp_finite(meas->yaw)
         || !(QP_SQRT(P[0] * P[0] + P[1] * P[1] + P[2] * P[2]) <= p->pos_limit))
         status = QP_BAD_MEASUREMENT;
+    /* 1a. timestamp check, diagnostic only */
+    if (c->initialised)
+        tfault = !qp_finite(meas->t)
+                 || (qp_finite(c->t_prev) && !(QP_FABS((meas->t - c->t_prev) - dt) <= QP_CLOCK_TOL * dt));
+    if (qp_finite(meas->t)) c->t_prev = meas->t;
+    /* 1b. innovation gate */
+    if (c->initialised && status == QP_OK) {
+        qp_real m = (qp_real)(c->n_since + 1), dd[3], dP, dyaw;
+        for (i = 0; i < 3; ++i) dd[i] = P[i] - c->P_last[i];
+        dP = QP_SQRT(dd[0] * dd[0] + dd[1] * dd[1] + dd[2] * dd[2]);
+        dyaw = QP_FABS(qp_wrap(meas->yaw - c->yaw_last));
+        if (dP <= QP_GATE_POS + (v_bound * m) * dt && dyaw <= QP_GATE_YAW + (QP_YAW_RATE_BOUND * m) * dt) {
+            c->n_rej = 0;
+            c->has_cand = 0;
+        } else {
+            qp_real dc;
+            for (i = 0; i < 3; ++i) dd[i] = P[i] - c->P_cand[i];
+            dc = QP_SQRT(dd[0] * dd[0] + dd[1] * dd[1] + dd[2] * dd[2]);
+            c->n_rej = (c->has_cand && dc <= QP_GATE_POS + v_bound * dt) ? c->n_rej + 1 : 1;
+            for (i = 0; i < 3; ++i) c->P_cand[i] = P[i];
+            c->has_cand = 1;
+            if (c->n_rej >= QP_N_JUMP) {
+                c->n_rej = 0;
+                c->has_cand = 0;
+                reacq = 1;
+            } else {
+                status = QP_REJECTED;
+            }
+        }
+        if (status == QP_OK && c->n_since >= QP_N_GAP) reacq = 1;
+    }
 
     if (!c->initialised) {
         /* 2. first valid sample: global search */
         if (status != QP_OK) return qp_hover(c, F_out, QP_NOT_INITIALISED);
         if (qp_global_search(c, P, &s) != 0) return qp_hover(c, F_out, QP_PROJECTION_FAILED);
-        c->s_prev = s;
+        c->s_prev = warm = s;
         first = 1;
     }
+    /* 2b. re-acquisition: warm start from a global search */
+    if (reacq && qp_global_search(c, P, &s0) == 0) warm = qp_unwrap(c, s0);
 
     if (status == QP_OK) {
         qp_real dsigma = QP_R(0.0);
-        /* 3. projection, warm-started at s_prev */
-        if (qp_project(c, P, c->s_prev, &s) != 0) status = QP_PROJECTION_FAILED;
+        /* 3. projection from the warm start; repeated failures: global re-search */
+        if (qp_project(c, P, warm, &s) != 0) {
+            status = QP_PROJECTION_FAILED;
+            if (!first && ++c->n_fail >= QP_N_RESEARCH) {
+                c->n_fail = 0;
+                if (qp_global_search(c, P, &s0) == 0 && qp_project(c, P, qp_unwrap(c, s0), &s) == 0) {
+                    status = QP_OK;
+                    reacq = 1;
+                }
+            }
+        }
         /* 4. arc length increment */
-        else if (qp_arc_increment(c, c->s_prev, s, &dsigma) != 0) status = QP_PROJECTION_FAILED;
-        else if (qp_jet(c, s, 5, jet) != 0) status = QP_PROJECTION_FAILED;
-        else if (c->path.yaw_jet != 0 && c->path.yaw_jet(c->path.ctx, s, yaw_jet) != 0)
+        if (status == QP_OK && qp_arc_increment(c, c->s_prev, s, &dsigma) != 0) status = QP_PROJECTION_FAILED;
+        else if (status == QP_OK && qp_jet(c, s, 5, jet) != 0) status = QP_PROJECTION_FAILED;
+        else if (status == QP_OK && c->path.yaw_jet != 0 && c->path.yaw_jet(c->path.ctx, s, yaw_jet) != 0)
             status = QP_PROJECTION_FAILED;
         if (status == QP_OK) {
-            /* 5. regulated outputs xi~1 */
+            /* 5. regulated outputs xi~1, sigma against the reference */
             qp_real sigma = c->sigma_acc + dsigma;
             if (first) sigma = QP_R(0.0);
             if (qp_eval_deviations(c, P, meas->yaw, sigma, jet, yaw_jet, xi1) != 0)
                 status = QP_PROJECTION_FAILED;
             else {
-                if (first) c->t0 = meas->t;
-                xi1[0] = xi1[0] - gn->V_star * (meas->t - c->t0);
+                xi1[0] = xi1[0] - (first ? QP_R(0.0) : c->ref[0]);
                 xi1[3] = qp_wrap(xi1[3]);
                 for (i = 0; i < QP_CHANNELS; ++i)
                     if (!qp_finite(xi1[i])) status = QP_PROJECTION_FAILED;
             }
             if (status == QP_OK) {
                 c->sigma_acc = sigma;
-                if (first) {
-                    c->initialised = 1;
-                    for (i = 0; i < QP_CHANNELS; ++i) {
-                        c->z[i][0] = xi1[i];
-                        for (j = 1; j < QP_OBSERVER_ORDER; ++j) c->z[i][j] = QP_R(0.0);
-                        c->ext[i] = QP_R(0.0);
-                    }
-                    c->z[0][1] = -gn->V_star; /* vehicle assumed at rest */
-                }
+                c->n_fail = 0;
+                for (i = 0; i < 3; ++i) c->P_last[i] = P[i];
+                c->yaw_last = meas->yaw;
+                c->n_since = 0;
             }
         }
         if (first && status != QP_OK) return qp_hover(c, F_out, status);
     }
+    if (status != QP_OK) c->n_since += 1; /* initialised here: a first sample never gets this far */
 
-    /* 6. observer over [t_{k-1}, t_k] (none at the first valid sample: z set above) */
-    if (!first) {
+    /* 6. observer over [t_{k-1}, t_k] */
+    if (first) {
+        for (i = 0; i < QP_CHANNELS; ++i) {
+            c->z[i][0] = xi1[i];
+            for (j = 1; j < QP_OBSERVER_ORDER; ++j) c->z[i][j] = QP_R(0.0);
+            c->ext[i] = QP_R(0.0);
+            c->ref[i] = QP_R(0.0);
+        }
+        c->d_f = p->g;
+        c->v_t = gn->V_star;
+        c->gov_left = c->hold_left = c->n_since = c->n_rej = c->n_fail = c->has_cand = 0;
+        c->sync_left = qp_samples(QP_SYNC_K, c);
+        c->initialised = 1;
+    } else {
         for (j = 0; j < QP_CHANNELS; ++j) {
-            if (status == QP_OK) {
+            if (status == QP_OK && !reacq) {
                 /* measurement ramping from y_prev to xi~1 (first-order hold), b0 U held */
 #if QP_INNOVATION_FORM
                 qp_real z0 = c->z[j][0], iy0 = c->y_prev[j] - z0, iy1 = xi1[j] - z0;
@@ -445,43 +677,77 @@ static int qp_law_step(qp_controller *c, const qp_measurement *meas, qp_real F_o
                     for (m = i; m < QP_OBSERVER_ORDER; ++m) acc += ob->tz[m - i] * c->z[j][m];
                     z_new[i] = i < 4 ? acc + ob->tz[4 - i] * c->bu_prev[j] : acc;
                 }
+                if (status == QP_OK) z_new[0] = xi1[j]; /* re-acquisition: bumpless, at the measurement */
             }
             for (i = 0; i < QP_OBSERVER_ORDER; ++i) c->z[j][i] = z_new[i];
+        }
+        if (status == QP_OK && reacq) c->hold_left = qp_samples(QP_HOLD_K, c);
+        /* R1b: the reference takes over the observer's along-path speed estimate once */
+        if (c->sync_left > 0 && --c->sync_left == 0) {
+            c->ref[1] = c->ref[1] + c->z[0][1];
+            c->z[0][1] = QP_R(0.0);
         }
     }
 
     if (status == QP_OK) {
         yaw_b0 = meas->yaw;
     } else {
-        /* bad sample: the propagated estimate stands in for xi~1, frame at s_prev */
+        /* bad sample: the propagated estimate stands in for xi~1, frame at s_prev, P_last */
         s = c->s_prev;
         for (i = 0; i < QP_CHANNELS; ++i) xi1[i] = c->z[i][0];
+        for (i = 0; i < 3; ++i) P[i] = c->P_last[i];
         if (qp_jet(c, s, 5, jet) != 0
             || (c->path.yaw_jet != 0 && c->path.yaw_jet(c->path.ctx, s, yaw_jet) != 0)) {
-            jet_ok = 0; /* no frame at s_prev: b0 of the previous step stands */
+            jet_ok = 0; /* no frame at s_prev: b0 of the previous step stands, no feed-forward */
             yaw_b0 = QP_R(0.0);
         } else {
             yaw_b0 = qp_frame_yaw(c, jet, yaw_jet) + c->z[3][0];
         }
     }
 
-    /* 7. control: U = sat_N(b0^-1 w), z after step 6 */
-    for (i = 0; i < QP_CHANNELS; ++i)
-        w[i] = -c->z[i][4] - gn->gamma[0] * xi1[i] - gn->gamma[1] * c->z[i][1]
-               - gn->gamma[2] * c->z[i][2] - gn->gamma[3] * c->z[i][3];
-    /* a failed evaluation keeps the previous b0 (zero before the first one: then U = 0) */
-    if (jet_ok && qp_eval_nominal_b(c, yaw_b0, jet, yaw_jet, b0) == 0) {
+    /* 7a. hover-thrust estimate (extension before its update) */
+    d = lg * QP_TANH(c->ext[0] / lg) + p->g;
+    c->d_f = c->d_f + (dt / QP_TAU_H) * (d - c->d_f);
+    mu = qp_clamp(c->d_f / p->g, QP_MU_MIN, QP_MU_MAX);
+    /* 7b. speed governor */
+    if (c->gov_left == 0) {
+        if (jet_ok) c->v_t = qp_governor(c, s, jet);
+        c->gov_left = QP_GOV_EVERY;
+    }
+    c->gov_left -= 1;
+    /* 7c. reference snap */
+    snap = ((QP_OMEGA_R * QP_OMEGA_R * QP_OMEGA_R) * (c->v_t - c->ref[1]) - (QP_R(3.0) * QP_OMEGA_R * QP_OMEGA_R) * c->ref[2])
+           - (QP_R(3.0) * QP_OMEGA_R) * c->ref[3];
+    /* 7d. b0 at the reference flight state (a failed evaluation keeps the previous b0) */
+    if (jet_ok && qp_reference_b0(c, P, yaw_b0, mu, jet, yaw_jet, b0) == 0) {
         qp_real acc = QP_R(0.0);
         for (i = 0; i < QP_B0; ++i) acc += b0[i] * QP_R(0.0);
         if (acc == QP_R(0.0))
             for (i = 0; i < QP_B0; ++i) c->b0[i] = b0[i];
     }
-    for (i = 0; i < QP_CHANNELS; ++i) {
-        for (j = 0; j < QP_CHANNELS; ++j) LU[i][j] = c->b0[i + QP_CHANNELS * j]; /* column-major b0 */
-        rhs[i][0] = w[i];
-    }
-    if (qp_lu_solve(QP_CHANNELS, LU, 1, rhs) != 0) {
-        for (i = 0; i < QP_CHANNELS; ++i) rhs[i][0] = QP_R(0.0); /* singular b0: no input */
+    /* 7e. yaw feed-forward */
+    sig[0] = c->ref[1];
+    sig[1] = c->ref[2];
+    sig[2] = c->ref[3];
+    sig[3] = snap;
+    a4 = jet_ok ? qp_yaw_feed_forward(c, jet, yaw_jet, sig) : QP_R(0.0);
+    /* 7f. U = sat_N(b0^-1 (w + feed-forwards)), z after step 6; held at 0 after a re-acquisition */
+    for (i = 0; i < QP_CHANNELS; ++i)
+        w[i] = -c->z[i][4] - gn->gamma[0] * xi1[i] - gn->gamma[1] * c->z[i][1]
+               - gn->gamma[2] * c->z[i][2] - gn->gamma[3] * c->z[i][3];
+    w[0] = w[0] + snap;
+    w[3] = w[3] + a4;
+    if (c->hold_left > 0) {
+        c->hold_left -= 1;
+        for (i = 0; i < QP_CHANNELS; ++i) rhs[i][0] = QP_R(0.0);
+    } else {
+        for (i = 0; i < QP_CHANNELS; ++i) {
+            for (j = 0; j < QP_CHANNELS; ++j) LU[i][j] = c->b0[i + QP_CHANNELS * j]; /* column-major b0 */
+            rhs[i][0] = w[i];
+        }
+        if (qp_lu_solve(QP_CHANNELS, LU, 1, rhs) != 0) {
+            for (i = 0; i < QP_CHANNELS; ++i) rhs[i][0] = QP_R(0.0); /* singular b0: no input */
+        }
     }
     for (i = 0; i < QP_CHANNELS; ++i) {
         U[i] = gn->N[i] * QP_TANH(rhs[i][0] / gn->N[i]);
@@ -490,22 +756,31 @@ static int qp_law_step(qp_controller *c, const qp_measurement *meas, qp_real F_o
 
     /* 8. forces from the extension state before its update */
     {
-        qp_real lg = p->l * p->g;
         qp_real u1 = lg * QP_TANH(c->ext[0] / lg);
         qp_forces(c, u1, c->ext[2], U[2], U[3], c->F);
     }
 
-    /* 9. extension over [t_k, t_{k+1}] (exact zero-order hold); y_prev and bu_prev for step 6 */
+    /* 9. the observer's known input, y_prev; extension and reference over [t_k, t_{k+1}] (exact ZOH) */
     for (i = 0; i < QP_CHANNELS; ++i) {
         qp_real acc = QP_R(0.0);
         for (j = 0; j < QP_CHANNELS; ++j) acc += c->b0[i + QP_CHANNELS * j] * U[j];
         c->bu_prev[i] = acc;
         c->y_prev[i] = xi1[i];
     }
+    c->bu_prev[0] -= snap;
+    c->bu_prev[3] -= a4;
     c->ext[0] += c->ext[1] * dt + U[0] * dt * dt / QP_R(2.0);
     c->ext[1] += U[0] * dt;
     c->ext[2] += c->ext[3] * dt + U[1] * dt * dt / QP_R(2.0);
     c->ext[3] += U[1] * dt;
+    {
+        qp_real dt2 = dt * dt, dt3 = dt2 * dt, dt4 = dt3 * dt;
+        qp_real h2 = dt2 / QP_R(2.0), h3 = dt3 / QP_R(6.0), h4 = dt4 / QP_R(24.0);
+        c->ref[0] += ((c->ref[1] * dt + c->ref[2] * h2) + c->ref[3] * h3) + snap * h4;
+        c->ref[1] += (c->ref[2] * dt + c->ref[3] * h2) + snap * h3;
+        c->ref[2] += c->ref[3] * dt + snap * h2;
+        c->ref[3] += snap * dt;
+    }
     if (status == QP_OK) c->s_prev = s;
 
     c->s = s;
@@ -514,6 +789,8 @@ static int qp_law_step(qp_controller *c, const qp_measurement *meas, qp_real F_o
         c->U[i] = U[i];
     }
     for (i = 0; i < QP_ROTORS; ++i) F_out[i] = c->F[i];
+    if (status == QP_OK && reacq) status = QP_REACQUIRED;
+    else if (status == QP_OK && tfault) status = QP_TIMESTAMP_FAULT;
     c->status = status;
     return status;
 }
@@ -527,7 +804,7 @@ int qp_step(qp_controller *c, const qp_measurement *meas, qp_real F_out[QP_ROTOR
         return (c == 0 || meas == 0 || F_out == 0) ? QP_INVALID_ARGUMENT : QP_NOT_CONFIGURED;
     }
     status = qp_law_step(c, meas, F_out);
-    if (!qp_state_finite(c)) { /* never report a step on poisoned state as valid */
+    if (!qp_state_finite(c)) { /* step 10: never report a step on poisoned state as valid */
         qp_reset_state(c);
         return qp_hover(c, F_out, QP_STATE_RESET);
     }
