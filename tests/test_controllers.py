@@ -191,7 +191,11 @@ class ReferenceStep:
                 self.z[0, 1] = 0.0
         self.sigma = sigma
         lg = self.L * G
-        self.d_f += self.dt / self.TAU * (lg * math.tanh(self.ext[0] / lg) + G - self.d_f)
+        d1, d2 = jet[1], jet[2]
+        sp = np.linalg.norm(d1)
+        acc = self.ref[2] * d1 / sp + self.ref[1] ** 2 * (d2 - (d1 @ d2) / sp**2 * d1) / sp**2
+        dn = np.linalg.norm(acc + [0.0, 0.0, G])  # the reference flight's specific thrust
+        self.d_f += self.dt / self.TAU * ((lg * math.tanh(self.ext[0] / lg) + G) * G / dn - self.d_f)
         mu = min(max(self.d_f / G, 0.5), 2.0)
         if self.k % 10 == 0:
             self.v_t = governor(self.path, s, jet.ravel().tolist(), self.V, self.a_lat)

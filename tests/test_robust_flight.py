@@ -119,7 +119,7 @@ def test_reachable_inertia_mismatch_meets_objective_5(name, inertia):
 
 
 @pytest.mark.parametrize("name, speed, path", [("circle", 3.0, {}), ("helix", 3.0, {"turns": 6.0}),
-                                               ("circle", 2.6, {"radius": 1.2})])
+                                               ("circle", 3.3, {}), ("circle", 2.6, {"radius": 1.2})])
 def test_fast_flight_meets_objective_5(name, speed, path):
     flight = fly(name, speed=speed, duration=16.0, transient=9.0, path=path)
     assert flight.summary["objective_5_met"], flight.summary
@@ -135,6 +135,8 @@ def test_governor_prevents_divergence(name, speed, path):
     gov = s["governor"]
     assert gov["active_fraction"] > 0.5 and gov["min_target_speed"] < speed
     assert s["max_dist_after_transient"] < 0.06
+    if name == "circle":  # constant curvature: flown at the governed speed within objective (5)
+        assert s["objective_5_met"], s
     _assert_forces_in_range(flight)
     # where governed, the speed is judged against the governed target, not V*
     r = flight.result

@@ -11,7 +11,7 @@ import pytest
 from quadpath.control import ObserverController, default_gains
 from quadpath.control.feedforward import yaw_feedforward
 from quadpath.control.gating import ACCEPT, JUMP, N_GAP, N_JUMP, REJECT, Clock, Gate
-from quadpath.control.input_gain import default_level, reference_state, scale_columns
+from quadpath.control.input_gain import default_level, reference_state, reference_thrust, scale_columns
 from quadpath.control.margins import gain_ratio_window, spectral_radius
 from quadpath.control.reference import (
     OMEGA_R,
@@ -124,7 +124,7 @@ def test_b0_at_rest_on_the_path_is_the_nominal_b0():
     jet = path.jet(1.1).ravel().tolist()
     yaw = math.atan2(jet[4], jet[3]) + 0.1
     g, l = 9.81, 0.7
-    x16 = reference_state(jet[0:3], yaw, jet, 0.0, 0.0, 1.0, g, l * g)
+    x16 = reference_state(jet[0:3], yaw, reference_thrust(jet, 0.0, 0.0, g), 1.0, g, l * g)
     b = np.asarray(generated_function("normal_form")(x16, 0.0, jet, (g, l))[2], dtype=float).ravel(order="F")
     b0 = scale_columns(b.tolist(), 1.0)
     nominal = np.asarray(generated_function("nominal_b")(yaw, jet, (g, l)), dtype=float).ravel(order="F")

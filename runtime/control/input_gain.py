@@ -56,8 +56,12 @@ def _clamp(x: float, lo: float, hi: float) -> float:
 
 
 class HoverEstimate:
-    """``d_f``: the specific thrust ``d = l g tanh(ubar1 / (l g)) + g`` low-passed with ``TAU_H``;
-    ``mu = d_f / g`` (clamped) estimates the plant's mass over the model's (step 7a)."""
+    """``d_f``: the specific thrust ``d = l g tanh(ubar1 / (l g)) + g`` scaled to level flight,
+    ``g d / dn`` with ``dn`` the specific thrust the reference flight needs (:func:`reference_thrust`),
+    low-passed with ``TAU_H``; ``mu = d_f / g`` (clamped) estimates the plant's mass over the
+    model's (step 7a). Without the scaling mu would also absorb the tilt of a turn, which b0 then
+    counts twice (circle R 1.5 m at 3.3 m/s: sech^2 floored, gain ratio 2.2, a growing thrust
+    oscillation)."""
 
     def __init__(self, g: float, l: float, dt: float) -> None:
         self.g, self.lg, self.kh = g, l * g, dt / TAU_H
@@ -66,19 +70,17 @@ class HoverEstimate:
     def reset(self) -> None:
         self.d_f = self.g
 
-    def update(self, ubar1: float) -> float:
-        """One sample with the extension's ``ubar1`` before its update; returns ``mu``."""
+    def update(self, ubar1: float, dn: float) -> float:
+        """One sample with the extension's ``ubar1`` before its update and the reference flight's
+        ``dn``; returns ``mu``."""
         d = self.lg * math.tanh(ubar1 / self.lg) + self.g
-        self.d_f = self.d_f + self.kh * (d - self.d_f)
+        self.d_f = self.d_f + self.kh * (self.g * (d / dn) - self.d_f)
         return _clamp(self.d_f / self.g, MU_MIN, MU_MAX)
 
 
-def reference_state(P: Sequence[float], yaw: float, jet: Sequence[float], vr: float, ar: float,
-                    mu: float, g: float, lg: float) -> list[float]:
-    """The extended state x (16) of step 7d: at ``P`` and ``yaw``, attitude and model thrust for
-    the acceleration ``ar T + vr^2 d^2 eta / d sigma^2`` (+ gravity), thrust times ``mu``, its
-    ``sech^2`` floored at ``SECH2_MIN``; velocities, rates and rho1, u2, rho2 zero (b does not depend
-    on them)."""
+def reference_thrust(jet: Sequence[float], vr: float, ar: float, g: float) -> tuple[float, float, float, float]:
+    """``f = ar T + vr^2 d^2 eta / d sigma^2 + (0, 0, g)``, the specific force the reference flight
+    needs at the jet's point, and ``dn = |f|`` (step 7a)."""
     sp2 = jet[3] * jet[3] + jet[4] * jet[4] + jet[5] * jet[5]
     sp = math.sqrt(sp2)
     cd = (jet[3] * jet[6] + jet[4] * jet[7] + jet[5] * jet[8]) / sp2
@@ -86,7 +88,15 @@ def reference_state(P: Sequence[float], yaw: float, jet: Sequence[float], vr: fl
     f0 = ar * (jet[3] / sp) + vv * ((jet[6] - cd * jet[3]) / sp2)
     f1 = ar * (jet[4] / sp) + vv * ((jet[7] - cd * jet[4]) / sp2)
     f2 = ar * (jet[5] / sp) + vv * ((jet[8] - cd * jet[5]) / sp2) + g
-    dn = math.sqrt(f0 * f0 + f1 * f1 + f2 * f2)
+    return f0, f1, f2, math.sqrt(f0 * f0 + f1 * f1 + f2 * f2)
+
+
+def reference_state(P: Sequence[float], yaw: float, f: Sequence[float], mu: float, g: float,
+                    lg: float) -> list[float]:
+    """The extended state x (16) of step 7d: at ``P`` and ``yaw``, the attitude along ``f =
+    (f0, f1, f2, dn)`` of :func:`reference_thrust` and the model thrust ``mu dn``, its ``sech^2``
+    floored at ``SECH2_MIN``; velocities, rates and rho1, u2, rho2 zero (b does not depend on them)."""
+    f0, f1, f2, dn = f
     cy, sy = math.cos(yaw), math.sin(yaw)
     bx = (cy * f0 + sy * f1) / dn
     by = (-sy * f0 + cy * f1) / dn

@@ -48,7 +48,13 @@ from quadpath.control.compiled import fast_function
 from quadpath.control.extension import ExtensionForces, check_model, propagate_extension
 from quadpath.control.feedforward import yaw_feedforward
 from quadpath.control.gating import JUMP, REJECT, Clock, Gate
-from quadpath.control.input_gain import HoverEstimate, default_level, reference_state, scale_columns
+from quadpath.control.input_gain import (
+    HoverEstimate,
+    default_level,
+    reference_state,
+    reference_thrust,
+    scale_columns,
+)
 from quadpath.control.linalg import lu_solve4
 from quadpath.control.observer import ObserverBank
 from quadpath.control.reference import GOV_EVERY, Reference, governor, lateral_acceleration_bound
@@ -215,12 +221,11 @@ class ObserverController:
             s0 = s0 + per * math.floor((self.s_prev - s0) / per + 0.5)
         return s0
 
-    def _b0(self, P, yaw, jet, yaw_jet, mu) -> list[float]:
+    def _b0(self, P, yaw, jet, yaw_jet, f, mu) -> list[float]:
         """Step 7d: b at the reference flight state over mu; the nominal b0 if that fails."""
-        ref = self.reference.ref
         tail = () if yaw_jet is None else (yaw_jet,)
         try:
-            x16 = reference_state(P, yaw, jet, ref[1], ref[2], mu, self.g, self._lg)
+            x16 = reference_state(P, yaw, f, mu, self.g, self._lg)
             _, _, b_ref = self._normal_form(x16, 0.0, jet, self._params, *tail)
             b0 = scale_columns(b_ref, mu)
         except (ArithmeticError, ValueError):
@@ -371,8 +376,12 @@ class ObserverController:
             yaw_jet = self._yaw_jet(s)
             heading = yaw_jet[0] if yaw_jet is not None else math.atan2(jet[4], jet[3])
             yaw_b0 = heading + Z[3][0]
-        # 7a. hover-thrust estimate; 7b. governor; 7c. reference snap
-        mu = self.hover.update(self.ext[0])
+        # 7a. the reference flight's specific force; hover-thrust estimate; 7b. governor; 7c. snap
+        try:
+            f = reference_thrust(jet, reference.ref[1], reference.ref[2], self.g)
+        except ArithmeticError:
+            f = (math.nan, math.nan, math.nan, math.nan)  # as in C: the state check resets
+        mu = self.hover.update(self.ext[0], f[3])
         if self.gov_left == 0:
             try:
                 self.v_t = governor(path, s, jet, self.speed, self.a_lat)
@@ -382,7 +391,7 @@ class ObserverController:
         self.gov_left -= 1
         snap = reference.set_snap(self.v_t)
         # 7d. b0 at the reference flight state; 7e. yaw feed-forward
-        b0 = self._b0(P_b0, yaw_b0, jet, yaw_jet, mu)
+        b0 = self._b0(P_b0, yaw_b0, jet, yaw_jet, f, mu)
         try:
             a4 = yaw_feedforward(jet, yaw_jet, reference.ref, snap)
         except ArithmeticError:
