@@ -247,9 +247,9 @@ def test_result_columns_and_csv(tmp_path):
     out = tmp_path / "timeseries.csv"
     r.to_csv(out)
     header = out.read_text().splitlines()[0].split(",")
-    assert header == list(COLUMNS)
+    assert header == [*COLUMNS, "v_target"]  # the observer law's governor target follows the base columns
     data = np.loadtxt(out, delimiter=",", skiprows=1)
-    assert data.shape == (51, len(COLUMNS))
+    assert data.shape == (51, len(COLUMNS) + 1)
     with pytest.raises(KeyError, match="no column"):
         r["nope"]
 
@@ -317,10 +317,11 @@ def test_first_order_hold_closes_the_loop_at_k_dt_one_half():
 
 
 def test_faster_observer_flies_the_figure_eight_at_1_m_s():
-    """The default k = 30 leaves about 5 degrees of yaw error on the figure-eight at 1 m/s (the
-    heading's lumped term changes too fast for it); k = 250 (k dt = 0.5) meets objective (5)
-    there with exact measurements, but 20 micrometres of position noise already destabilise
-    it: measurement noise is what keeps the default at k = 30 (test_robustness_bounds)."""
+    """With the default k = 30 the figure-eight at 1 m/s keeps the yaw within 1 degree (the law
+    feeds the heading's fourth derivative forward) but misses objective (5) on the distance (the
+    other channels' lumped terms change too fast for k = 30); k = 250 (k dt = 0.5) meets
+    objective (5) there with exact measurements, but 20 micrometres of position noise already
+    destabilise it: measurement noise is what keeps the default at k = 30 (test_robustness_bounds)."""
     x0 = initial_state(FIG8, 0.4, 0.3)
     out = {}
     for k, noise in ((30.0, None), (250.0, None), (250.0, 2e-5)):
@@ -331,6 +332,7 @@ def test_faster_observer_flies_the_figure_eight_at_1_m_s():
         print(f"figure-eight 1 m/s, k = {k:g}, noise {noise}: dist <= "
               f"{100 * m['max_dist_after_transient']:.3f} cm, yaw <= "
               f"{math.degrees(m['max_yaw_error_after_transient']):.3f} deg")
-    assert out[30.0, None]["max_yaw_error_after_transient"] > math.radians(3.0)
+    assert out[30.0, None]["max_yaw_error_after_transient"] < math.radians(1.0)
+    assert out[30.0, None]["max_dist_after_transient"] > 0.02
     assert out[250.0, None]["objective_5_met"], out[250.0, None]
     assert out[250.0, 2e-5]["max_dist_after_transient"] > 1.0

@@ -30,8 +30,9 @@ def _data(name: str) -> dict:
 
 
 def fly(name: str, *, speed=None, duration=None, transient=None, path=None, faults=None,
-        disturbances=None, vehicle=None):
+        disturbances=None, vehicle=None, engine="python"):
     data = deepcopy(_data(name))
+    data["simulation"]["engine"] = engine
     if speed is not None:
         data["reference"]["speed"] = speed
     if duration is not None:
@@ -74,13 +75,15 @@ FAULTS = {
 
 
 @pytest.mark.slow
+@pytest.mark.parametrize("engine", ["python", "c"])
 @pytest.mark.parametrize("fault", list(FAULTS))
 @pytest.mark.parametrize("name", list(FAULT_FLIGHTS))
-def test_fault_recovery(name, fault):
+def test_fault_recovery(name, fault, engine):
+    """The heavy sweep: every fault on both paths, Python controller and the C twin (C engine)."""
     speed, t_fault, direction = FAULT_FLIGHTS[name]
     entry = FAULTS[fault](t_fault, direction)
     t_back = _fault_end(entry) + 5.0
-    flight = fly(name, speed=speed, duration=t_back + 2.0, faults=[entry])
+    flight = fly(name, speed=speed, duration=t_back + 2.0, faults=[entry], engine=engine)
     r = flight.result
     t = r["t"]
     _assert_forces_in_range(flight)
