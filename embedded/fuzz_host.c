@@ -8,9 +8,9 @@
  *     advancing by dt; every one must be accepted (status 0, 5 re-acquired or 7 timestamp fault)
  *     once the controller is initialised, also right after a junk block (recovery);
  *   - junk: NaN, +-Inf, huge or random-bit fields, positions beyond pos_limit; an invalid position
- *     or yaw must give status 1 (3 before the first valid sample) and leave s and sigma alone
- *     (the observer runs on with zero innovation, docs/architecture.md step 6); a junk timestamp
- *     is not part of validity (the law runs on the sample clock);
+ *     or yaw must give status 1 (3 before the first valid sample; the observer runs on with zero
+ *     innovation and the frame dead-reckons along the path, docs/architecture.md step 6); a junk
+ *     timestamp is not part of validity (the law runs on the sample clock);
  *   - far: finite positions anywhere within pos_limit (projection may fail: status 0 or 2);
  *     followed by a re-initialisation;
  *   - reinit: qp_init with random, partly invalid parameters: invalid ones must be rejected
@@ -315,7 +315,6 @@ int main(int argc, char **argv)
             int pure = (int)(rng_next() % 2u); /* 1: only NaN/Inf/out of range, 0: any junk */
             for (k = 0; k < len && i < n; ++k, ++i) {
                 qp_measurement m = on_path(&path, s_track, t); /* on the path, one field replaced by junk */
-                qp_real s_before = c.s_prev, sig_before = c.sigma_acc;
                 int status, field = (int)(rng_next() % 6u), was_init = c.initialised;
                 qp_real (*junk)(void) = pure ? rng_invalid : rng_junk;
                 switch (field) {
@@ -336,8 +335,6 @@ int main(int argc, char **argv)
                     if (!inside) {
                         int expect = was_init ? QP_BAD_MEASUREMENT : QP_NOT_INITIALISED;
                         if (status != expect) fail("invalid measurement not rejected", i, status);
-                        if (was_init && (c.s_prev != s_before || c.sigma_acc != sig_before))
-                            fail("rejected measurement changed s or sigma", i, status);
                     }
                 }
                 for (rc = 0; rc < 4; ++rc)

@@ -693,17 +693,24 @@ static int qp_law_step(qp_controller *c, const qp_measurement *meas, qp_real F_o
     if (status == QP_OK) {
         yaw_b0 = meas->yaw;
     } else {
-        /* bad sample: the propagated estimate stands in for xi~1, frame at s_prev, P_last */
-        s = c->s_prev;
+        /* bad sample: the propagated estimate stands in for xi~1; dead reckoning along the path (the
+           frame follows the estimated progress), else the frame at s_prev and P_last */
+        qp_real dsig = (c->ref[0] + c->z[0][0]) - c->sigma_acc, s_dr = (qp_real)NAN;
         for (i = 0; i < QP_CHANNELS; ++i) xi1[i] = c->z[i][0];
-        for (i = 0; i < 3; ++i) P[i] = c->P_last[i];
-        if (qp_jet(c, s, 5, jet) != 0
-            || (c->path.yaw_jet != 0 && c->path.yaw_jet(c->path.ctx, s, yaw_jet) != 0)) {
-            jet_ok = 0; /* no frame at s_prev: b0 of the previous step stands, no feed-forward */
-            yaw_b0 = QP_R(0.0);
+        s = c->s_prev;
+        if (qp_jet(c, s, 1, jet) == 0) s_dr = c->s_prev + dsig / QP_SQRT(qp_dot(jet + 3, jet + 3));
+        if (qp_finite(s_dr) && qp_jet(c, s_dr, 5, jet) == 0
+            && (c->path.yaw_jet == 0 || c->path.yaw_jet(c->path.ctx, s_dr, yaw_jet) == 0)) {
+            s = c->s_prev = s_dr;
+            c->sigma_acc = c->sigma_acc + dsig;
+            for (i = 0; i < 3; ++i) P[i] = jet[i];
         } else {
-            yaw_b0 = qp_frame_yaw(c, jet, yaw_jet) + c->z[3][0];
+            for (i = 0; i < 3; ++i) P[i] = c->P_last[i];
+            if (qp_jet(c, s, 5, jet) != 0
+                || (c->path.yaw_jet != 0 && c->path.yaw_jet(c->path.ctx, s, yaw_jet) != 0))
+                jet_ok = 0; /* no frame at s_prev: b0 of the previous step stands, no feed-forward */
         }
+        yaw_b0 = jet_ok ? qp_frame_yaw(c, jet, yaw_jet) + c->z[3][0] : QP_R(0.0);
     }
 
     /* 7a. hover-thrust estimate (extension before its update) */

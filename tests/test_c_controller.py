@@ -357,8 +357,7 @@ def test_statuses_and_bounded_outputs():
         F, st = c.step(DT * k, *m)
         assert st == 1, m
         assert np.all((F >= 0) & (F <= veh.Fmax)), F
-        assert c.s_prev == s
-        assert c.sigma == sigma
+        assert abs(c.s_prev - s) < 0.01 and abs(c.sigma - sigma) < 0.01  # dead reckoning: small steps
     t = DT * (len(bad) + 1)
     # the timestamp is not part of validity: a NaN one with a good position is a timestamp fault
     F, st = c.step(math.nan, x0[0], x0[1], x0[2], x0[6])
@@ -496,7 +495,7 @@ def test_recovers_after_a_long_dropout_in_closed_loop():
     noise = DropoutNoise(first=2000, last=2100)
     res = simulate(path, ctrl, 20.0, initial_state(path, offset_e1=0.3), noise=noise)
     st = res["status"]
-    assert np.all(st[2000:2100] == 1) and np.all(st[2100:] == 0)
+    assert np.all(st[2000:2100] == 1) and st[2100] == 5 and np.all(st[2101:] == 0)  # re-acquired after the gap
     F = np.stack([res[f"F{i}"] for i in range(1, 5)])
     assert np.all((F >= 0) & (F <= crazyflie().Fmax))
     after = res["t"] > 15.0

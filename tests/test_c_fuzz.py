@@ -2,8 +2,8 @@
 measurements, far positions, time jumps, huge and frozen timestamps, a flaky jet provider,
 re-initialisations with invalid parameters, NULL arguments, a zeroed struct, jet queries) into
 qp_step under AddressSanitizer and UndefinedBehaviorSanitizer, in double and in float
-(embedded/fuzz_host.c states the checks: statuses, forces within [0, Fmax], rejected input leaves
-the state alone, recovery when good measurements return, no step leaves non-finite state).
+(embedded/fuzz_host.c states the checks: statuses, forces within [0, Fmax], invalid input is
+rejected, recovery when good measurements return, no step leaves non-finite state).
 """
 
 from __future__ import annotations
