@@ -1,4 +1,4 @@
-"""Closed-loop simulation speed (issue 3, "Performance"): a 20 s flight of the observer-based
+"""Closed-loop simulation speed: a 20 s flight of the observer-based
 controller at 500 Hz (plant RK4 at 1 ms) in Python, target <= 1 s wall (>= 20x real time).
 
     python -m bench.bench_simulation            # default: 5 repetitions
@@ -17,10 +17,10 @@ import argparse
 import statistics
 import time
 
-from quadpath.control.controllers import ObserverController
+from quadpath.control import ObserverController
 from quadpath.control.tuning import default_gains
 from quadpath.flight.vehicle import crazyflie
-from quadpath.paths.curves import Circle, FigureEight, Helix
+from quadpath.paths import Circle, FigureEight, Helix
 from quadpath.simulate import initial_state, simulate
 
 PATHS = {

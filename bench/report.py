@@ -1,4 +1,4 @@
-"""Benchmark report (issue 5): every figure of `make bench`, each with the command that produced
+"""Benchmark report: every figure of `make bench`, each with the command that produced
 it, written to docs/benchmarks.md.
 
     python -m bench.report                     # `make bench`: all sections, writes docs/benchmarks.md
@@ -129,7 +129,7 @@ def derive_section() -> Section:
 
 # -------------------------------------------------------------------------------- simulation
 def _quadpath_flight(path, speed: float, rate: float, duration: float):
-    from quadpath.control.controllers import ObserverController
+    from quadpath.control import ObserverController
     from quadpath.control.tuning import default_gains
     from quadpath.flight.vehicle import crazyflie
     from quadpath.simulate import initial_state, simulate
@@ -191,7 +191,7 @@ def speed_ratio(duration: float = 20.0, rate: float = 500.0, repeat: int = 3, sp
     for name, v in (("duration", duration), ("rate", rate), ("speed", speed)):
         if not (math.isfinite(v) and v > 0):
             raise ValueError(f"{name}: expected a positive number, got {v!r}")
-    from quadpath.paths.curves import Circle
+    from quadpath.paths import Circle
 
     path = Circle(1.5, (0.0, 0.0, 1.0))
     qp_run = _quadpath_flight(path, speed, rate, duration)

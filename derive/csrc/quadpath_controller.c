@@ -1,7 +1,7 @@
 /* quadpath_controller.c - the observer-based controller step of docs/architecture.md,
  * "Observer-based controller step" (the robust law: feasible reference, hover-thrust estimate, b0 at
  * the reference flight state, governor, yaw feed-forward, gate, re-acquisition, hold, timestamp and
- * state checks), numbered 1..10 as there. Python's quadpath.control.ObserverController does the
+ * state checks), numbered 1..10 as there. Python's quadpath.control.observer_law.ObserverController does the
  * same arithmetic in the same order; the double build reproduces its forces bit for bit.
  * The generated model functions it calls are named in qp_model.h (rendered from
  * generated/manifest.json). Plain C: `make derive` copies it into generated/ unchanged.

@@ -12,7 +12,7 @@ profiles), the measurement noise (:mod:`quadpath.flight.tables`) and the faults
 same :class:`quadpath.simulate.SimulationResult` as the Python engine.
 
 The controller flown is a :class:`quadpath.control.c_controller.CController` (given, or built
-from an :class:`quadpath.control.controllers.ObserverController` with the same path, model,
+from an :class:`quadpath.control.ObserverController` with the same path, model,
 gains, rates and the Python controller's observer matrices). Path jets in C:
 :mod:`quadpath.flight.engine.jets`. The engine flies the observer-based controller only (the
 state feedback of eq. 21 has no C twin).
@@ -68,7 +68,7 @@ def engine_controller(controller: Any) -> CController:
     cached = _controllers.get(controller)
     if cached is not None:
         return cached
-    from quadpath.control.controllers import ObserverController
+    from quadpath.control import ObserverController
     from quadpath.flight.engine.jets import c_jet_path
 
     if isinstance(controller, CController):
@@ -107,7 +107,8 @@ def fly(controller: Any, plant: Plant, x0: list[float], n: int, cdt: float, subs
     n_samples = n + 1
     table = force_table(plant.external_force, n_samples, cdt, substeps, h)
     keep: list[Any] = []
-    cplant = _Plant(plant._inv_m, plant._c_rho, plant._a_pitch, plant._a_roll, plant.g,
+    mix = plant.mixing
+    cplant = _Plant(mix.inv_m, mix.c_rho, mix.a_pitch, mix.a_roll, plant.g,
                     plant.fmax if plant.fmax is not None else 0.0, 0, 0, None, None)
     if table is not None:
         drag, profile = (np.ascontiguousarray(a) for a in table)
