@@ -80,23 +80,28 @@ FAULTS = [
 ]
 
 
-def test_c_engine_is_bit_identical_given_the_python_jets():
+@pytest.mark.parametrize(("name", "faults"), [
+    ("circle-disturbed", FAULTS),
+    ("default", [{"type": "teleport", "time": 0.5, "offset": [-1.5, 0.0, 0.0]}]),  # lost: status 2
+    ("default", [{"type": "outlier", "time": 0.5, "offset": [1000.0, 0.0, 0.0]}]),
+], ids=["all-faults-disturbed", "teleport-inward", "outlier-1km"])
+def test_c_engine_is_bit_identical_given_the_python_jets(name, faults):
     """With the path's Python jet (callback provider) every operation is the Python engine's:
-    mismatch, noise, wind, every fault type; all columns equal to the bit."""
-    sc, path, controller, plant, x0 = _setup("circle-disturbed")
+    mismatch, noise, wind, every fault type, failing flights; all columns equal to the bit."""
+    sc, path, controller, plant, x0 = _setup(name)
     c_ctrl = CController(path, controller.vehicle, controller.gains, controller.speed, controller.dt,
                          g=controller.g, l=controller.l, limit_forces=controller.limit_forces,
                          provider="callback",
                          extra_sources=engine.ENGINE_SOURCES, extra_include_dirs=[engine.ENGINE_DIR])
-    args = {"plant": plant, "dt": sc.simulation.dt, "faults": FAULTS}
+    args = {"plant": plant, "dt": sc.simulation.dt, "faults": faults}
     py = simulate(path, controller, 2.0, x0, noise=build_noise(sc), **args)
     engine._controllers[controller] = c_ctrl
     try:
         c = simulate(path, controller, 2.0, x0, noise=build_noise(sc), engine="c", **args)
     finally:
         del engine._controllers[controller]
-    for name in py.columns:
-        assert np.array_equal(py[name], c[name], equal_nan=True), name
+    for column in py.columns:
+        assert np.array_equal(py[column], c[column], equal_nan=True), column
 
 
 def test_noise_table_is_the_measurement_noise_stream():
@@ -296,3 +301,25 @@ def test_bad_scenario_faults_and_engine_fail_naming_the_field(controller, engine
 
     with pytest.raises(ScenarioError, match=field):
         parse_scenario(SCENARIO.format(controller=controller, engine=engine_name, fault=fault))
+
+
+@pytest.mark.parametrize("path_table", [
+    'type = "circle"\nradius = 1.5\ncenter = [0.0, 0.0, 1.0]\nyaw = "s + pi/2 + 0.1*sin(s)"',
+    'type = "viviani"\na = 1.0\ncenter = [0.0, 0.0, 1.0]\nyaw = "0.5*s"',
+])
+def test_builtin_curve_with_a_yaw_reference_gets_c_jets(path_table):
+    from quadpath.flight.engine.jets import SymbolicCurve, c_jet_path
+    from quadpath.scenario import parse_scenario
+
+    text = SCENARIO.replace('type = "helix"\nradius = 1.5\npitch = 1.5\nturns = 3.0\ncenter = [0.0, 0.0, 1.0]',
+                            path_table)
+    sc = parse_scenario(text.format(controller="observer", engine="c", fault='type = "restart"\ntime = 0.7'))
+    path = build_path(sc.path, sc.source)
+    assert isinstance(c_jet_path(path), SymbolicCurve) and path.has_yaw_reference
+    model = build_vehicles(sc)[0]
+    controller = build_controller(sc, path, model)
+    x0 = initial_state(path, 0.1, 0.0)
+    r = {e: simulate(path, controller, 1.0, x0, engine=e) for e in ("python", "c")}
+    assert engine.engine_controller(controller).provider == "curve"
+    assert np.max(np.abs(_positions(r["c"]) - _positions(r["python"]))) <= 1e-9
+    assert np.max(np.abs(r["c"]["dyaw"] - r["python"]["dyaw"])) <= 1e-9
