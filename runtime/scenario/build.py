@@ -118,13 +118,17 @@ def build_path(spec: PathSpec, source: str = "scenario.toml"):
     that does not parse or cannot be differentiated, coinciding waypoints, a vertical tangent).
     """
     from quadpath import paths as curves
+    from quadpath.scenario.smoothness import check_expression
 
     keys = {f.key for f in section("path").fields_for(spec.type)}
     try:
+        for key, text in _expressions_in_s(spec):
+            check_expression(text, key, spec.params["s_range"])
         path = PATH_BUILDERS[spec.type](spec.params, spec.yaw)
         if spec.yaw is not None and not path.has_yaw_reference:
             from quadpath.paths.expression import ExpressionYaw
 
+            check_expression(spec.yaw, "yaw", path.s_range)
             path = curves.with_yaw_reference(path, ExpressionYaw(spec.yaw))
         curves.check_vertical_tangent(path, spec.vertical_limit_deg)
     except (ValueError, ArithmeticError, TypeError, NameError, RecursionError) as exc:
@@ -136,26 +140,27 @@ def build_path(spec: PathSpec, source: str = "scenario.toml"):
     return path
 
 
-def _check_yaw_frame(path, limit_deg: float, source: str, samples: int = 4001) -> None:
-    """Remark 2's frame needs the lateral axis h = (-sin phi_ref, cos phi_ref, 0) transverse to
-    the tangent t: n1 = (h - (h.t) t)/|h - (h.t) t| is undefined where h is parallel to t (e.g.
-    a constant yaw reference on a closed horizontal loop), and b becomes singular before that
-    (seen: a state-feedback flight with h 15 degrees from t). Refuse a yaw reference whose
-    offset from the tangent, 90 deg - angle(h, t) (= |phi_ref - alpha| on a level path), exceeds
-    ``limit_deg`` (path.yaw_offset_limit_deg)."""
-    import numpy as np
+def _expressions_in_s(spec: PathSpec) -> list[tuple[str, str]]:
+    """(key, text) of the fields that are expressions in s over ``params["s_range"]``."""
+    if spec.type != "parametric":
+        return []
+    keys = ("x", "y", "z") + (("yaw",) if spec.yaw is not None else ())
+    return [(k, spec.yaw if k == "yaw" else spec.params[k]) for k in keys]
 
-    a, b = path.s_range
-    grid = np.linspace(a, b, samples)
-    d1 = path.jet(grid)[:, 1, :]
-    t = d1 / np.linalg.norm(d1, axis=1, keepdims=True)
-    phi = np.array([path.yaw_jet(float(si))[0] for si in grid])
-    cos_angle = np.abs(-np.sin(phi) * t[:, 0] + np.cos(phi) * t[:, 1])
-    i = int(np.argmax(cos_angle))
-    offset = 90.0 - math.degrees(math.acos(min(1.0, float(cos_angle[i]))))
+
+def _check_yaw_frame(path, limit_deg: float, source: str) -> None:
+    """Remark 2's frame needs the lateral axis h = (-sin phi_ref, cos phi_ref, 0) transverse to
+    the tangent: it is undefined where h is parallel to t (e.g. a constant yaw reference on a
+    closed horizontal loop), and b becomes singular before that (seen: a state-feedback flight
+    with h 15 degrees from t). Refuse a yaw reference whose largest offset from the tangent
+    (:func:`quadpath.paths.frames.max_yaw_offset`) exceeds ``limit_deg``
+    (path.yaw_offset_limit_deg)."""
+    from quadpath.paths.frames import max_yaw_offset
+
+    s, offset = max_yaw_offset(path)
     if offset > limit_deg:
         raise ScenarioError(
-            f"{source}: path.yaw: at s = {grid[i]:.6g} the yaw reference is {offset:.3g} deg off "
+            f"{source}: path.yaw: at s = {s:.6g} the yaw reference is {offset:.3g} deg off "
             f"the tangent (limit path.yaw_offset_limit_deg = {limit_deg:g}): its lateral axis "
             "h = (-sin phi_ref, cos phi_ref, 0) nears the tangent, where the deviation frame of "
             "Remark 2 and b degenerate; let phi_ref follow the heading more closely"
