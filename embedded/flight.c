@@ -64,7 +64,7 @@ int qp_flight_run(qp_flight_log *log, const qp_flight_timer *timer)
     state[6] = QP_R(0.5) * QP_PI; /* phi_ref(0) */
     log->init_rc = qp_flight_init(&c);
     log->max_dist_after = log->max_speed_err_after = log->max_yaw_err_deg_after = QP_R(0.0);
-    log->ticks_total = log->ticks_max = log->ticks_first = 0;
+    log->ticks_total = log->ticks_max = log->ticks_first = log->ticks_search_max = 0;
     log->timed_steps = 0;
     log->V_star = QP_V_STAR;
     for (i = 0; i < 4; ++i) log->status_count[i] = 0;
@@ -84,7 +84,9 @@ int qp_flight_run(qp_flight_log *log, const qp_flight_timer *timer)
             ticks = timer->stop(token);
             log->ticks_total += ticks;
             if (k == 0) log->ticks_first = ticks;
-            else if (ticks > log->ticks_max) log->ticks_max = ticks;
+            else if (status == QP_REACQUIRED) { /* a global search, like the first sample */
+                if (ticks > log->ticks_search_max) log->ticks_search_max = ticks;
+            } else if (ticks > log->ticks_max) log->ticks_max = ticks;
             log->timed_steps += 1;
         } else {
             status = qp_step(&c, &m, F);

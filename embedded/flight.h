@@ -33,6 +33,7 @@ typedef struct {
     int init_rc;
     unsigned long ticks_total, ticks_max, ticks_first; /* of qp_step with a timer; max over the
                                                          steps after the first (global search) */
+    unsigned long ticks_search_max; /* max over the re-acquisitions (status 5: global search), not in ticks_max */
     long timed_steps;
     qp_real V_star;
 } qp_flight_log;

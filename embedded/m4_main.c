@@ -123,12 +123,15 @@ int main(void)
         long mean = (long)((float)qp_log.ticks_total / (float)qp_log.timed_steps * insn_per_tick + 0.5f);
         long max = (long)((float)qp_log.ticks_max * insn_per_tick + 0.5f);
         long first = (long)((float)qp_log.ticks_first * insn_per_tick + 0.5f);
+        long search = (long)((float)qp_log.ticks_search_max * insn_per_tick + 0.5f);
         qp_sh_puts("m4 qp_step: instructions per step mean ");
         qp_sh_put_long(mean);
         qp_sh_puts(" max ");
         qp_sh_put_long(max);
         qp_sh_puts(" first sample (global search) ");
         qp_sh_put_long(first);
+        qp_sh_puts(" re-acquisition (global search) ");
+        qp_sh_put_long(search);
         qp_sh_puts(" over ");
         qp_sh_put_long(qp_log.timed_steps);
         qp_sh_puts(" steps (calibration: ");
@@ -146,6 +149,8 @@ int main(void)
         qp_sh_put_long(max);
         qp_sh_puts(", \"first_sample\": ");
         qp_sh_put_long(first);
+        qp_sh_puts(", \"reacquisition\": ");
+        qp_sh_put_long(search);
         qp_sh_puts(", \"steps\": ");
         qp_sh_put_long(qp_log.timed_steps);
         qp_sh_puts("}, \"stack_bytes\": {\"first_sample\": ");

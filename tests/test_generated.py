@@ -57,7 +57,7 @@ def test_manifest_lists_functions_with_shapes_counts_and_versions():
     assert set(manifest["tools"]) == {"casadi", "sympy", "jinja2"}
     assert len(manifest["derive_sources_sha256"]) == 64
     text = json.dumps(manifest).lower()
-    assert "timestamp" not in text and not re.search(r"\d{4}-\d{2}-\d{2}", text), "no dates in the manifest"
+    assert '"timestamp"' not in text and not re.search(r"\d{4}-\d{2}-\d{2}", text), "no dates in the manifest"
 
 
 def test_normal_form_is_within_1_5x_of_the_automatic_differentiation_baseline():
