@@ -488,22 +488,32 @@ static qp_real qp_yaw_feed_forward(const qp_controller *c, const qp_real jet[QP_
     return qp_finite(a4) ? a4 : QP_R(0.0);
 }
 
-/* R4: b0 at the reference flight state (normal_form's b at P, the reference's acceleration and
-   the estimated hover thrust); nominal_b where that is not finite. 0 on success. */
-static int qp_reference_b0(const qp_controller *c, const qp_real P[QP_SPACE], qp_real yaw_b0, qp_real mu,
-                           const qp_real jet[QP_JET], const qp_real yaw_jet[QP_YAW_JET], qp_real b0[QP_B0])
+/* R4a: the specific force the reference flight needs at the jet's point,
+   f = ar T + vr^2 d^2 eta/d sigma^2 + (0, 0, g) (step 7a); returns dn = |f|. */
+static qp_real qp_reference_thrust(const qp_controller *c, const qp_real jet[QP_JET], qp_real f[QP_SPACE])
 {
-    const qp_real *J1 = jet + 3, *J2 = jet + 6, g = c->params.g, lg = c->params.l * c->params.g;
-    const qp_real tmax = QP_SQRT(QP_R(1.0) - QP_SECH2_MIN);
+    const qp_real *J1 = jet + 3, *J2 = jet + 6;
     qp_real sp2 = qp_dot(J1, J1), sp = QP_SQRT(sp2), cd = qp_dot(J1, J2) / sp2, vr = c->ref[1], ar = c->ref[2];
-    qp_real f[3], x16[QP_STATE], b_ref[QP_B0], dn, cy, sy, bx, by, bz, th, im, acc = QP_R(0.0);
-    int i, j;
+    int i;
     for (i = 0; i < 3; ++i) {
         qp_real T = J1[i] / sp, ess = (J2[i] - cd * J1[i]) / sp2;
         f[i] = ar * T + (vr * vr) * ess;
     }
-    f[2] = f[2] + g;
-    dn = QP_SQRT(qp_dot(f, f));
+    f[2] = f[2] + c->params.g;
+    return QP_SQRT(qp_dot(f, f));
+}
+
+/* R4: b0 at the reference flight state (normal_form's b at P, along the reference's specific
+   force f, dn = |f|, with the estimated hover thrust mu dn); nominal_b where that is not finite.
+   0 on success. */
+static int qp_reference_b0(const qp_controller *c, const qp_real P[QP_SPACE], qp_real yaw_b0, qp_real mu,
+                           const qp_real f[QP_SPACE], qp_real dn, const qp_real jet[QP_JET],
+                           const qp_real yaw_jet[QP_YAW_JET], qp_real b0[QP_B0])
+{
+    const qp_real g = c->params.g, lg = c->params.l * c->params.g;
+    const qp_real tmax = QP_SQRT(QP_R(1.0) - QP_SECH2_MIN);
+    qp_real x16[QP_STATE], b_ref[QP_B0], cy, sy, bx, by, bz, th, im, acc = QP_R(0.0);
+    int i, j;
     cy = QP_COS(yaw_b0);
     sy = QP_SIN(yaw_b0);
     bx = (cy * f[0] + sy * f[1]) / dn;
@@ -539,9 +549,9 @@ static int qp_law_step(qp_controller *c, const qp_measurement *meas, qp_real F_o
     qp_real P[QP_SPACE], jet[QP_JET], yaw_jet[QP_YAW_JET], xi1[QP_CHANNELS], w[QP_CHANNELS], U[QP_CHANNELS];
     qp_real z_new[QP_OBSERVER_ORDER], b0[QP_B0], sig[4];
     qp_real LU[QP_AUGMENTED][QP_AUGMENTED], rhs[QP_AUGMENTED][QP_AUGMENTED];
-    qp_real s = c->s_prev, warm = c->s_prev, s0, yaw_b0, dt = p->dt, lg = p->l * p->g, snap, a4, mu, d;
+    qp_real s = c->s_prev, warm = c->s_prev, s0, yaw_b0, dt = p->dt, lg = p->l * p->g, snap, a4, mu, d, dn, f_ref[QP_SPACE];
     qp_real v_bound = QP_V_BOUND_FACTOR * gn->V_star > QP_V_BOUND_MIN ? QP_V_BOUND_FACTOR * gn->V_star : QP_V_BOUND_MIN;
-    int status = QP_OK, first = 0, jet_ok = 1, reacq = 0, tfault = 0, i, j;
+    int status = QP_OK, first = 0, jet_ok = 1, reacq = 0, reinit = 0, hold = 0, tfault = 0, i, j;
 
     for (i = 0; i < QP_YAW_JET; ++i) yaw_jet[i] = QP_R(0.0);
     P[0] = meas->x;
@@ -576,12 +586,16 @@ static int qp_law_step(qp_controller *c, const qp_measurement *meas, qp_real F_o
             if (c->n_rej >= QP_N_JUMP) {
                 c->n_rej = 0;
                 c->has_cand = 0;
-                reacq = 1;
+                reacq = reinit = hold = 1; /* a persistent jump: re-initialise, hold while it settles */
             } else {
                 status = QP_REJECTED;
             }
         }
-        if (status == QP_OK && c->n_since >= QP_N_GAP) reacq = 1;
+        if (status == QP_OK && c->n_since >= QP_N_GAP) {
+            /* a gap ended: warm start from a search, re-initialise; hold after a gap as long as the hold */
+            reacq = reinit = 1;
+            if (c->n_since >= qp_samples(QP_HOLD_K, c)) hold = 1;
+        }
     }
 
     if (!c->initialised) {
@@ -603,7 +617,7 @@ static int qp_law_step(qp_controller *c, const qp_measurement *meas, qp_real F_o
                 c->n_fail = 0;
                 if (qp_global_search(c, P, &s0) == 0 && qp_project(c, P, qp_unwrap(c, s0), &s) == 0) {
                     status = QP_OK;
-                    reacq = 1;
+                    reacq = reinit = hold = 1;
                 }
             }
         }
@@ -651,7 +665,7 @@ static int qp_law_step(qp_controller *c, const qp_measurement *meas, qp_real F_o
         c->initialised = 1;
     } else {
         for (j = 0; j < QP_CHANNELS; ++j) {
-            if (status == QP_OK && !reacq) {
+            if (status == QP_OK && !reinit) {
                 /* measurement ramping from y_prev to xi~1 (first-order hold), b0 U held */
 #if QP_INNOVATION_FORM
                 qp_real z0 = c->z[j][0], iy0 = c->y_prev[j] - z0, iy1 = xi1[j] - z0;
@@ -682,7 +696,7 @@ static int qp_law_step(qp_controller *c, const qp_measurement *meas, qp_real F_o
             }
             for (i = 0; i < QP_OBSERVER_ORDER; ++i) c->z[j][i] = z_new[i];
         }
-        if (status == QP_OK && reacq) c->hold_left = qp_samples(QP_HOLD_K, c);
+        if (status == QP_OK && hold) c->hold_left = qp_samples(QP_HOLD_K, c);
         /* R1b: the reference takes over the observer's along-path speed estimate once */
         if (c->sync_left > 0 && --c->sync_left == 0) {
             c->ref[1] = c->ref[1] + c->z[0][1];
@@ -713,9 +727,11 @@ static int qp_law_step(qp_controller *c, const qp_measurement *meas, qp_real F_o
         yaw_b0 = jet_ok ? qp_frame_yaw(c, jet, yaw_jet) + c->z[3][0] : QP_R(0.0);
     }
 
-    /* 7a. hover-thrust estimate (extension before its update) */
+    /* 7a. the reference flight's specific force; hover-thrust estimate against it (extension
+       before its update): d_f += (dt / TAU_H) (g d / dn - d_f) */
+    dn = jet_ok ? qp_reference_thrust(c, jet, f_ref) : QP_R(0.0);
     d = lg * QP_TANH(c->ext[0] / lg) + p->g;
-    c->d_f = c->d_f + (dt / QP_TAU_H) * (d - c->d_f);
+    if (jet_ok) c->d_f = c->d_f + (dt / QP_TAU_H) * (p->g * (d / dn) - c->d_f);
     mu = qp_clamp(c->d_f / p->g, QP_MU_MIN, QP_MU_MAX);
     /* 7b. speed governor */
     if (c->gov_left == 0) {
@@ -727,7 +743,7 @@ static int qp_law_step(qp_controller *c, const qp_measurement *meas, qp_real F_o
     snap = ((QP_OMEGA_R * QP_OMEGA_R * QP_OMEGA_R) * (c->v_t - c->ref[1]) - (QP_R(3.0) * QP_OMEGA_R * QP_OMEGA_R) * c->ref[2])
            - (QP_R(3.0) * QP_OMEGA_R) * c->ref[3];
     /* 7d. b0 at the reference flight state (a failed evaluation keeps the previous b0) */
-    if (jet_ok && qp_reference_b0(c, P, yaw_b0, mu, jet, yaw_jet, b0) == 0) {
+    if (jet_ok && qp_reference_b0(c, P, yaw_b0, mu, f_ref, dn, jet, yaw_jet, b0) == 0) {
         qp_real acc = QP_R(0.0);
         for (i = 0; i < QP_B0; ++i) acc += b0[i] * QP_R(0.0);
         if (acc == QP_R(0.0))

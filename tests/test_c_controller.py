@@ -249,7 +249,8 @@ def test_c_controller_describes_itself_like_the_python_one():
         assert getattr(c, name) == getattr(py, name), name
     assert c.path is path and c.vehicle == py.vehicle
     g = default_gains()
-    assert c.gains_summary() == {"gamma": list(g.gamma), "k": g.k, "a": list(g.a), "N": list(g.N)}
+    assert c.gains_summary() == py.gains_summary()
+    assert c.gains_summary()["gamma"] == list(g.gamma) and c.gains_summary()["N"] == list(g.N)
     x0 = initial_state(path, offset_e1=0.1)
     for k in range(5):
         m = (k * DT, x0[0] + 0.001 * k, x0[1], x0[2], x0[6])

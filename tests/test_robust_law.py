@@ -209,4 +209,9 @@ def test_statuses_of_degraded_samples():
     for k in range(5, 5 + N_GAP):
         ctrl.step(k * DT, math.nan, 0, 0, yaw)
     assert ctrl.step((5 + N_GAP) * DT, *P, yaw)[1] == STATUS["REACQUIRED"]
-    assert ctrl.hold_left == ctrl.n_hold - 1
+    assert ctrl.hold_left == 0  # a gap shorter than the hold: re-initialised, no control hold
+    k0 = 6 + N_GAP
+    for k in range(k0, k0 + ctrl.n_hold):
+        ctrl.step(k * DT, math.nan, 0, 0, yaw)
+    assert ctrl.step((k0 + ctrl.n_hold) * DT, *P, yaw)[1] == STATUS["REACQUIRED"]
+    assert ctrl.hold_left == ctrl.n_hold - 1  # a gap as long as the hold: the control holds too

@@ -103,7 +103,7 @@ def test_negative_speed_names_the_field_and_the_unit():
         ({"controller": {"l": 1.5}}, "controller.l", "below 1"),
         ({"vehicle": {"preset": "f450"}}, "vehicle.preset", "crazyflie"),
         ({"vehicle": {"m": -0.03}}, "vehicle.m", "positive number in kg"),
-        ({"disturbances": {"mass_mismatch": 1.2}}, "disturbances.mass_mismatch", "below 1"),
+        ({"disturbances": {"mass_mismatch": 2.5}}, "disturbances.mass_mismatch", "at most 2"),
         (
             {"disturbances": {"noise_position": -0.01}},
             "disturbances.noise_position",
@@ -373,3 +373,12 @@ step = 0.01
     assert flight.summary["engine"] == "python"
     message = _error(text.replace("duration = 0.05", "duration = -1"))
     assert message.startswith("scenario.toml: faults[0].duration: expected a positive number")
+
+
+def test_mismatch_ranges_reach_a_vehicle_three_times_as_inert_and_twice_as_heavy():
+    """mass_mismatch in (-0.9, 2], inertia_mismatch in (-0.9, 5]: x3 inertia and x2 mass are expressible."""
+    sc = parse_scenario(_with(disturbances={"mass_mismatch": 1.0, "inertia_mismatch": 2.0}))
+    assert sc.disturbances.mass_mismatch == 1.0 and sc.disturbances.inertia_mismatch == 2.0
+    for key, bad in (("mass_mismatch", -0.95), ("inertia_mismatch", 5.5)):
+        with pytest.raises(ScenarioError, match=f"disturbances.{key}"):
+            parse_scenario(_with(disturbances={key: bad}))

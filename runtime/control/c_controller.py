@@ -241,7 +241,8 @@ class CController:
         gains: ``quadpath.control.tuning.Gains`` (gamma, a, k, N).
         speed: V*, the along-path speed (m/s).
         dt: sample time (s).
-        g, l: gravity and the thrust saturation level of ``u1 = l g tanh(ubar1 / (l g))``.
+        g, l: gravity and the thrust saturation level of ``u1 = l g tanh(ubar1 / (l g))`` (None: from the
+            vehicle's thrust/weight, :func:`quadpath.control.input_gain.default_level`, as the Python law).
         pos_limit: measurements farther than this from the origin are rejected (m).
         limit_forces: clip the output to [0, vehicle.Fmax] (when the vehicle has Fmax).
         precision: ``"double"`` (host variant) or ``"float"`` (embedded variant on the host).
@@ -263,7 +264,7 @@ class CController:
         dt: float,
         *,
         g: float = G,
-        l: float = 0.5,
+        l: float | None = None,
         pos_limit: float = 1.0e4,
         limit_forces: bool = True,
         precision: str = "double",
@@ -332,6 +333,10 @@ class CController:
                 cpath.yaw_jet = ctypes.cast(lib.qp_curve_yaw_jet, ctypes.c_void_p)
         self._cpath = cpath
 
+        if l is None and isinstance(vehicle, Vehicle):
+            from quadpath.control.input_gain import default_level
+
+            l = default_level(vehicle, float(g))
         config = controller_config(vehicle, gains, speed, dt, g=g, l=l, pos_limit=pos_limit,
                                    limit_forces=limit_forces)
         # the Controller protocol's description of the controller (quadpath.control.protocol)
@@ -360,8 +365,10 @@ class CController:
     def gains_summary(self) -> dict[str, Any]:
         """The gains as JSON-ready data (the Controller protocol; as the Python observer law's)."""
         g = self.gains
+        from quadpath.control.reference import lateral_acceleration_bound
+
         return {"gamma": [float(v) for v in g.gamma], "k": float(g.k), "a": [float(v) for v in g.a],
-                "N": [float(v) for v in g.N]}
+                "N": [float(v) for v in g.N], "governor": {"a_lat": lateral_acceleration_bound(self.g, self.l)}}
 
     def _install_callbacks(self, cpath: Any, jet: bool, yaw: bool) -> None:
         T, path = self._T, self.path

@@ -244,7 +244,7 @@ class ObserverController:
         gate = self.gate
         reference = self.reference
         status = STATUS_OK
-        first = reacq = False
+        first = reacq = reinit = hold = False
         # 1. validate the measurement (t is not used by the law)
         try:
             x, y, z, yaw = float(x), float(y), float(z), float(yaw)
@@ -268,7 +268,10 @@ class ObserverController:
             if verdict == REJECT:
                 status = STATUS_REJECTED
             elif verdict == JUMP or gate.gap:
-                reacq = True
+                # warm start from a global search; the observer re-initialises at the measurement;
+                # after a persistent jump the control also holds while the observer settles
+                reacq = reinit = True
+                hold = verdict == JUMP or gate.n_since >= self.n_hold  # a jump, or a gap as long as the hold
         s = self.s_prev
         if not self.initialised:
             # 2. first valid sample: global search
@@ -296,7 +299,7 @@ class ObserverController:
                     s0 = self._search(P)
                     if s0 is not None:
                         s_new = newton(path, P, s0)
-                        reacq = s_new is not None
+                        reacq = reinit = hold = s_new is not None
             xi1 = None
             if s_new is not None:
                 # 4. arc length increment from s_prev
@@ -338,11 +341,12 @@ class ObserverController:
         # 6. observer over [t_{k-1}, t_k]
         observer = self.observer
         if not first:
-            if good and reacq:
+            if good and reinit:
                 # re-acquisition: position-level estimates to the measurement (bumpless)
                 observer.update_open_loop(self._bu_prev)
                 observer.z[:, 0] = xi1
-                self.hold_left = self.n_hold
+                if hold:
+                    self.hold_left = self.n_hold
             elif good:
                 observer.update(self._y_prev, xi1, self._bu_prev)
             else:

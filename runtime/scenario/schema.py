@@ -321,8 +321,8 @@ SCHEMA: tuple[Section, ...] = (
         "disturbances",
         "plant/model mismatch (plant = (1 + mismatch) x model) and measurement noise",
         (
-            Field("mass_mismatch", Number(above=-1.0, below=1.0), 0.0, "", "fraction"),
-            Field("inertia_mismatch", Number(above=-1.0, below=1.0), 0.0, "", "fraction"),
+            Field("mass_mismatch", Number(above=-0.9, at_most=2.0), 0.0, "", "fraction"),
+            Field("inertia_mismatch", Number(above=-0.9, at_most=5.0), 0.0, "", "fraction"),
             Field("noise_position", Number(nonnegative=True), 0.0, "m",
                   "Gaussian noise std on x, y, z"),
             Field("noise_yaw", Number(nonnegative=True), 0.0, "rad", "Gaussian noise std on yaw"),
