@@ -183,7 +183,7 @@ def test_flights_are_seeded_by_index(tmp_path):
     ('"controller.k" = {uniform = [30.0, 20.0]}', 'campaign.draw."controller.k"'),
     ('"controller.k" = {gauss = [30.0, 2.0]}', 'campaign.draw."controller.k"'),
     ('"controller.kk" = {uniform = [20.0, 30.0]}', 'campaign.draw."controller.kk"'),
-    ('"disturbances.mass_mismatch" = {uniform = [-0.1, 1.5]}', None),
+    ('"disturbances.mass_mismatch" = {uniform = [-0.1, 2.5]}', None),
 ])
 def test_a_bad_draw_fails_before_any_flight_naming_the_key(tmp_path, change, key):
     text = CAMPAIGN.replace('"controller.k" = {choice = [25.0, 30.0]}', change)
