@@ -7,7 +7,7 @@ API (stable; the scenario, CLI and plots build on it)::
     result = simulate(path, controller, duration=20.0, state0=x0,
                       plant=None,            # default Plant(controller.vehicle): no mismatch
                       dt=None,               # plant RK4 step; default <= 1 ms dividing controller.dt
-                      mode="sampled",        # or "continuous" (StateFeedbackController only)
+                      mode="sampled",        # or "continuous" (a ContinuousController)
                       noise=None,            # quadpath.flight.disturbances.MeasurementNoise
                       record_every=1,        # record every n-th controller sample (plant step)
                       progress=False)        # tqdm progress bar
@@ -48,23 +48,19 @@ from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
-from quadpath.control.controllers import (
-    ObserverController,
-    StateFeedbackController,
-    arc_increment,
-    global_search,
-    newton_projection,
-    wrap_angle,
-)
+from quadpath.control.protocol import ContinuousController, Controller
 from quadpath.flight.faults import fault_schedule
 from quadpath.flight.plant import Plant
+from quadpath.paths.frames import frame_at, wrap_angle
+from quadpath.paths.projection import arc_increment, newton
+from quadpath.results.timeseries import write_timeseries
+from quadpath.results.truth import TRUTH_COLUMNS, truth_columns
 
 BASE_COLUMNS = ("t", "x", "y", "z", "vx", "vy", "vz", "yaw", "pitch", "roll", "yaw_rate",
                 "pitch_rate", "roll_rate", "ubar1", "rho1", "u2", "rho2",
                 "F1", "F2", "F3", "F4", "status", "s_controller",
                 "t_meas", "x_meas", "y_meas", "z_meas", "yaw_meas")
-DERIVED_COLUMNS = ("s", "sigma", "sigma_ref", "sigma_error", "e1", "e2", "dyaw", "dist",
-                   "sigma_dot", "speed_error", "tube_ok")
+DERIVED_COLUMNS = TRUTH_COLUMNS
 COLUMNS = BASE_COLUMNS + DERIVED_COLUMNS
 """All columns of a SimulationResult, in CSV order."""
 
@@ -92,38 +88,9 @@ class SimulationResult:
         return np.stack([self.columns[c] for c in BASE_COLUMNS[1:17]], axis=1)
 
     def to_csv(self, file) -> None:
-        """Write all columns as CSV with a header line."""
-        data = np.stack([self.columns[c] for c in COLUMNS], axis=1)
-        np.savetxt(file, data, delimiter=",", header=",".join(COLUMNS), comments="", fmt="%.10g")
-
-
-# --------------------------------------------------------------------------- geometry (numpy)
-def _frames(jets: np.ndarray, yaw_ref: np.ndarray | None):
-    """Unit tangent, n1, n2 and the heading reference for jets (N, 6, 3) (architecture
-    "Regulated outputs"): the tangent frame (eq. 7) or, with yaw_ref (N,), Remark 2's frame."""
-    d1 = jets[:, 1, :]
-    t = d1 / np.linalg.norm(d1, axis=1, keepdims=True)
-    if yaw_ref is None:
-        alpha = np.arctan2(t[:, 1], t[:, 0])
-        beta = np.arctan2(t[:, 2], np.hypot(t[:, 0], t[:, 1]))
-        ca, sa, cb, sb = np.cos(alpha), np.sin(alpha), np.cos(beta), np.sin(beta)
-        n1 = np.stack([-sa, ca, np.zeros_like(ca)], axis=1)
-        n2 = np.stack([-ca * sb, -sa * sb, cb], axis=1)
-        return t, n1, n2, alpha
-    h = np.stack([-np.sin(yaw_ref), np.cos(yaw_ref), np.zeros_like(yaw_ref)], axis=1)
-    n1 = h - np.sum(h * t, axis=1, keepdims=True) * t
-    n1 /= np.linalg.norm(n1, axis=1, keepdims=True)
-    n2 = np.cross(t, n1)
-    return t, n1, n2, yaw_ref
-
-
-def frame_at(path, s: float) -> tuple[np.ndarray, np.ndarray, np.ndarray, float]:
-    """(eta(s), n1, n2, heading reference) of the deviation frame at ``s``."""
-    jets = path.jet(np.array([float(s)]))
-    yaw_ref = (np.array([path.yaw_jet(float(s))[0]])
-               if getattr(path, "has_yaw_reference", False) else None)
-    _, n1, n2, heading = _frames(jets, yaw_ref)
-    return jets[0, 0], n1[0], n2[0], float(heading[0])
+        """Write all columns (:data:`COLUMNS` order) as CSV
+        (:func:`quadpath.results.timeseries.write_timeseries`)."""
+        write_timeseries(self.columns, file, COLUMNS)
 
 
 def initial_state(path, offset_e1: float = 0.0, offset_e2: float = 0.0, s: float | None = None,
@@ -141,72 +108,6 @@ def initial_state(path, offset_e1: float = 0.0, offset_e2: float = 0.0, s: float
     P = eta + offset_e1 * n1 + offset_e2 * n2
     return [float(P[0]), float(P[1]), float(P[2]), 0.0, 0.0, 0.0,
             heading + float(yaw_offset), 0.0, 0.0, 0.0, 0.0, 0.0]
-
-
-def _project_all(path, P: np.ndarray, s_guess: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Vectorized Newton for the closest point of every row of P from s_guess."""
-    s = s_guess.astype(float).copy()
-    for _ in range(40):
-        J = path.jet(s)
-        r = P - J[:, 0, :]
-        g = np.sum(r * J[:, 1, :], axis=1)
-        gp = np.sum(r * J[:, 2, :], axis=1) - np.sum(J[:, 1, :] ** 2, axis=1)
-        ds = np.where(gp < 0, -g / np.where(gp < 0, gp, -1.0), 0.0)
-        s += ds
-        if np.all(np.abs(ds) < 1e-12 * (1.0 + np.abs(s))):
-            break
-    J = path.jet(s)
-    r = P - J[:, 0, :]
-    gp = np.sum(r * J[:, 2, :], axis=1) - np.sum(J[:, 1, :] ** 2, axis=1)
-    return s, (gp < 0)
-
-
-def _derived(path, cols: dict[str, np.ndarray], speed: float) -> None:
-    """Fill the DERIVED_COLUMNS from the true states (see the module docstring)."""
-    P = np.stack([cols["x"], cols["y"], cols["z"]], axis=1)
-    V = np.stack([cols["vx"], cols["vy"], cols["vz"]], axis=1)
-    guess = cols["s_controller"].copy()
-    bad = ~np.isfinite(guess)
-    for i in np.flatnonzero(bad):
-        found = global_search(path, P[i])
-        guess[i] = path.s_range[0] if found is None else found
-    s, tube_ok = _project_all(path, P, guess)
-    jets = path.jet(s)
-    yaw_ref = None
-    if getattr(path, "has_yaw_reference", False):
-        yaw_ref = np.array([path.yaw_jet(float(si))[0] for si in s])
-    _, n1, n2, heading = _frames(jets, yaw_ref)
-    r = P - jets[:, 0, :]
-    d1, d2 = jets[:, 1, :], jets[:, 2, :]
-    speed_sq = np.sum(d1 * d1, axis=1)
-    s_dot = np.sum(d1 * V, axis=1) / (speed_sq - np.sum(r * d2, axis=1))
-    t = cols["t"]
-    cols["s"] = s
-    cols["sigma"] = _arc_lengths(path, s)
-    cols["sigma_ref"] = speed * (t - t[0])
-    cols["sigma_error"] = cols["sigma"] - cols["sigma_ref"]
-    cols["e1"] = np.sum(n1 * r, axis=1)
-    cols["e2"] = np.sum(n2 * r, axis=1)
-    dyaw = cols["yaw"] - heading
-    cols["dyaw"] = dyaw - 2.0 * np.pi * np.ceil((dyaw - np.pi) / (2.0 * np.pi))
-    cols["dist"] = np.linalg.norm(r, axis=1)
-    cols["sigma_dot"] = np.sqrt(speed_sq) * s_dot
-    cols["speed_error"] = cols["sigma_dot"] - speed
-    cols["tube_ok"] = tube_ok.astype(float)
-
-
-def _arc_lengths(path, s: np.ndarray) -> np.ndarray:
-    """Arc length from s[0] to every s[i], accumulated over consecutive samples by the
-    4-point Gauss-Legendre rule (the controller's step 4), vectorized."""
-    if s.size < 2:
-        return np.zeros_like(s)
-    x, w = np.polynomial.legendre.leggauss(4)
-    half = 0.5 * np.diff(s)
-    mid = 0.5 * (s[1:] + s[:-1])
-    nodes = mid[:, None] + half[:, None] * x[None, :]
-    d1 = path.jet(nodes.ravel())[:, 1, :]
-    speed = np.sqrt(np.sum(d1 * d1, axis=1)).reshape(nodes.shape)
-    return np.concatenate(([0.0], np.cumsum(half * (speed @ w))))
 
 
 def _plant_substeps(controller_dt: float, dt: float | None) -> tuple[int, float]:
@@ -233,7 +134,7 @@ def _progress(enabled: bool, total: int):
 
 def simulate(
     path,
-    controller: ObserverController | StateFeedbackController,
+    controller: Controller,
     duration: float,
     state0: Sequence[float],
     *,
@@ -251,6 +152,7 @@ def simulate(
     ``engine="c"`` flies the sampled loop in C (:mod:`quadpath.flight.engine`, observer-based
     controller only); ``faults`` are ``[[faults]]`` entries (:mod:`quadpath.flight.faults`),
     applied by either engine in sampled mode.
+
     See the module docstring for the modes and columns. The controller is reset first. Raises
     ValueError naming the argument on bad input; in continuous mode a state feedback that
     leaves the tube of the path (no regular closest point) raises ValueError too.
@@ -265,8 +167,10 @@ def simulate(
         raise ValueError(f"record_every: expected an integer >= 1, got {record_every!r}")
     if mode not in ("sampled", "continuous"):
         raise ValueError(f'mode: expected "sampled" or "continuous", got {mode!r}')
-    if not isinstance(controller, (ObserverController, StateFeedbackController)):
-        raise ValueError("controller: expected an ObserverController or StateFeedbackController")
+    measures = getattr(controller, "measures", None)
+    if measures not in ("position_yaw", "state"):
+        raise ValueError("controller: expected a quadpath.control.protocol.Controller with "
+                         f'measures "position_yaw" or "state", got {type(controller).__name__}')
     if controller.path is not path:
         raise ValueError("controller: was built for another path object")
     if plant is None:
@@ -285,9 +189,9 @@ def simulate(
 
     wall0 = time.perf_counter()
     if mode == "continuous":
-        if not isinstance(controller, StateFeedbackController):
-            raise ValueError('mode: "continuous" needs a StateFeedbackController (the observer '
-                             "controller is a sampled controller)")
+        if measures != "state" or not isinstance(controller, ContinuousController):
+            raise ValueError('mode: "continuous" needs a state-feedback controller with start, '
+                             "control and forces (quadpath.control.protocol.ContinuousController)")
         h = MAX_PLANT_STEP if dt is None else float(dt)
         if not (math.isfinite(h) and 0 < h <= duration):
             raise ValueError(f"dt: expected a positive plant step <= duration, got {dt!r}")
@@ -313,7 +217,9 @@ def simulate(
 
     data = np.array(rows, dtype=float)
     cols = {name: data[:, i].copy() for i, name in enumerate(BASE_COLUMNS)}
-    _derived(path, cols, controller.speed)
+    cols.update(truth_columns(path, cols["t"], np.stack([cols["x"], cols["y"], cols["z"]], axis=1),
+                              np.stack([cols["vx"], cols["vy"], cols["vz"]], axis=1),
+                              controller.speed, cols["yaw"], cols["s_controller"]))
     wall = time.perf_counter() - wall0
     statuses, counts = np.unique(cols["status"].astype(int), return_counts=True)
     meta = {
@@ -326,7 +232,7 @@ def simulate(
         "speed": controller.speed,
         "g": controller.g,
         "l": controller.l,
-        "gamma": list(controller.gains.gamma if hasattr(controller, "gains") else controller.gamma),
+        **controller.gains_summary(),
         "vehicle": controller.vehicle.name,
         "plant_vehicle": plant.vehicle.name,
         "plant_mass": plant.vehicle.m,
@@ -342,9 +248,6 @@ def simulate(
         "real_time_factor": duration / wall if wall > 0 else float("inf"),
         "status_counts": {int(k): int(c) for k, c in zip(statuses, counts)},
     }
-    if hasattr(controller, "gains"):
-        gains = controller.gains
-        meta.update({"k": gains.k, "a": list(gains.a), "N": list(gains.N)})
     return SimulationResult(columns=cols, meta=meta)
 
 
@@ -417,7 +320,7 @@ def _run_continuous(path, ctrl, plant, x12, duration, h, record_every, progress)
     clip = plant.clip
 
     def rhs(t: float, xs: list[float]):
-        s = newton_projection(path, xs[0:3], s_step)
+        s = newton(path, xs[0:3], s_step)
         if s is None:
             raise ValueError(f"state: the vehicle left the tube of the path at t = {t:g} s")
         sigma = sigma_step + arc_increment(path, s_step, s)
@@ -439,7 +342,7 @@ def _run_continuous(path, ctrl, plant, x12, duration, h, record_every, progress)
         k3, _ = rhs(t + h2, [a + h2 * b for a, b in zip(x, k2)])
         k4, _ = rhs(t + h, [a + h * b for a, b in zip(x, k3)])
         x = [a + h / 6.0 * (b1 + 2.0 * (b2 + b3) + b4) for a, b1, b2, b3, b4 in zip(x, k1, k2, k3, k4)]
-        s_new = newton_projection(path, x[0:3], s_step)
+        s_new = newton(path, x[0:3], s_step)
         if s_new is None:
             raise ValueError(f"state: the vehicle left the tube of the path at t = {t + h:g} s")
         sigma_step += arc_increment(path, s_step, s_new)

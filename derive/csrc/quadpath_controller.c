@@ -1,6 +1,6 @@
 /* quadpath_controller.c - the observer-based controller step of docs/architecture.md,
  * "Observer-based controller step", numbered 1..9 as there. Python's
- * quadpath.control.controllers.ObserverController does the same arithmetic; the double build
+ * quadpath.control.observer_law.ObserverController does the same arithmetic; the double build
  * reproduces it to rounding.
  * The generated model functions it calls are named in qp_model.h (rendered from
  * generated/manifest.json). Plain C: `make derive` copies it into generated/ unchanged.
