@@ -209,30 +209,40 @@ class _Guard:
     def __init__(self, controller):
         self.controller, self.read = controller, set()
 
-    def update(self, t, state, flat_output):
-        return self.controller.update(t, _GuardedState(state, self.read), _Forbidden())
+    def update(self, t, state, flat_output, **imu):
+        return self.controller.update(t, _GuardedState(state, self.read), _Forbidden(), **imu)
 
 
-def _circle_flight(duration, implementation="python"):
+def _exact_imu():
+    """RotorPy's IMU without noise (deterministic flights)."""
+    from rotorpy.sensors.imu import Imu
+
+    zero = {"initial_bias": np.zeros(3), "noise_density": np.zeros(3), "random_walk": np.zeros(3)}
+    return Imu(accelerometer_params=dict(zero), gyroscope_params=dict(zero), sampling_rate=500)
+
+
+def _circle_flight(duration, implementation="python", attitude="imu"):
     path = Circle(1.5, center=(0, 0, 1))
     traj = adapter.ArcLengthTrajectory(path, 1.5)
     f = traj.update(0.0)
     veh = Multirotor(QP, control_abstraction="cmd_ctbm", aero=True)
     ctrl = adapter.QuadpathController(path, 1.5, QP, 0.002, gains=adapter.crazyflie_gains(),
-                                      implementation=implementation)
+                                      implementation=implementation, attitude=attitude)
     guard = _Guard(ctrl)
     out = adapter.fly(veh, guard, traj, NoWind(), adapter.hover_state(f["x"], f["yaw"], QP),
-                      t_final=duration, dt=0.002)
+                      t_final=duration, dt=0.002, imu=_exact_imu() if attitude == "imu" else None)
     return out, guard, ctrl
 
 
-def test_closed_loop_circle_on_rotorpy_measures_only_position_and_yaw():
+def test_closed_loop_circle_on_rotorpy_measures_only_position_yaw_and_imu():
     """6 s on RotorPy's Crazyflie (motor lag, rotor drag) from rest on the circle R = 1.5 m at
     1.5 m/s: no divergence, within 3 cm of the circle throughout (start from rest included; 1.4 cm
     seen), within 1 cm (0.3 cm seen) and moving along it at 1.3..1.8 m/s over the last second (the
     along-path loop is still catching up with sigma* = V* t then; docs/comparison.md). Every state read goes
-    through a guard that fails on anything but position and orientation; the flat output (the
-    timed reference SE3Control uses) is never touched."""
+    through a guard that fails on anything but position and orientation (the IMU measurement
+    comes separately, from RotorPy's Imu); the flat output (the timed reference SE3Control
+    uses) is never touched. The IMU attitude filter stays within 1 degree of RotorPy's true
+    tilt (read here, in the test)."""
     out, guard, ctrl = _circle_flight(6.0)
     assert out["status"] == "ok"
     assert guard.read == {"x", "q"}
@@ -247,12 +257,20 @@ def test_closed_loop_circle_on_rotorpy_measures_only_position_and_yaw():
     assert np.all((along[last] > 1.3) & (along[last] < 1.8)), along[last]
     # the reconstruction from the observer matches RotorPy's true velocity (read here, in the test)
     assert np.linalg.norm(ctrl.y[0:3] - v[-1]) < 0.01
+    from scipy.spatial.transform import Rotation
+
+    tilt_true = Rotation.from_quat(out["q"][-1]).as_matrix()[:, 2]
+    assert math.degrees(math.acos(min(1.0, ctrl.filter.R[:, 2] @ tilt_true))) < 1.0
 
 
 def test_controller_dict_has_the_keys_rotorpy_environment_needs():
     path = Circle(1.5, center=(0, 0, 1))
-    ctrl = adapter.QuadpathController(path, 1.5, QP, 0.002, gains=adapter.crazyflie_gains())
+    ctrl = adapter.QuadpathController(path, 1.5, QP, 0.002, gains=adapter.crazyflie_gains(),
+                                      attitude="estimate")
     f = adapter.ArcLengthTrajectory(path, 1.5).update(0.0)
+    with pytest.raises(ValueError, match="imu"):
+        adapter.QuadpathController(path, 1.5, QP, 0.002).update(
+            0.0, adapter.hover_state(f["x"], f["yaw"], QP), None)
     out = ctrl.update(0.0, adapter.hover_state(f["x"], f["yaw"], QP), None)
     for key in ("cmd_thrust", "cmd_moment", "cmd_motor_speeds", "cmd_motor_thrusts", "cmd_q",
                 "cmd_w", "cmd_v", "cmd_acc"):
@@ -307,7 +325,8 @@ def test_reconstruction_inverts_the_normal_form():
 
 def test_runs_inside_rotorpy_environment():
     """RotorPy's own Environment/simulate loop accepts the controller (its control dict has every
-    key simulate merges); 1 s at 500 Hz, guard on the state keys as above."""
+    key simulate merges); 1 s at 500 Hz, guard on the state keys as above. RotorPy's loop gives
+    the controller no IMU measurement, so the attitude is the observer-consistent estimate."""
     from rotorpy.environments import Environment
     from rotorpy.simulate import ExitStatus
 
@@ -317,7 +336,8 @@ def test_runs_inside_rotorpy_environment():
     veh = Multirotor(QP, initial_state=adapter.hover_state(f["x"], f["yaw"], QP),
                      control_abstraction="cmd_ctbm", aero=True)
     guard = _Guard(adapter.QuadpathController(path, 1.5, QP, 0.002,
-                                              gains=adapter.crazyflie_gains()))
+                                              gains=adapter.crazyflie_gains(),
+                                              attitude="estimate"))
     env = Environment(vehicle=veh, controller=guard, trajectory=traj, sim_rate=500)
     result = env.run(t_final=1.0, use_mocap=False, terminate=False, plot=False)
     assert result["exit"] == ExitStatus.TIMEOUT
@@ -360,3 +380,68 @@ def test_fly_rejects_bad_steps():
         adapter.fly(veh, SE3Control(QP), traj, NoWind(), st, 1.0, 0.0)
     with pytest.raises(ValueError, match="t_final"):
         adapter.fly(veh, SE3Control(QP), traj, NoWind(), st, float("nan"), 0.01)
+
+
+class _TiltProbe:
+    """Passes the calls on to the adapter and records the angle (deg) between the thrust axis
+    the adapter's mapping uses and RotorPy's true one (the test reads the truth, not the adapter)."""
+
+    def __init__(self, controller):
+        self.controller, self.errors = controller, []
+
+    def update(self, t, state, flat_output, **imu):
+        from scipy.spatial.transform import Rotation
+
+        c = self.controller
+        out = c.update(t, state, flat_output, **imu)
+        true = Rotation.from_quat(state["q"])
+        yaw = true.as_euler("ZYX")[0]  # the measured yaw, as the adapter uses it
+        used = (c.filter.R[:, 2] if c.filter is not None
+                else Rotation.from_euler("ZYX", [yaw, c.y[3], c.y[4]]).as_matrix()[:, 2])
+        self.errors.append(math.degrees(math.acos(min(1.0, float(used @ true.as_matrix()[:, 2])))))
+        return out
+
+
+def test_tight_turns_fly_on_the_imu_attitude_where_the_estimate_breaks():
+    """The scenario figure-eight (radius of curvature down to 0.45 m) at 1 m/s, 6 s from rest:
+    with the attitude from the observer's estimates alone the reconstructed tilt leaves the true
+    one by more than 5 degrees; with the IMU attitude filter it stays within 2 degrees of it and
+    the flight stays within 10 cm of the path (about 5 cm seen during the start)."""
+    from quadpath.paths import FigureEight
+    from quadpath.results.truth import truth_columns
+
+    path = FigureEight(2.0, 2.0, 0.5, center=(0, 0, 1.5))
+    traj = adapter.ArcLengthTrajectory(path, 1.0)
+    f = traj.update(0.0)
+    worst = {}
+    for attitude in ("estimate", "imu"):
+        ctrl = adapter.QuadpathController(path, 1.0, QP, 0.002, gains=adapter.crazyflie_gains(),
+                                          attitude=attitude)
+        veh = Multirotor(QP, control_abstraction="cmd_ctbm", aero=True)
+        probe = _TiltProbe(ctrl)
+        out = adapter.fly(veh, probe, traj, NoWind(), adapter.hover_state(f["x"], f["yaw"], QP),
+                          t_final=6.0, dt=0.002, imu=_exact_imu() if attitude == "imu" else None)
+        worst[attitude] = (max(probe.errors), out)
+    assert worst["estimate"][0] > 5.0
+    err, out = worst["imu"]
+    assert out["status"] == "ok" and err < 2.0, err
+    dist = truth_columns(path, out["t"], out["x"], out["v"], 1.0)["dist"]
+    assert dist.max() < 0.10, dist.max()
+
+
+def test_lag_aware_gains_follow_the_motor_lag():
+    """The rule picks slower poles for a longer lag, the chosen loop decays, quadpath's default
+    gains do not behind the Crazyflie's lag, and crazyflie_gains() is the rule's choice."""
+    from quadpath.adapters.rotorpy import lag
+    from quadpath.control.tuning import DEFAULT_K, DEFAULT_LAMBDA
+
+    tau = QP["tau_m"]
+    assert lag.lag_growth_rate(DEFAULT_LAMBDA, DEFAULT_K, 0.002, tau) > 0.0
+    lam, k, rate = lag.lag_aware_choice(tau, 0.002)
+    assert rate <= -lag.DECAY_FRACTION * lam
+    assert (lam, k) == (adapter.CRAZYFLIE_LAMBDA, adapter.CRAZYFLIE_K)
+    assert lag.lag_aware_choice(0.02, 0.002)[0] > lam > lag.lag_aware_choice(0.09, 0.002)[0]
+    with pytest.raises(ValueError, match="tau"):
+        lag.lag_aware_choice(0.5, 0.002)
+    with pytest.raises(ValueError, match="tau"):
+        lag.lag_growth_rate(1.5, 60.0, 0.002, -1.0)

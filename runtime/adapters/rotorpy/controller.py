@@ -7,10 +7,12 @@ from collections.abc import Mapping
 from typing import Any
 
 import numpy as np
+from quadpath.adapters.rotorpy.imu import AttitudeFilter, euler_zyx
 from quadpath.adapters.rotorpy.mapping import euler_rate_matrix, virtual_to_ctbm, yaw_from_quaternion
 from quadpath.adapters.rotorpy.params import inertia_matrix, rotorpy_vehicle
 from quadpath.adapters.rotorpy.reconstruction import StateReconstruction
 from quadpath.flight.vehicle import G
+from scipy.spatial.transform import Rotation
 
 CRAZYFLIE_LAMBDA = 1.5
 """Closed-loop poles (all at -lambda, rad/s) used on RotorPy's Crazyflie (docs/comparison.md)."""
@@ -26,22 +28,31 @@ def crazyflie_gains() -> Any:
     quadpath's default closed-loop poles diverge on RotorPy: its 72 ms motor lag, unmodelled,
     destabilises them. One channel (four integrators behind the lag, the observer step of
     docs/architecture.md, the sampled law at 500 Hz) predicts that and a stable band of
-    lambda <= ~1.75 rad/s for any k (``lag_growth_rate`` in bench/compare.py, table in
-    docs/comparison.md). Within it, lambda = 1.5 and k = 60 were picked by short RotorPy flights
-    (circle in a step wind, figure-eight in calm air) among lambda 1.25..1.75, k 20..80; it stays
-    stable in that model for lags of 0.05..0.09 s. sat_N levels ``CRAZYFLIE_N`` (quadpath's
-    defaults when this was tuned, pinned here so that the figures stay reproducible).
+    lambda <= ~1.75 rad/s for any k (:func:`quadpath.adapters.rotorpy.lag.lag_growth_rate`,
+    table in docs/comparison.md). lambda = 1.5 and k = 60 are what the motor-lag-aware rule
+    :func:`~quadpath.adapters.rotorpy.lag.lag_aware_choice` picks for tau_m = 0.072 s at 500 Hz
+    (and what short RotorPy flights had picked before the rule); it stays stable in that model
+    for lags of 0.05..0.09 s. sat_N levels ``CRAZYFLIE_N`` (quadpath's defaults when this was
+    tuned, pinned here so that the figures stay reproducible).
     """
     from quadpath.control.tuning import default_gains
 
     return default_gains(lam=CRAZYFLIE_LAMBDA, k=CRAZYFLIE_K, N=CRAZYFLIE_N)
 
 
+ATTITUDE_SOURCES = ("imu", "estimate", "level")
+"""Values of ``QuadpathController(attitude=...)``."""
+
+
 class QuadpathController:
     """quadpath's observer-based controller with RotorPy's controller interface.
 
-    ``update(t, state, flat_output)`` reads ``state["x"]`` and ``state["q"]`` (the latter only for
-    the yaw, :func:`yaw_from_quaternion`) and nothing else; ``flat_output`` is ignored (the path
+    ``update(t, state, flat_output, imu=None)`` reads ``state["x"]`` and ``state["q"]`` (the
+    latter only for the yaw, :func:`yaw_from_quaternion`: position and yaw are the paper's
+    measurement) and, with ``attitude="imu"``, RotorPy's IMU measurement ``imu`` (``"gyro"``,
+    body rates, rad/s; ``"accel"``, specific force, m/s^2, read once at the start to level the
+    attitude filter): never RotorPy's true velocity, attitude, body rates, wind or rotor
+    speeds. ``flat_output`` is ignored (the path
     and V* are given here, the reference is quadpath's ``sigma* = sigma(0) + V* t``). It runs one
     step of the inner controller (docs/architecture.md, "Observer-based controller step"), turns
     its rotor forces back into the virtual controls (eq. 4, exact: no force limits), reconstructs
@@ -49,7 +60,9 @@ class QuadpathController:
     RotorPy's control dict for ``control_abstraction="cmd_ctbm"``: ``cmd_thrust`` (N),
     ``cmd_moment`` (N m, body), plus ``cmd_motor_speeds`` and ``cmd_motor_thrusts`` from RotorPy's
     own allocation and ``cmd_q``, ``cmd_w``, ``cmd_v``, ``cmd_acc`` from the estimates (RotorPy's
-    ``Environment`` expects these keys); ``quadpath_status`` is the inner status code.
+    ``Environment`` expects these keys); ``quadpath_status`` is the inner status code and
+    ``quadpath_imu_rejected`` how many reference tilts the attitude filter's gate has ignored so
+    far (samples the gyroscope carried alone; 0 without the filter).
 
     The controller samples every ``dt``: calls in between return the held command (zero-order
     hold, e.g. a RotorPy step shorter than dt); a gap longer than dt raises ValueError.
@@ -58,8 +71,12 @@ class QuadpathController:
         path: a quadpath Path; speed: V* (m/s); quad_params: RotorPy parameter dict (mass,
             inertia, allocation); dt: controller sample time (s).
         gains: ``quadpath.control.tuning.Gains`` (default ``default_gains()``).
-        attitude: ``"estimate"`` (default, observer-consistent reconstruction) or ``"level"``
-            (Theta = (yaw, 0, 0), Theta' = 0; an ablation).
+        attitude: where the mapping's Theta and Theta' come from: ``"imu"`` (default: the
+            :class:`~quadpath.adapters.rotorpy.imu.AttitudeFilter` on the gyroscope, its tilt
+            pulled towards the observer-consistent reconstruction, the rates the gyroscope's;
+            ``update`` then needs ``imu``), ``"estimate"`` (the reconstruction alone, which breaks
+            on tight turns: docs/comparison.md) or ``"level"`` (Theta = (yaw, 0, 0),
+            Theta' = 0; an ablation).
         implementation: ``"python"`` (``quadpath.control.ObserverController``) or ``"c"``
             (``quadpath.control.c_controller.CController``, the generated C in double).
         g, l: gravity and thrust saturation level; further keyword arguments go to the inner
@@ -67,10 +84,10 @@ class QuadpathController:
     """
 
     def __init__(self, path: Any, speed: float, quad_params: Mapping, dt: float,
-                 gains: Any = None, *, attitude: str = "estimate", implementation: str = "python",
+                 gains: Any = None, *, attitude: str = "imu", implementation: str = "python",
                  g: float = G, l: float = 0.5, **inner_kwargs: Any) -> None:
-        if attitude not in ("estimate", "level"):
-            raise ValueError(f"attitude: expected 'estimate' or 'level', got {attitude!r}")
+        if attitude not in ATTITUDE_SOURCES:
+            raise ValueError(f"attitude: expected one of {ATTITUDE_SOURCES}, got {attitude!r}")
         if not (math.isfinite(dt) and dt > 0.0):
             raise ValueError(f"dt: expected a positive finite sample time (s), got {dt!r}")
         if gains is None:
@@ -111,7 +128,9 @@ class QuadpathController:
         self._recon = (StateReconstruction(g=g, l=l,
                                            yaw_reference=bool(getattr(path, "has_yaw_reference",
                                                                       False)))
-                       if attitude == "estimate" else None)
+                       if attitude != "level" else None)
+        self.filter = AttitudeFilter(dt) if attitude == "imu" else None
+        """The IMU attitude filter (``attitude="imu"``), else None."""
         self.y = np.zeros(8)
         """Last reconstruction (vx, vy, vz, theta, psi, phi', theta', psi')."""
         self._t_next: float | None = None
@@ -127,7 +146,8 @@ class QuadpathController:
         measurement, that the control law used (architecture steps 6 and 7)."""
         return np.array(self.inner.z if self._c else self.inner.observer.z, dtype=float)
 
-    def update(self, t: float, state: Mapping, flat_output: Any = None) -> dict:
+    def update(self, t: float, state: Mapping, flat_output: Any = None,
+               imu: Mapping | None = None) -> dict:
         t = float(t)
         if self._last is not None and self._t_next is not None:
             if t < self._t_next - 1e-6 * self.dt:
@@ -135,6 +155,9 @@ class QuadpathController:
             if t > self._t_next + 0.5 * self.dt:
                 raise ValueError(f"t: controller sampled every dt = {self.dt} s but called at "
                                  f"{t} after {self._t_next - self.dt}; use a RotorPy step <= dt")
+        if self.filter is not None and imu is None:
+            raise ValueError("imu: attitude='imu' needs RotorPy's IMU measurement "
+                             "({'gyro': ..., 'accel': ...}) at every sample")
         position = np.array(state["x"], dtype=float)
         yaw = yaw_from_quaternion(state["q"])
         inner = self.inner
@@ -146,24 +169,38 @@ class QuadpathController:
         from quadpath.flight.vehicle import forces_to_controls
 
         u = forces_to_controls(self.vehicle, F, self.g)
-        if self._recon is not None and was_initialised and status == 0:
+        solved = self._recon is not None and was_initialised and status == 0
+        if solved:
             xi_hat = z[:, 0:4].T.copy()
             xi_hat[1, 0] += self.speed
             s = float(inner.s)
             jet = self.path.jet(s)
             yaw_jet = self.path.yaw_jet(s) if self._recon.yaw_reference else None
             sigma = float(inner.sigma if self._c else inner.sigma_acc)
-            self.y = self._recon.solve(position, yaw, extension, sigma, jet, xi_hat, self.y,
+            y0 = self.y.copy()
+            if self.filter is not None and self.filter.R is not None:
+                y0[3:5] = euler_zyx(self.filter.R)[1:]  # warm start at the filter's tilt
+            self.y = self._recon.solve(position, yaw, extension, sigma, jet, xi_hat, y0,
                                        yaw_jet)
-        Theta = np.array([yaw, self.y[3], self.y[4]])
-        Theta_dot = self.y[5:8] if self._recon is not None else np.zeros(3)
-        if self._recon is None:
-            Theta[1:] = 0.0
+        if self.filter is not None:
+            gyro = np.asarray(imu["gyro"], dtype=float)
+            if self.filter.R is None:
+                self.filter.start(imu["accel"], yaw)
+            else:
+                r_ref = (Rotation.from_euler("ZYX", [yaw, self.y[3], self.y[4]]).as_matrix()[:, 2]
+                         if solved else None)
+                self.filter.update(gyro, yaw, r_ref)
+            Theta = euler_zyx(self.filter.R)
+            Theta_dot = np.linalg.solve(euler_rate_matrix(Theta), gyro)
+        elif self._recon is not None:
+            Theta = np.array([yaw, self.y[3], self.y[4]])
+            Theta_dot = self.y[5:8]
+        else:
+            Theta = np.array([yaw, 0.0, 0.0])
+            Theta_dot = np.zeros(3)
         thrust, moment = virtual_to_ctbm(u, Theta, Theta_dot, self.mass, self.inertia, self.g)
         rotor_thrusts = self._tm_to_f @ np.concatenate(([thrust], moment))
         speeds = rotor_thrusts / self._k_eta
-        from scipy.spatial.transform import Rotation
-
         rot = Rotation.from_euler("ZYX", Theta)
         self._last = {
             "cmd_thrust": thrust,
@@ -175,6 +212,7 @@ class QuadpathController:
             "cmd_v": self.y[0:3].copy(),
             "cmd_acc": rot.as_matrix()[:, 2] * (u[0] + self.g),
             "quadpath_status": int(status),
+            "quadpath_imu_rejected": 0 if self.filter is None else self.filter.rejected,
         }
         self._t_next = (t if self._t_next is None else self._t_next) + self.dt
         return dict(self._last)

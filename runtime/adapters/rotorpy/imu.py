@@ -50,10 +50,14 @@ class AttitudeFilter:
     Args:
         dt: sample period (s); tilt_gain, yaw_gain: correction rates (1/s, >= 0);
         gate: largest tilt innovation (rad) a reference may have to be used.
+
+    The defaults were chosen on RotorPy's Crazyflie (figure-eight with 0.45 m turns at 1 m/s,
+    6-12 s flights): tilt_gain 1/s with a 10 degree gate left 2.1 degrees of tilt error, 0.3/s with
+    5 degrees 0.7 degrees (the true attitude: 14.4 mm RMS distance after 8 s, the filter 14.7 mm).
     """
 
-    def __init__(self, dt: float, tilt_gain: float = 1.0, yaw_gain: float = 5.0,
-                 gate: float = math.radians(10.0)) -> None:
+    def __init__(self, dt: float, tilt_gain: float = 0.3, yaw_gain: float = 5.0,
+                 gate: float = math.radians(5.0)) -> None:
         for name, value in (("dt", dt), ("gate", gate)):
             if not (math.isfinite(value) and value > 0.0):
                 raise ValueError(f"{name}: expected a positive finite number, got {value!r}")

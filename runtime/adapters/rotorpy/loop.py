@@ -27,6 +27,16 @@ def hover_state(position: Any, yaw: float, quad_params: Mapping) -> dict:
     }
 
 
+def _hover_command(state: Mapping, vehicle: Any) -> dict:
+    """A ``cmd_ctbm`` command holding the state's rotor speeds (for the first IMU sample)."""
+    speeds = np.asarray(state["rotor_speeds"], dtype=float)
+    thrusts = vehicle.k_eta * speeds**2
+    return {"cmd_thrust": float(np.sum(thrusts)), "cmd_moment": np.zeros(3),
+            "cmd_motor_speeds": speeds, "cmd_motor_thrusts": thrusts,
+            "cmd_q": np.array([0.0, 0.0, 0.0, 1.0]), "cmd_w": np.zeros(3), "cmd_v": np.zeros(3),
+            "cmd_acc": np.zeros(3)}
+
+
 def fly(
     vehicle: Any,
     controller: Any,
@@ -36,10 +46,14 @@ def fly(
     t_final: float,
     dt: float,
     progress: Callable[[int, int], None] | None = None,
+    imu: Any = None,
 ) -> dict:
     """Fixed-step closed loop on RotorPy's ``Multirotor.step`` (same order as ``simulate``).
 
-    Per step: ``control = controller.update(t, state, trajectory.update(t))``; the wind at
+    Per step: ``control = controller.update(t, state, trajectory.update(t))``, with ``imu`` (a
+    RotorPy ``Imu``) also ``imu=`` its measurement of the state (the acceleration from
+    ``vehicle.statedot`` under the previous command; the rotor speeds, not the command, set it);
+    the wind at
     ``t + dt`` is written into the state (RotorPy's convention); ``state = vehicle.step(...)``.
     Stops early (``status`` "diverged") like RotorPy's safety exit: |v| > 20 m/s, |w| > 100 rad/s
     or a non-finite state. Returns arrays ``t`` (N,), ``x``, ``v`` (N, 3), ``q`` (N, 4), ``w``,
@@ -55,9 +69,15 @@ def fly(
     keys = ("x", "v", "q", "w", "wind", "rotor_speeds")
     rec: dict[str, list] = {k: [] for k in keys + ("t", "cmd_thrust", "cmd_moment")}
     status = "ok"
+    control = None
     for i in range(n + 1):
         t = i * dt
-        control = controller.update(t, state, trajectory.update(t))
+        if imu is None:
+            control = controller.update(t, state, trajectory.update(t))
+        else:
+            acceleration = vehicle.statedot(state, control or _hover_command(state, vehicle), dt)
+            control = controller.update(t, state, trajectory.update(t),
+                                        imu=imu.measurement(state, acceleration))
         rec["t"].append(t)
         for k in keys:
             rec[k].append(np.array(state[k], dtype=float))
