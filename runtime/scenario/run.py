@@ -100,11 +100,12 @@ def run_scenario(scenario: Scenario, progress: bool = False) -> Flight:
     naming the field, before anything is flown.
     """
     from quadpath.flight.plant import Plant
-    from quadpath.results import metrics
     from quadpath.simulate import simulate
 
     source = scenario.source
     path = build_path(scenario.path, source)
+    if scenario.simulation.plant == "rotorpy":
+        return _flight(scenario, path, *_fly_rotorpy(scenario, path, progress))
     model, plant_vehicle, limit = build_vehicles(scenario)
     controller = build_controller(scenario, path, model)
     plant = Plant(plant_vehicle, limit_forces=limit, external_force=build_external_force(scenario))
@@ -124,6 +125,21 @@ def run_scenario(scenario: Scenario, progress: bool = False) -> Flight:
         faults=scenario.faults,
         progress=bool(progress) and steps > 2000,
     )
+    return _flight(scenario, path, result, plant.fmax)
+
+
+def _fly_rotorpy(scenario: Scenario, path, progress: bool):
+    """The RotorPy build hook: (result, rotor force limit) of the flight on RotorPy."""
+    from quadpath.adapters.rotorpy.scenario import fly_scenario
+
+    result = fly_scenario(scenario, path, build_initial_state(scenario, path), progress=progress)
+    return result, result.meta["Fmax"]
+
+
+def _flight(scenario: Scenario, path, result, rotor_max) -> Flight:
+    """Summarize a flown scenario against objective (5)."""
+    from quadpath.results import metrics
+
     obj = scenario.objective
     summary = {
         "scenario": scenario.name,
@@ -138,11 +154,14 @@ def run_scenario(scenario: Scenario, progress: bool = False) -> Flight:
         speed_error_max=obj.speed_error_max,
         yaw_error_max_deg=obj.yaw_error_max_deg,
     )
+    if "rotorpy" in result.meta:
+        summary["plant"] = "rotorpy"
+        summary["rotorpy"] = result.meta["rotorpy"]
     return Flight(
         scenario=scenario,
         result=result,
         summary=summary,
         path=path,
         path_points=path_points(path),
-        rotor_max=plant.fmax,
+        rotor_max=rotor_max,
     )

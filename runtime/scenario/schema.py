@@ -301,6 +301,9 @@ SCHEMA: tuple[Section, ...] = (
             Field("engine", Choice(("python", "c")), "python", "",
                   "the sampled loop in Python (the reference) or in C (quadpath.flight.engine; "
                   "observer controller)"),
+            Field("plant", Choice(("quadpath", "rotorpy")), "quadpath", "",
+                  "the paper's model (eq. 4) or RotorPy's Crazyflie through the RotorPy adapter "
+                  "(quadpath.adapters.rotorpy.scenario; wind velocities mapped to RotorPy wind)"),
         ),
         required=True,
     ),

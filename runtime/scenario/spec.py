@@ -81,12 +81,14 @@ class ControllerSpec:
 class SimulationSpec:
     """``[simulation]``: duration (s), plant RK4 step dt (s), ``mode`` "sampled" (controller at its
     own rate, zero-order hold) or "continuous" (controller inside the integrator), ``engine``
-    "python" or "c" (the sampled loop in C, quadpath.flight.engine)."""
+    "python" or "c" (the sampled loop in C, quadpath.flight.engine), ``plant`` "quadpath" (eq. 4)
+    or "rotorpy" (quadpath.adapters.rotorpy.scenario)."""
 
     duration: float
     dt: float = 0.001
     mode: str = "sampled"
     engine: str = "python"
+    plant: str = "quadpath"
 
 
 @dataclass(frozen=True)

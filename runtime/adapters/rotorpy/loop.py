@@ -57,7 +57,8 @@ def fly(
     ``t + dt`` is written into the state (RotorPy's convention); ``state = vehicle.step(...)``.
     Stops early (``status`` "diverged") like RotorPy's safety exit: |v| > 20 m/s, |w| > 100 rad/s
     or a non-finite state. Returns arrays ``t`` (N,), ``x``, ``v`` (N, 3), ``q`` (N, 4), ``w``,
-    ``wind``, ``rotor_speeds``, ``cmd_thrust`` (N,), ``cmd_moment`` (N, 3), and ``status``.
+    ``wind``, ``rotor_speeds``, ``cmd_thrust`` (N,), ``cmd_moment`` (N, 3), ``quadpath_status``
+    (N,: the control dict's status code, 0 for a controller without one) and ``status``.
     """
     if not (math.isfinite(dt) and dt > 0.0):
         raise ValueError(f"dt: expected a positive finite step (s), got {dt!r}")
@@ -67,7 +68,8 @@ def fly(
     state = {k: np.array(v, dtype=float) for k, v in initial_state.items()}
     state["wind"] = np.asarray(wind.update(0.0, state["x"]), dtype=float)
     keys = ("x", "v", "q", "w", "wind", "rotor_speeds")
-    rec: dict[str, list] = {k: [] for k in keys + ("t", "cmd_thrust", "cmd_moment")}
+    rec: dict[str, list] = {k: [] for k in keys + ("t", "cmd_thrust", "cmd_moment",
+                                                   "quadpath_status")}
     status = "ok"
     control = None
     for i in range(n + 1):
@@ -83,6 +85,7 @@ def fly(
             rec[k].append(np.array(state[k], dtype=float))
         rec["cmd_thrust"].append(float(control["cmd_thrust"]))
         rec["cmd_moment"].append(np.array(control["cmd_moment"], dtype=float))
+        rec["quadpath_status"].append(int(control.get("quadpath_status", 0)))
         if i == n:
             break
         state["wind"] = np.asarray(wind.update(t + dt, state["x"]), dtype=float)
