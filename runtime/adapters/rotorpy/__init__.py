@@ -18,7 +18,9 @@ Public API (``pip install quadpath[rotorpy]``; RotorPy is imported only when nee
 Modules: :mod:`~quadpath.adapters.rotorpy.mapping` (frames and the exact mapping),
 :mod:`~quadpath.adapters.rotorpy.reconstruction`, :mod:`~quadpath.adapters.rotorpy.trajectory`,
 :mod:`~quadpath.adapters.rotorpy.controller`, :mod:`~quadpath.adapters.rotorpy.params`,
-:mod:`~quadpath.adapters.rotorpy.loop`.
+:mod:`~quadpath.adapters.rotorpy.loop`, :mod:`~quadpath.adapters.rotorpy.imu` (the attitude filter on
+RotorPy's IMU), :mod:`~quadpath.adapters.rotorpy.lag` (motor-lag-aware gains),
+:mod:`~quadpath.adapters.rotorpy.scenario` (``[simulation] plant = "rotorpy"``).
 
 Unmodelled here, on purpose (they are what makes the plant independent): the first-order motor
 lag (tau_m = 0.072 s for the Crazyflie, i.e. the moments arrive late), rotor drag and induced
@@ -33,6 +35,8 @@ from quadpath.adapters.rotorpy.controller import (
     QuadpathController,
     crazyflie_gains,
 )
+from quadpath.adapters.rotorpy.imu import AttitudeFilter
+from quadpath.adapters.rotorpy.lag import lag_aware_choice, lag_aware_gains, lag_growth_rate
 from quadpath.adapters.rotorpy.loop import fly, hover_state
 from quadpath.adapters.rotorpy.mapping import (
     ctbm_to_virtual,
@@ -46,8 +50,25 @@ from quadpath.adapters.rotorpy.reconstruction import StateReconstruction
 from quadpath.adapters.rotorpy.trajectory import ArcLengthTrajectory
 
 __all__ = [
-    "CRAZYFLIE_K", "CRAZYFLIE_LAMBDA", "CRAZYFLIE_N", "ArcLengthTrajectory", "QuadpathController",
-    "StateReconstruction", "crazyflie_gains", "crazyflie_params", "ctbm_to_virtual",
-    "euler_rate_matrix", "euler_rate_matrix_dot", "fly", "hover_state", "inertia_matrix",
-    "rotorpy_vehicle", "virtual_to_ctbm", "yaw_from_quaternion",
+    "CRAZYFLIE_K",
+    "CRAZYFLIE_LAMBDA",
+    "CRAZYFLIE_N",
+    "ArcLengthTrajectory",
+    "AttitudeFilter",
+    "QuadpathController",
+    "StateReconstruction",
+    "crazyflie_gains",
+    "crazyflie_params",
+    "ctbm_to_virtual",
+    "euler_rate_matrix",
+    "euler_rate_matrix_dot",
+    "fly",
+    "hover_state",
+    "inertia_matrix",
+    "lag_aware_choice",
+    "lag_aware_gains",
+    "lag_growth_rate",
+    "rotorpy_vehicle",
+    "virtual_to_ctbm",
+    "yaw_from_quaternion",
 ]

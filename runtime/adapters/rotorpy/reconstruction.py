@@ -3,10 +3,14 @@
 What the adapter measures, and where the attitude for the mapping comes from
 -----------------------------------------------------------------------------
 ``update`` reads only ``state['x']`` (position) and ``state['q']`` - the latter solely to compute
-the yaw ``phi = atan2(R[1,0], R[0,0])`` (the paper measures x, y, z and yaw); never velocity,
-attitude, body rates, wind or rotor speeds. The mapping above, though, needs ``Theta`` and
-``Theta'`` (through E, E' and the gyroscopic term). They are taken from the controller's own
-knowledge: the state estimate ``x_hat`` that is consistent with the observer (its state after
+the yaw ``phi = atan2(R[1,0], R[0,0])`` (the paper measures x, y, z and yaw) - and, with
+``attitude="imu"`` (the default), RotorPy's IMU measurement (:mod:`~quadpath.adapters.rotorpy.imu`);
+never the true velocity, attitude, body rates, wind or rotor speeds. The mapping, though, needs
+``Theta`` and ``Theta'`` (through E, E' and the gyroscopic term). With ``attitude="imu"`` they
+come from the IMU attitude filter, whose tilt is pulled towards the reconstruction below; with
+``attitude="estimate"`` from the reconstruction alone, which breaks on tight turns (radius of
+curvature ~0.5 m at 1 m/s: more than 5 degrees of tilt error, then the clip below). The
+reconstruction is the controller's own knowledge: the state estimate ``x_hat`` that is consistent with the observer (its state after
 the step, i.e. the estimates at this sample that the control law used). Because the exact
 normal form is a diffeomorphism (total relative degree 16 = state dimension), the observer's
 estimates ``xi_hat_k = z[:, k-1] + xi_k*`` (k = 2..4) together with the measured position and yaw
