@@ -40,7 +40,6 @@ from __future__ import annotations
 
 import argparse
 import contextlib
-import csv
 import hashlib
 import importlib
 import importlib.util
@@ -80,8 +79,7 @@ EXIT_OBJECTIVE_NOT_MET = 3
 BUILD_SECONDS = 6
 """Longest CPU time the scenario's path may take to build (an expression too complex to
 differentiate is refused instead of hanging)."""
-_PATH_MODULES = ("quadpath.paths.base", "quadpath.paths.builtin", "quadpath.paths.spline",
-                 "quadpath.paths.expression",
+_PATH_MODULES = ("quadpath.paths", "quadpath.paths.spline", "quadpath.paths.expression",
                  "quadpath.paths.surface", "quadpath.scenario.smoothness")
 PLOT_FORMATS = ("png", "pdf", "svg")
 OUTPUT_FILES = ("timeseries.csv", "timeseries.parquet", "summary.json", "scenario.toml",
@@ -172,34 +170,25 @@ def _build_parser() -> argparse.ArgumentParser:
 # ---------------------------------------------------------------------------------------------
 
 
-def _table(ts: Mapping[str, np.ndarray], every: int = 1) -> tuple[list[str], np.ndarray]:
-    missing = [c for c in TIMESERIES_COLUMNS if c not in ts]
-    if missing:
-        raise ValueError(f"timeseries: missing column(s) {', '.join(missing)}")
-    columns = list(TIMESERIES_COLUMNS) + [c for c in ts if c not in TIMESERIES_COLUMNS]
-    n = len(ts["t"])
-    data = np.column_stack([np.asarray(ts[c], dtype=float).reshape(n) for c in columns])
-    return columns, data[::every]
-
-
 def write_timeseries(ts: Mapping[str, np.ndarray], file: str | FilePath, every: int = 1
                      ) -> FilePath:
-    """Write the time series as CSV (or Parquet for a ``.parquet`` name): header
-    :data:`TIMESERIES_COLUMNS`, then the other columns, every ``every``-th row, full double
-    precision (``repr`` of each float in CSV)."""
-    columns, data = _table(ts, every)
-    file = FilePath(file)
-    if file.suffix == ".parquet":
-        import pyarrow as pa
-        import pyarrow.parquet as pq
+    """Write every ``every``-th row of the time series: CSV through
+    :func:`quadpath.results.timeseries.write_timeseries` (columns :data:`TIMESERIES_COLUMNS`
+    first, full double precision), or Parquet (pyarrow) for a ``.parquet`` name."""
+    from quadpath.results import timeseries
 
-        pq.write_table(pa.table({c: data[:, i] for i, c in enumerate(columns)}), file)
-        return file
-    with file.open("w", newline="", encoding="utf-8") as fh:
-        writer = csv.writer(fh)
-        writer.writerow(columns)
-        for row in data.tolist():
-            writer.writerow([repr(v) for v in row])
+    rows = {name: np.asarray(values)[::every] for name, values in ts.items()}
+    file = FilePath(file)
+    if file.suffix != ".parquet":
+        return timeseries.write_timeseries(rows, file, TIMESERIES_COLUMNS)
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+
+    missing = [c for c in TIMESERIES_COLUMNS if c not in rows]
+    if missing:
+        raise ValueError(f"timeseries: missing column(s) {', '.join(missing)}")
+    names = list(TIMESERIES_COLUMNS) + [c for c in rows if c not in TIMESERIES_COLUMNS]
+    pq.write_table(pa.table({c: np.asarray(rows[c], dtype=float) for c in names}), file)
     return file
 
 
