@@ -79,7 +79,8 @@ EXIT_OBJECTIVE_NOT_MET = 3
 BUILD_SECONDS = 6
 """Longest CPU time the scenario's path may take to build (an expression too complex to
 differentiate is refused instead of hanging)."""
-_PATH_MODULES = ("quadpath.paths", "quadpath.paths.spline", "quadpath.paths.expression",
+_PATH_MODULES = ("quadpath.paths.base", "quadpath.paths.builtin", "quadpath.paths.spline",
+                 "quadpath.paths.expression",
                  "quadpath.paths.surface", "quadpath.scenario.smoothness")
 PLOT_FORMATS = ("png", "pdf", "svg")
 OUTPUT_FILES = ("timeseries.csv", "timeseries.parquet", "summary.json", "scenario.toml",

@@ -40,6 +40,7 @@ from enum import IntEnum
 from typing import Any
 
 import numpy as np
+from quadpath.derive.contract import GL4_NODES, GL4_WEIGHTS, NEWTON_MAX_ITER, NEWTON_TOL, SEARCH_SAMPLES
 from quadpath.paths.base import Path, as_point
 
 __all__ = [
@@ -49,15 +50,8 @@ __all__ = [
     "sample_grid",
 ]
 
-NEWTON_TOL = 1e-12
-NEWTON_MAX_ITER = 20
-SEARCH_SAMPLES = 512
-
-# 4-point Gauss-Legendre on [-1, 1] (step 4), the same literals as the C controller.
-GL4_NODES = (-0.86113631159405257522, -0.33998104358485626480,
-             0.33998104358485626480, 0.86113631159405257522)
-GL4_WEIGHTS = (0.34785484513745385737, 0.65214515486254614263,
-               0.65214515486254614263, 0.34785484513745385737)
+# Newton tolerance and iterations (step 3), search samples (step 2), 4-point Gauss-Legendre on
+# [-1, 1] (step 4): the controller contract shared with the C controller.
 
 
 class ProjectionStatus(IntEnum):
