@@ -85,7 +85,7 @@ class QuadpathController:
 
     def __init__(self, path: Any, speed: float, quad_params: Mapping, dt: float,
                  gains: Any = None, *, attitude: str = "imu", implementation: str = "python",
-                 g: float = G, l: float = 0.5, **inner_kwargs: Any) -> None:
+                 g: float = G, l: float | None = None, **inner_kwargs: Any) -> None:
         if attitude not in ATTITUDE_SOURCES:
             raise ValueError(f"attitude: expected one of {ATTITUDE_SOURCES}, got {attitude!r}")
         if not (math.isfinite(dt) and dt > 0.0):
@@ -125,7 +125,7 @@ class QuadpathController:
         ))
         self._tm_to_f = np.linalg.inv(f_to_tm)
         self._k_eta = float(quad_params["k_eta"])
-        self._recon = (StateReconstruction(g=g, l=l,
+        self._recon = (StateReconstruction(g=g, l=float(self.inner.l),
                                            yaw_reference=bool(getattr(path, "has_yaw_reference",
                                                                       False)))
                        if attitude != "level" else None)
