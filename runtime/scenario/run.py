@@ -113,7 +113,9 @@ SUMMARY_UNITS = {
 
 @dataclass
 class Prepared:
-    """Everything a scenario builds before it flies (:func:`prepare`)."""
+    """Everything a scenario builds before it flies (:func:`prepare`); with
+    ``simulation.plant = "rotorpy"`` only the path and the start (controller, plant and noise
+    None: :mod:`quadpath.adapters.rotorpy.scenario` builds RotorPy's)."""
 
     scenario: Scenario
     path: Any
@@ -164,6 +166,11 @@ def prepare(scenario: Scenario, path: Any = None) -> Prepared:
 
     if path is None:
         path = build_path(scenario.path, scenario.source)
+    if scenario.simulation.plant == "rotorpy":  # the RotorPy build hook: RotorPy's own vehicle
+        from quadpath.adapters.rotorpy.scenario import check_scenario
+
+        check_scenario(scenario)
+        return Prepared(scenario, path, None, None, build_initial_state(scenario, path), None)
     model, plant_vehicle, limit = build_vehicles(scenario)
     controller = build_controller(scenario, path, model)
     plant = Plant(plant_vehicle, limit_forces=limit, external_force=build_external_force(scenario))
@@ -211,25 +218,32 @@ def fly(prepared: Prepared, progress: bool = False) -> Flight:
     scenario = prepared.scenario
     sim = scenario.simulation
     steps = sim.duration * (scenario.controller.rate if sim.mode == "sampled" else 1.0 / sim.dt)
-    result = simulate(
-        prepared.path,
-        prepared.controller,
-        sim.duration,
-        prepared.state0,
-        plant=prepared.plant,
-        dt=sim.dt,
-        mode=sim.mode,
-        noise=prepared.noise,
-        progress=bool(progress) and steps > 2000,
-        engine=sim.engine,
-        faults=list(scenario.faults) or None,
-    )
+    if sim.plant == "rotorpy":
+        from quadpath.adapters.rotorpy.scenario import fly_scenario
+
+        result = fly_scenario(scenario, prepared.path, prepared.state0,
+                              progress=bool(progress) and steps > 2000)
+    else:
+        result = simulate(
+            prepared.path,
+            prepared.controller,
+            sim.duration,
+            prepared.state0,
+            plant=prepared.plant,
+            dt=sim.dt,
+            mode=sim.mode,
+            noise=prepared.noise,
+            progress=bool(progress) and steps > 2000,
+            engine=sim.engine,
+            faults=list(scenario.faults) or None,
+        )
     obj = scenario.objective
     summary: dict[str, Any] = {
         "scenario": scenario.name,
         "path": scenario.path.type,
         "controller": scenario.controller.type,
         "engine": sim.engine,
+        "plant": sim.plant,
         "reference_speed": scenario.reference.speed,
     }
     summary |= metrics.summarize(
@@ -250,14 +264,16 @@ def fly(prepared: Prepared, progress: bool = False) -> Flight:
         **_provenance(scenario, prepared.controller),
         "units": SUMMARY_UNITS,
     }
+    if "rotorpy" in result.meta:  # the RotorPy flight's exit, filter rejections, bad statuses
+        summary["rotorpy"] = result.meta["rotorpy"]
     return Flight(
         scenario=scenario,
         result=result,
         summary=summary,
         path=prepared.path,
         path_points=path_points(prepared.path),
-        rotor_max=prepared.plant.fmax,
-        external_force=prepared.plant.external_force,
+        rotor_max=result.meta["Fmax"] if prepared.plant is None else prepared.plant.fmax,
+        external_force=None if prepared.plant is None else prepared.plant.external_force,
         noise=prepared.noise,
     )
 
