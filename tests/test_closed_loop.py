@@ -1,4 +1,4 @@
-"""Closed-loop verification (issue 3, "Verification"): exact linearization with state feedback,
+"""Closed-loop verification: exact linearization with state feedback,
 objective (5) with the observer-based law on every built-in path, robustness bounds."""
 
 from __future__ import annotations
@@ -187,7 +187,7 @@ def test_robustness_bounds(key):
 
 def test_noise_is_what_limits_the_observer_gain():
     """The same noise with k = 60 instead of the default 30 gives a much larger path error: the
-    estimates of the higher derivatives amplify noise roughly like k^4 (peers.md, Khalil), and
+    estimates of the higher derivatives amplify noise roughly like k^4 (Khalil, extended high-gain observers), and
     the rotor forces swing into their limits."""
     path, speed, _ = _start("circle")
     errors = []

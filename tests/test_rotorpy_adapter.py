@@ -1,4 +1,4 @@
-"""quadpath.adapters.rotorpy on RotorPy 3.0.0 (issue 5).
+"""quadpath.adapters.rotorpy on RotorPy 3.0.0.
 
 Skips when rotorpy is not installed, except in CI (CI=true), where a missing rotorpy fails.
 """

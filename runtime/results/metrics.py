@@ -1,6 +1,6 @@
 """Summary of a flight against the paper's objective (5).
 
-Objective (5), as the project reads it (paper-notes): after a transient,
+Objective (5), as the project reads it (docs/paper-notes.md): after a transient,
 
 * ``dist(P, S) <= dist_max`` (m), the distance to the closest point of the path;
 * ``|sigma' - V*| <= speed_error_max * V*``, the along-path speed error (a fraction of V*);
