@@ -74,7 +74,8 @@ def c_jet_path(path: Any) -> Any:
     """The object whose C jet the C controller and engine use for ``path`` (module docstring):
     a :class:`SymbolicCurve` for a built-in curve, else ``path`` itself. The same path object
     gives the same SymbolicCurve (so the C controller emits and compiles its curve once per path,
-    e.g. once per base scenario in a campaign)."""
+    e.g. once per base scenario in a campaign). The SymbolicCurve refers to its path, so an entry
+    of this cache lives as long as the process: one small entry per built-in path object flown."""
     try:
         return _SYMBOLIC[path]
     except (KeyError, TypeError):
