@@ -18,7 +18,7 @@ from quadpath.control import (
     StateFeedbackController,
 )
 from quadpath.control.compiled import fast_function, python_from_sx
-from quadpath.control.feedforward import yaw_feedforward
+from quadpath.control.feedforward import flat_state
 from quadpath.control.linalg import lu_solve4
 from quadpath.control.observer import discretize_foh, open_loop_matrices
 from quadpath.control.reference import governor
@@ -121,8 +121,9 @@ class ReferenceStep:
     """The robust observer step of docs/architecture.md written again for a flight without faults
     (every sample good, no re-acquisition), with numpy and the CasADi functions behind
     quadpath.normal_form: a deliberate twin of quadpath.control.observer_law. It shares with the
-    product only the path and the governor / yaw feed-forward formulas (each checked on its own in
-    tests/test_robust_law.py against a vectorised twin and numerical derivatives)."""
+    product only the path, the governor and the flat reference state of the path feed-forward
+    (each checked on its own in tests/test_robust_law.py against a vectorised twin and numerical
+    derivatives)."""
 
     W, TAU, L = 1.5, 1.0, 0.7
 
@@ -203,15 +204,16 @@ class ReferenceStep:
         W = self.W
         snap = W**3 * (self.v_t - self.ref[1]) - 3 * W**2 * self.ref[2] - 3 * W * self.ref[3]
         b0 = self.b0(P, yaw, jet, mu)
-        a4 = yaw_feedforward(jet.ravel().tolist(), None, self.ref, snap)
+        x_ref = flat_state(jet.ravel().tolist(), None, self.ref.tolist(), G, lg)
+        ff = np.array([snap, 0.0, 0.0, 0.0]) - quadpath.normal_form(x_ref, s, 0.0, jet, g=G, l=self.L).q
         g1, g2, g3, g4 = self.gains.gamma
         z = self.z
-        w = -z[:, 4] - g1 * y - g2 * z[:, 1] - g3 * z[:, 2] - g4 * z[:, 3] + [snap, 0, 0, a4]
+        w = -z[:, 4] - g1 * y - g2 * z[:, 1] - g3 * z[:, 2] - g4 * z[:, 3] + ff
         N = np.array(self.gains.N)
         U = N * np.tanh(np.linalg.solve(b0, w) / N)
         u = [lg * math.tanh(self.ext[0] / lg), self.ext[2], U[2], U[3]]
         F = np.clip(controls_to_forces(self.vehicle, u, G), 0.0, self.vehicle.Fmax)
-        self.y_prev, self.bu_prev = y, b0 @ U - [snap, 0, 0, a4]
+        self.y_prev, self.bu_prev = y, b0 @ U - ff
         dt = self.dt
         self.ext = self.ext + [self.ext[1] * dt + U[0] * dt**2 / 2, U[0] * dt,
                                self.ext[3] * dt + U[1] * dt**2 / 2, U[1] * dt]

@@ -4,7 +4,8 @@ model mismatch, speed and noise, flown through the scenario layer as a user woul
 Targets: after each fault the vehicle is back within 2 cm of the path within 5 s of the fault's
 end and stays there, forces always in [0, Fmax]; objective (5) under +-40 % mass, the reachable
 inertia range (x0.6..x1.5: the gain-ratio window of tests/test_robust_law.py excludes x0.5 and
-x2), the circle and the helix at 3 m/s; no divergence at any requested speed (the governor).
+x2), the circle and the helix at 3 m/s, the figure-eight at 1 and 1.5 m/s (also with 1 mm / 1 mrad
+of noise at 1 m/s); no divergence at any requested speed (the governor).
 The flights are short and some differ on purpose from the shipped scenarios (other radii,
 speeds, fault times and directions).
 """
@@ -127,6 +128,23 @@ def test_fast_flight_meets_objective_5(name, speed, path):
     flight = fly(name, speed=speed, duration=16.0, transient=9.0, path=path)
     assert flight.summary["objective_5_met"], flight.summary
     assert flight.summary["governor"]["active_fraction"] == 0.0
+    _assert_forces_in_range(flight)
+
+
+@pytest.mark.parametrize("speed", [1.0, 1.5])
+def test_tight_turns_meet_objective_5(speed):
+    """The figure-eight (radius of curvature down to 0.45 m) at 1 and 1.5 m/s, ungoverned: the
+    path feed-forward leaves the k = 30 observer only the residual of the lumped terms."""
+    flight = fly("figure-eight", speed=speed, duration=16.0, transient=9.0)
+    assert flight.summary["objective_5_met"], flight.summary
+    assert flight.summary["governor"]["active_fraction"] == 0.0
+    _assert_forces_in_range(flight)
+
+
+def test_tight_turns_with_noise_meet_objective_5():
+    flight = fly("figure-eight", speed=1.0, duration=16.0, transient=9.0,
+                 disturbances={"noise_position": 1e-3, "noise_yaw": 1e-3})
+    assert flight.summary["objective_5_met"], flight.summary
     _assert_forces_in_range(flight)
 
 

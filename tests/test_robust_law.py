@@ -1,15 +1,17 @@
 """Unit tests of the robust observer law's parts: the gain-ratio stability window, the reference
-and governor, the analytic yaw feed-forward, b0 at the reference flight state, the gate and the
+and governor, the path feed-forward (the flat reference state), b0 at the reference flight state, the gate and the
 clock check, the default level l and the non-finite state reset."""
 
 from __future__ import annotations
 
 import math
 
+import mpmath as mp
 import numpy as np
 import pytest
 from quadpath.control import ObserverController, default_gains
-from quadpath.control.feedforward import yaw_feedforward
+from quadpath.control.compiled import fast_function
+from quadpath.control.feedforward import flat_state, path_feedforward
 from quadpath.control.gating import ACCEPT, JUMP, N_GAP, N_JUMP, REJECT, Clock, Gate
 from quadpath.control.input_gain import default_level, reference_state, reference_thrust, scale_columns
 from quadpath.control.margins import gain_ratio_window, spectral_radius
@@ -25,8 +27,6 @@ from quadpath.derive.contract import STATUS, STATUS_NAMES
 from quadpath.flight.vehicle import Vehicle, crazyflie, one_kg
 from quadpath.normal_form import generated_function
 from quadpath.paths import Circle, FigureEight, Helix, Line
-from scipy.integrate import quad
-from scipy.optimize import brentq
 
 DT = 0.002
 
@@ -86,35 +86,90 @@ def test_governor_bounds():
     assert np.allclose(governed_speeds(f8, s, 2.5, a_lat), scalar, rtol=1e-12, atol=0)
 
 
-@pytest.mark.parametrize("path, s0", [(FigureEight(a=1.3), 0.7), (Helix(1.7, 0.6), 2.0)])
-def test_yaw_feedforward_is_the_fourth_time_derivative(path, s0):
-    """a4 = d^4 alpha(s(t))/dt^4 along sigma(t) with (sigma', .., sigma'''') = (ref[1..3], snap)."""
-    ref = [0.0, 1.2, 0.3, -0.2]
-    snap = 0.15
-    a4 = yaw_feedforward(path.jet(s0).ravel().tolist(), None, ref, snap)
-
-    def speed(u):
-        return float(np.linalg.norm(path.jet(u)[1]))
-
-    def alpha(tau):
-        sig = ref[1] * tau + ref[2] * tau**2 / 2 + ref[3] * tau**3 / 6 + snap * tau**4 / 24
-        s = brentq(lambda u: quad(speed, s0, u, epsabs=1e-14, epsrel=1e-14, limit=200)[0] - sig,
-                   s0 - 1, s0 + 1, xtol=1e-15)
-        j = path.jet(s)
-        return math.atan2(j[1][1], j[1][0])
-
-    h = 0.005
-    vals = np.unwrap([alpha(k * h) for k in range(-3, 4)])
-    fd = np.dot([-1 / 6, 2, -13 / 2, 28 / 3, -13 / 2, 2, -1 / 6], vals) / h**4
-    assert a4 == pytest.approx(fd, rel=2e-3, abs=1e-6)
+def _mp_figure_eight(s, k):
+    """d^k eta/ds^k of FigureEight(2, 2, 0.5, (0, 0, 1.5)) in mpmath."""
+    sn = lambda w: w**k * mp.sin(w * s + k * mp.pi / 2)
+    cs = lambda w: w**k * mp.cos(w * s + k * mp.pi / 2)
+    return [2 * sn(1), sn(2), mp.mpf("0.5") * cs(1) + (mp.mpf("1.5") if k == 0 else 0)]
 
 
-def test_yaw_feedforward_uses_the_yaw_reference_and_is_off_near_vertical():
-    jet = Helix(1.0, 0.5).jet(0.3).ravel().tolist()
-    ref = [0.0, 1.0, 0.0, 0.0]
-    assert yaw_feedforward(jet, [0.0, 0.0, 0.0, 0.0, 2.0], ref, 0.0) == pytest.approx(2.0 / math.hypot(1.0, 0.5 / (2 * math.pi)) ** 4)
+def _mp_yaw_reference(s, k):
+    """d^k phi_ref/ds^k of phi_ref(s) = 0.4 + 0.3 sin(s)."""
+    return (mp.mpf("0.4") if k == 0 else 0) + mp.mpf("0.3") * mp.sin(s + k * mp.pi / 2)
+
+
+@pytest.mark.parametrize("yaw_reference", [False, True])
+def test_flat_state_is_the_reference_flight(yaw_reference):
+    """On the path with s(t) a polynomial and the yaw on its reference, the state and input found by
+    differentiating position and yaw numerically at 40 digits (independent of flat_state's closed
+    form) are flat_state's x_ref, the generated normal form gives xi = (sigma, sigma', sigma'',
+    sigma''') x (1, 0, 0, 0) there and q + b u_ref = (sigma'''', 0, 0, 0) (eq. 12), so the
+    feed-forward ff = (sigma'''', 0, 0, 0) - q(x_ref) is b(x_ref) u_ref."""
+    G, L = 9.81, 0.7
+    lg = L * G
+    coef = [mp.mpf(c) for c in ("0.3", "0.37", "0.21", "-0.4", "0.9", "0.5")]  # s(t) = sum c_j t^j / j!
+
+    def sd(t, k):
+        return sum(coef[j] * t ** (j - k) / mp.factorial(j - k) for j in range(k, len(coef)))
+
+    def yaw(t):
+        if yaw_reference:
+            return _mp_yaw_reference(sd(t, 0), 0)
+        e1 = _mp_figure_eight(sd(t, 0), 1)
+        return mp.atan2(e1[1], e1[0])
+
+    def attitude_thrust(t):  # (theta, psi, ubar1) from P'' (eq. 8) and the yaw
+        s, s1, s2 = sd(t, 0), sd(t, 1), sd(t, 2)
+        e1, e2 = _mp_figure_eight(s, 1), _mp_figure_eight(s, 2)
+        f = [e2[i] * s1**2 + e1[i] * s2 for i in range(3)]
+        f[2] += G
+        d = mp.sqrt(f[0] ** 2 + f[1] ** 2 + f[2] ** 2)
+        p = yaw(t)
+        bx = (mp.cos(p) * f[0] + mp.sin(p) * f[1]) / d
+        by = (mp.cos(p) * f[1] - mp.sin(p) * f[0]) / d
+        return mp.atan2(bx, f[2] / d), -mp.asin(by), lg * mp.atanh((d - G) / lg)
+
+    def D(fun, k):
+        return float(mp.diff(fun, 0, k))
+
+    with mp.workdps(40):
+        pos = [lambda t, i=i: _mp_figure_eight(sd(t, 0), 0)[i] for i in range(3)]
+        theta, psi, ub = ((lambda t, i=i: attitude_thrust(t)[i]) for i in range(3))
+        speed = lambda t: mp.sqrt(sum(v * v for v in _mp_figure_eight(sd(t, 0), 1))) * sd(t, 1)
+        x = ([D(p, 0) for p in pos] + [D(p, 1) for p in pos] + [D(yaw, 0), D(theta, 0), D(psi, 0)]
+             + [D(yaw, 1), D(theta, 1), D(psi, 1), D(ub, 0), D(ub, 1), D(yaw, 2), D(yaw, 3)])
+        u = [D(ub, 2), D(yaw, 4), D(theta, 2), D(psi, 2)]
+        sig = [D(speed, k) for k in range(4)]
+        jet = [float(v) for k in range(6) for v in _mp_figure_eight(coef[0], k)]
+        yaw_jet = [float(_mp_yaw_reference(coef[0], k)) for k in range(5)] if yaw_reference else None
+    x_ref = flat_state(jet, yaw_jet, [0.0, *sig[:3]], G, lg)
+    assert np.allclose(x_ref, x, rtol=0, atol=1e-12)
+    tail = (yaw_jet,) if yaw_reference else ()
+    name = "normal_form_yawref" if yaw_reference else "normal_form"
+    xi, q, b = (np.asarray(v, dtype=float) for v in generated_function(name)(x_ref, 1.25, jet, (G, L), *tail))
+    expect = np.zeros((4, 4))
+    expect[:, 0] = [1.25, *sig[:3]]
+    assert np.allclose(xi.reshape(4, 4), expect, rtol=0, atol=1e-12)
+    residual = q.ravel() + b @ u - [sig[3], 0.0, 0.0, 0.0]
+    assert np.max(np.abs(residual)) <= 1e-12 * (1 + np.max(np.abs(q)))
+    nf = fast_function(name)
+    ff = path_feedforward(nf, jet, yaw_jet, [0.0, *sig[:3]], sig[3], (G, L))
+    assert np.allclose(ff, b @ u, rtol=0, atol=1e-11)
+
+
+def test_path_feedforward_vanishes_where_the_path_needs_no_input_and_is_off_near_vertical():
+    """On a circle at constant speed q(x_ref) = 0 (docs/paper-notes.md), so only the reference's
+    snap is fed forward; near a vertical tangent without a yaw reference the heading is undefined
+    and so is x_ref: (snap, 0, 0, 0)."""
+    nf = fast_function("normal_form")
+    jet = Circle(1.5).jet(0.7).ravel().tolist()
+    ff = path_feedforward(nf, jet, None, [0.0, 2.0, 0.0, 0.0], 0.0, (9.81, 0.7))
+    assert np.allclose(ff, 0.0, atol=1e-12)
+    ff = path_feedforward(nf, jet, None, [0.0, 2.0, 0.3, 0.0], 0.1, (9.81, 0.7))
+    assert np.max(np.abs(ff[1:])) > 1e-3  # accelerating along the circle needs more than the snap
     vertical = Line((0, 0, 0), (0.01, 0, 5)).jet(0.3).ravel().tolist()
-    assert yaw_feedforward(vertical, None, ref, 0.0) == 0.0
+    assert flat_state(vertical, None, [0.0, 1.0, 0.0, 0.0], 9.81, 0.7 * 9.81) is None
+    assert path_feedforward(nf, vertical, None, [0.0, 1.0, 0.0, 0.0], 0.25, (9.81, 0.7)) == [0.25, 0.0, 0.0, 0.0]
 
 
 def test_b0_at_rest_on_the_path_is_the_nominal_b0():

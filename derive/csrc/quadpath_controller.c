@@ -1,6 +1,6 @@
 /* quadpath_controller.c - the observer-based controller step of docs/architecture.md,
  * "Observer-based controller step" (the robust law: feasible reference, hover-thrust estimate, b0 at
- * the reference flight state, governor, yaw feed-forward, gate, re-acquisition, hold, timestamp and
+ * the reference flight state, governor, path feed-forward, gate, re-acquisition, hold, timestamp and
  * state checks), numbered 1..10 as there. Python's quadpath.control.observer_law.ObserverController does the
  * same arithmetic in the same order; the double build reproduces its forces bit for bit.
  * The generated model functions it calls are named in qp_model.h (rendered from
@@ -126,13 +126,13 @@ static int qp_eval_nominal_b(const qp_controller *c, qp_real yaw, const qp_real 
     return qp_call_nominal_b(arg, res);
 }
 
-/* b of the generated normal_form at x16 (sigma = 0; only b is used, step 7d). */
-static int qp_eval_normal_form_b(const qp_controller *c, const qp_real x16[QP_STATE], const qp_real jet[QP_JET],
-                                 const qp_real yaw_jet[QP_YAW_JET], qp_real b[QP_B0])
+/* q and b of the generated normal_form at x16 (sigma = 0; steps 7d and 7e). */
+static int qp_eval_normal_form(const qp_controller *c, const qp_real x16[QP_STATE], const qp_real jet[QP_JET],
+                               const qp_real yaw_jet[QP_YAW_JET], qp_real q[QP_CHANNELS], qp_real b[QP_B0])
 {
     const casadi_real *arg[5];
     casadi_real *res[3];
-    qp_real model[QP_MODEL_PARAMS], xi[QP_STATE], q[QP_CHANNELS], sigma = QP_R(0.0);
+    qp_real model[QP_MODEL_PARAMS], xi[QP_STATE], sigma = QP_R(0.0);
     model[0] = c->params.g;
     model[1] = c->params.l;
     arg[0] = x16;
@@ -441,50 +441,104 @@ static qp_real qp_governor(const qp_controller *c, qp_real s, const qp_real jet[
     return QP_R_MAX / K < r ? QP_R_MAX / K : r;
 }
 
-/* R7: d^4 (heading) / dt^4 along the reference motion (sig1..sig4 = ref[1..3], snap), analytic. */
-static qp_real qp_yaw_feed_forward(const qp_controller *c, const qp_real jet[QP_JET], const qp_real yaw_jet[QP_YAW_JET],
-                                   const qp_real sig[4])
+/* R7: the extended state of the reference flight at the jet's point by differential flatness
+   (the vehicle on the path with the reference's sigma', sigma'', sigma''' = ref[1..3], yaw on its
+   reference; step 7e). 0 on success; 1 where the heading is undefined or a value is not finite. */
+static int qp_flat_state(const qp_controller *c, const qp_real jet[QP_JET], const qp_real yaw_jet[QP_YAW_JET],
+                         qp_real x16[QP_STATE])
 {
-    const qp_real *J1 = jet + 3, *J2 = jet + 6, *J3 = jet + 9, *J4 = jet + 12;
+    const qp_real *J1 = jet + 3, *J2 = jet + 6, *J3 = jet + 9;
+    const qp_real g = c->params.g, lg = c->params.l * c->params.g, tmax = QP_SQRT(QP_R(1.0) - QP_SECH2_MIN);
     qp_real sp2 = qp_dot(J1, J1), sp = QP_SQRT(sp2);
-    qp_real S1 = qp_dot(J1, J2), S2 = qp_dot(J2, J2) + qp_dot(J1, J3), S3 = QP_R(3.0) * qp_dot(J2, J3) + qp_dot(J1, J4);
-    qp_real p1 = S1 / sp, p2 = (S2 - p1 * p1) / sp, p3 = (S3 - QP_R(3.0) * (p1 * p2)) / sp;
-    qp_real s1 = sig[0] / sp, s11 = s1 * s1, s2 = (sig[1] - p1 * s11) / sp;
-    qp_real s3 = ((sig[2] - p2 * (s11 * s1)) - QP_R(3.0) * (p1 * (s1 * s2))) / sp;
-    qp_real s4 = (((sig[3] - p3 * (s11 * s11)) - QP_R(6.0) * (p2 * (s11 * s2)))
-                  - p1 * (QP_R(3.0) * (s2 * s2) + QP_R(4.0) * (s1 * s3))) / sp;
-    qp_real al1, al2, al3, al4, a4;
+    qp_real phi, al1, al2, al3, p1, p2, s1, s11, s2, s3, s12, s111, phi1;
+    qp_real f[3], jk[3], d, r[3], dd, rp[3], cy, sy, bx, by, bpx, bpy, c2, th;
+    int i;
     if (c->path.yaw_jet != 0) {
+        phi = yaw_jet[0];
         al1 = yaw_jet[1];
         al2 = yaw_jet[2];
         al3 = yaw_jet[3];
-        al4 = yaw_jet[4];
     } else {
-        qp_real X0 = jet[3], Y0 = jet[4], r2 = X0 * X0 + Y0 * Y0, wr[5], wi[5];
-        qp_real qr, qi, m12, m13, m22, mq1, mq2, mqq;
+        qp_real X0 = jet[3], Y0 = jet[4], r2 = X0 * X0 + Y0 * Y0, wr[4], wi[4], qr, qi;
         int k;
-        if (!(r2 >= QP_FF_MIN_HORIZONTAL * sp2)) return QP_R(0.0);
-        for (k = 1; k <= 4; ++k) {
+        if (!(r2 >= QP_FF_MIN_HORIZONTAL * sp2)) return 1;
+        for (k = 1; k <= 3; ++k) {
             qp_real Xk = jet[3 * (k + 1)], Yk = jet[3 * (k + 1) + 1];
             wr[k] = (Xk * X0 + Yk * Y0) / r2;
             wi[k] = (Yk * X0 - Xk * Y0) / r2;
         }
-        qr = wr[1] * wr[1] - wi[1] * wi[1];                /* q = w1 w1 */
+        /* the imaginary parts of the derivatives of log z, z = eta'_x + i eta'_y; q = w1 w1 */
+        qr = wr[1] * wr[1] - wi[1] * wi[1];
         qi = wr[1] * wi[1] + wi[1] * wr[1];
-        m12 = wr[1] * wi[2] + wi[1] * wr[2];               /* imaginary parts of the products */
-        m13 = wr[1] * wi[3] + wi[1] * wr[3];
-        m22 = wr[2] * wi[2] + wi[2] * wr[2];
-        mq1 = qr * wi[1] + qi * wr[1];
-        mq2 = qr * wi[2] + qi * wr[2];
-        mqq = qr * qi + qi * qr;
+        phi = QP_ATAN2(jet[4], jet[3]);
         al1 = wi[1];
         al2 = wi[2] - qi;
-        al3 = (wi[3] - QP_R(3.0) * m12) + QP_R(2.0) * mq1;
-        al4 = (((wi[4] - QP_R(4.0) * m13) - QP_R(3.0) * m22) + QP_R(12.0) * mq2) - QP_R(6.0) * mqq;
+        al3 = (wi[3] - QP_R(3.0) * (wr[1] * wi[2] + wi[1] * wr[2])) + QP_R(2.0) * (qr * wi[1] + qi * wr[1]);
     }
-    a4 = ((al4 * (s11 * s11) + QP_R(6.0) * (al3 * (s11 * s2))) + al2 * (QP_R(3.0) * (s2 * s2) + QP_R(4.0) * (s1 * s3)))
-         + al1 * s4;
-    return qp_finite(a4) ? a4 : QP_R(0.0);
+    /* parameter rates s', s'', s''' from sigma = Sigma(s), Sigma' = |eta'| */
+    p1 = qp_dot(J1, J2) / sp;
+    p2 = ((qp_dot(J2, J2) + qp_dot(J1, J3)) - p1 * p1) / sp;
+    s1 = c->ref[1] / sp;
+    s11 = s1 * s1;
+    s2 = (c->ref[2] - p1 * s11) / sp;
+    s3 = ((c->ref[3] - p2 * (s11 * s1)) - QP_R(3.0) * (p1 * (s1 * s2))) / sp;
+    s12 = s1 * s2;
+    s111 = s11 * s1;
+    phi1 = al1 * s1;
+    /* specific thrust f = P'' + g e3 = d r (eq. 8) and its rate f' = P''' */
+    for (i = 0; i < 3; ++i) {
+        f[i] = jet[6 + i] * s11 + jet[3 + i] * s2;
+        jk[i] = (jet[9 + i] * s111 + QP_R(3.0) * (jet[6 + i] * s12)) + jet[3 + i] * s3;
+    }
+    f[2] = f[2] + g;
+    d = QP_SQRT(qp_dot(f, f));
+    for (i = 0; i < 3; ++i) r[i] = f[i] / d;
+    dd = qp_dot(r, jk);
+    for (i = 0; i < 3; ++i) rp[i] = (jk[i] - dd * r[i]) / d;
+    /* Rz(-phi) r = (s_theta c_psi, -s_psi, c_theta c_psi) and its rate */
+    cy = QP_COS(phi);
+    sy = QP_SIN(phi);
+    bx = cy * r[0] + sy * r[1];
+    by = cy * r[1] - sy * r[0];
+    bpx = phi1 * by + (cy * rp[0] + sy * rp[1]);
+    bpy = (cy * rp[1] - sy * rp[0]) - phi1 * bx;
+    c2 = bx * bx + r[2] * r[2]; /* cos(psi)^2 */
+    th = qp_clamp((d - g) / lg, -tmax, tmax);
+    for (i = 0; i < 3; ++i) {
+        x16[i] = jet[i];
+        x16[3 + i] = jet[3 + i] * s1;
+    }
+    x16[6] = phi;
+    x16[7] = QP_ATAN2(bx, r[2]);
+    x16[8] = -QP_ASIN(qp_clamp(by, QP_R(-1.0), QP_R(1.0)));
+    x16[9] = phi1;
+    x16[10] = (r[2] * bpx - bx * rp[2]) / c2;
+    x16[11] = -bpy / QP_SQRT(c2);
+    x16[12] = lg * QP_ATANH(th);
+    x16[13] = dd / (QP_R(1.0) - th * th);
+    x16[14] = al2 * s11 + al1 * s2;
+    x16[15] = (al3 * s111 + QP_R(3.0) * (al2 * s12)) + al1 * s3;
+    for (i = 0; i < QP_STATE; ++i)
+        if (!qp_finite(x16[i])) return 1;
+    return 0;
+}
+
+/* R7: the path feed-forward ff = (snap, 0, 0, 0) - q(x_ref) (step 7e); (snap, 0, 0, 0) where x_ref
+   or q is undefined. */
+static void qp_path_feed_forward(const qp_controller *c, const qp_real jet[QP_JET], const qp_real yaw_jet[QP_YAW_JET],
+                                 qp_real snap, qp_real ff[QP_CHANNELS])
+{
+    qp_real x16[QP_STATE], q[QP_CHANNELS], b[QP_B0];
+    int i;
+    ff[0] = snap;
+    ff[1] = ff[2] = ff[3] = QP_R(0.0);
+    if (qp_flat_state(c, jet, yaw_jet, x16) != 0 || qp_eval_normal_form(c, x16, jet, yaw_jet, q, b) != 0) return;
+    for (i = 0; i < QP_CHANNELS; ++i)
+        if (!qp_finite(q[i])) return;
+    ff[0] = snap - q[0];
+    ff[1] = -q[1];
+    ff[2] = -q[2];
+    ff[3] = -q[3];
 }
 
 /* R4a: the specific force the reference flight needs at the jet's point,
@@ -511,7 +565,7 @@ static int qp_reference_b0(const qp_controller *c, const qp_real P[QP_SPACE], qp
 {
     const qp_real g = c->params.g, lg = c->params.l * c->params.g;
     const qp_real tmax = QP_SQRT(QP_R(1.0) - QP_SECH2_MIN);
-    qp_real x16[QP_STATE], b_ref[QP_B0], cy, sy, bx, by, bz, th, im, acc = QP_R(0.0);
+    qp_real x16[QP_STATE], b_ref[QP_B0], q[QP_CHANNELS], cy, sy, bx, by, bz, th, im, acc = QP_R(0.0);
     int i, j;
     cy = QP_COS(yaw_b0);
     sy = QP_SIN(yaw_b0);
@@ -527,7 +581,7 @@ static int qp_reference_b0(const qp_controller *c, const qp_real P[QP_SPACE], qp
     x16[7] = QP_ATAN2(bx, bz);                          /* theta */
     x16[8] = -QP_ASIN(qp_clamp(by, QP_R(-1.0), QP_R(1.0))); /* psi */
     x16[12] = lg * QP_ATANH(th);                        /* ubar1 */
-    if (qp_eval_normal_form_b(c, x16, jet, yaw_jet, b_ref) == 0) {
+    if (qp_eval_normal_form(c, x16, jet, yaw_jet, q, b_ref) == 0) {
         im = QP_R(1.0) / mu;
         for (j = 0; j < QP_CHANNELS; ++j)
             for (i = 0; i < QP_CHANNELS; ++i)
@@ -546,9 +600,9 @@ static int qp_law_step(qp_controller *c, const qp_measurement *meas, qp_real F_o
     const qp_gains *gn = &c->gains;
     const qp_observer *ob = &c->observer;
     qp_real P[QP_SPACE], jet[QP_JET], yaw_jet[QP_YAW_JET], xi1[QP_CHANNELS], w[QP_CHANNELS], U[QP_CHANNELS];
-    qp_real z_new[QP_OBSERVER_ORDER], b0[QP_B0], sig[4];
+    qp_real z_new[QP_OBSERVER_ORDER], b0[QP_B0], ff[QP_CHANNELS];
     qp_real LU[QP_AUGMENTED][QP_AUGMENTED], rhs[QP_AUGMENTED][QP_AUGMENTED];
-    qp_real s = c->s_prev, warm = c->s_prev, s0, yaw_b0, dt = p->dt, lg = p->l * p->g, snap, a4, mu, d, dn, f_ref[QP_SPACE];
+    qp_real s = c->s_prev, warm = c->s_prev, s0, yaw_b0, dt = p->dt, lg = p->l * p->g, snap, mu, d, dn, f_ref[QP_SPACE];
     qp_real v_bound = QP_V_BOUND_FACTOR * gn->V_star > QP_V_BOUND_MIN ? QP_V_BOUND_FACTOR * gn->V_star : QP_V_BOUND_MIN;
     int status = QP_OK, first = 0, jet_ok = 1, reacq = 0, reinit = 0, hold = 0, tfault = 0, i, j;
 
@@ -748,18 +802,18 @@ static int qp_law_step(qp_controller *c, const qp_measurement *meas, qp_real F_o
         if (acc == QP_R(0.0))
             for (i = 0; i < QP_B0; ++i) c->b0[i] = b0[i];
     }
-    /* 7e. yaw feed-forward */
-    sig[0] = c->ref[1];
-    sig[1] = c->ref[2];
-    sig[2] = c->ref[3];
-    sig[3] = snap;
-    a4 = jet_ok ? qp_yaw_feed_forward(c, jet, yaw_jet, sig) : QP_R(0.0);
-    /* 7f. U = sat_N(b0^-1 (w + feed-forwards)), z after step 6; held at 0 after a re-acquisition */
+    /* 7e. path feed-forward (none without a frame) */
+    if (jet_ok) {
+        qp_path_feed_forward(c, jet, yaw_jet, snap, ff);
+    } else {
+        ff[0] = snap;
+        ff[1] = ff[2] = ff[3] = QP_R(0.0);
+    }
+    /* 7f. U = sat_N(b0^-1 (w + ff)), z after step 6; held at 0 after a re-acquisition */
     for (i = 0; i < QP_CHANNELS; ++i)
         w[i] = -c->z[i][4] - gn->gamma[0] * xi1[i] - gn->gamma[1] * c->z[i][1]
                - gn->gamma[2] * c->z[i][2] - gn->gamma[3] * c->z[i][3];
-    w[0] = w[0] + snap;
-    w[3] = w[3] + a4;
+    for (i = 0; i < QP_CHANNELS; ++i) w[i] = w[i] + ff[i];
     if (c->hold_left > 0) {
         c->hold_left -= 1;
         for (i = 0; i < QP_CHANNELS; ++i) rhs[i][0] = QP_R(0.0);
@@ -790,8 +844,7 @@ static int qp_law_step(qp_controller *c, const qp_measurement *meas, qp_real F_o
         c->bu_prev[i] = acc;
         c->y_prev[i] = xi1[i];
     }
-    c->bu_prev[0] -= snap;
-    c->bu_prev[3] -= a4;
+    for (i = 0; i < QP_CHANNELS; ++i) c->bu_prev[i] -= ff[i];
     c->ext[0] += c->ext[1] * dt + U[0] * dt * dt / QP_R(2.0);
     c->ext[1] += U[0] * dt;
     c->ext[2] += c->ext[3] * dt + U[1] * dt * dt / QP_R(2.0);

@@ -1,22 +1,32 @@
-"""Yaw feed-forward (beyond the paper): the known part ``d^4 alpha / dt^4`` of the dphi
-channel's lumped term along the reference motion, in closed form from the path jet.
+"""Path feed-forward (beyond the paper): the lumped term the exact reference flight needs, fed
+forward so that the extended observer estimates only the residual.
 
-The dphi channel regulates ``phi - alpha(s(t))``; its ``xi4'`` contains ``-d^4 alpha/dt^4``,
-which grows like ``V^4`` and is what the k = 30 observer cannot track on tight turns. With the
-reference's arc-length derivatives ``(sigma', .., sigma'''')`` the parameter rates ``s', .., s''''``
-follow from ``sigma = Sigma(s)`` (``Sigma' = |eta'|``) and the heading's s-derivatives from
-``alpha = Im log(eta'_x + i eta'_y)`` (or the yaw reference jet); Faa di Bruno composes them
-(docs/architecture.md "Observer-based controller step", step 7e, every operation in order).
+On the reference flight (the vehicle on the path, moving with the reference's ``sigma'``,
+``sigma''``, ``sigma'''``, yaw on its reference) every deviation vanishes, so eq. 12 (``xi4' =
+q + b U``) reads ``(sigma'''', 0, 0, 0) = q(x_ref) + b(x_ref) u_ref``. The quadrotor is
+differentially flat in (position, yaw): :func:`flat_state` builds ``x_ref`` (16) in closed form
+from the path jet and the reference (eqs. 4, 8, 10), the generated normal form gives
+``q(x_ref)``, and the law adds ``ff = (sigma'''', 0, 0, 0) - q(x_ref)`` to ``w`` before
+``b0^-1`` and removes it from the observer's known input (docs/architecture.md
+"Observer-based controller step", step 7e, every operation in order). Its dphi part contains
+``d^4 alpha/dt^4`` (the heading's, growing like ``V^4`` on tight turns), its e1/e2/sigma parts
+the path's curvature terms, which the k = 30 observer alone tracks with a lag.
+
+The parameter rates ``s', s'', s'''`` follow from ``sigma = Sigma(s)`` (``Sigma' = |eta'|``),
+the heading's s-derivatives from ``alpha = Im log(eta'_x + i eta'_y)`` (or the yaw reference
+jet), and Faa di Bruno composes them.
 """
 
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 
 from quadpath.derive.contract import ROBUST
 
 FF_MIN_HORIZONTAL = ROBUST["FF_MIN_HORIZONTAL"][0]
+SECH2_MIN = ROBUST["SECH2_MIN"][0]
+_TMAX = math.sqrt(1 - SECH2_MIN)
 
 
 def _dot(j: Sequence[float], a: int, b: int) -> float:
@@ -27,51 +37,112 @@ def _mul(ar: float, ai: float, br: float, bi: float) -> tuple[float, float]:
     return ar * br - ai * bi, ar * bi + ai * br
 
 
-def heading_derivatives(jet: Sequence[float]) -> tuple[float, float, float, float] | None:
-    """``d^k alpha / ds^k``, k = 1..4, of the tangent heading ``atan2(eta'_y, eta'_x)``; None near
+def heading_derivatives(jet: Sequence[float]) -> tuple[float, float, float] | None:
+    """``d^k alpha / ds^k``, k = 1..3, of the tangent heading ``atan2(eta'_y, eta'_x)``; None near
     a vertical tangent (``|t_xy|^2 < FF_MIN_HORIZONTAL``)."""
     X0, Y0 = jet[3], jet[4]
     r2 = X0 * X0 + Y0 * Y0
     if not r2 >= FF_MIN_HORIZONTAL * _dot(jet, 1, 1):
         return None
     w = []
-    for k in (2, 3, 4, 5):
+    for k in (2, 3, 4):
         Xk, Yk = jet[3 * k], jet[3 * k + 1]
         w.append(((Xk * X0 + Yk * Y0) / r2, (Yk * X0 - Xk * Y0) / r2))
-    (w1r, w1i), (w2r, w2i), (w3r, w3i), (_, w4i) = w
+    (w1r, w1i), (w2r, w2i), (_, w3i) = w
     qr, qi = _mul(w1r, w1i, w1r, w1i)
     al1 = w1i
     al2 = w2i - qi
     al3 = (w3i - 3 * _mul(w1r, w1i, w2r, w2i)[1]) + 2 * _mul(qr, qi, w1r, w1i)[1]
-    al4 = (((w4i - 4 * _mul(w1r, w1i, w3r, w3i)[1]) - 3 * _mul(w2r, w2i, w2r, w2i)[1])
-           + 12 * _mul(qr, qi, w2r, w2i)[1]) - 6 * _mul(qr, qi, qr, qi)[1]
-    return al1, al2, al3, al4
+    return al1, al2, al3
 
 
-def yaw_feedforward(jet: Sequence[float], yaw_jet: Sequence[float] | None,
-                    ref: Sequence[float], snap: float) -> float:
-    """``a4 = d^4 alpha(s(t)) / dt^4`` along the reference ``(ref[1], ref[2], ref[3], snap)`` =
-    ``(sigma', sigma'', sigma''', sigma'''')`` (the yaw reference phi_ref instead of alpha when
-    ``yaw_jet`` is given); 0 where undefined or not finite (step 7e)."""
+def parameter_rates(jet: Sequence[float], ref: Sequence[float]) -> tuple[float, float, float]:
+    """``(s', s'', s''')`` of the path parameter along the reference's arc-length motion
+    ``(sigma', sigma'', sigma''') = (ref[1], ref[2], ref[3])``."""
     sp = math.sqrt(_dot(jet, 1, 1))
-    S1 = _dot(jet, 1, 2)
-    S2 = _dot(jet, 2, 2) + _dot(jet, 1, 3)
-    S3 = 3 * _dot(jet, 2, 3) + _dot(jet, 1, 4)
-    p1 = S1 / sp
-    p2 = (S2 - p1 * p1) / sp
-    p3 = (S3 - 3 * (p1 * p2)) / sp
-    sig1, sig2, sig3, sig4 = ref[1], ref[2], ref[3], snap
-    s1 = sig1 / sp
+    p1 = _dot(jet, 1, 2) / sp
+    p2 = ((_dot(jet, 2, 2) + _dot(jet, 1, 3)) - p1 * p1) / sp
+    s1 = ref[1] / sp
     s11 = s1 * s1
-    s2 = (sig2 - p1 * s11) / sp
-    s3 = ((sig3 - p2 * (s11 * s1)) - 3 * (p1 * (s1 * s2))) / sp
-    s4 = (((sig4 - p3 * (s11 * s11)) - 6 * (p2 * (s11 * s2))) - p1 * (3 * (s2 * s2) + 4 * (s1 * s3))) / sp
-    if yaw_jet is not None:
-        al1, al2, al3, al4 = yaw_jet[1], yaw_jet[2], yaw_jet[3], yaw_jet[4]
-    else:
-        al = heading_derivatives(jet)
-        if al is None:
-            return 0.0
-        al1, al2, al3, al4 = al
-    a4 = ((al4 * (s11 * s11) + 6 * (al3 * (s11 * s2))) + al2 * (3 * (s2 * s2) + 4 * (s1 * s3))) + al1 * s4
-    return a4 if math.isfinite(a4) else 0.0
+    s2 = (ref[2] - p1 * s11) / sp
+    s3 = ((ref[3] - p2 * (s11 * s1)) - 3 * (p1 * (s1 * s2))) / sp
+    return s1, s2, s3
+
+
+def _clamp(x: float, lo: float, hi: float) -> float:
+    if x < lo:
+        return lo
+    if x > hi:
+        return hi
+    return x
+
+
+def flat_state(jet: Sequence[float], yaw_jet: Sequence[float] | None, ref: Sequence[float], g: float,
+               lg: float) -> list[float] | None:
+    """The extended state x (16) of the reference flight at the jet's point, by differential
+    flatness of eqs. 4, 8 and 10: on the path (``P = eta(s)``), velocity ``eta' s'``, attitude along
+    the specific thrust ``f = P'' + g e3`` (eq. 8) with yaw ``phi*`` (the tangent heading, or the yaw
+    reference), body rates from ``f' = P'''``, ``ubar1`` from ``|f| = l g tanh(ubar1 / (l g)) + g``
+    (its tanh clamped to ``sqrt(1 - SECH2_MIN)`` where the reference asks for more than the cap) and
+    its rate ``rho1``, ``u2 = phi*''``, ``rho2 = phi*'''``; ``ref = (., sigma', sigma'', sigma''')``.
+    None where the heading is undefined (near-vertical tangent without a yaw reference) or a value
+    is not finite."""
+    try:
+        if yaw_jet is not None:
+            phi, al1, al2, al3 = yaw_jet[0], yaw_jet[1], yaw_jet[2], yaw_jet[3]
+        else:
+            al = heading_derivatives(jet)
+            if al is None:
+                return None
+            phi = math.atan2(jet[4], jet[3])
+            al1, al2, al3 = al
+        s1, s2, s3 = parameter_rates(jet, ref)
+        s11 = s1 * s1
+        s12 = s1 * s2
+        s111 = s11 * s1
+        phi1 = al1 * s1
+        phi2 = al2 * s11 + al1 * s2
+        phi3 = (al3 * s111 + 3 * (al2 * s12)) + al1 * s3
+        V = [jet[3 + i] * s1 for i in range(3)]
+        f = [jet[6 + i] * s11 + jet[3 + i] * s2 for i in range(3)]
+        f[2] = f[2] + g
+        jk = [(jet[9 + i] * s111 + 3 * (jet[6 + i] * s12)) + jet[3 + i] * s3 for i in range(3)]
+        d = math.sqrt(f[0] * f[0] + f[1] * f[1] + f[2] * f[2])
+        r0, r1, r2 = f[0] / d, f[1] / d, f[2] / d
+        dd = r0 * jk[0] + r1 * jk[1] + r2 * jk[2]
+        rp0, rp1, rp2 = (jk[0] - dd * r0) / d, (jk[1] - dd * r1) / d, (jk[2] - dd * r2) / d
+        # Rz(-phi) r = (s_theta c_psi, -s_psi, c_theta c_psi) and its rate
+        cy, sy = math.cos(phi), math.sin(phi)
+        bx = cy * r0 + sy * r1
+        by = cy * r1 - sy * r0
+        bpx = phi1 * by + (cy * rp0 + sy * rp1)
+        bpy = (cy * rp1 - sy * rp0) - phi1 * bx
+        c2 = bx * bx + r2 * r2  # cos(psi)^2
+        th = _clamp((d - g) / lg, -_TMAX, _TMAX)
+        x16 = [jet[0], jet[1], jet[2], V[0], V[1], V[2], phi, math.atan2(bx, r2), -math.asin(_clamp(by, -1.0, 1.0)),
+               phi1, (r2 * bpx - bx * rp2) / c2, -bpy / math.sqrt(c2), lg * math.atanh(th), dd / (1.0 - th * th),
+               phi2, phi3]
+    except ArithmeticError:  # a zero tangent, thrust or cos(psi)
+        return None
+    for v in x16:
+        if not math.isfinite(v):
+            return None
+    return x16
+
+
+def path_feedforward(normal_form: Callable, jet: Sequence[float], yaw_jet: Sequence[float] | None,
+                     ref: Sequence[float], snap: float, params: tuple[float, float]) -> list[float]:
+    """``ff = (snap, 0, 0, 0) - q(x_ref)`` (step 7e) with ``x_ref`` = :func:`flat_state` and ``q`` of
+    the generated ``normal_form`` (``params = (g, l)``); ``(snap, 0, 0, 0)`` where ``x_ref`` or ``q``
+    is undefined."""
+    g, l = params
+    x16 = flat_state(jet, yaw_jet, ref, g, l * g)
+    if x16 is not None:
+        tail = () if yaw_jet is None else (yaw_jet,)
+        try:
+            _, q, _ = normal_form(x16, 0.0, jet, params, *tail)
+        except (ArithmeticError, ValueError):
+            q = None
+        if q is not None and all(math.isfinite(v) for v in q):
+            return [snap - q[0], -q[1], -q[2], -q[3]]
+    return [snap, 0.0, 0.0, 0.0]

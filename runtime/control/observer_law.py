@@ -11,8 +11,8 @@ arithmetic in the same order (tests/test_c_controller.py checks the forces bit f
 Beyond the paper (each a measured failure of the paper's law; docs/paper-notes.md): the along-path
 reference is feasible and runs on the sample clock (:mod:`quadpath.control.reference`, with the
 speed governor), ``b0`` is taken at the reference flight state and scaled by a hover-thrust
-estimate (:mod:`quadpath.control.input_gain`), the heading's known fourth derivative is fed
-forward (:mod:`quadpath.control.feedforward`), samples are gated and persistent jumps or gaps
+estimate (:mod:`quadpath.control.input_gain`), the lumped term of the exact reference flight
+(differential flatness) is fed forward (:mod:`quadpath.control.feedforward`), samples are gated and persistent jumps or gaps
 re-acquire the path bumplessly (:mod:`quadpath.control.gating`), the control is held while the
 observer settles after a re-acquisition, and non-finite internal state resets the controller.
 Every degraded mode is a status (``quadpath.derive.contract.STATUS_NAMES``).
@@ -46,7 +46,7 @@ import math
 import numpy as np
 from quadpath.control.compiled import fast_function
 from quadpath.control.extension import ExtensionForces, check_model, propagate_extension
-from quadpath.control.feedforward import yaw_feedforward
+from quadpath.control.feedforward import path_feedforward
 from quadpath.control.gating import JUMP, REJECT, Clock, Gate
 from quadpath.control.input_gain import (
     HoverEstimate,
@@ -111,7 +111,7 @@ class ObserverController:
 
     ``step(t, x, y, z, yaw) -> (F, status)``; state for inspection: ``s_prev``, ``sigma_acc``,
     ``observer.z`` (4, 5), ``ext``, ``ext_sample``, ``reference.ref`` and ``.snap``, ``v_t``
-    (the governed target speed), ``hover.d_f``, ``a4``, ``F``, ``xi1``, ``U``, ``b0``, ``status``.
+    (the governed target speed), ``hover.d_f``, ``ff`` (the path feed-forward), ``F``, ``xi1``, ``U``, ``b0``, ``status``.
     """
 
     measures = "position_yaw"
@@ -174,7 +174,7 @@ class ObserverController:
         self.gate.reset()
         self.clock.reset()
         self.v_t = self.speed
-        self.a4 = 0.0
+        self.ff = [0.0] * 4
         self.gov_left = self.hold_left = self.sync_left = self.n_fail = 0
         self.status = STATUS_NOT_INITIALISED
         self._jet_cache: tuple[float | None, list[float]] = (None, [])
@@ -394,16 +394,13 @@ class ObserverController:
             self.gov_left = GOV_EVERY
         self.gov_left -= 1
         snap = reference.set_snap(self.v_t)
-        # 7d. b0 at the reference flight state; 7e. yaw feed-forward
+        # 7d. b0 at the reference flight state; 7e. path feed-forward
         b0 = self._b0(P_b0, yaw_b0, jet, yaw_jet, f, mu)
-        try:
-            a4 = yaw_feedforward(jet, yaw_jet, reference.ref, snap)
-        except ArithmeticError:
-            a4 = 0.0
-        # 7f. U = sat_N(b0^-1 (w + feed-forward)), held at 0 while the observer settles
+        ff = path_feedforward(self._normal_form, jet, yaw_jet, reference.ref, snap, self._params)
+        # 7f. U = sat_N(b0^-1 (w + ff)), held at 0 while the observer settles
         g1, g2, g3, g4 = gains.gamma
         w = [-Z[i][4] - g1 * xi1[i] - g2 * Z[i][1] - g3 * Z[i][2] - g4 * Z[i][3] for i in range(4)]
-        wf = [w[0] + snap, w[1], w[2], w[3] + a4]
+        wf = [w[0] + ff[0], w[1] + ff[1], w[2] + ff[2], w[3] + ff[3]]
         v = None
         if self.hold_left > 0:
             self.hold_left -= 1
@@ -421,8 +418,7 @@ class ObserverController:
         # 9. the observer's known input, extension and reference over [t_k, t_{k+1}]
         bu = [b0[i] * U[0] + b0[i + 4] * U[1] + b0[i + 8] * U[2] + b0[i + 12] * U[3]
               for i in range(4)]
-        bu[0] = bu[0] - snap
-        bu[3] = bu[3] - a4
+        bu = [bu[0] - ff[0], bu[1] - ff[1], bu[2] - ff[2], bu[3] - ff[3]]
         self._y_prev, self._bu_prev = list(xi1), bu
         self.ext_sample = list(self.ext)
         propagate_extension(self.ext, U[0], U[1], self.dt)
@@ -434,7 +430,7 @@ class ObserverController:
             elif tfault:
                 status = STATUS_TIMESTAMP_FAULT
         self.s = s
-        self.xi1, self.U, self.b0, self.F, self.status, self.a4 = xi1, U, b0, F, status, a4
+        self.xi1, self.U, self.b0, self.F, self.status, self.ff = xi1, U, b0, F, status, ff
         # 10. non-finite internal state: reported and reset
         if not (_finite(observer.z.ravel().tolist()) and _finite(self.ext) and _finite(reference.ref)
                 and _finite((self.hover.d_f, self.v_t, self.sigma_acc, self.s_prev))
