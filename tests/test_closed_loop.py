@@ -139,7 +139,7 @@ ROBUST_BOUNDS = {
     ("circle", "mass+20%"): (0.0002, 0.0002, 0.01),  # 0.000 cm, 0.000 %, 0.000 deg
     ("circle", "mass-20%"): (0.0002, 0.0002, 0.01),  # 0.000 cm, 0.000 %, 0.000 deg
     ("circle", "all"): (0.0011, 0.011, 0.045),  # 0.070 cm, 0.70 %, 0.028 deg
-    ("figure-eight", "all"): (0.0035, 0.025, 0.9),  # 0.22 cm, 1.6 % (of 0.45 m/s), 0.75 deg
+    ("figure-eight", "all"): (0.0025, 0.025, 0.2),  # 0.15 cm, 1.9 % (of 0.45 m/s), 0.11 deg
 }
 """(path, case) -> bounds asserted after the 10 s transient: (max dist in m, max |sigma' - V*| / V*,
 max |yaw error| in degrees). Cases: 0.5 mm / 0.5 mrad measurement noise (seed 1), or 1 mm / 1 mrad;
@@ -316,12 +316,12 @@ def test_first_order_hold_closes_the_loop_at_k_dt_one_half():
     assert m["objective_5_met"], m
 
 
-def test_faster_observer_flies_the_figure_eight_at_1_m_s():
-    """With the default k = 30 the figure-eight at 1 m/s keeps the yaw within 1 degree (the law
-    feeds the heading's fourth derivative forward) but misses objective (5) on the distance (the
-    other channels' lumped terms change too fast for k = 30); k = 250 (k dt = 0.5) meets
-    objective (5) there with exact measurements, but 20 micrometres of position noise already
-    destabilise it: measurement noise is what keeps the default at k = 30 (test_robustness_bounds)."""
+def test_figure_eight_at_1_m_s_needs_no_faster_observer():
+    """With the default k = 30 the figure-eight at 1 m/s meets objective (5): the law feeds forward
+    the lumped terms of the reference flight (its flat state), so the observer estimates only the
+    residual. A faster observer, k = 250 (k dt = 0.5), meets it too with exact measurements, but
+    20 micrometres of position noise already destabilise it: measurement noise is what keeps the
+    default at k = 30 (test_robustness_bounds)."""
     x0 = initial_state(FIG8, 0.4, 0.3)
     out = {}
     for k, noise in ((30.0, None), (250.0, None), (250.0, 2e-5)):
@@ -332,7 +332,6 @@ def test_faster_observer_flies_the_figure_eight_at_1_m_s():
         print(f"figure-eight 1 m/s, k = {k:g}, noise {noise}: dist <= "
               f"{100 * m['max_dist_after_transient']:.3f} cm, yaw <= "
               f"{math.degrees(m['max_yaw_error_after_transient']):.3f} deg")
-    assert out[30.0, None]["max_yaw_error_after_transient"] < math.radians(1.0)
-    assert out[30.0, None]["max_dist_after_transient"] > 0.02
+    assert out[30.0, None]["objective_5_met"], out[30.0, None]
     assert out[250.0, None]["objective_5_met"], out[250.0, None]
     assert out[250.0, 2e-5]["max_dist_after_transient"] > 1.0
