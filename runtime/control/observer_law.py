@@ -11,10 +11,11 @@ arithmetic in the same order (tests/test_c_controller.py checks the forces bit f
 Beyond the paper (each a measured failure of the paper's law; docs/paper-notes.md): the along-path
 reference is feasible and runs on the sample clock (:mod:`quadpath.control.reference`, with the
 speed governor), ``b0`` is taken at the reference flight state and scaled by a hover-thrust
-estimate (:mod:`quadpath.control.input_gain`), the lumped term of the exact reference flight
-(differential flatness) is fed forward (:mod:`quadpath.control.feedforward`), samples are gated and persistent jumps or gaps
-re-acquire the path bumplessly (:mod:`quadpath.control.gating`), the control is held while the
-observer settles after a re-acquisition, and non-finite internal state resets the controller.
+estimate (:mod:`quadpath.control.input_gain`), the lumped term of the exact reference flight (its
+flat state) is fed forward (:mod:`quadpath.control.feedforward`), samples are gated and persistent
+jumps or gaps re-acquire the path bumplessly (:mod:`quadpath.control.gating`), the control is held
+while the observer settles after a re-acquisition, and non-finite internal state resets the
+controller.
 Every degraded mode is a status (``quadpath.derive.contract.STATUS_NAMES``).
 
 Points the architecture leaves open, fixed here and in the C identically:
@@ -111,7 +112,8 @@ class ObserverController:
 
     ``step(t, x, y, z, yaw) -> (F, status)``; state for inspection: ``s_prev``, ``sigma_acc``,
     ``observer.z`` (4, 5), ``ext``, ``ext_sample``, ``reference.ref`` and ``.snap``, ``v_t``
-    (the governed target speed), ``hover.d_f``, ``ff`` (the path feed-forward), ``F``, ``xi1``, ``U``, ``b0``, ``status``.
+    (the governed target speed), ``hover.d_f``, ``ff`` (the path feed-forward), ``F``, ``xi1``,
+    ``U``, ``b0``, ``status``.
     """
 
     measures = "position_yaw"
