@@ -294,6 +294,9 @@ def test_controller_dict_has_the_keys_rotorpy_environment_needs():
         adapter.QuadpathController(path, 1.5, QP, 0.002, attitude="true")
     with pytest.raises(ValueError, match="implementation"):
         adapter.QuadpathController(path, 1.5, QP, 0.002, implementation="rust")
+    for speed in (0.0, -1.0, float("nan"), "fast"):
+        with pytest.raises(ValueError, match="speed"):
+            adapter.QuadpathController(path, speed, QP, 0.002)
 
 
 def test_reconstruction_inverts_the_normal_form():
@@ -427,6 +430,57 @@ def test_tight_turns_fly_on_the_imu_attitude_where_the_estimate_breaks():
     assert out["status"] == "ok" and err < 2.0, err
     dist = truth_columns(path, out["t"], out["x"], out["v"], 1.0)["dist"]
     assert dist.max() < 0.10, dist.max()
+
+
+class _ReferenceProbe:
+    """Passes the calls on to the adapter and records, per sample, the time, how far the
+    adapter's reference ``ref[0]`` is from the one the inner law used (``sigma - xi~1[0]``),
+    the error of the reconstructed velocity against RotorPy's true one (read here, in the test),
+    the law's governed target speed and its reference speed sigma*' (advanced to the next
+    sample)."""
+
+    def __init__(self, controller):
+        self.controller, self.rows = controller, []
+
+    def update(self, t, state, flat_output, **imu):
+        c = self.controller
+        out = c.update(t, state, flat_output, **imu)
+        inner = c.inner
+        self.rows.append((t, c.ref[0] - (inner.sigma - inner.xi1[0]),
+                          float(np.linalg.norm(c.y[0:3] - state["v"])), inner.v_t,
+                          inner.reference.ref[1]))
+        return out
+
+
+def test_tight_turns_at_2_m_s_reconstruct_against_the_law_s_own_reference():
+    """The scenario figure-eight (radius of curvature down to 0.45 m) at V* = 2 m/s, 4 s from
+    rest on the IMU attitude: the law's governor lowers the target speed below 0.6 V* (the
+    heading rate of the turns), the flight stays within 5 cm of the path (2.6 cm seen), the
+    reference the adapter reconstructs against is the one the law's step used, and the
+    reconstructed velocity matches RotorPy's true one within 1 cm/s while that reference is
+    still accelerating from rest (the former assumption sigma*' = V* was off by V* - sigma*',
+    more than 1 m/s at first)."""
+    from quadpath.results.truth import truth_columns
+
+    path = FigureEight(2.0, 2.0, 0.5, center=(0, 0, 1.5))
+    traj = adapter.ArcLengthTrajectory(path, 2.0)
+    f = traj.update(0.0)
+    ctrl = adapter.QuadpathController(path, 2.0, QP, 0.002, gains=adapter.crazyflie_gains())
+    probe = _ReferenceProbe(ctrl)
+    veh = Multirotor(QP, control_abstraction="cmd_ctbm", aero=True)
+    out = adapter.fly(veh, probe, traj, NoWind(), adapter.hover_state(f["x"], f["yaw"], QP),
+                      t_final=4.0, dt=0.002, imu=_exact_imu())
+    assert out["status"] == "ok"
+    dist = truth_columns(path, out["t"], out["x"], out["v"], 2.0)["dist"]
+    assert dist.max() < 0.05, dist.max()
+    t, ref_gap, vel_err, v_t, ref1 = np.array(probe.rows).T
+    assert v_t.min() < 0.6 * 2.0, v_t.min()
+    solved = np.isfinite(ref_gap)
+    assert solved[1:].all()
+    assert np.abs(ref_gap[solved]).max() < 1e-9
+    accelerating = (t >= 0.5) & (ref1 < 0.9 * v_t)
+    assert accelerating.sum() > 250
+    assert vel_err[accelerating].max() < 0.01, vel_err[accelerating].max()
 
 
 def test_lag_aware_gains_follow_the_motor_lag():

@@ -461,6 +461,16 @@ class CController:
         return np.array(self._c.z[:], dtype=float).reshape(4, 5)
 
     @property
+    def ref(self) -> np.ndarray:
+        """Along-path reference (sigma*, sigma*', sigma*'', sigma*'''), advanced to the next sample (step 9)."""
+        return np.array(self._c.ref[:], dtype=float)
+
+    @property
+    def v_t(self) -> float:
+        """Governed target speed of the last step (m/s)."""
+        return float(self._c.v_t)
+
+    @property
     def ext_sample(self) -> np.ndarray:
         """(ubar1, rho1, u2, rho2) the last returned forces came from: the extension before step 9's update."""
         return np.array(self._ext_sample, dtype=float)

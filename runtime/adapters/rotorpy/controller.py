@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping
+from numbers import Real
 from typing import Any
 
 import numpy as np
@@ -40,6 +41,23 @@ def crazyflie_gains() -> Any:
     return default_gains(lam=CRAZYFLIE_LAMBDA, k=CRAZYFLIE_K, N=CRAZYFLIE_N)
 
 
+def _reference_step(dt: float) -> tuple[np.ndarray, np.ndarray]:
+    """``(Phi (4, 4), gam (4,))`` of one sample of the law's reference, ``ref_next = Phi ref +
+    gam v_t`` (steps 7c and 9), taken from :class:`quadpath.control.reference.Reference` itself
+    (linear in ``ref`` and ``v_t``)."""
+    from quadpath.control.reference import Reference
+
+    r = Reference(dt)
+    columns = []
+    for ref, v_t in [*((list(e), 0.0) for e in np.eye(4)), ([0.0] * 4, 1.0)]:
+        r.ref = ref
+        r.set_snap(v_t)
+        r.propagate()
+        columns.append(list(r.ref))
+    m = np.array(columns).T
+    return m[:, 0:4], m[:, 4]
+
+
 ATTITUDE_SOURCES = ("imu", "estimate", "level")
 """Values of ``QuadpathController(attitude=...)``."""
 
@@ -53,14 +71,17 @@ class QuadpathController:
     body rates, rad/s; ``"accel"``, specific force, m/s^2, read once at the start to level the
     attitude filter): never RotorPy's true velocity, attitude, body rates, wind or rotor
     speeds. ``flat_output`` is ignored (the path
-    and V* are given here, the reference is quadpath's ``sigma* = sigma(0) + V* t``). It runs one
+    and V* are given here; the along-path reference is the inner law's own, from rest to V* and
+    lowered by its speed governor ahead of tight turns; attribute ``ref``). It runs one
     step of the inner controller (docs/architecture.md, "Observer-based controller step"), turns
     its rotor forces back into the virtual controls (eq. 4, exact: no force limits), reconstructs
     the attitude the mapping needs (:class:`StateReconstruction`, module docstring) and returns
     RotorPy's control dict for ``control_abstraction="cmd_ctbm"``: ``cmd_thrust`` (N),
     ``cmd_moment`` (N m, body), plus ``cmd_motor_speeds`` and ``cmd_motor_thrusts`` from RotorPy's
     own allocation and ``cmd_q``, ``cmd_w``, ``cmd_v``, ``cmd_acc`` from the estimates (RotorPy's
-    ``Environment`` expects these keys); ``quadpath_status`` is the inner status code and
+    ``Environment`` expects these keys); ``quadpath_status`` is the inner status code,
+    ``quadpath_v_target`` the target speed of the law's governor (m/s; V* where the path's
+    curvature allows it) and
     ``quadpath_imu_rejected`` how many reference tilts the attitude filter's gate has ignored so
     far (samples the gyroscope carried alone; 0 without the filter).
 
@@ -90,6 +111,8 @@ class QuadpathController:
             raise ValueError(f"attitude: expected one of {ATTITUDE_SOURCES}, got {attitude!r}")
         if not (math.isfinite(dt) and dt > 0.0):
             raise ValueError(f"dt: expected a positive finite sample time (s), got {dt!r}")
+        if not (isinstance(speed, Real) and math.isfinite(speed) and speed > 0.0):
+            raise ValueError(f"speed: expected a positive finite V* (m/s), got {speed!r}")
         if gains is None:
             from quadpath.control.tuning import default_gains
 
@@ -131,6 +154,10 @@ class QuadpathController:
                        if attitude != "level" else None)
         self.filter = AttitudeFilter(dt) if attitude == "imu" else None
         """The IMU attitude filter (``attitude="imu"``), else None."""
+        self._ref_phi, self._ref_gam = _reference_step(self.dt)
+        self.ref = np.full(4, np.nan)
+        """The inner law's reference (sigma*, sigma*', sigma*'', sigma*''') at the last
+        reconstructed sample (NaN before one; ``attitude="level"`` reconstructs none)."""
         self.y = np.zeros(8)
         """Last reconstruction (vx, vy, vz, theta, psi, phi', theta', psi')."""
         self._t_next: float | None = None
@@ -145,6 +172,19 @@ class QuadpathController:
         """Observer state z (4, 5) after the step: the estimates at this sample, updated with its
         measurement, that the control law used (architecture steps 6 and 7)."""
         return np.array(self.inner.z if self._c else self.inner.observer.z, dtype=float)
+
+    def _sample_reference(self) -> np.ndarray:
+        """The inner law's along-path reference at the sample its last step (run to the end)
+        used, ``(sigma*, sigma*', sigma*'', sigma*''')`` (docs/architecture.md, R1): what its
+        observer's sigma channel is taken against.
+
+        The law advances the reference to the next sample at the end of its step (step 9,
+        ``ref <- Phi ref + gam v_t`` with the snap of step 7c fed back); this undoes that one
+        propagation with the law's own target speed ``v_t`` (after the governor), so the value is
+        the one the step used, re-sync of step 6 (R1b) included."""
+        inner = self.inner
+        ref_next = np.asarray(inner.ref if self._c else inner.reference.ref, dtype=float)
+        return np.linalg.solve(self._ref_phi, ref_next - self._ref_gam * float(inner.v_t))
 
     def update(self, t: float, state: Mapping, flat_output: Any = None,
                imu: Mapping | None = None) -> dict:
@@ -172,7 +212,8 @@ class QuadpathController:
         solved = self._recon is not None and was_initialised and status == 0
         if solved:
             xi_hat = z[:, 0:4].T.copy()
-            xi_hat[1, 0] += self.speed
+            self.ref = self._sample_reference()
+            xi_hat[1:4, 0] += self.ref[1:4]  # xi_k = xi~_k + sigma*^(k-1) (sigma channel)
             s = float(inner.s)
             jet = self.path.jet(s)
             yaw_jet = self.path.yaw_jet(s) if self._recon.yaw_reference else None
@@ -212,6 +253,7 @@ class QuadpathController:
             "cmd_v": self.y[0:3].copy(),
             "cmd_acc": rot.as_matrix()[:, 2] * (u[0] + self.g),
             "quadpath_status": int(status),
+            "quadpath_v_target": float(inner.v_t),
             "quadpath_imu_rejected": 0 if self.filter is None else self.filter.rejected,
         }
         self._t_next = (t if self._t_next is None else self._t_next) + self.dt

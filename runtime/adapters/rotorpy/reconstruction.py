@@ -13,7 +13,8 @@ curvature ~0.5 m at 1 m/s: more than 5 degrees of tilt error, then the clip belo
 reconstruction is the controller's own knowledge: the state estimate ``x_hat`` that is consistent with the observer (its state after
 the step, i.e. the estimates at this sample that the control law used). Because the exact
 normal form is a diffeomorphism (total relative degree 16 = state dimension), the observer's
-estimates ``xi_hat_k = z[:, k-1] + xi_k*`` (k = 2..4) together with the measured position and yaw
+estimates ``xi_hat_k = z[:, k-1] + xi_k*`` (k = 2..4; ``xi_k* = (sigma*^(k-1), 0, 0, 0)`` from the
+inner law's own feasible reference at the sample, ``QuadpathController.reference``) together with the measured position and yaw
 and the controller's own extension state (ubar1, rho1, u2, rho2) determine the remaining plant
 state (V, theta, psi, Theta'). :class:`StateReconstruction` solves
 ``normal_form(x_hat).xi[1:4] = xi_hat[1:4]`` block by block (xi2 -> V, phi'; xi3 -> theta, psi;
