@@ -122,21 +122,27 @@ def path_errors(path, t: np.ndarray, x: np.ndarray, v: np.ndarray, speed: float)
             "sigma_error": cols["sigma_error"]}
 
 
-def summarize(t: np.ndarray, err: dict, speed: float) -> dict:
+def summarize(t: np.ndarray, err: dict, speed: float, v_target: np.ndarray) -> dict:
+    """Per window: distance, speed error against V*, along-path error, mean along-path speed and
+    the smallest governed target speed (NaN for a controller without a governor)."""
     out = {}
     for window, mask in (("all", np.ones_like(t, dtype=bool)), ("settled", t >= TRANSIENT)):
         if not np.any(mask):  # the flight ended (diverged) before the window opened
             out[window] = dict.fromkeys(("max_dist", "rms_dist", "max_speed_error",
-                                         "rms_speed_error", "max_along_error"), float("nan"))
+                                         "rms_speed_error", "max_along_error", "mean_speed",
+                                         "min_v_target"), float("nan"))
             continue
         dist = err["dist"][mask]
         se = np.abs(err["sigma_dot"][mask] - speed)
+        vt = v_target[mask]
         out[window] = {
             "max_dist": float(np.max(dist)),
             "rms_dist": float(np.sqrt(np.mean(dist**2))),
             "max_speed_error": float(np.max(se)),
             "rms_speed_error": float(np.sqrt(np.mean(se**2))),
             "max_along_error": float(np.max(np.abs(err["sigma_error"][mask]))),
+            "mean_speed": float(np.mean(err["sigma_dot"][mask])),
+            "min_v_target": float(np.min(vt)) if np.all(np.isfinite(vt)) else float("nan"),
         }
     return out
 
@@ -198,20 +204,20 @@ def run_case(path_name: str, speed: float, condition: str, controller_name: str,
     else:
         raise ValueError(f"controller: expected one of {CONTROLLERS + ABLATIONS}, "
                          f"got {controller_name!r}")
-    wall = time.perf_counter()
+    cpu = time.process_time()
     out = adapter.fly(vehicle, controller, traj, make_wind(condition),
                       adapter.hover_state(f0["x"], f0["yaw"], qp), duration, DT, imu=imu)
-    wall = time.perf_counter() - wall
+    cpu = time.process_time() - cpu
     t = out["t"]
     err = path_errors(path, t, out["x"], out["v"], speed)
-    metrics = summarize(t, err, speed)
+    metrics = summarize(t, err, speed, out["quadpath_v_target"])
     settled = metrics["settled"]["max_dist"]
     diverged = (out["status"] != "ok" or not err["dist"][-1] <= DIVERGED_DIST
                 or (math.isfinite(settled) and settled > DIVERGED_DIST))
     res = {
         "path": path_name, "speed": speed, "condition": condition, "controller": controller_name,
         "status": out["status"], "diverged": bool(diverged), "flown_s": float(t[-1]),
-        "wall_s": wall, "metrics": metrics,
+        "cpu_s": cpu, "metrics": metrics,
         "imu_rejected": int(controller.filter.rejected)
         if getattr(controller, "filter", None) is not None else None,
         "max_rotor_speed": float(np.max(out["rotor_speeds"])),
@@ -293,6 +299,10 @@ def _fmt(v: float, unit: str) -> str:
     return f"{v:.3f}"
 
 
+def _target(v: float) -> str:
+    return "-" if not math.isfinite(v) else f"{v:.2f}"
+
+
 def _status(r: dict) -> str:
     if r["status"] != "ok":
         return f"{r['status']} at {r['flown_s']:.1f} s"
@@ -343,13 +353,16 @@ def write_report(results: list[dict], plots: list[str], out_dir: FsPath, command
         "",
         ("Distances in mm, speed errors in m/s. *settled* = t >= "
          f"{TRANSIENT:g} s; *all* includes the start from rest. "
-         "along = max |sigma - V* t| (m), how far ahead of or behind the timed point. "
+         "along = max |sigma - V* t| (m), how far ahead of or behind the timed point. mean speed = "
+         "mean sigma' (m/s), settled; min target = the smallest target speed quadpath's speed "
+         "governor set, settled (m/s; SE3Control follows the timed point at V*). "
          f"*diverged*: RotorPy's safety exit, or more than {DIVERGED_DIST:g} m from the path "
          "once settled or at the end."),
         "",
         ("| path | V* | condition | controller | max dist all | max dist settled | RMS dist settled "
-         "| max speed err settled | RMS speed err settled | along settled | status |"),
-        "|---|---:|---|---|---:|---:|---:|---:|---:|---:|---|",
+         "| max speed err settled | RMS speed err settled | along settled | mean speed | min target "
+         "| status |"),
+        "|---|---:|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---|",
     ]
     for r in results:
         m_all, m = r["metrics"]["all"], r["metrics"]["settled"]
@@ -357,7 +370,8 @@ def write_report(results: list[dict], plots: list[str], out_dir: FsPath, command
             f"| {r['path']} | {r['speed']:g} | {r['condition']} | {r['controller']} | "
             f"{_fmt(m_all['max_dist'], 'mm')} | {_fmt(m['max_dist'], 'mm')} | "
             f"{_fmt(m['rms_dist'], 'mm')} | {_fmt(m['max_speed_error'], '')} | "
-            f"{_fmt(m['rms_speed_error'], '')} | {_fmt(m['max_along_error'], '')} | {_status(r)} |")
+            f"{_fmt(m['rms_speed_error'], '')} | {_fmt(m['max_along_error'], '')} | "
+            f"{m['mean_speed']:.2f} | {_target(m['min_v_target'])} | {_status(r)} |")
     rows, met, total = target_rows(results)
     lines += ["", "## Targets: no divergence; RMS distance <= SE3Control's (calm), <= 1/3 of it (wind)",
               "", *rows, "", f"Met: {met} of {total}.", ""]
@@ -391,9 +405,9 @@ def write_report(results: list[dict], plots: list[str], out_dir: FsPath, command
         "",
     ]
     lines += [f"![{name}]({name})" for name in plots]
-    lines += ["", "Wall time per flight (s, 2 flights at a time on a shared 2-core machine): "
+    lines += ["", "CPU time per flight (s, `time.process_time` of the flight loop): "
               + ", ".join(f"{r['path']}/{r['speed']:g}/{r['condition']}/{r['controller']} "
-                          f"{r['wall_s']:.0f}" for r in results), ""]
+                          f"{r['cpu_s']:.0f}" for r in results), ""]
     old = (out_dir / "comparison.md").read_text() if (out_dir / "comparison.md").exists() else ""
     if DISCUSSION_START in old and DISCUSSION_END in old:
         discussion = old[old.index(DISCUSSION_START): old.index(DISCUSSION_END) + len(DISCUSSION_END)]
