@@ -238,7 +238,7 @@ def test_closed_loop_circle_on_rotorpy_measures_only_position_yaw_and_imu():
     """6 s on RotorPy's Crazyflie (motor lag, rotor drag) from rest on the circle R = 1.5 m at
     1.5 m/s: no divergence, within 3 cm of the circle throughout (start from rest included; 1.4 cm
     seen), within 1 cm (0.3 cm seen) and moving along it at 1.3..1.8 m/s over the last second (the
-    along-path loop is still catching up with sigma* = V* t then; docs/comparison.md). Every state read goes
+    law's along-path reference is still finishing its ramp from rest then). Every state read goes
     through a guard that fails on anything but position and orientation (the IMU measurement
     comes separately, from RotorPy's Imu); the flat output (the timed reference SE3Control
     uses) is never touched. The IMU attitude filter stays within 1 degree of RotorPy's true
