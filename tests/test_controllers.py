@@ -321,6 +321,11 @@ def test_controllers_reject_bad_arguments():
         ObserverController(path, v, gains, 1.0, 0.0)
     with pytest.raises(ValueError, match="speed"):
         ObserverController(path, v, gains, math.nan, 0.002)
+    for bad in ("fast", None, [1.0]):  # not a number: still named, not a bare float() error
+        with pytest.raises(ValueError, match="^speed: expected a finite number"):
+            ObserverController(path, v, gains, bad, 0.002)
+    with pytest.raises(ValueError, match="^l: expected a finite number"):
+        StateFeedbackController(path, v, gains, 1.0, l="half")
     with pytest.raises(ValueError, match="gains"):
         ObserverController(path, v, (1, 2, 3, 4), 1.0, 0.002)
     with pytest.raises(ValueError, match="vehicle"):

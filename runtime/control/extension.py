@@ -9,6 +9,7 @@ import math
 from collections.abc import Sequence
 
 from quadpath.flight.vehicle import Mixing, Vehicle
+from quadpath.paths.base import as_number
 
 
 def check_model(path, vehicle, speed, g, l) -> tuple[float, float, float]:
@@ -17,13 +18,9 @@ def check_model(path, vehicle, speed, g, l) -> tuple[float, float, float]:
         raise ValueError("path: expected a quadpath.paths.base.Path")
     if not isinstance(vehicle, Vehicle):
         raise ValueError(f"vehicle: expected a quadpath.flight.vehicle.Vehicle, got {type(vehicle)}")
-    speed = float(speed)
-    if not math.isfinite(speed):
-        raise ValueError(f"speed: expected a finite V* in m/s, got {speed!r}")
-    g = float(g)
-    if not (math.isfinite(g) and g > 0):
-        raise ValueError(f"g: expected a positive finite number, got {g!r}")
-    l = float(l)
+    speed = as_number(speed, "speed")
+    g = as_number(g, "g", positive=True)
+    l = as_number(l, "l")
     if not 0.0 < l < 1.0:
         raise ValueError(f"l: expected the thrust saturation level in (0, 1), got {l!r}")
     return speed, g, l
