@@ -454,12 +454,13 @@ class _ReferenceProbe:
 
 def test_tight_turns_at_2_m_s_reconstruct_against_the_law_s_own_reference():
     """The scenario figure-eight (radius of curvature down to 0.45 m) at V* = 2 m/s, 4 s from
-    rest on the IMU attitude: the law's governor lowers the target speed below 0.6 V* (the
-    heading rate of the turns), the flight stays within 5 cm of the path (2.6 cm seen), the
+    rest on the IMU attitude: the law's governor lowers the target speed to the heading-rate bound
+    of the turns (R_MAX times the 0.45 m radius of curvature), the flight stays within 5 cm of the path (2.6 cm seen), the
     reference the adapter reconstructs against is the one the law's step used, and the
     reconstructed velocity matches RotorPy's true one within 1 cm/s while that reference is
     still accelerating from rest (the former assumption sigma*' = V* was off by V* - sigma*',
     more than 1 m/s at first)."""
+    from quadpath.control.reference import R_MAX
     from quadpath.results.truth import truth_columns
 
     path = FigureEight(2.0, 2.0, 0.5, center=(0, 0, 1.5))
@@ -474,7 +475,7 @@ def test_tight_turns_at_2_m_s_reconstruct_against_the_law_s_own_reference():
     dist = truth_columns(path, out["t"], out["x"], out["v"], 2.0)["dist"]
     assert dist.max() < 0.05, dist.max()
     t, ref_gap, vel_err, v_t, ref1 = np.array(probe.rows).T
-    assert v_t.min() < 0.6 * 2.0, v_t.min()
+    assert v_t.min() == pytest.approx(R_MAX * 0.45, rel=0.01), v_t.min()
     solved = np.isfinite(ref_gap)
     assert solved[1:].all()
     assert np.abs(ref_gap[solved]).max() < 1e-9
