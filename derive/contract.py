@@ -54,7 +54,7 @@ ROBUST = {
     "MU_MAX": (2.0, "upper clamp of mu"),
     "SECH2_MIN": (0.5, "floor of sech^2(ubar1 / (l g)) in b0 at the reference flight state"),
     "A_LAT_MARGIN": (0.6, "governor: share of the lateral acceleration the tanh cap allows"),
-    "R_MAX": (4.0, "governor: heading-rate bound V kappa (rad/s)"),
+    "R_MAX": (2.5, "governor: heading-rate bound V kappa (rad/s)"),
     "LOOK": (1.5, "governor: look-ahead along the path at V* (s)"),
     "GOV_SAMPLES": (8, "governor: look-ahead intervals (GOV_SAMPLES + 1 curvature samples)"),
     "GOV_EVERY": (10, "governor: samples between two evaluations"),

@@ -65,7 +65,7 @@ extern "C" {
 #define QP_N_JUMP 25  /* consistent rejected samples accepted as a persistent jump (re-acquisition) */
 #define QP_N_RESEARCH 5  /* consecutive projection failures before a global re-search */
 #define QP_OMEGA_R QP_R(1.5)  /* reference filter (p + OMEGA_R)^3 from rest to the target speed (rad/s) */
-#define QP_R_MAX QP_R(4.0)  /* governor: heading-rate bound V kappa (rad/s) */
+#define QP_R_MAX QP_R(2.5)  /* governor: heading-rate bound V kappa (rad/s) */
 #define QP_SECH2_MIN QP_R(0.5)  /* floor of sech^2(ubar1 / (l g)) in b0 at the reference flight state */
 #define QP_SYNC_K QP_R(6.0)  /* reference re-sync to the observer's speed estimate floor(SYNC_K / (k dt) + 0.5) samples in */
 #define QP_TAU_H QP_R(1.0)  /* time constant of the hover-thrust estimate d_f (s) */

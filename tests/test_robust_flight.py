@@ -131,13 +131,25 @@ def test_fast_flight_meets_objective_5(name, speed, path):
     _assert_forces_in_range(flight)
 
 
-@pytest.mark.parametrize("speed", [1.0, 1.5])
-def test_tight_turns_meet_objective_5(speed):
-    """The figure-eight (radius of curvature down to 0.45 m) at 1 and 1.5 m/s, ungoverned: the
-    path feed-forward leaves the k = 30 observer only the residual of the lumped terms."""
-    flight = fly("figure-eight", speed=speed, duration=16.0, transient=9.0)
+def test_tight_turns_meet_objective_5():
+    """The figure-eight (radius of curvature down to 0.45 m) at 1 m/s, ungoverned: the path
+    feed-forward leaves the k = 30 observer only the residual of the lumped terms."""
+    flight = fly("figure-eight", speed=1.0, duration=16.0, transient=9.0)
     assert flight.summary["objective_5_met"], flight.summary
     assert flight.summary["governor"]["active_fraction"] == 0.0
+    _assert_forces_in_range(flight)
+
+
+def test_tight_turns_above_the_heading_rate_bound_are_governed_and_tracked():
+    """Requested at 1.5 m/s the 0.45 m turns need 3.3 rad/s of heading rate: the governor holds them
+    at R_MAX x 0.45 m and the path is still tracked within objective (5)'s distance bound."""
+    from quadpath.control.reference import R_MAX
+
+    flight = fly("figure-eight", speed=1.5, duration=16.0, transient=9.0)
+    s = flight.summary
+    assert s["governor"]["active_fraction"] > 0.3
+    assert s["governor"]["min_target_speed"] == pytest.approx(R_MAX * 0.45, rel=0.02)
+    assert not s["diverged"] and s["max_dist_after_transient"] <= 0.02
     _assert_forces_in_range(flight)
 
 
