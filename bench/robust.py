@@ -4,6 +4,7 @@ observer law, flown from the shipped scenarios with overrides (the rows of READM
     python -m bench.robust                 # every group
     python -m bench.robust faults speed    # some of: faults mismatch speed noise
     python -m bench.robust --engine c      # the C flight engine (needs the robust C controller)
+    python -m bench.robust --inertia-estimate mismatch   # controller.inertia_estimate = true (Python only)
 
 Per flight: objective (5) met, the worst distance (cm), speed error (% of V*, or of the governed
 target where the governor lowered it) and yaw error (deg) after the transient, and the degraded
@@ -23,6 +24,7 @@ from quadpath.paths import project_points
 from quadpath.scenario import example_scenario_paths, parse_scenario, run_scenario
 
 SCENARIOS = {p.stem: p for p in example_scenario_paths()}
+CONTROLLER: dict = {}  # [controller] overrides of every flight (--inertia-estimate)
 
 
 def fly(name: str, engine: str = "python", *, speed=None, duration=None, transient=None, path=None,
@@ -37,6 +39,7 @@ def fly(name: str, engine: str = "python", *, speed=None, duration=None, transie
     data["simulation"]["engine"] = engine
     data["path"].update(path or {})
     data.setdefault("disturbances", {}).update(disturbances or {})
+    data.setdefault("controller", {}).update(CONTROLLER)
     if faults:
         data["faults"] = faults
     return run_scenario(parse_scenario(data, f"{name}.toml"))
@@ -49,6 +52,8 @@ def _row(label: str, flight) -> str:
     gov = s["governor"]
     extra = f" governed {100 * gov['active_fraction']:.0f} % (min {gov['min_target_speed']:.2f} m/s)" \
         if gov["active_fraction"] else ""
+    if "inertia_estimate" in flight.result.meta:
+        extra += f" beta {flight.result.meta['inertia_estimate']['beta']:.3f}"
     return (f"{label:34s} (5) {'met ' if s['objective_5_met'] else 'MISS'} dist {100 * s['max_dist_after_transient']:8.3f} cm"
             f"  speed {100 * s['max_speed_error_after_transient'] / v:7.3f} %"
             f"  yaw {math.degrees(s['max_yaw_error_after_transient']):6.3f} deg"
@@ -90,8 +95,9 @@ def faults(engine: str) -> None:
 
 def mismatch(engine: str) -> None:
     print("model mismatch (plant = (1 + mismatch) x model), 20 s, transient 10 s")
+    inertia = (-0.4, 0.5, -0.45, 0.7) + ((-0.5, 1.0, 2.0) if CONTROLLER.get("inertia_estimate") else ())
     for name in ("circle", "helix", "figure-eight"):
-        for key, values in (("mass_mismatch", (-0.4, 0.4)), ("inertia_mismatch", (-0.4, 0.5, -0.45, 0.7))):
+        for key, values in (("mass_mismatch", (-0.4, 0.4)), ("inertia_mismatch", inertia)):
             for v in values:
                 print(" ", _row(f"{name} {key} {v:+.2f}", fly(name, engine, disturbances={key: v})), flush=True)
 
@@ -120,7 +126,11 @@ def main(argv=None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("groups", nargs="*", help=f"some of {', '.join(GROUPS)} (default: all)")
     parser.add_argument("--engine", choices=("python", "c"), default="python")
+    parser.add_argument("--inertia-estimate", action="store_true",
+                        help="fly with controller.inertia_estimate = true (mismatch adds inertia x0.5, x2, x3)")
     args = parser.parse_args(argv)
+    if args.inertia_estimate:
+        CONTROLLER["inertia_estimate"] = True
     unknown = sorted(set(args.groups) - set(GROUPS))
     if unknown:
         parser.error(f"groups: unknown {', '.join(unknown)}; expected some of {', '.join(GROUPS)}")

@@ -9,6 +9,10 @@ tube factor leaves it. ``b0`` is therefore the generated normal form's ``b`` at 
 reference flight needs (attitude and thrust for the path's acceleration at the reference speed, at
 the measured position and yaw), divided by the estimated hover-thrust ratio ``mu``
 (docs/architecture.md "Observer-based controller step", steps 7a and 7d).
+
+Inertia mismatch scales the attitude columns' ``c`` by 1/factor, so x0.5 .. x3 (c from 2 to 0.33)
+cannot fit that window with any fixed ``b0``. :class:`AttitudeGainEstimate` (optional, step 9b)
+estimates the factor online and scales the attitude columns by it.
 """
 
 from __future__ import annotations
@@ -108,12 +112,91 @@ def reference_state(P: Sequence[float], yaw: float, f: Sequence[float], mu: floa
     return [P[0], P[1], P[2], 0.0, 0.0, 0.0, yaw, theta, psi, 0.0, 0.0, 0.0, ub, 0.0, 0.0, 0.0]
 
 
-def scale_columns(b_ref: Sequence[float], mu: float) -> list[float] | None:
-    """``b0`` from ``b_ref`` (column-major): columns 0, 2, 3 times ``1 / mu``; None when an entry
-    is not finite (the caller falls back to the nominal b0)."""
+def scale_columns(b_ref: Sequence[float], mu: float, beta: float = 1.0) -> list[float] | None:
+    """``b0`` from ``b_ref`` (column-major): columns 0, 2, 3 times ``1 / mu``, then the attitude
+    columns 1, 2, 3 times ``beta`` (:class:`AttitudeGainEstimate`; 1 leaves them bit for bit);
+    None when an entry is not finite (the caller falls back to the nominal b0)."""
     im = 1 / mu
     b0 = [b_ref[i] if 4 <= i < 8 else b_ref[i] * im for i in range(16)]
+    b0 = [v if i < 4 else v * beta for i, v in enumerate(b0)]
     for v in b0:
         if not math.isfinite(v):
             return None
     return b0
+
+
+# Attitude input-gain estimate (step 9b, beyond the paper; Python only, the C twin does not have it)
+BETA_MIN = 0.25
+BETA_MAX = 2.5
+TAU_HP = 0.1  # s, second-order washout of the regression (removes the path's slow lumped terms)
+TAU_W = 10.0  # s, exponential window of the least squares
+TAU_B = 0.5  # s, low-pass of beta towards the least-squares value
+X_MIN = 1.0e-2  # (rad/s^2)^2, excitation floor of the window: below it beta is frozen
+_LAGS = 5
+
+
+class AttitudeGainEstimate:
+    """``beta``: the plant's attitude input gain over the model's (1 / the inertia factor), one
+    number for the yaw, pitch and roll inputs U1..U3, estimated online from what the observer law
+    has (step 9b).
+
+    With ``b0``'s attitude columns scaled by ``beta`` and the plant's gain ``g`` times the model's,
+    the lumped-term estimate carries ``(g - beta) b0 U`` seen through the observer's lag ``G``
+    (``1 / (1 + s/k)^5`` for ``a = (p + 1)^5``). So in input coordinates
+    ``Y = beta (b0^-1 z5)_j + G[beta U_j] = g G[U_j] + (the path's lumped term)``: ``g`` is the
+    least-squares slope of ``Y`` on ``phi = G[U_j]`` after a second-order washout (``TAU_HP``)
+    that removes the slow path terms, pooled over the three inputs, windowed with ``TAU_W``; ``beta``
+    follows it (``TAU_B``) projected into ``[BETA_MIN, BETA_MAX]``, and is frozen while the window's
+    excitation ``sum phi^2`` is below ``X_MIN`` (calm flight: no drift). A model error of ``G``
+    enters with ``g - beta`` only, so the fixed point ``beta = g`` does not depend on it."""
+
+    def __init__(self, k: float, dt: float) -> None:
+        self.ag = math.exp(-k * dt)
+        self.ah, self.aw, self.ab = dt / TAU_HP, dt / TAU_W, dt / TAU_B
+        self.reset()
+
+    def reset(self) -> None:
+        self.beta = 1.0
+        self.phi = [[0.0] * 3 for _ in range(_LAGS)]  # G[U_j], five lags
+        self.chi = [[0.0] * 3 for _ in range(_LAGS)]  # G[beta U_j]
+        self.hp = [[0.0] * 6 for _ in range(2)]  # washout states of (Y, phi)
+        self.started = False
+        self.sxy = self.sxx = 0.0
+
+    def state(self) -> list[float]:
+        """Every internal number (for the non-finite state check)."""
+        out = [self.beta, self.sxy, self.sxx]
+        for rows in (self.phi, self.chi, self.hp):
+            for row in rows:
+                out.extend(row)
+        return out
+
+    def update(self, r: Sequence[float] | None, U: Sequence[float]) -> None:
+        """One good sample: ``r = b0^-1 z5`` (z5 after step 6, b0 of step 7d; None if singular)
+        and the step's ``U``; afterwards ``beta`` is the value for the next step's ``b0``."""
+        beta = self.beta
+        if r is not None:
+            x = [beta * r[1] + self.chi[4][0], beta * r[2] + self.chi[4][1], beta * r[3] + self.chi[4][2],
+                 self.phi[4][0], self.phi[4][1], self.phi[4][2]]
+            hp0, hp1 = self.hp
+            if not self.started:
+                hp0[:] = x
+                self.started = True
+            ah = self.ah
+            for i in range(6):
+                hp0[i] = hp0[i] + ah * (x[i] - hp0[i])
+                u = x[i] - hp0[i]
+                hp1[i] = hp1[i] + ah * (u - hp1[i])
+                x[i] = u - hp1[i]
+            xy = (x[0] * x[3] + x[1] * x[4]) + x[2] * x[5]
+            xx = (x[3] * x[3] + x[4] * x[4]) + x[5] * x[5]
+            self.sxy = self.sxy + self.aw * (xy - self.sxy)
+            self.sxx = self.sxx + self.aw * (xx - self.sxx)
+        ag, bg = self.ag, 1.0 - self.ag
+        for rows, scale in ((self.phi, 1.0), (self.chi, beta)):
+            for i in range(_LAGS - 1, 0, -1):
+                rows[i] = [ag * rows[i][j] + bg * rows[i - 1][j] for j in range(3)]
+            rows[0] = [ag * rows[0][j] + bg * (scale * U[j + 1]) for j in range(3)]
+        if r is not None and self.sxx > X_MIN:
+            target = _clamp(self.sxy / self.sxx, BETA_MIN, BETA_MAX)
+            self.beta = beta + self.ab * (target - beta)

@@ -49,6 +49,9 @@ from quadpath.control.extension import ExtensionForces, check_model, propagate_e
 from quadpath.control.feedforward import yaw_feedforward
 from quadpath.control.gating import JUMP, REJECT, Clock, Gate
 from quadpath.control.input_gain import (
+    BETA_MAX,
+    BETA_MIN,
+    AttitudeGainEstimate,
     HoverEstimate,
     default_level,
     reference_state,
@@ -103,6 +106,9 @@ class ObserverController:
         pos_limit: measurements with ``|(x, y, z)| > pos_limit`` (m) are rejected (status 1).
         limit_forces: clip the output to [0, vehicle.Fmax] (when the vehicle has Fmax).
         search_samples: samples of the global search (steps 2, 2b, 3).
+        inertia_estimate: estimate the attitude input gain online and scale b0's attitude columns
+            by it (step 9b, :class:`quadpath.control.input_gain.AttitudeGainEstimate`; beyond the
+            paper, Python only: the C twin does not have it). Off: the law is the C ``qp_step``'s.
 
     The observer is propagated at the start of each sample over the previous one with the
     measurement ramping linearly from the previous ``xi~1`` to the current one and the previous
@@ -111,14 +117,16 @@ class ObserverController:
 
     ``step(t, x, y, z, yaw) -> (F, status)``; state for inspection: ``s_prev``, ``sigma_acc``,
     ``observer.z`` (4, 5), ``ext``, ``ext_sample``, ``reference.ref`` and ``.snap``, ``v_t``
-    (the governed target speed), ``hover.d_f``, ``a4``, ``F``, ``xi1``, ``U``, ``b0``, ``status``.
+    (the governed target speed), ``hover.d_f``, ``inertia.beta`` (1 unless ``inertia_estimate``),
+    ``a4``, ``F``, ``xi1``, ``U``, ``b0``, ``status``.
     """
 
     measures = "position_yaw"
 
     def __init__(self, path, vehicle: Vehicle, gains: Gains, speed: float, dt: float, *,
                  g: float = G, l: float | None = None, pos_limit: float = 1.0e4,
-                 limit_forces: bool = True, search_samples: int = SEARCH_SAMPLES) -> None:
+                 limit_forces: bool = True, search_samples: int = SEARCH_SAMPLES,
+                 inertia_estimate: bool = False) -> None:
         if l is None and isinstance(vehicle, Vehicle):
             l = default_level(vehicle, float(g))
         self.speed, self.g, self.l = check_model(path, vehicle, speed, g, l)
@@ -150,6 +158,8 @@ class ObserverController:
         self.n_sync = math.floor(SYNC_K / (gains.k * dt) + 0.5)
         self.reference = Reference(dt)
         self.hover = HoverEstimate(self.g, self.l, dt)
+        self.inertia_estimate = bool(inertia_estimate)
+        self.inertia = AttitudeGainEstimate(gains.k, dt)
         self.gate = Gate(self.speed, dt)
         self.clock = Clock(dt)
         lo, hi = path.s_range
@@ -171,6 +181,7 @@ class ObserverController:
         self._bu_prev = [0.0] * 4
         self.reference.reset()
         self.hover.reset()
+        self.inertia.reset()
         self.gate.reset()
         self.clock.reset()
         self.v_t = self.speed
@@ -191,10 +202,14 @@ class ObserverController:
 
     def gains_summary(self) -> dict:
         """``gamma``, ``k``, ``a``, ``N`` of the gains and the governor's lateral acceleration bound
-        (for ``SimulationResult.meta``; ``simulate`` adds the governed target speed as ``v_target``)."""
+        (for ``SimulationResult.meta``; ``simulate`` adds the governed target speed as ``v_target``);
+        with ``inertia_estimate`` also the estimate's current ``beta`` and its projection range."""
         gains = self.gains
-        return {"gamma": list(gains.gamma), "k": gains.k, "a": list(gains.a), "N": list(gains.N),
-                "governor": {"a_lat": self.a_lat}}
+        out = {"gamma": list(gains.gamma), "k": gains.k, "a": list(gains.a), "N": list(gains.N),
+               "governor": {"a_lat": self.a_lat}}
+        if self.inertia_estimate:
+            out["inertia_estimate"] = {"beta": self.inertia.beta, "beta_range": [BETA_MIN, BETA_MAX]}
+        return out
 
     def _hover(self, status: int) -> tuple[tuple, int]:
         self.F = self._mixer.forces(0.0, 0.0, 0.0, 0.0)
@@ -227,7 +242,7 @@ class ObserverController:
         try:
             x16 = reference_state(P, yaw, f, mu, self.g, self._lg)
             _, _, b_ref = self._normal_form(x16, 0.0, jet, self._params, *tail)
-            b0 = scale_columns(b_ref, mu)
+            b0 = scale_columns(b_ref, mu, self.inertia.beta)
         except (ArithmeticError, ValueError):
             b0 = None
         if b0 is None:
@@ -424,6 +439,9 @@ class ObserverController:
         bu[0] = bu[0] - snap
         bu[3] = bu[3] - a4
         self._y_prev, self._bu_prev = list(xi1), bu
+        if self.inertia_estimate and good and not reinit and not first:
+            # 9b. attitude input-gain estimate (beyond the paper): beta for the next b0
+            self.inertia.update(lu_solve4(b0, [Z[i][4] for i in range(4)]), U)
         self.ext_sample = list(self.ext)
         propagate_extension(self.ext, U[0], U[1], self.dt)
         reference.propagate()
@@ -438,6 +456,7 @@ class ObserverController:
         # 10. non-finite internal state: reported and reset
         if not (_finite(observer.z.ravel().tolist()) and _finite(self.ext) and _finite(reference.ref)
                 and _finite((self.hover.d_f, self.v_t, self.sigma_acc, self.s_prev))
+                and _finite(self.inertia.state())
                 and _finite(self._y_prev) and _finite(bu)):
             self.reset()
             return self._hover(STATUS_STATE_RESET)

@@ -244,7 +244,8 @@ def _observer(scenario: Scenario, path, model, gains):
 
     spec = scenario.controller
     return ObserverController(path, model, gains, scenario.reference.speed, 1.0 / spec.rate,
-                              l=spec.l, limit_forces=scenario.vehicle.rotor_limits)
+                              l=spec.l, limit_forces=scenario.vehicle.rotor_limits,
+                              inertia_estimate=spec.inertia_estimate)
 
 
 def _state(scenario: Scenario, path, model, gains):

@@ -64,7 +64,8 @@ class ControllerSpec:
     Gains: ``gamma`` explicitly (eq. 21, coefficients g1..g4 of p^4 + g4 p^3 + g3 p^2 + g2 p + g1)
     or all closed-loop poles at ``-poles``; observer ``k`` with ``a`` (a1..a5, default from
     (p+1)^5); ``saturation`` N per channel (sat_N); ``l`` the thrust saturation level of
-    Statement 1. None means the tuning module's default.
+    Statement 1. None means the tuning module's default. ``inertia_estimate``: the observer law's
+    online attitude input-gain estimate (Python only).
     """
 
     type: str = "observer"
@@ -75,6 +76,7 @@ class ControllerSpec:
     a: tuple[float, ...] | None = None
     saturation: tuple[float, ...] | None = None
     l: float | None = None
+    inertia_estimate: bool = False
 
 
 @dataclass(frozen=True)

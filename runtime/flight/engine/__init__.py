@@ -78,6 +78,9 @@ def engine_controller(controller: Any) -> CController:
     if not isinstance(controller, ObserverController):
         raise ValueError('engine: "c" flies the observer-based controller only, got '
                          f"{type(controller).__name__} (use engine = \"python\")")
+    if controller.inertia_estimate:
+        raise ValueError("controller: the C controller has no inertia estimate (inertia_estimate=True); "
+                         'use engine = "python"')
     gains = controller.gains
     c = CController(
         c_jet_path(controller.path), controller.vehicle, gains, controller.speed,
