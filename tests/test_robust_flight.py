@@ -4,7 +4,8 @@ model mismatch, speed and noise, flown through the scenario layer as a user woul
 Targets: after each fault the vehicle is back within 2 cm of the path within 5 s of the fault's
 end and stays there, forces always in [0, Fmax]; objective (5) under +-40 % mass, the reachable
 inertia range (x0.6..x1.5: the gain-ratio window of tests/test_robust_law.py excludes x0.5 and
-x2), the circle and the helix at 3 m/s; no divergence at any requested speed (the governor).
+x2) and, with the online inertia estimate (controller.inertia_estimate), x0.5..x3; the circle and
+the helix at 3 m/s; no divergence at any requested speed (the governor).
 The flights are short and some differ on purpose from the shipped scenarios (other radii,
 speeds, fault times and directions).
 """
@@ -19,7 +20,7 @@ from functools import cache
 import numpy as np
 import pytest
 from quadpath.paths import project_points
-from quadpath.scenario import example_scenario_paths, parse_scenario, run_scenario
+from quadpath.scenario import ScenarioError, example_scenario_paths, parse_scenario, run_scenario
 
 SCENARIOS = {p.stem: p for p in example_scenario_paths()}
 
@@ -30,8 +31,9 @@ def _data(name: str) -> dict:
 
 
 def fly(name: str, *, speed=None, duration=None, transient=None, path=None, faults=None,
-        disturbances=None, vehicle=None, engine="python"):
+        disturbances=None, vehicle=None, engine="python", controller=None):
     data = deepcopy(_data(name))
+    data.setdefault("controller", {}).update(controller or {})
     data["simulation"]["engine"] = engine
     if speed is not None:
         data["reference"]["speed"] = speed
@@ -119,6 +121,57 @@ def test_mass_mismatch_meets_objective_5(name, mass):
 def test_reachable_inertia_mismatch_meets_objective_5(name, inertia):
     flight = fly(name, duration=16.0, transient=9.0, disturbances={"inertia_mismatch": inertia})
     assert flight.summary["objective_5_met"], flight.summary
+
+
+ESTIMATE = {"inertia_estimate": True}
+
+
+@pytest.mark.parametrize("name, inertia", [("circle", -0.5), ("helix", 2.0), ("figure-eight", 1.0),
+                                           ("circle", 1.0), ("helix", -0.5), ("figure-eight", 2.0)])
+def test_inertia_estimate_meets_objective_5_outside_the_fixed_window(name, inertia):
+    """x0.5 (gain ratio 2), x2 (0.5) and x3 (0.33) leave the window of any fixed b0; the estimate
+    brings beta to 1 / factor and the flight meets objective (5)."""
+    flight = fly(name, duration=16.0, transient=9.0, disturbances={"inertia_mismatch": inertia},
+                 controller=ESTIMATE)
+    assert flight.summary["objective_5_met"], flight.summary
+    beta = flight.result.meta["inertia_estimate"]["beta"]
+    assert abs(beta * (1.0 + inertia) - 1.0) < 0.1, beta
+    _assert_forces_in_range(flight)
+
+
+def test_without_the_inertia_estimate_x3_diverges():
+    flight = fly("circle", duration=16.0, transient=9.0, disturbances={"inertia_mismatch": 2.0})
+    assert not flight.summary["objective_5_met"] and flight.summary["diverged"]
+    assert "inertia_estimate" not in flight.result.meta
+
+
+@pytest.mark.parametrize("name", ["circle", "figure-eight"])
+def test_inertia_estimate_does_not_drift_in_calm_flight(name):
+    """Nominal vehicle: beta stays near 1, and after the start-up transient it is frozen (the same
+    value at 12 s and 20 s: the window's excitation is below its floor or the estimate agrees)."""
+    betas = [fly(name, duration=d, transient=d / 2, controller=ESTIMATE).result.meta["inertia_estimate"]["beta"]
+             for d in (12.0, 20.0)]
+    assert all(0.9 < b < 1.1 for b in betas), betas
+    assert abs(betas[1] - betas[0]) < 0.01 * betas[0], betas
+
+
+@pytest.mark.parametrize("name, disturbances", [
+    ("circle", {"noise_position": 1e-3, "noise_yaw": 1e-3}),
+    ("helix", {"mass_mismatch": 0.4}),
+    ("figure-eight", {"mass_mismatch": -0.4}),
+])
+def test_inertia_estimate_keeps_noise_and_mass_mismatch_within_objective_5(name, disturbances):
+    flight = fly(name, disturbances=disturbances, controller=ESTIMATE)
+    assert flight.summary["objective_5_met"], flight.summary
+    _assert_forces_in_range(flight)
+
+
+def test_inertia_estimate_is_python_only():
+    with pytest.raises(ScenarioError, match="controller.inertia_estimate"):
+        data = deepcopy(_data("circle"))
+        data["simulation"]["engine"] = "c"
+        data["controller"]["inertia_estimate"] = True
+        parse_scenario(data, "circle.toml")
 
 
 @pytest.mark.parametrize("name, speed, path", [("circle", 3.0, {}), ("helix", 3.0, {"turns": 6.0}),
