@@ -218,8 +218,8 @@ def simulate(
         controller_dt = cdt
     wall_loop = time.perf_counter() - wall0
 
-    data = np.array(rows, dtype=float)
-    cols = {name: data[:, i].copy() for i, name in enumerate(BASE_COLUMNS)}
+    data = np.asarray(rows, dtype=float).T.copy()  # one block, each column a contiguous row
+    cols = dict(zip(BASE_COLUMNS, data))
     cols.update(truth_columns(path, cols["t"], np.stack([cols["x"], cols["y"], cols["z"]], axis=1),
                               np.stack([cols["vx"], cols["vy"], cols["vz"]], axis=1),
                               controller.speed, cols["yaw"], cols["s_controller"]))

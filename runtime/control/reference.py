@@ -24,6 +24,7 @@ LOOK = ROBUST["LOOK"][0]
 GOV_SAMPLES = ROBUST["GOV_SAMPLES"][0]
 GOV_EVERY = ROBUST["GOV_EVERY"][0]
 
+_D12 = slice(1, 3)  # the jet rows eta', eta''
 _C3 = OMEGA_R * OMEGA_R * OMEGA_R
 _C2 = 3 * OMEGA_R * OMEGA_R
 _C1 = 3 * OMEGA_R
@@ -35,10 +36,11 @@ def lateral_acceleration_bound(g: float, l: float) -> float:
     return A_LAT_MARGIN * g * math.sqrt((1 + l) * (1 + l) - 1)
 
 
-def curvature(jet) -> float:
+def curvature(jet, row: int = 1) -> float:
     """``|eta' x eta''| / |eta'|^3`` from a flat jet (``jet[3 k + i]``; rows of an (18, N) array
-    give N curvatures)."""
-    a0, a1, a2, b0, b1, b2 = jet[3], jet[4], jet[5], jet[6], jet[7], jet[8]
+    give N curvatures) whose row ``row`` is eta' (1: a whole jet; 0: one that starts at eta')."""
+    j = 3 * row
+    a0, a1, a2, b0, b1, b2 = jet[j], jet[j + 1], jet[j + 2], jet[j + 3], jet[j + 4], jet[j + 5]
     c0, c1, c2 = a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0
     p = np.sqrt(a0 * a0 + a1 * a1 + a2 * a2)
     return np.sqrt(c0 * c0 + c1 * c1 + c2 * c2) / ((p * p) * p)
@@ -54,8 +56,14 @@ def _look_ahead(path, s, sp, speed: float, i):
     return si
 
 
-def speed_limit(K: float, speed: float, a_lat: float) -> float:
-    """``min(V*, sqrt(a_lat / K), R_MAX / K)``; V* unless ``K > 0``."""
+def speed_limit(K, speed: float, a_lat: float):
+    """``min(V*, sqrt(a_lat / K), R_MAX / K)``; V* unless ``K > 0``. Elementwise for an array K."""
+    if isinstance(K, np.ndarray):
+        out = np.full(K.shape, float(speed))
+        pos = K > 0.0
+        k = K[pos]
+        out[pos] = np.minimum(np.minimum(speed, np.sqrt(a_lat / k)), R_MAX / k)
+        return out
     if not K > 0.0:
         return speed
     return min(min(speed, math.sqrt(a_lat / K)), R_MAX / K)
@@ -83,14 +91,14 @@ def governed_speeds(path, s: np.ndarray, speed: float, a_lat: float) -> np.ndarr
     if not np.any(ok):
         return out
     s = s[ok]
-    J = path.jet(s)  # (N, 6, 3)
-    sp = np.linalg.norm(J[:, 1, :], axis=1)
+    J = path.jet(s, _D12)  # (N, 2, 3): eta', eta''
+    sp = np.linalg.norm(J[:, 0, :], axis=1)
     K = np.zeros(s.size)
     for i in range(GOV_SAMPLES + 1):
-        Ji = J if i == 0 else path.jet(_look_ahead(path, s, sp, speed, i))
-        kap = curvature(Ji.reshape(-1, 18).T)
+        Ji = J if i == 0 else path.jet(_look_ahead(path, s, sp, speed, i), _D12)
+        kap = curvature(Ji.reshape(-1, 6).T, row=0)
         K = np.where(kap > K, kap, K)
-    out[ok] = [speed_limit(float(k), speed, a_lat) for k in K]
+    out[ok] = speed_limit(K, speed, a_lat)
     return out
 
 

@@ -12,6 +12,9 @@ Contract (docs/architecture.md, "Path jet"):
   extends past the ends along the curve's own continuation.
 - ``path.s_range`` = (a, b); ``path.closed``; ``path.period`` (b - a when closed, else None);
   ``path.length`` = sigma(b).
+- ``path.jet(s, rows)`` -> ``path.jet(s)[..., rows, :]`` for a slice ``rows`` of the derivative
+  orders (e.g. ``slice(1, 3)``: eta', eta''), the same numbers, computed without the other rows
+  where the path can (the built-in curves' array jets).
 - ``path.jet2(s)`` -> ``[eta, eta', eta'']`` as nested lists of floats (scalar s only): the rows
   the closest-point Newton needs, without array overhead.
 - ``path.position(s)``, ``path.speed(s)`` = |eta'(s)|, ``path.wrap(s)`` (closed: into the range).
@@ -43,12 +46,14 @@ from typing import Any
 import numpy as np
 
 __all__ = [
-    "JET_ORDER", "Path", "YawReferencedPath", "as_number", "as_point", "as_s_range",
+    "ALL_ROWS", "JET_ORDER", "Path", "YawReferencedPath", "as_number", "as_point", "as_s_range",
     "check_vertical_tangent", "max_tangent_elevation", "min_angle_from_vertical", "stack_rows",
     "with_yaw_reference",
 ]
 
 JET_ORDER = 5  # jet rows 0..5
+ALL_ROWS = slice(0, JET_ORDER + 1)
+_POSITION, _FIRST = slice(0, 1), slice(1, 2)  # the rows eta, eta'
 _GL_NODES, _GL_WEIGHTS = np.polynomial.legendre.leggauss(12)
 
 
@@ -102,7 +107,8 @@ class Path(ABC):
     Subclasses implement ``_jet_scalar(s: float) -> (6, 3)`` and, for speed,
     ``_jet_array(s: ndarray) -> s.shape + (6, 3)`` (the default loops): deliberate twins, the
     scalar one for the controller step, the array one for grids and truth columns (tests check
-    they agree). They may override
+    they agree), and optionally ``_jet_rows(s: ndarray, rows: slice)``, the array jet's rows
+    ``rows`` alone (the default slices ``_jet_array``). They may override
     ``_arc_breakpoints()`` (panel boundaries for the arc-length table, e.g. spline knots) or
     ``arc_length`` itself when it has a closed form.
     """
@@ -125,18 +131,23 @@ class Path(ABC):
             out[i] = self._jet_scalar(si)
         return out.reshape(s.shape + (JET_ORDER + 1, 3))
 
-    def jet(self, s: float | np.ndarray) -> np.ndarray:
-        """Jet (6, 3): ``jet[k] = d^k eta/ds^k (s)``, k = 0..5; array s -> s.shape + (6, 3)."""
+    def _jet_rows(self, s: np.ndarray, rows: slice) -> np.ndarray:
+        return self._jet_array(s)[..., rows, :]
+
+    def jet(self, s: float | np.ndarray, rows: slice | None = None) -> np.ndarray:
+        """Jet (6, 3): ``jet[k] = d^k eta/ds^k (s)``, k = 0..5; array s -> s.shape + (6, 3).
+        ``rows``: a slice of the derivative orders, ``jet(s)[..., rows, :]`` (for an array s
+        computed without the other rows where the path can)."""
         if isinstance(s, float):  # fast path (controller step, Newton); np.float64 too
             if s - s != 0.0:  # NaN or inf
                 raise ValueError(f"s: expected a finite parameter, got {s!r}")
-            return self._jet_scalar(s)
+            return self._jet_scalar(s) if rows is None else self._jet_scalar(s)[rows]
         arr = np.asarray(s, dtype=float)
         if not np.all(np.isfinite(arr)):
             raise ValueError("s: expected finite parameter values")
         if arr.ndim == 0:
-            return self._jet_scalar(float(arr))
-        return self._jet_array(arr)
+            return self.jet(float(arr), rows)
+        return self._jet_array(arr) if rows is None else self._jet_rows(arr, rows)
 
     def jet2(self, s: float) -> list[list[float]]:
         """[eta, eta', eta''] at a finite float s as nested lists of floats: the part of the jet
@@ -145,11 +156,11 @@ class Path(ABC):
 
     def position(self, s: float | np.ndarray) -> np.ndarray:
         """eta(s): (3,) or s.shape + (3,)."""
-        return self.jet(s)[..., 0, :]
+        return self.jet(s, _POSITION)[..., 0, :]
 
     def speed(self, s: float | np.ndarray) -> float | np.ndarray:
         """|eta'(s)| (m per unit of s)."""
-        d1 = self.jet(s)[..., 1, :]
+        d1 = self.jet(s, _FIRST)[..., 0, :]
         out = np.sqrt(np.sum(d1 * d1, axis=-1))
         return float(out) if out.ndim == 0 else out
 
@@ -174,10 +185,6 @@ class Path(ABC):
         a, b = self.s_range
         return np.linspace(a, b, 257)
 
-    def _speed_at(self, s: np.ndarray) -> np.ndarray:
-        d1 = self.jet(s)[..., 1, :]
-        return np.sqrt(np.sum(d1 * d1, axis=-1))
-
     def _build_arc_table(self) -> tuple[np.ndarray, np.ndarray]:
         """Cumulative arc length at panel boundaries: 12-point Gauss-Legendre per panel, panels
         halved (up to 8 times) until one panel and its two halves agree to 1e-14 relative."""
@@ -199,7 +206,7 @@ class Path(ABC):
         """Integral of |eta'| from a to b (elementwise) by one 12-point Gauss-Legendre panel."""
         half = 0.5 * (b - a)
         nodes = (0.5 * (a + b))[..., None] + half[..., None] * _GL_NODES
-        return half * (self._speed_at(nodes) @ _GL_WEIGHTS)
+        return half * (self.speed(nodes) @ _GL_WEIGHTS)
 
     def _arc_in_range(self, s: np.ndarray) -> np.ndarray:
         """sigma(s) for s in [a, b] from the table plus one local Gauss panel."""
@@ -298,6 +305,9 @@ class YawReferencedPath(Path):
 
     def _jet_array(self, s: np.ndarray) -> np.ndarray:
         return self.base._jet_array(s)
+
+    def _jet_rows(self, s: np.ndarray, rows: slice) -> np.ndarray:
+        return self.base._jet_rows(s, rows)
 
     def jet2(self, s: float) -> list[list[float]]:
         return self.base.jet2(s)

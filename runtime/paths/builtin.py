@@ -12,7 +12,7 @@ from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
-from quadpath.paths.base import Path, as_number, as_point, stack_rows
+from quadpath.paths.base import ALL_ROWS, Path, as_number, as_point, stack_rows
 
 __all__ = ["Circle", "FigureEight", "Helix", "Line", "Viviani"]
 
@@ -45,9 +45,12 @@ class Line(Path):
         return [[p[0] + s * d[0], p[1] + s * d[1], p[2] + s * d[2]], d, [0.0, 0.0, 0.0]]
 
     def _jet_array(self, s: np.ndarray) -> np.ndarray:
+        return self._jet_rows(s, ALL_ROWS)
+
+    def _jet_rows(self, s: np.ndarray, rows: slice) -> np.ndarray:
         p, d = self._p, self._d
-        rows = [[p[i] + s * d[i] for i in range(3)], d, (0, 0, 0), (0, 0, 0), (0, 0, 0), (0, 0, 0)]
-        return stack_rows(rows, s)
+        jet = [[p[i] + s * d[i] for i in range(3)], d, (0, 0, 0), (0, 0, 0), (0, 0, 0), (0, 0, 0)]
+        return stack_rows(jet[rows], s)
 
     def arc_length(self, s: float | np.ndarray) -> float | np.ndarray:
         arr = np.asarray(s, dtype=float)
@@ -121,12 +124,15 @@ class Circle(Path):
         ]
 
     def _jet_array(self, s: np.ndarray) -> np.ndarray:
+        return self._jet_rows(s, ALL_ROWS)
+
+    def _jet_rows(self, s: np.ndarray, rows: slice) -> np.ndarray:
         c, sn = np.cos(s), np.sin(s)
         ru, rv, cc = self._ru, self._rv, self._c
         a = [c * ru[i] + sn * rv[i] for i in range(3)]
         b = [c * rv[i] - sn * ru[i] for i in range(3)]
-        rows = [[cc[i] + a[i] for i in range(3)], b, [-x for x in a], [-x for x in b], a, b]
-        return stack_rows(rows, s)
+        jet = [[cc[i] + a[i] for i in range(3)], b, [-x for x in a], [-x for x in b], a, b]
+        return stack_rows(jet[rows], s)
 
     def arc_length(self, s: float | np.ndarray) -> float | np.ndarray:
         arr = np.asarray(s, dtype=float)
@@ -186,9 +192,12 @@ class Helix(Path):
         return [[c0[0] + c, c0[1] + sn, c0[2] + k * s], [-sn, c, k], [-c, -sn, 0.0]]
 
     def _jet_array(self, s: np.ndarray) -> np.ndarray:
+        return self._jet_rows(s, ALL_ROWS)
+
+    def _jet_rows(self, s: np.ndarray, rows: slice) -> np.ndarray:
         r, c0, k = self.radius, self._c, self._rate
         c, sn = r * np.cos(s), r * np.sin(s)
-        rows = [
+        jet = [
             (c0[0] + c, c0[1] + sn, c0[2] + k * s),
             (-sn, c, k),
             (-c, -sn, 0.0),
@@ -196,7 +205,7 @@ class Helix(Path):
             (c, sn, 0.0),
             (-sn, c, 0.0),
         ]
-        return stack_rows(rows, s)
+        return stack_rows(jet[rows], s)
 
     def arc_length(self, s: float | np.ndarray) -> float | np.ndarray:
         arr = np.asarray(s, dtype=float)
@@ -220,7 +229,10 @@ class _RowsPath(Path):
         return self._rows(s, math)[:3]
 
     def _jet_array(self, s: np.ndarray) -> np.ndarray:
-        return stack_rows(self._rows(s, np), s)
+        return self._jet_rows(s, ALL_ROWS)
+
+    def _jet_rows(self, s: np.ndarray, rows: slice) -> np.ndarray:
+        return stack_rows(self._rows(s, np)[rows], s)
 
 
 class FigureEight(_RowsPath):

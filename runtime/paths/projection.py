@@ -50,6 +50,8 @@ __all__ = [
     "sample_grid",
 ]
 
+_D012 = slice(0, 3)  # the jet rows eta, eta', eta'' (Newton)
+
 # Newton tolerance and iterations (step 3), search samples (step 2), 4-point Gauss-Legendre on
 # [-1, 1] (step 4): the controller contract shared with the C controller.
 
@@ -143,7 +145,7 @@ def sample_grid(path, samples: int = SEARCH_SAMPLES) -> np.ndarray:
 def nearest_sample(path, P: Sequence[float], samples: int = SEARCH_SAMPLES) -> float:
     """The first nearest of the :func:`sample_grid` parameters to ``P``."""
     s = sample_grid(path, samples)
-    return _nearest(s, path.jet(s)[:, 0, :], P)
+    return _nearest(s, path.position(s), P)
 
 
 def _nearest(s: np.ndarray, points: np.ndarray, P: Sequence[float]) -> float:
@@ -185,7 +187,7 @@ def project_points(path, P: np.ndarray, s_guess: np.ndarray | None = None,
         if not math.isfinite(s0):
             if grid is None:
                 grid = sample_grid(path, samples)
-                points = path.jet(grid)[:, 0, :]
+                points = path.position(grid)
             s0 = _nearest(grid, points, p)
         s, status, _ = newton_steps(path, p, s0)
         regular[i] = status == ProjectionStatus.OK
@@ -204,7 +206,7 @@ def newton_points(path, P: np.ndarray, s: np.ndarray) -> tuple[np.ndarray, np.nd
         idx = np.flatnonzero(active)
         if idx.size == 0:
             break
-        J = path.jet(s[idx])
+        J = path.jet(s[idx], _D012)
         e, d1, d2 = J[:, 0, :], J[:, 1, :], J[:, 2, :]
         d0 = P[idx] - e
         g = d0[:, 0] * d1[:, 0] + d0[:, 1] * d1[:, 1] + d0[:, 2] * d1[:, 2]
@@ -230,8 +232,7 @@ def arc_lengths(path, s: np.ndarray) -> np.ndarray:
     half = 0.5 * np.diff(s)
     mid = 0.5 * (s[1:] + s[:-1])
     nodes = mid[:, None] + half[:, None] * x[None, :]
-    d1 = path.jet(nodes.ravel())[:, 1, :]
-    speed = np.sqrt(np.sum(d1 * d1, axis=1)).reshape(nodes.shape)
+    speed = path.speed(nodes)
     return np.concatenate(([0.0], np.cumsum(half * (speed @ w))))
 
 
