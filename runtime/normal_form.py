@@ -24,6 +24,10 @@ from quadpath import model_c
 STATE_SIZE = 16
 JET_SHAPE = (6, 3)
 YAW_JET_SIZE = 5
+_FLOAT64 = np.dtype(np.float64)  # native float64 arrays (others take the converting path)
+# the packed output of quadpath.model_c as rows of 4: xi (4 rows), q, the columns of b, the columns of b0
+_XI_ROWS, _Q_ROW = slice(model_c.XI // 4, model_c.Q // 4), model_c.Q // 4
+_B_ROWS, _B0_ROWS = slice(model_c.B // 4, model_c.B0 // 4), slice(model_c.B0 // 4, model_c.N_OUT // 4)
 
 
 @dataclass(frozen=True)
@@ -47,7 +51,7 @@ def generated_function(name: str) -> ca.Function:
 
 
 def _array(value: object, name: str, shape: tuple[int, ...], finite: bool = True) -> np.ndarray:
-    if type(value) is np.ndarray and value.dtype == np.float64:  # the common case: real already, no copy
+    if type(value) is np.ndarray and value.dtype is _FLOAT64:  # the common case: real already, no copy
         if value.shape != shape:
             raise ValueError(f"{name}: expected shape {shape}, got {value.shape}")
         if finite and not np.isfinite(value).all():
@@ -86,11 +90,12 @@ def _check_parameters(g: object, l: object) -> tuple[float, float]:
     return g_value, l_value
 
 
-def _check_frame(jet: list[float], yaw0: float | None) -> None:
+def _check_frame(jet: list[float], yaw0: float | None) -> float:
     """The deviation frame needs a regular curve and a defined heading: the tangent heading (eq. 7,
     undefined at a vertical tangent) or Remark 2's yaw reference ``yaw0 = phi_ref(s)``, whose lateral axis
     h = (-sin phi_ref, cos phi_ref, 0) must not be parallel to the tangent (docs/paper-notes.md).
-    ``jet`` is the flattened (6, 3) jet as Python floats (cheap: no numpy on the single-call path)."""
+    ``jet`` is the flattened (6, 3) jet as Python floats (cheap: no numpy on the single-call path).
+    Returns ``|eta'|^2``."""
     t0, t1, t2 = jet[3:6]
     speed_sq = t0 * t0 + t1 * t1 + t2 * t2
     if not speed_sq > 0:
@@ -98,19 +103,21 @@ def _check_frame(jet: list[float], yaw0: float | None) -> None:
     if yaw0 is None:
         if math.hypot(t0, t1) <= 1e-9 * math.sqrt(speed_sq):
             raise ValueError("jet: the tangent is vertical, the heading is undefined: pass yaw_jet (Remark 2)")
-        return
+        return speed_sq
     along = (-math.sin(yaw0) * t0 + math.cos(yaw0) * t1) / math.sqrt(speed_sq)
     if math.sqrt(max(0.0, 1.0 - along * along)) <= 1e-6:
         raise ValueError("yaw_jet: the yaw reference's lateral axis (-sin phi_ref, cos phi_ref, 0) is parallel "
                          "to the tangent: the frame of Remark 2 is undefined here")
+    return speed_sq
 
 
 def _check_geometry(position: list[float], jet: list[float], yaw0: float | None, name: str) -> None:
     """The closest-point model needs a regular curve, a point inside the tube and a defined yaw
     reference; ``position`` (3) and ``jet`` (18, flattened (6, 3)) as Python floats."""
-    _check_frame(jet, yaw0)
-    speed_sq = sum(v * v for v in jet[3:6])
-    tube = speed_sq - sum((p - e) * k for p, e, k in zip(position, jet[0:3], jet[6:9], strict=True))
+    speed_sq = _check_frame(jet, yaw0)
+    px, py, pz = position
+    e0, e1, e2, _, _, _, k0, k1, k2 = jet[0:9]
+    tube = speed_sq - ((px - e0) * k0 + (py - e1) * k1 + (pz - e2) * k2)
     if tube <= 1e-12 * speed_sq:
         raise ValueError(f"{name}: the position is outside the tube of the path (1 - kappa e <= 0): "
                          "s is not a regular closest point")
@@ -156,11 +163,13 @@ def normal_form(x: object, s: object, sigma: object, jet: object, g: float = 9.8
         _check_geometry(packed[0:3], packed[model_c.JET:model_c.PARAMS],
                         None if yaw_arr is None else packed[model_c.YAW_JET], "x")
         out = model.evaluate()
-    if not math.isfinite(out[: model_c.B0].sum()) and not np.isfinite(out[: model_c.B0]).all():
+    if not math.isfinite(sum(out.tolist()[: model_c.B0])) and not np.isfinite(out[: model_c.B0]).all():
         raise ValueError("x: the normal form is not finite at this state (b is singular here, see README)")
-    b = out[model_c.B:model_c.B0].reshape(4, 4).T
-    b0 = out[model_c.B0:].reshape(4, 4).T
-    return NormalFormResult(xi=out[: model_c.Q].reshape(4, 4), q=out[model_c.Q:model_c.B], b=b, b0=b0, btilde=b - b0)
+    rows = out.reshape(-1, 4)
+    b, b0 = rows[_B_ROWS].T, rows[_B0_ROWS].T
+    result = object.__new__(NormalFormResult)  # the frozen dataclass's fields, without its per-field setattr
+    result.__dict__.update(xi=rows[_XI_ROWS], q=rows[_Q_ROW], b=b, b0=b0, btilde=b - b0)
+    return result
 
 
 def normal_form_batch(x: object, s: object, sigma: object, jet: object, g: float = 9.81, l: float = 0.5,
