@@ -139,7 +139,8 @@ def test_jet_rows_equal_the_rows_of_the_full_jet(name: str) -> None:
     path = PATHS[name]
     s = _sample_s(path, 40, seed=5).reshape(8, 5)
     full = path.jet(s)
-    for rows in (slice(0, 1), slice(1, 2), slice(1, 3), slice(0, 3), slice(2, 6), slice(0, 6)):
+    for rows in (slice(0, 1), slice(1, 2), slice(1, 3), slice(0, 3), slice(2, 6), slice(0, 6),
+                 slice(3, None), slice(1, -1)):
         assert np.array_equal(path.jet(s, rows), full[..., rows, :])
         assert np.array_equal(path.jet(float(s[0, 0]), rows), path.jet(float(s[0, 0]))[rows])
     assert np.array_equal(path.speed(s), np.sqrt(np.sum(full[..., 1, :] ** 2, axis=-1)))

@@ -140,8 +140,10 @@ class ObserverBank:
         self.dt = as_number(dt, "dt", positive=True)
         self.Ad, self.By0, self.By1, self.Bu = discretize_foh(self.a, self.k, self.dt)
         self.T, self.c = open_loop_matrices(self.dt)
-        self._AdT = np.ascontiguousarray(self.Ad.T)
-        self._TT = np.ascontiguousarray(self.T.T)
+        # per output entry m: (Ad[m, 0..4], By0[m], By1[m], Bu[m]) and (T[m, 0..4], c[m]) as floats
+        self._foh = [(*self.Ad[m].tolist(), float(self.By0[m]), float(self.By1[m]), float(self.Bu[m]))
+                     for m in range(ORDER)]
+        self._open = [(*self.T[m].tolist(), float(self.c[m])) for m in range(ORDER)]
         self.z = np.zeros((CHANNELS, ORDER))
 
     def reset(self, z0) -> None:
@@ -155,14 +157,28 @@ class ObserverBank:
         """One sample with the measurement ramping from ``y_prev`` to ``y`` and ``bu_prev``
         held: ``z_j <- Ad z_j + By0 y_prev_j + By1 y_j + Bu bu_prev_j`` (4 channels).
 
-        Sums in a fixed order (not BLAS) so that the C controller reproduces it bit for bit."""
-        z, A = self.z, self._AdT
-        y_prev, y, bu_prev = (np.asarray(v, dtype=float)[:, None] for v in (y_prev, y, bu_prev))
-        self.z = ((z[:, 0:1] * A[0] + z[:, 1:2] * A[1] + z[:, 2:3] * A[2] + z[:, 3:4] * A[3] + z[:, 4:5] * A[4])
-                  + (y_prev * self.By0 + y * self.By1 + bu_prev * self.Bu))
+        Sums in a fixed order (not BLAS) so that the C controller reproduces it bit for bit:
+        ``((((A0 z0 + A1 z1) + A2 z2) + A3 z3) + A4 z4) + ((By0 y_prev + By1 y) + Bu bu_prev)``
+        per entry (plain floats: cheaper than numpy on a (4, 5) state)."""
+        foh = self._foh
+        self.z = np.array([
+            [((((z0 * a0 + z1 * a1) + z2 * a2) + z3 * a3) + z4 * a4) + ((p * b0 + q * b1) + u * bu)
+             for a0, a1, a2, a3, a4, b0, b1, bu in foh]
+            for (z0, z1, z2, z3, z4), p, q, u in zip(self.z.tolist(), _floats(y_prev), _floats(y),
+                                                     _floats(bu_prev))])
 
     def update_open_loop(self, bu_prev) -> None:
-        """One sample with zero innovation: ``z_j <- T z_j + c bu_prev_j`` (fixed summation order)."""
-        z, T = self.z, self._TT
-        self.z = ((z[:, 0:1] * T[0] + z[:, 1:2] * T[1] + z[:, 2:3] * T[2] + z[:, 3:4] * T[3] + z[:, 4:5] * T[4])
-                  + np.asarray(bu_prev, dtype=float)[:, None] * self.c)
+        """One sample with zero innovation: ``z_j <- T z_j + c bu_prev_j`` (fixed summation order,
+        as :meth:`update`)."""
+        self.z = np.array([
+            [((((z0 * t0 + z1 * t1) + z2 * t2) + z3 * t3) + z4 * t4) + u * c
+             for t0, t1, t2, t3, t4, c in self._open]
+            for (z0, z1, z2, z3, z4), u in zip(self.z.tolist(), _floats(bu_prev))])
+
+
+def _floats(v) -> list[float]:
+    """The 4 channel values of ``v`` as floats."""
+    values = [float(x) for x in v]
+    if len(values) != CHANNELS:
+        raise ValueError(f"expected {CHANNELS} channel values, got {len(values)}")
+    return values

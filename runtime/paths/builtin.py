@@ -216,23 +216,25 @@ class Helix(Path):
 
 
 class _RowsPath(Path):
-    """A path whose jet rows come from one formula ``_rows(s, m)`` written for both ``math`` and ``numpy``."""
+    """A path whose jet rows come from one formula ``_rows(s, m, full)`` written for both ``math``
+    and ``numpy``."""
 
     @abstractmethod
-    def _rows(self, s: Any, m: Any) -> list[tuple[Any, Any, Any]]:
-        """The six jet rows at ``s`` with the math module ``m``."""
+    def _rows(self, s: Any, m: Any, full: bool = True) -> list[tuple[Any, Any, Any]]:
+        """The six jet rows at ``s`` with the math module ``m`` (only eta, eta', eta'' unless
+        ``full``)."""
 
     def _jet_scalar(self, s: float) -> np.ndarray:
         return np.array(self._rows(s, math))
 
     def jet2(self, s: float) -> list[list[float]]:
-        return self._rows(s, math)[:3]
+        return self._rows(s, math, False)
 
     def _jet_array(self, s: np.ndarray) -> np.ndarray:
         return self._jet_rows(s, ALL_ROWS)
 
     def _jet_rows(self, s: np.ndarray, rows: slice) -> np.ndarray:
-        return stack_rows(self._rows(s, np)[rows], s)
+        return stack_rows(self._rows(s, np, rows.stop is None or not 0 <= rows.stop <= 3)[rows], s)
 
 
 class FigureEight(_RowsPath):
@@ -258,18 +260,19 @@ class FigureEight(_RowsPath):
         self.center = as_point(center, "center")
         self._c = self.center.tolist()
 
-    def _rows(self, s: Any, m: Any) -> list[tuple[Any, Any, Any]]:
+    def _rows(self, s: Any, m: Any, full: bool = True) -> list[tuple[Any, Any, Any]]:
         a, hb, h, c0 = self.a, 0.5 * self.b, self.height, self._c
         s1, c1 = m.sin(s), m.cos(s)
         s2, c2 = m.sin(2.0 * s), m.cos(2.0 * s)
-        return [
+        rows = [
             (c0[0] + a * s1, c0[1] + hb * s2, c0[2] + h * c1),
             (a * c1, 2.0 * hb * c2, -h * s1),
             (-a * s1, -4.0 * hb * s2, -h * c1),
-            (-a * c1, -8.0 * hb * c2, h * s1),
-            (a * s1, 16.0 * hb * s2, h * c1),
-            (a * c1, 32.0 * hb * c2, -h * s1),
         ]
+        if full:
+            rows += [(-a * c1, -8.0 * hb * c2, h * s1), (a * s1, 16.0 * hb * s2, h * c1),
+                     (a * c1, 32.0 * hb * c2, -h * s1)]
+        return rows
 
 
 class Viviani(_RowsPath):
@@ -288,18 +291,19 @@ class Viviani(_RowsPath):
         self.center = as_point(center, "center")
         self._c = self.center.tolist()
 
-    def _rows(self, s: Any, m: Any) -> list[tuple[Any, Any, Any]]:
+    def _rows(self, s: Any, m: Any, full: bool = True) -> list[tuple[Any, Any, Any]]:
         a, c0 = self.a, self._c
         s1, c1 = m.sin(s), m.cos(s)
         sh, ch = m.sin(0.5 * s), m.cos(0.5 * s)
-        return [
+        rows = [
             (c0[0] + a * (1.0 + c1), c0[1] + a * s1, c0[2] + 2.0 * a * sh),
             (-a * s1, a * c1, a * ch),
             (-a * c1, -a * s1, -0.5 * a * sh),
-            (a * s1, -a * c1, -0.25 * a * ch),
-            (a * c1, a * s1, 0.125 * a * sh),
-            (-a * s1, a * c1, 0.0625 * a * ch),
         ]
+        if full:
+            rows += [(a * s1, -a * c1, -0.25 * a * ch), (a * c1, a * s1, 0.125 * a * sh),
+                     (-a * s1, a * c1, 0.0625 * a * ch)]
+        return rows
 
 
 # ------------------------------------------------------------ yaw reference
