@@ -16,6 +16,7 @@ from collections.abc import Sequence
 
 import numpy as np
 from quadpath.derive.contract import ROBUST
+from quadpath.paths.base import dot3
 
 OMEGA_R = ROBUST["OMEGA_R"][0]
 A_LAT_MARGIN = ROBUST["A_LAT_MARGIN"][0]
@@ -92,7 +93,7 @@ def governed_speeds(path, s: np.ndarray, speed: float, a_lat: float) -> np.ndarr
         return out
     s = s[ok]
     J = path.jet(s, _D12)  # (N, 2, 3): eta', eta''
-    sp = np.linalg.norm(J[:, 0, :], axis=1)
+    sp = np.sqrt(dot3(J[:, 0, :], J[:, 0, :]))
     K = np.zeros(s.size)
     for i in range(GOV_SAMPLES + 1):
         Ji = J if i == 0 else path.jet(_look_ahead(path, s, sp, speed, i), _D12)

@@ -47,7 +47,7 @@ import numpy as np
 
 __all__ = [
     "ALL_ROWS", "JET_ORDER", "Path", "YawReferencedPath", "as_number", "as_point", "as_s_range",
-    "check_vertical_tangent", "max_tangent_elevation", "min_angle_from_vertical", "stack_rows",
+    "check_vertical_tangent", "dot3", "max_tangent_elevation", "min_angle_from_vertical", "stack_rows",
     "with_yaw_reference",
 ]
 
@@ -90,6 +90,12 @@ def as_s_range(value: Any, name: str = "s_range") -> tuple[float, float]:
     if not (math.isfinite(a) and math.isfinite(b) and a < b):
         raise ValueError(f"{name}: expected [a, b] with finite a < b, got {value!r}")
     return a, b
+
+
+def dot3(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Row-wise dot product of arrays (..., 3), summed as ``(a0 b0 + a1 b1) + a2 b2``: the numbers
+    of ``np.sum(a * b, axis=-1)`` and ``np.linalg.norm`` squared, without their reduction overhead."""
+    return (a[..., 0] * b[..., 0] + a[..., 1] * b[..., 1]) + a[..., 2] * b[..., 2]
 
 
 def stack_rows(rows: Sequence[Sequence[Any]], s: np.ndarray) -> np.ndarray:
@@ -161,7 +167,7 @@ class Path(ABC):
     def speed(self, s: float | np.ndarray) -> float | np.ndarray:
         """|eta'(s)| (m per unit of s)."""
         d1 = self.jet(s, _FIRST)[..., 0, :]
-        out = np.sqrt(np.sum(d1 * d1, axis=-1))
+        out = np.sqrt(dot3(d1, d1))
         return float(out) if out.ndim == 0 else out
 
     def yaw_jet(self, s: float) -> np.ndarray | None:

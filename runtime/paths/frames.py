@@ -15,6 +15,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
+from quadpath.paths.base import dot3
 
 TWO_PI = 2.0 * math.pi
 
@@ -40,7 +41,7 @@ def deviation_frames(jets: np.ndarray, yaw_ref: np.ndarray | None = None
     """Unit tangent t, n1, n2 (N, 3) and the heading reference (N,) for jets (N, >=2, 3): the
     frame of eq. 7 or, with ``yaw_ref`` (N,), Remark 2's frame (module docstring)."""
     d1 = jets[:, 1, :]
-    t = d1 / np.linalg.norm(d1, axis=1, keepdims=True)
+    t = d1 / np.sqrt(dot3(d1, d1))[:, None]
     if yaw_ref is None:
         alpha = np.arctan2(t[:, 1], t[:, 0])
         beta = np.arctan2(t[:, 2], np.hypot(t[:, 0], t[:, 1]))
@@ -49,8 +50,8 @@ def deviation_frames(jets: np.ndarray, yaw_ref: np.ndarray | None = None
         n2 = np.stack([-ca * sb, -sa * sb, cb], axis=1)
         return t, n1, n2, alpha
     h = np.stack([-np.sin(yaw_ref), np.cos(yaw_ref), np.zeros_like(yaw_ref)], axis=1)
-    n1 = h - np.sum(h * t, axis=1, keepdims=True) * t
-    n1 /= np.linalg.norm(n1, axis=1, keepdims=True)
+    n1 = h - dot3(h, t)[:, None] * t
+    n1 /= np.sqrt(dot3(n1, n1))[:, None]
     n2 = np.cross(t, n1)
     return t, n1, n2, yaw_ref
 

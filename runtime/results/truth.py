@@ -14,6 +14,7 @@ closest point is regular, g' < 0).
 from __future__ import annotations
 
 import numpy as np
+from quadpath.paths.base import dot3
 from quadpath.paths.frames import deviation_frames, wrap_angle, yaw_references
 from quadpath.paths.projection import arc_lengths, project_points
 
@@ -49,15 +50,15 @@ def truth_columns(path, t: np.ndarray, P: np.ndarray, V: np.ndarray, speed: floa
     _, n1, n2, heading = deviation_frames(jets, yaw_references(path, s))
     r = P - jets[:, 0, :]
     d1, d2 = jets[:, 1, :], jets[:, 2, :]
-    speed_sq = np.sum(d1 * d1, axis=1)
-    s_dot = np.sum(d1 * V, axis=1) / (speed_sq - np.sum(r * d2, axis=1))
+    speed_sq = dot3(d1, d1)
+    s_dot = dot3(d1, V) / (speed_sq - dot3(r, d2))
     cols = {"s": s, "sigma": arc_lengths(path, s), "sigma_ref": speed * (t - t[0])}
     cols["sigma_error"] = cols["sigma"] - cols["sigma_ref"]
-    cols["e1"] = np.sum(n1 * r, axis=1)
-    cols["e2"] = np.sum(n2 * r, axis=1)
+    cols["e1"] = dot3(n1, r)
+    cols["e2"] = dot3(n2, r)
     if yaw is not None:
         cols["dyaw"] = wrap_angle(np.asarray(yaw, dtype=float) - heading)
-    cols["dist"] = np.linalg.norm(r, axis=1)
+    cols["dist"] = np.sqrt(dot3(r, r))
     cols["sigma_dot"] = np.sqrt(speed_sq) * s_dot
     cols["speed_error"] = cols["sigma_dot"] - speed
     cols["tube_ok"] = tube_ok.astype(float)
