@@ -3,8 +3,8 @@ beside the two generated C functions alone and the CasADi functions alone.
 
     python -m bench.bench_normal_form            # median of 7 runs of 20000 calls
 
-Wall time per call depends on the machine's load (other processes on the 2 cores); the load
-average is printed with the figures.
+Wall time per call depends on the machine's load (other processes on the 2 cores); the CPU time
+of the process (``time.process_time``) less so; the load average is printed with the figures.
 """
 
 from __future__ import annotations
@@ -13,6 +13,7 @@ import argparse
 import importlib
 import os
 import statistics
+import time
 import timeit
 
 import numpy as np
@@ -23,8 +24,14 @@ from quadpath.paths import Helix
 nf = importlib.import_module("quadpath.normal_form")
 
 
-def _per_call_us(fn, number: int, repeat: int) -> float:
-    return statistics.median(timeit.repeat(fn, number=number, repeat=repeat)) / number * 1e6
+def _per_call_us(fn, number: int, repeat: int) -> tuple[float, float]:
+    """Median wall and CPU (``time.process_time``) microseconds per call over ``repeat`` runs."""
+    walls, cpus = [], []
+    for _ in range(repeat):
+        cpu0 = time.process_time()
+        walls.append(timeit.Timer(fn).timeit(number))
+        cpus.append(time.process_time() - cpu0)
+    return statistics.median(walls) / number * 1e6, statistics.median(cpus) / number * 1e6
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -51,7 +58,8 @@ def main(argv: list[str] | None = None) -> int:
     load = os.getloadavg()[0]
     print(f"load average {load:.2f} (2 cores); median of {args.repeat} x {args.number} calls")
     for label, fn in rows:
-        print(f"{_per_call_us(fn, args.number, args.repeat):8.2f} us  {label}")
+        wall, cpu = _per_call_us(fn, args.number, args.repeat)
+        print(f"{wall:8.2f} us wall {cpu:8.2f} us CPU  {label}")
     return 0
 
 

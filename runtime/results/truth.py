@@ -46,7 +46,7 @@ def truth_columns(path, t: np.ndarray, P: np.ndarray, V: np.ndarray, speed: floa
     t = np.asarray(t, dtype=float)
     s, tube_ok = project_points(path, P, s_guess, samples)
     s = _unwrap(path, s)
-    jets = path.jet(s)
+    jets = path.jet(s, slice(0, 3))  # eta, eta', eta''
     _, n1, n2, heading = deviation_frames(jets, yaw_references(path, s))
     r = P - jets[:, 0, :]
     d1, d2 = jets[:, 1, :], jets[:, 2, :]
