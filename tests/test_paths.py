@@ -145,6 +145,8 @@ def test_jet_rows_equal_the_rows_of_the_full_jet(name: str) -> None:
         assert np.array_equal(path.jet(float(s[0, 0]), rows), path.jet(float(s[0, 0]))[rows])
     assert np.array_equal(path.speed(s), np.sqrt(np.sum(full[..., 1, :] ** 2, axis=-1)))
     assert np.array_equal(path.position(s), full[..., 0, :])
+    with pytest.raises(ValueError, match="rows"):
+        path.jet(s, 1)
 
 
 @pytest.mark.parametrize("name", sorted(PATHS))

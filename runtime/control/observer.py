@@ -164,8 +164,8 @@ class ObserverBank:
         self.z = np.array([
             [((((z0 * a0 + z1 * a1) + z2 * a2) + z3 * a3) + z4 * a4) + ((p * b0 + q * b1) + u * bu)
              for a0, a1, a2, a3, a4, b0, b1, bu in foh]
-            for (z0, z1, z2, z3, z4), p, q, u in zip(self.z.tolist(), _floats(y_prev), _floats(y),
-                                                     _floats(bu_prev))])
+            for (z0, z1, z2, z3, z4), p, q, u in zip(self.z.tolist(), _floats(y_prev, "y_prev"),
+                                                     _floats(y, "y"), _floats(bu_prev, "bu_prev"))])
 
     def update_open_loop(self, bu_prev) -> None:
         """One sample with zero innovation: ``z_j <- T z_j + c bu_prev_j`` (fixed summation order,
@@ -173,12 +173,12 @@ class ObserverBank:
         self.z = np.array([
             [((((z0 * t0 + z1 * t1) + z2 * t2) + z3 * t3) + z4 * t4) + u * c
              for t0, t1, t2, t3, t4, c in self._open]
-            for (z0, z1, z2, z3, z4), u in zip(self.z.tolist(), _floats(bu_prev))])
+            for (z0, z1, z2, z3, z4), u in zip(self.z.tolist(), _floats(bu_prev, "bu_prev"))])
 
 
-def _floats(v) -> list[float]:
-    """The 4 channel values of ``v`` as floats."""
+def _floats(v, name: str) -> list[float]:
+    """The 4 channel values of ``v`` as floats, else ValueError naming ``name``."""
     values = [float(x) for x in v]
     if len(values) != CHANNELS:
-        raise ValueError(f"expected {CHANNELS} channel values, got {len(values)}")
+        raise ValueError(f"{name}: expected {CHANNELS} channel values, got {len(values)}")
     return values

@@ -93,8 +93,8 @@ def as_s_range(value: Any, name: str = "s_range") -> tuple[float, float]:
 
 
 def dot3(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """Row-wise dot product of arrays (..., 3), summed as ``(a0 b0 + a1 b1) + a2 b2``: the numbers
-    of ``np.sum(a * b, axis=-1)`` and ``np.linalg.norm`` squared, without their reduction overhead."""
+    """Row-wise dot product of arrays (..., 3), summed as ``(a0 b0 + a1 b1) + a2 b2`` (the order of
+    ``np.sum(a * b, axis=-1)`` over a contiguous last axis, without its reduction overhead)."""
     return (a[..., 0] * b[..., 0] + a[..., 1] * b[..., 1]) + a[..., 2] * b[..., 2]
 
 
@@ -144,6 +144,8 @@ class Path(ABC):
         """Jet (6, 3): ``jet[k] = d^k eta/ds^k (s)``, k = 0..5; array s -> s.shape + (6, 3).
         ``rows``: a slice of the derivative orders, ``jet(s)[..., rows, :]`` (for an array s
         computed without the other rows where the path can)."""
+        if rows is not None and not isinstance(rows, slice):
+            raise ValueError(f"rows: expected a slice of the jet rows 0..{JET_ORDER}, got {rows!r}")
         if isinstance(s, float):  # fast path (controller step, Newton); np.float64 too
             if s - s != 0.0:  # NaN or inf
                 raise ValueError(f"s: expected a finite parameter, got {s!r}")
