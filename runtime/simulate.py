@@ -200,6 +200,7 @@ def simulate(
             raise ValueError(f"dt: expected a positive plant step <= duration, got {dt!r}")
         rows, n_steps = _run_continuous(path, controller, plant, x0, duration, h,
                                         record_every, progress)
+        data = _columns(rows)
         controller_dt = None
     else:
         cdt = controller.dt
@@ -211,14 +212,14 @@ def simulate(
         if engine == "c":
             from quadpath.flight.engine import fly
 
-            rows = fly(controller, plant, x0, n_steps, cdt, substeps, h, noise, schedule, record_every)
+            data = fly(controller, plant, x0, n_steps, cdt, substeps, h, noise, schedule, record_every)
         else:
             rows, n_steps = _run_sampled(controller, plant, x0, duration, cdt, substeps, h, noise,
                                          record_every, progress, schedule)
+            data = _columns(rows)
         controller_dt = cdt
     wall_loop = time.perf_counter() - wall0
 
-    data = np.asarray(rows, dtype=float).T.copy()  # one block, each column a contiguous row
     cols = dict(zip(BASE_COLUMNS, data))
     cols.update(truth_columns(path, cols["t"], np.stack([cols["x"], cols["y"], cols["z"]], axis=1),
                               np.stack([cols["vx"], cols["vy"], cols["vz"]], axis=1),
@@ -258,6 +259,12 @@ def simulate(
         "status_counts": {int(k): int(c) for k, c in zip(statuses, counts)},
     }
     return SimulationResult(columns=cols, meta=meta)
+
+
+def _columns(rows: list[list[float]]) -> np.ndarray:
+    """The recorded rows as one block (len(BASE_COLUMNS), N), each column a contiguous row (the C
+    engine records its columns so already)."""
+    return np.array(rows, dtype=float).T.copy()
 
 
 def _run_sampled(controller, plant, x, duration, cdt, substeps, h, noise, record_every, progress,

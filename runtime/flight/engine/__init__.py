@@ -7,7 +7,7 @@ plant of eqs. 4 and 8 (qp_plant.c: RK4 with the rotor forces held, the arithmeti
 :meth:`quadpath.flight.plant.Plant.steps` operation for operation, rotor limits, the plant's own
 mass and inertia, so any mismatch), with the external force (wind through drag, force
 profiles), the measurement noise (:mod:`quadpath.flight.tables`) and the faults
-(:mod:`quadpath.flight.faults`) handed in as arrays. It returns the recorded rows of
+(:mod:`quadpath.flight.faults`) handed in as arrays. It returns the recorded columns of
 ``quadpath.simulate.BASE_COLUMNS``; ``simulate(..., engine="c")`` post-processes them into the
 same :class:`quadpath.simulate.SimulationResult` as the Python engine.
 
@@ -96,7 +96,7 @@ def fly(controller: Any, plant: Plant, x0: list[float], n: int, cdt: float, subs
         h: float, noise: Any = None, faults: FaultSchedule | None = None,
         record_every: int = 1) -> np.ndarray:
     """Fly samples ``0..n`` (period ``cdt``, ``substeps`` plant steps of ``h`` each) from the
-    plant state ``x0`` (12,); returns the recorded rows (rows, 28) of BASE_COLUMNS.
+    plant state ``x0`` (12,); returns the recorded columns (28, rows) of BASE_COLUMNS.
 
     ``controller`` is reset first (as ``simulate`` does); ``noise`` a MeasurementNoise,
     ``faults`` a :class:`quadpath.flight.faults.FaultSchedule` over the same samples.
@@ -135,7 +135,7 @@ def fly(controller: Any, plant: Plant, x0: list[float], n: int, cdt: float, subs
         for name, a in arrays.items():
             setattr(inputs, name, _ptr(a))
     rows = math.ceil(n_samples / record_every)
-    rec = np.empty((rows, N_COLUMNS))
+    rec = np.empty((N_COLUMNS, rows))
     state = (ctypes.c_double * 12)(*x0)
     lib.qp_engine_fly.restype = ctypes.c_long
     lib.qp_engine_fly.argtypes = [ctypes.c_void_p, ctypes.POINTER(_Plant), ctypes.POINTER(_Inputs),

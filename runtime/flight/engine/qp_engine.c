@@ -11,12 +11,13 @@ long qp_engine_fly(qp_controller *c, const qp_plant *p, const qp_engine_inputs *
                    qp_real *rec)
 {
     qp_controller pristine;
-    long k, n, rows = 0;
+    long k, n, n_rows, rows = 0;
     if (c == 0 || p == 0 || in == 0 || state == 0 || rec == 0 || in->n_samples < 1 || in->substeps < 1
         || in->record_every < 1 || (p->n_forces > 0 && (p->drag == 0 || p->profile == 0)))
         return -1;
     pristine = *c;
     n = in->n_samples - 1;
+    n_rows = (in->n_samples + in->record_every - 1) / in->record_every;
     for (k = 0; k <= n; ++k) {
         qp_real t = (qp_real)k * in->dt, F[4], ext[4];
         qp_measurement m;
@@ -47,20 +48,20 @@ long qp_engine_fly(qp_controller *c, const qp_plant *p, const qp_engine_inputs *
         for (i = 0; i < 4; ++i) ext[i] = c->ext[i];
         status = qp_step(c, &m, F);
         if (k % in->record_every == 0) {
-            qp_real *row = rec + rows * QP_ENGINE_COLUMNS;
+            qp_real *row = rec + rows; /* column j of this row at row[j * n_rows] */
             qp_real Fc[4];
             row[0] = t;
-            for (i = 0; i < 12; ++i) row[1 + i] = state[i];
-            for (i = 0; i < 4; ++i) row[13 + i] = ext[i];
+            for (i = 0; i < 12; ++i) row[(1 + i) * n_rows] = state[i];
+            for (i = 0; i < 4; ++i) row[(13 + i) * n_rows] = ext[i];
             qp_plant_clip(p, F, Fc);
-            for (i = 0; i < 4; ++i) row[17 + i] = Fc[i];
-            row[21] = (qp_real)status;
-            row[22] = c->initialised ? c->s : (qp_real)NAN;
-            row[23] = m.t;
-            row[24] = m.x;
-            row[25] = m.y;
-            row[26] = m.z;
-            row[27] = m.yaw;
+            for (i = 0; i < 4; ++i) row[(17 + i) * n_rows] = Fc[i];
+            row[21 * n_rows] = (qp_real)status;
+            row[22 * n_rows] = c->initialised ? c->s : (qp_real)NAN;
+            row[23 * n_rows] = m.t;
+            row[24 * n_rows] = m.x;
+            row[25 * n_rows] = m.y;
+            row[26 * n_rows] = m.z;
+            row[27 * n_rows] = m.yaw;
             ++rows;
         }
         if (k == n) break;

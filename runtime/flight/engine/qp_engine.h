@@ -2,7 +2,7 @@
  * (quadpath_controller.h, qp_step every dt), the plant of qp_plant.h integrated over the sample
  * with the rotor forces held (zero-order hold), measurement noise and the faults of the
  * [[faults]] schedule given as per-sample arrays (quadpath.flight.faults). One call flies a whole
- * flight and records the rows of quadpath.simulate's BASE_COLUMNS; it is
+ * flight and records the columns of quadpath.simulate's BASE_COLUMNS; it is
  * quadpath.simulate's sampled loop, step for step. */
 #ifndef QP_ENGINE_H
 #define QP_ENGINE_H
@@ -30,8 +30,9 @@ typedef struct {
 } qp_engine_inputs;
 
 /* Fly from state (12, updated to the final state). c must be initialised (qp_init); a restart
- * copies it back to its state at entry. rec receives ceil(n_samples / record_every) rows of
- * QP_ENGINE_COLUMNS. Returns the number of rows written, or -1 on bad arguments. */
+ * copies it back to its state at entry. rec receives n_rows = ceil(n_samples / record_every) rows of
+ * QP_ENGINE_COLUMNS, column by column: column j of row r at rec[j * n_rows + r]. Returns the number
+ * of rows written, or -1 on bad arguments. */
 long qp_engine_fly(qp_controller *c, const qp_plant *p, const qp_engine_inputs *in, qp_real state[12],
                    qp_real *rec);
 
