@@ -68,6 +68,8 @@ COLUMNS = BASE_COLUMNS + DERIVED_COLUMNS
 """All columns of a SimulationResult, in CSV order."""
 
 MAX_PLANT_STEP = 1e-3
+_POSITION = slice(BASE_COLUMNS.index("x"), BASE_COLUMNS.index("z") + 1)  # rows of the recorded block
+_VELOCITY = slice(BASE_COLUMNS.index("vx"), BASE_COLUMNS.index("vz") + 1)
 
 
 @dataclass
@@ -221,9 +223,8 @@ def simulate(
     wall_loop = time.perf_counter() - wall0
 
     cols = dict(zip(BASE_COLUMNS, data))
-    cols.update(truth_columns(path, cols["t"], np.stack([cols["x"], cols["y"], cols["z"]], axis=1),
-                              np.stack([cols["vx"], cols["vy"], cols["vz"]], axis=1),
-                              controller.speed, cols["yaw"], cols["s_controller"]))
+    cols.update(truth_columns(path, cols["t"], data[_POSITION].T, data[_VELOCITY].T, controller.speed,
+                              cols["yaw"], cols["s_controller"]))
     gains = controller.gains_summary()
     if "governor" in gains:
         # where and by how much the controller's speed governor lowers V* (objective (5) judges the
