@@ -68,6 +68,8 @@ COLUMNS = BASE_COLUMNS + DERIVED_COLUMNS
 """All columns of a SimulationResult, in CSV order."""
 
 MAX_PLANT_STEP = 1e-3
+_POSITION = slice(BASE_COLUMNS.index("x"), BASE_COLUMNS.index("z") + 1)  # rows of the recorded block
+_VELOCITY = slice(BASE_COLUMNS.index("vx"), BASE_COLUMNS.index("vz") + 1)
 
 
 @dataclass
@@ -200,6 +202,7 @@ def simulate(
             raise ValueError(f"dt: expected a positive plant step <= duration, got {dt!r}")
         rows, n_steps = _run_continuous(path, controller, plant, x0, duration, h,
                                         record_every, progress)
+        data = _columns(rows)
         controller_dt = None
     else:
         cdt = controller.dt
@@ -211,18 +214,17 @@ def simulate(
         if engine == "c":
             from quadpath.flight.engine import fly
 
-            rows = fly(controller, plant, x0, n_steps, cdt, substeps, h, noise, schedule, record_every)
+            data = fly(controller, plant, x0, n_steps, cdt, substeps, h, noise, schedule, record_every)
         else:
             rows, n_steps = _run_sampled(controller, plant, x0, duration, cdt, substeps, h, noise,
                                          record_every, progress, schedule)
+            data = _columns(rows)
         controller_dt = cdt
     wall_loop = time.perf_counter() - wall0
 
-    data = np.array(rows, dtype=float)
-    cols = {name: data[:, i].copy() for i, name in enumerate(BASE_COLUMNS)}
-    cols.update(truth_columns(path, cols["t"], np.stack([cols["x"], cols["y"], cols["z"]], axis=1),
-                              np.stack([cols["vx"], cols["vy"], cols["vz"]], axis=1),
-                              controller.speed, cols["yaw"], cols["s_controller"]))
+    cols = dict(zip(BASE_COLUMNS, data))
+    cols.update(truth_columns(path, cols["t"], data[_POSITION].T, data[_VELOCITY].T, controller.speed,
+                              cols["yaw"], cols["s_controller"]))
     gains = controller.gains_summary()
     if "governor" in gains:
         # where and by how much the controller's speed governor lowers V* (objective (5) judges the
@@ -258,6 +260,12 @@ def simulate(
         "status_counts": {int(k): int(c) for k, c in zip(statuses, counts)},
     }
     return SimulationResult(columns=cols, meta=meta)
+
+
+def _columns(rows: list[list[float]]) -> np.ndarray:
+    """The recorded rows as one block (len(BASE_COLUMNS), N), each column a contiguous row (the C
+    engine records its columns so already)."""
+    return np.array(rows, dtype=float).T.copy()
 
 
 def _run_sampled(controller, plant, x, duration, cdt, substeps, h, noise, record_every, progress,

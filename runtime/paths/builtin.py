@@ -12,7 +12,7 @@ from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
-from quadpath.paths.base import Path, as_number, as_point, stack_rows
+from quadpath.paths.base import ALL_ROWS, Path, as_number, as_point, stack_rows
 
 __all__ = ["Circle", "FigureEight", "Helix", "Line", "Viviani"]
 
@@ -45,9 +45,12 @@ class Line(Path):
         return [[p[0] + s * d[0], p[1] + s * d[1], p[2] + s * d[2]], d, [0.0, 0.0, 0.0]]
 
     def _jet_array(self, s: np.ndarray) -> np.ndarray:
+        return self._jet_rows(s, ALL_ROWS)
+
+    def _jet_rows(self, s: np.ndarray, rows: slice) -> np.ndarray:
         p, d = self._p, self._d
-        rows = [[p[i] + s * d[i] for i in range(3)], d, (0, 0, 0), (0, 0, 0), (0, 0, 0), (0, 0, 0)]
-        return stack_rows(rows, s)
+        jet = [[p[i] + s * d[i] for i in range(3)], d, (0, 0, 0), (0, 0, 0), (0, 0, 0), (0, 0, 0)]
+        return stack_rows(jet[rows], s)
 
     def arc_length(self, s: float | np.ndarray) -> float | np.ndarray:
         arr = np.asarray(s, dtype=float)
@@ -121,12 +124,15 @@ class Circle(Path):
         ]
 
     def _jet_array(self, s: np.ndarray) -> np.ndarray:
+        return self._jet_rows(s, ALL_ROWS)
+
+    def _jet_rows(self, s: np.ndarray, rows: slice) -> np.ndarray:
         c, sn = np.cos(s), np.sin(s)
         ru, rv, cc = self._ru, self._rv, self._c
         a = [c * ru[i] + sn * rv[i] for i in range(3)]
         b = [c * rv[i] - sn * ru[i] for i in range(3)]
-        rows = [[cc[i] + a[i] for i in range(3)], b, [-x for x in a], [-x for x in b], a, b]
-        return stack_rows(rows, s)
+        jet = [[cc[i] + a[i] for i in range(3)], b, [-x for x in a], [-x for x in b], a, b]
+        return stack_rows(jet[rows], s)
 
     def arc_length(self, s: float | np.ndarray) -> float | np.ndarray:
         arr = np.asarray(s, dtype=float)
@@ -186,9 +192,12 @@ class Helix(Path):
         return [[c0[0] + c, c0[1] + sn, c0[2] + k * s], [-sn, c, k], [-c, -sn, 0.0]]
 
     def _jet_array(self, s: np.ndarray) -> np.ndarray:
+        return self._jet_rows(s, ALL_ROWS)
+
+    def _jet_rows(self, s: np.ndarray, rows: slice) -> np.ndarray:
         r, c0, k = self.radius, self._c, self._rate
         c, sn = r * np.cos(s), r * np.sin(s)
-        rows = [
+        jet = [
             (c0[0] + c, c0[1] + sn, c0[2] + k * s),
             (-sn, c, k),
             (-c, -sn, 0.0),
@@ -196,7 +205,7 @@ class Helix(Path):
             (c, sn, 0.0),
             (-sn, c, 0.0),
         ]
-        return stack_rows(rows, s)
+        return stack_rows(jet[rows], s)
 
     def arc_length(self, s: float | np.ndarray) -> float | np.ndarray:
         arr = np.asarray(s, dtype=float)
@@ -207,20 +216,25 @@ class Helix(Path):
 
 
 class _RowsPath(Path):
-    """A path whose jet rows come from one formula ``_rows(s, m)`` written for both ``math`` and ``numpy``."""
+    """A path whose jet rows come from one formula ``_rows(s, m, full)`` written for both ``math``
+    and ``numpy``."""
 
     @abstractmethod
-    def _rows(self, s: Any, m: Any) -> list[tuple[Any, Any, Any]]:
-        """The six jet rows at ``s`` with the math module ``m``."""
+    def _rows(self, s: Any, m: Any, full: bool = True) -> list[tuple[Any, Any, Any]]:
+        """The six jet rows at ``s`` with the math module ``m`` (only eta, eta', eta'' unless
+        ``full``)."""
 
     def _jet_scalar(self, s: float) -> np.ndarray:
         return np.array(self._rows(s, math))
 
     def jet2(self, s: float) -> list[list[float]]:
-        return self._rows(s, math)[:3]
+        return self._rows(s, math, False)
 
     def _jet_array(self, s: np.ndarray) -> np.ndarray:
-        return stack_rows(self._rows(s, np), s)
+        return self._jet_rows(s, ALL_ROWS)
+
+    def _jet_rows(self, s: np.ndarray, rows: slice) -> np.ndarray:
+        return stack_rows(self._rows(s, np, rows.stop is None or not 0 <= rows.stop <= 3)[rows], s)
 
 
 class FigureEight(_RowsPath):
@@ -246,18 +260,19 @@ class FigureEight(_RowsPath):
         self.center = as_point(center, "center")
         self._c = self.center.tolist()
 
-    def _rows(self, s: Any, m: Any) -> list[tuple[Any, Any, Any]]:
+    def _rows(self, s: Any, m: Any, full: bool = True) -> list[tuple[Any, Any, Any]]:
         a, hb, h, c0 = self.a, 0.5 * self.b, self.height, self._c
         s1, c1 = m.sin(s), m.cos(s)
         s2, c2 = m.sin(2.0 * s), m.cos(2.0 * s)
-        return [
+        rows = [
             (c0[0] + a * s1, c0[1] + hb * s2, c0[2] + h * c1),
             (a * c1, 2.0 * hb * c2, -h * s1),
             (-a * s1, -4.0 * hb * s2, -h * c1),
-            (-a * c1, -8.0 * hb * c2, h * s1),
-            (a * s1, 16.0 * hb * s2, h * c1),
-            (a * c1, 32.0 * hb * c2, -h * s1),
         ]
+        if full:
+            rows += [(-a * c1, -8.0 * hb * c2, h * s1), (a * s1, 16.0 * hb * s2, h * c1),
+                     (a * c1, 32.0 * hb * c2, -h * s1)]
+        return rows
 
 
 class Viviani(_RowsPath):
@@ -276,18 +291,19 @@ class Viviani(_RowsPath):
         self.center = as_point(center, "center")
         self._c = self.center.tolist()
 
-    def _rows(self, s: Any, m: Any) -> list[tuple[Any, Any, Any]]:
+    def _rows(self, s: Any, m: Any, full: bool = True) -> list[tuple[Any, Any, Any]]:
         a, c0 = self.a, self._c
         s1, c1 = m.sin(s), m.cos(s)
         sh, ch = m.sin(0.5 * s), m.cos(0.5 * s)
-        return [
+        rows = [
             (c0[0] + a * (1.0 + c1), c0[1] + a * s1, c0[2] + 2.0 * a * sh),
             (-a * s1, a * c1, a * ch),
             (-a * c1, -a * s1, -0.5 * a * sh),
-            (a * s1, -a * c1, -0.25 * a * ch),
-            (a * c1, a * s1, 0.125 * a * sh),
-            (-a * s1, a * c1, 0.0625 * a * ch),
         ]
+        if full:
+            rows += [(a * s1, -a * c1, -0.25 * a * ch), (a * c1, a * s1, 0.125 * a * sh),
+                     (-a * s1, a * c1, 0.0625 * a * ch)]
+        return rows
 
 
 # ------------------------------------------------------------ yaw reference
