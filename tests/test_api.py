@@ -76,9 +76,11 @@ def test_geometry_errors(sample):
         quadpath.normal_form(beyond_centre, 0.0, 0.0, circle)
 
 
-def test_import_is_fast_and_derives_nothing():
-    code = ("import time, sys; t = time.perf_counter(); import quadpath; "
-            "print(time.perf_counter() - t, 'sympy' in sys.modules)")
-    out = subprocess.run([sys.executable, "-c", code], check=True, capture_output=True, text=True).stdout.split()
-    assert float(out[0]) < 1.0
-    assert out[1] == "False"
+def test_import_derives_nothing():
+    """``import quadpath`` loads the generated functions, never SymPy or the derivation (behaviour,
+    not wall time: the import's speed follows from this)."""
+    code = ("import sys; import quadpath, quadpath.control; "
+            "print(sorted(m for m in sys.modules if m.split('.')[0] == 'sympy' or "
+            "(m.startswith('quadpath.derive.') and m != 'quadpath.derive.contract')))")
+    out = subprocess.run([sys.executable, "-c", code], check=True, capture_output=True, text=True).stdout
+    assert out.strip() == "[]", out  # the contract is plain data; nothing symbolic is loaded
