@@ -27,7 +27,7 @@ from bench.bench_engine import PATHS
 
 # the functions of quadpath.control.observer_law's namespace that are timed, with their rows
 LAW = {"arc_increment": "control: arc increment (step 4)", "newton": "control: Newton (step 3)",
-       "yaw_feedforward": "control: yaw feed-forward (step 7e)", "governor": "control: governor (step 7b)",
+       "path_feedforward": "control: path feed-forward (step 7e)", "governor": "control: governor (step 7b)",
        "lu_solve4": "control: LU solve (step 7f)", "reference_thrust": "control: reference thrust (step 7a)"}
 
 
@@ -57,7 +57,8 @@ class _Timers:
 def _instrument(timers: _Timers, controller, plant, path) -> None:
     for name, row in LAW.items():
         setattr(observer_law, name, timers.wrap(row, getattr(observer_law, name)))
-    for attr, row in (("_normal_form", "generated normal_form (b at the reference state, step 7d)"),
+    for attr, row in (("_normal_form_b", "generated normal_form_b (b at the reference state, step 7d)"),
+                      ("_normal_form_q", "generated normal_form_q (q at the flat state, step 7e)"),
                       ("_deviations", "generated deviations (step 5)"),
                       ("_nominal_b", "generated nominal_b (step 7d fallback)")):
         setattr(controller, attr, timers.wrap(row, getattr(controller, attr)))

@@ -96,12 +96,14 @@ GL4_WEIGHTS = (0.34785484513745385737, 0.65214515486254614263, 0.652145154862546
 # The C controller calls CONTROLLER_FUNCTIONS (with the shapes of their outputs, in order).
 FUNCTION_INPUTS = {
     "normal_form": ("x", "sigma", "jet", "params"),
+    "normal_form_b": ("x", "sigma", "jet", "params"),
+    "normal_form_q": ("x", "sigma", "jet", "params"),
     "nominal_b": ("yaw", "jet", "params"),
     "deviations": ("P", "yaw", "sigma", "jet"),
 }
 YAW_REFERENCE_INPUT = "yaw_jet"
 CONTROLLER_FUNCTIONS = {"deviations": (("CHANNELS",),), "nominal_b": (("CHANNELS", "CHANNELS"),),
-                        "normal_form": (("STATE",), ("CHANNELS",), ("CHANNELS", "CHANNELS"))}
+                        "normal_form_b": (("CHANNELS", "CHANNELS"),), "normal_form_q": (("CHANNELS",),)}
 
 # Dimensions (``QP_<NAME>`` in C): name -> (value, meaning).
 DIMENSIONS = {

@@ -10,6 +10,9 @@ from .normal_form import NormalForm, derive
 from .to_casadi import Translator
 
 FUNCTION_OPTIONS = {"cse": True}
+# normal_form's outputs that also get a function of their own (normal_form_b, normal_form_q): the
+# controller's steps 7d and 7e need only b, resp. only q.
+SUBSET_OUTPUTS = ("b", "q")
 
 
 def _inputs(nf: NormalForm, names: tuple[str, ...]) -> tuple[list[ca.SX], dict[sp.Symbol, ca.SX]]:
@@ -45,7 +48,8 @@ def _inputs(nf: NormalForm, names: tuple[str, ...]) -> tuple[list[ca.SX], dict[s
 
 
 def build_functions(nf: NormalForm) -> dict[str, ca.Function]:
-    """normal_form (xi, q, b), nominal_b (b0) and deviations (xi1) for one frame variant.
+    """normal_form (xi, q, b), its b and q alone (normal_form_b, normal_form_q), nominal_b (b0) and
+    deviations (xi1) for one frame variant.
 
     Layouts: xi is 16 entries, xi[4 k + j] = xi_{k+1}[j] with j over (sigma, e1, e2, dphi); b and b0 are
     4 x 4 (CasADi column-major storage in C).
@@ -65,7 +69,19 @@ def build_functions(nf: NormalForm) -> dict[str, ca.Function]:
         out = [translate.matrix(m) for m in outputs.values()]
         name = base_name + suffix
         functions[name] = ca.Function(name, inputs, out, list(input_names), list(outputs), FUNCTION_OPTIONS)
+    full = functions["normal_form" + suffix]
+    for output in SUBSET_OUTPUTS:
+        name = f"normal_form_{output}{suffix}"
+        functions[name] = subset_function(full, output, name)
     return functions
+
+
+def subset_function(full: ca.Function, output: str, name: str) -> ca.Function:
+    """``full`` with its one output ``output``: the same graph (the same operations on the same
+    operands, so bit-identical results), without the instructions that output does not need."""
+    inputs = full.sx_in()
+    return ca.Function(name, inputs, [full.call(inputs)[full.index_out(output)]], full.name_in(), [output],
+                       FUNCTION_OPTIONS)
 
 
 def all_functions() -> dict[str, ca.Function]:

@@ -6,8 +6,10 @@
  *   qp_deviations_yawref: P[3, 1], yaw[1, 1], sigma[1, 1], jet[18, 1], yaw_jet[5, 1] -> xi1[4, 1]; 67 operations
  *   qp_nominal_b: yaw[1, 1], jet[18, 1], params[2, 1] -> b0[4, 4]; 110 operations
  *   qp_nominal_b_yawref: yaw[1, 1], jet[18, 1], params[2, 1], yaw_jet[5, 1] -> b0[4, 4]; 129 operations
- *   qp_normal_form: x[16, 1], sigma[1, 1], jet[18, 1], params[2, 1] -> xi[16, 1], q[4, 1], b[4, 4]; 2782 operations
- *   qp_normal_form_yawref: x[16, 1], sigma[1, 1], jet[18, 1], params[2, 1], yaw_jet[5, 1] -> xi[16, 1], q[4, 1], b[4, 4]; 3525 operations
+ *   qp_normal_form_b: x[16, 1], sigma[1, 1], jet[18, 1], params[2, 1] -> b[4, 4]; 342 operations
+ *   qp_normal_form_b_yawref: x[16, 1], sigma[1, 1], jet[18, 1], params[2, 1], yaw_jet[5, 1] -> b[4, 4]; 478 operations
+ *   qp_normal_form_q: x[16, 1], sigma[1, 1], jet[18, 1], params[2, 1] -> q[4, 1]; 2392 operations
+ *   qp_normal_form_q_yawref: x[16, 1], sigma[1, 1], jet[18, 1], params[2, 1], yaw_jet[5, 1] -> q[4, 1]; 2999 operations
  */
 #ifndef QP_MODEL_H
 #define QP_MODEL_H
@@ -33,12 +35,18 @@ typedef char qp_check_casadi_real[(sizeof(casadi_real) == sizeof(qp_real)) ? 1 :
 #define QP_MODEL_NOMINAL_B_YAWREF qp_nominal_b_yawref
 #define QP_MODEL_NOMINAL_B_YAWREF_SZ_IW qp_nominal_b_yawref_SZ_IW
 #define QP_MODEL_NOMINAL_B_YAWREF_SZ_W qp_nominal_b_yawref_SZ_W
-#define QP_MODEL_NORMAL_FORM qp_normal_form
-#define QP_MODEL_NORMAL_FORM_SZ_IW qp_normal_form_SZ_IW
-#define QP_MODEL_NORMAL_FORM_SZ_W qp_normal_form_SZ_W
-#define QP_MODEL_NORMAL_FORM_YAWREF qp_normal_form_yawref
-#define QP_MODEL_NORMAL_FORM_YAWREF_SZ_IW qp_normal_form_yawref_SZ_IW
-#define QP_MODEL_NORMAL_FORM_YAWREF_SZ_W qp_normal_form_yawref_SZ_W
+#define QP_MODEL_NORMAL_FORM_B qp_normal_form_b
+#define QP_MODEL_NORMAL_FORM_B_SZ_IW qp_normal_form_b_SZ_IW
+#define QP_MODEL_NORMAL_FORM_B_SZ_W qp_normal_form_b_SZ_W
+#define QP_MODEL_NORMAL_FORM_B_YAWREF qp_normal_form_b_yawref
+#define QP_MODEL_NORMAL_FORM_B_YAWREF_SZ_IW qp_normal_form_b_yawref_SZ_IW
+#define QP_MODEL_NORMAL_FORM_B_YAWREF_SZ_W qp_normal_form_b_yawref_SZ_W
+#define QP_MODEL_NORMAL_FORM_Q qp_normal_form_q
+#define QP_MODEL_NORMAL_FORM_Q_SZ_IW qp_normal_form_q_SZ_IW
+#define QP_MODEL_NORMAL_FORM_Q_SZ_W qp_normal_form_q_SZ_W
+#define QP_MODEL_NORMAL_FORM_Q_YAWREF qp_normal_form_q_yawref
+#define QP_MODEL_NORMAL_FORM_Q_YAWREF_SZ_IW qp_normal_form_q_yawref_SZ_IW
+#define QP_MODEL_NORMAL_FORM_Q_YAWREF_SZ_W qp_normal_form_q_yawref_SZ_W
 /* 1: the yaw-reference frame (Remark 2) is available (qp_path.yaw_jet) */
 #define QP_MODEL_YAW_REFERENCE 1
 

@@ -8,7 +8,11 @@ import subprocess
 import sys
 from pathlib import Path
 
+import numpy as np
 import pytest
+from curves import CURVES, random_states
+from quadpath.control.compiled import fast_function
+from quadpath.normal_form import generated_function
 
 ROOT = Path(__file__).resolve().parents[1]
 GENERATED = ROOT / "generated"
@@ -47,13 +51,22 @@ def test_manifest_lists_functions_with_shapes_counts_and_versions():
     manifest = json.loads((GENERATED / "manifest.json").read_text())
     functions = {f["name"]: f for f in manifest["functions"]}
     for name in ("normal_form", "nominal_b", "deviations", "normal_form_yawref", "nominal_b_yawref",
-                 "deviations_yawref"):
+                 "deviations_yawref", "normal_form_b", "normal_form_q", "normal_form_b_yawref",
+                 "normal_form_q_yawref"):
         assert name in functions
         assert functions[name]["n_instructions"] > 0
     nf = functions["normal_form"]
     assert [i["name"] for i in nf["inputs"]] == ["x", "sigma", "jet", "params"]
     assert [i["shape"] for i in nf["inputs"]] == [[16, 1], [1, 1], [18, 1], [2, 1]]
     assert [o["shape"] for o in nf["outputs"]] == [[16, 1], [4, 1], [4, 4]]
+    for part, shape, full in (("b", [4, 4], 2), ("q", [4, 1], 1)):
+        for suffix in ("", "_yawref"):
+            entry = functions[f"normal_form_{part}{suffix}"]
+            assert entry["inputs"] == functions["normal_form" + suffix]["inputs"]
+            assert entry["outputs"] == [{"name": part, "shape": shape}]
+            # the subset drops the instructions its output does not need
+            assert entry["n_instructions"] < functions["normal_form" + suffix]["n_instructions"]
+            assert functions["normal_form" + suffix]["outputs"][full]["name"] == part
     assert set(manifest["tools"]) == {"casadi", "sympy", "jinja2"}
     assert len(manifest["derive_sources_sha256"]) == 64
     text = json.dumps(manifest).lower()
@@ -65,6 +78,33 @@ def test_normal_form_is_within_1_5x_of_the_automatic_differentiation_baseline():
     counts = {f["name"]: f["n_instructions"] for f in manifest["functions"]}
     for name, baseline in manifest["ad_baseline_n_instructions"].items():
         assert counts[name] <= 1.5 * baseline, f"{name}: {counts[name]} vs AD {baseline}"
+
+
+@pytest.mark.parametrize("curve", sorted(CURVES))
+@pytest.mark.parametrize("suffix", ["", "_yawref"])
+def test_normal_form_b_and_q_are_the_full_functions_outputs_bit_for_bit(curve, suffix):
+    """normal_form_b / normal_form_q (steps 7d, 7e) give exactly normal_form's b / q, through CasADi
+    and through the straight-line Python the controller runs."""
+    rng = np.random.default_rng(23)
+    x, s, jets = random_states(curve, 40, rng)
+    params = [9.81, 0.5]
+    full, part_b, part_q = (generated_function(n + suffix) for n in ("normal_form", "normal_form_b", "normal_form_q"))
+    fast_full, fast_b, fast_q = (fast_function(n + suffix) for n in ("normal_form", "normal_form_b", "normal_form_q"))
+    compared = 0
+    for i in range(len(s)):
+        extra = [list(rng.normal(size=5) * 0.1 + [x[i, 6], 0, 0, 0, 0])] if suffix else []
+        args = (x[i].tolist(), float(rng.uniform(-2, 2)), jets[i].reshape(-1).tolist(), params, *extra)
+        _, q, b = full(*args)
+        assert np.array(part_b(*args)).tobytes() == np.array(b).tobytes()
+        assert np.array(part_q(*args)).tobytes() == np.array(q).tobytes()
+        try:
+            _, q_fast, b_fast = fast_full(*args)
+        except (ArithmeticError, ValueError):  # a degenerate random yaw-reference frame
+            continue
+        assert np.array(fast_b(*args)[0]).tobytes() == np.array(b_fast).tobytes()
+        assert np.array(fast_q(*args)[0]).tobytes() == np.array(q_fast).tobytes()
+        compared += 1
+    assert compared > len(s) // 2
 
 
 @pytest.mark.skipif(shutil.which("gcc") is None, reason="gcc not installed")

@@ -152,7 +152,7 @@ def test_flat_state_is_the_reference_flight(yaw_reference):
     assert np.allclose(xi.reshape(4, 4), expect, rtol=0, atol=1e-12)
     residual = q.ravel() + b @ u - [sig[3], 0.0, 0.0, 0.0]
     assert np.max(np.abs(residual)) <= 1e-12 * (1 + np.max(np.abs(q)))
-    nf = fast_function(name)
+    nf = fast_function(name.replace("normal_form", "normal_form_q"))
     ff = path_feedforward(nf, jet, yaw_jet, [0.0, *sig[:3]], sig[3], (G, L))
     assert np.allclose(ff, b @ u, rtol=0, atol=1e-11)
 
@@ -161,7 +161,7 @@ def test_path_feedforward_vanishes_where_the_path_needs_no_input_and_is_off_near
     """On a circle at constant speed q(x_ref) = 0 (docs/paper-notes.md), so only the reference's
     snap is fed forward; near a vertical tangent without a yaw reference the heading is undefined
     and so is x_ref: (snap, 0, 0, 0)."""
-    nf = fast_function("normal_form")
+    nf = fast_function("normal_form_q")
     jet = Circle(1.5).jet(0.7).ravel().tolist()
     ff = path_feedforward(nf, jet, None, [0.0, 2.0, 0.0, 0.0], 0.0, (9.81, 0.7))
     assert np.allclose(ff, 0.0, atol=1e-12)

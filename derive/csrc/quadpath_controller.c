@@ -56,19 +56,33 @@ static int qp_call_nominal_b(const casadi_real **arg, casadi_real **res)
     casadi_real w[QP_MAX1(QP_MODEL_NOMINAL_B_SZ_W)];
     return QP_MODEL_NOMINAL_B(arg, res, iw, w, 0);
 }
-static int qp_call_normal_form(const casadi_real **arg, casadi_real **res)
+static int qp_call_normal_form_b(const casadi_real **arg, casadi_real **res)
 {
-    casadi_int iw[QP_MAX1(QP_MODEL_NORMAL_FORM_SZ_IW)];
-    casadi_real w[QP_MAX1(QP_MODEL_NORMAL_FORM_SZ_W)];
-    return QP_MODEL_NORMAL_FORM(arg, res, iw, w, 0);
+    casadi_int iw[QP_MAX1(QP_MODEL_NORMAL_FORM_B_SZ_IW)];
+    casadi_real w[QP_MAX1(QP_MODEL_NORMAL_FORM_B_SZ_W)];
+    return QP_MODEL_NORMAL_FORM_B(arg, res, iw, w, 0);
+}
+
+static int qp_call_normal_form_q(const casadi_real **arg, casadi_real **res)
+{
+    casadi_int iw[QP_MAX1(QP_MODEL_NORMAL_FORM_Q_SZ_IW)];
+    casadi_real w[QP_MAX1(QP_MODEL_NORMAL_FORM_Q_SZ_W)];
+    return QP_MODEL_NORMAL_FORM_Q(arg, res, iw, w, 0);
 }
 #if QP_MODEL_YAW_REFERENCE
 
-static int qp_call_normal_form_yawref(const casadi_real **arg, casadi_real **res)
+static int qp_call_normal_form_b_yawref(const casadi_real **arg, casadi_real **res)
 {
-    casadi_int iw[QP_MAX1(QP_MODEL_NORMAL_FORM_YAWREF_SZ_IW)];
-    casadi_real w[QP_MAX1(QP_MODEL_NORMAL_FORM_YAWREF_SZ_W)];
-    return QP_MODEL_NORMAL_FORM_YAWREF(arg, res, iw, w, 0);
+    casadi_int iw[QP_MAX1(QP_MODEL_NORMAL_FORM_B_YAWREF_SZ_IW)];
+    casadi_real w[QP_MAX1(QP_MODEL_NORMAL_FORM_B_YAWREF_SZ_W)];
+    return QP_MODEL_NORMAL_FORM_B_YAWREF(arg, res, iw, w, 0);
+}
+
+static int qp_call_normal_form_q_yawref(const casadi_real **arg, casadi_real **res)
+{
+    casadi_int iw[QP_MAX1(QP_MODEL_NORMAL_FORM_Q_YAWREF_SZ_IW)];
+    casadi_real w[QP_MAX1(QP_MODEL_NORMAL_FORM_Q_YAWREF_SZ_W)];
+    return QP_MODEL_NORMAL_FORM_Q_YAWREF(arg, res, iw, w, 0);
 }
 
 static int qp_call_deviations_yawref(const casadi_real **arg, casadi_real **res)
@@ -126,13 +140,14 @@ static int qp_eval_nominal_b(const qp_controller *c, qp_real yaw, const qp_real 
     return qp_call_nominal_b(arg, res);
 }
 
-/* q and b of the generated normal_form at x16 (sigma = 0; steps 7d and 7e). */
+/* The generated normal_form's b (want_b != 0: normal_form_b, step 7d) or q (normal_form_q, step 7e)
+   at x16, sigma = 0. */
 static int qp_eval_normal_form(const qp_controller *c, const qp_real x16[QP_STATE], const qp_real jet[QP_JET],
-                               const qp_real yaw_jet[QP_YAW_JET], qp_real q[QP_CHANNELS], qp_real b[QP_B0])
+                               const qp_real yaw_jet[QP_YAW_JET], int want_b, qp_real *out)
 {
     const casadi_real *arg[5];
-    casadi_real *res[3];
-    qp_real model[QP_MODEL_PARAMS], xi[QP_STATE], sigma = QP_R(0.0);
+    casadi_real *res[1];
+    qp_real model[QP_MODEL_PARAMS], sigma = QP_R(0.0);
     model[0] = c->params.g;
     model[1] = c->params.l;
     arg[0] = x16;
@@ -140,15 +155,14 @@ static int qp_eval_normal_form(const qp_controller *c, const qp_real x16[QP_STAT
     arg[2] = jet;
     arg[3] = model;
     arg[4] = yaw_jet;
-    res[0] = xi;
-    res[1] = q;
-    res[2] = b;
+    res[0] = out;
 #if QP_MODEL_YAW_REFERENCE
-    if (c->path.yaw_jet != 0) return qp_call_normal_form_yawref(arg, res);
+    if (c->path.yaw_jet != 0)
+        return want_b ? qp_call_normal_form_b_yawref(arg, res) : qp_call_normal_form_q_yawref(arg, res);
 #else
     if (c->path.yaw_jet != 0) return 1;
 #endif
-    return qp_call_normal_form(arg, res);
+    return want_b ? qp_call_normal_form_b(arg, res) : qp_call_normal_form_q(arg, res);
 }
 
 /* ---------------------------------------------------------------- linear algebra */
@@ -528,11 +542,11 @@ static int qp_flat_state(const qp_controller *c, const qp_real jet[QP_JET], cons
 static void qp_path_feed_forward(const qp_controller *c, const qp_real jet[QP_JET], const qp_real yaw_jet[QP_YAW_JET],
                                  qp_real snap, qp_real ff[QP_CHANNELS])
 {
-    qp_real x16[QP_STATE], q[QP_CHANNELS], b[QP_B0];
+    qp_real x16[QP_STATE], q[QP_CHANNELS];
     int i;
     ff[0] = snap;
     ff[1] = ff[2] = ff[3] = QP_R(0.0);
-    if (qp_flat_state(c, jet, yaw_jet, x16) != 0 || qp_eval_normal_form(c, x16, jet, yaw_jet, q, b) != 0) return;
+    if (qp_flat_state(c, jet, yaw_jet, x16) != 0 || qp_eval_normal_form(c, x16, jet, yaw_jet, 0, q) != 0) return;
     for (i = 0; i < QP_CHANNELS; ++i)
         if (!qp_finite(q[i])) return;
     ff[0] = snap - q[0];
@@ -565,7 +579,7 @@ static int qp_reference_b0(const qp_controller *c, const qp_real P[QP_SPACE], qp
 {
     const qp_real g = c->params.g, lg = c->params.l * c->params.g;
     const qp_real tmax = QP_SQRT(QP_R(1.0) - QP_SECH2_MIN);
-    qp_real x16[QP_STATE], b_ref[QP_B0], q[QP_CHANNELS], cy, sy, bx, by, bz, th, im, acc = QP_R(0.0);
+    qp_real x16[QP_STATE], b_ref[QP_B0], cy, sy, bx, by, bz, th, im, acc = QP_R(0.0);
     int i, j;
     cy = QP_COS(yaw_b0);
     sy = QP_SIN(yaw_b0);
@@ -581,7 +595,7 @@ static int qp_reference_b0(const qp_controller *c, const qp_real P[QP_SPACE], qp
     x16[7] = QP_ATAN2(bx, bz);                          /* theta */
     x16[8] = -QP_ASIN(qp_clamp(by, QP_R(-1.0), QP_R(1.0))); /* psi */
     x16[12] = lg * QP_ATANH(th);                        /* ubar1 */
-    if (qp_eval_normal_form(c, x16, jet, yaw_jet, q, b_ref) == 0) {
+    if (qp_eval_normal_form(c, x16, jet, yaw_jet, 1, b_ref) == 0) {
         im = QP_R(1.0) / mu;
         for (j = 0; j < QP_CHANNELS; ++j)
             for (i = 0; i < QP_CHANNELS; ++i)

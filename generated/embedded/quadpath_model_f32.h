@@ -71,6 +71,42 @@ int qp_deviations_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int 
 #define qp_deviations_SZ_RES 1
 #define qp_deviations_SZ_IW 0
 #define qp_deviations_SZ_W 0
+int qp_normal_form_b(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
+int qp_normal_form_b_checkout(void);
+void qp_normal_form_b_release(int mem);
+void qp_normal_form_b_incref(void);
+void qp_normal_form_b_decref(void);
+casadi_int qp_normal_form_b_n_in(void);
+casadi_int qp_normal_form_b_n_out(void);
+casadi_real qp_normal_form_b_default_in(casadi_int i);
+const char* qp_normal_form_b_name_in(casadi_int i);
+const char* qp_normal_form_b_name_out(casadi_int i);
+const casadi_int* qp_normal_form_b_sparsity_in(casadi_int i);
+const casadi_int* qp_normal_form_b_sparsity_out(casadi_int i);
+int qp_normal_form_b_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+int qp_normal_form_b_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+#define qp_normal_form_b_SZ_ARG 4
+#define qp_normal_form_b_SZ_RES 1
+#define qp_normal_form_b_SZ_IW 0
+#define qp_normal_form_b_SZ_W 0
+int qp_normal_form_q(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
+int qp_normal_form_q_checkout(void);
+void qp_normal_form_q_release(int mem);
+void qp_normal_form_q_incref(void);
+void qp_normal_form_q_decref(void);
+casadi_int qp_normal_form_q_n_in(void);
+casadi_int qp_normal_form_q_n_out(void);
+casadi_real qp_normal_form_q_default_in(casadi_int i);
+const char* qp_normal_form_q_name_in(casadi_int i);
+const char* qp_normal_form_q_name_out(casadi_int i);
+const casadi_int* qp_normal_form_q_sparsity_in(casadi_int i);
+const casadi_int* qp_normal_form_q_sparsity_out(casadi_int i);
+int qp_normal_form_q_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+int qp_normal_form_q_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+#define qp_normal_form_q_SZ_ARG 4
+#define qp_normal_form_q_SZ_RES 1
+#define qp_normal_form_q_SZ_IW 0
+#define qp_normal_form_q_SZ_W 0
 int qp_normal_form_yawref(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
 int qp_normal_form_yawref_checkout(void);
 void qp_normal_form_yawref_release(int mem);
@@ -125,6 +161,42 @@ int qp_deviations_yawref_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casa
 #define qp_deviations_yawref_SZ_RES 1
 #define qp_deviations_yawref_SZ_IW 0
 #define qp_deviations_yawref_SZ_W 0
+int qp_normal_form_b_yawref(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
+int qp_normal_form_b_yawref_checkout(void);
+void qp_normal_form_b_yawref_release(int mem);
+void qp_normal_form_b_yawref_incref(void);
+void qp_normal_form_b_yawref_decref(void);
+casadi_int qp_normal_form_b_yawref_n_in(void);
+casadi_int qp_normal_form_b_yawref_n_out(void);
+casadi_real qp_normal_form_b_yawref_default_in(casadi_int i);
+const char* qp_normal_form_b_yawref_name_in(casadi_int i);
+const char* qp_normal_form_b_yawref_name_out(casadi_int i);
+const casadi_int* qp_normal_form_b_yawref_sparsity_in(casadi_int i);
+const casadi_int* qp_normal_form_b_yawref_sparsity_out(casadi_int i);
+int qp_normal_form_b_yawref_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+int qp_normal_form_b_yawref_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+#define qp_normal_form_b_yawref_SZ_ARG 5
+#define qp_normal_form_b_yawref_SZ_RES 1
+#define qp_normal_form_b_yawref_SZ_IW 0
+#define qp_normal_form_b_yawref_SZ_W 0
+int qp_normal_form_q_yawref(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
+int qp_normal_form_q_yawref_checkout(void);
+void qp_normal_form_q_yawref_release(int mem);
+void qp_normal_form_q_yawref_incref(void);
+void qp_normal_form_q_yawref_decref(void);
+casadi_int qp_normal_form_q_yawref_n_in(void);
+casadi_int qp_normal_form_q_yawref_n_out(void);
+casadi_real qp_normal_form_q_yawref_default_in(casadi_int i);
+const char* qp_normal_form_q_yawref_name_in(casadi_int i);
+const char* qp_normal_form_q_yawref_name_out(casadi_int i);
+const casadi_int* qp_normal_form_q_yawref_sparsity_in(casadi_int i);
+const casadi_int* qp_normal_form_q_yawref_sparsity_out(casadi_int i);
+int qp_normal_form_q_yawref_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+int qp_normal_form_q_yawref_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+#define qp_normal_form_q_yawref_SZ_ARG 5
+#define qp_normal_form_q_yawref_SZ_RES 1
+#define qp_normal_form_q_yawref_SZ_IW 0
+#define qp_normal_form_q_yawref_SZ_W 0
 void quadpath_model_f32_casadi_version(int* major, int* minor, int* patch);
 int quadpath_model_f32_casadi_int_size(void);
 int quadpath_model_f32_casadi_real_size(void);

@@ -130,17 +130,17 @@ def flat_state(jet: Sequence[float], yaw_jet: Sequence[float] | None, ref: Seque
     return x16
 
 
-def path_feedforward(normal_form: Callable, jet: Sequence[float], yaw_jet: Sequence[float] | None,
+def path_feedforward(normal_form_q: Callable, jet: Sequence[float], yaw_jet: Sequence[float] | None,
                      ref: Sequence[float], snap: float, params: tuple[float, float]) -> list[float]:
     """``ff = (snap, 0, 0, 0) - q(x_ref)`` (step 7e) with ``x_ref`` = :func:`flat_state` and ``q`` of
-    the generated ``normal_form`` (``params = (g, l)``); ``(snap, 0, 0, 0)`` where ``x_ref`` or ``q``
-    is undefined."""
+    the generated ``normal_form_q`` (``normal_form``'s q alone; ``params = (g, l)``); ``(snap, 0, 0, 0)``
+    where ``x_ref`` or ``q`` is undefined."""
     g, l = params
     x16 = flat_state(jet, yaw_jet, ref, g, l * g)
     if x16 is not None:
         tail = () if yaw_jet is None else (yaw_jet,)
         try:
-            _, q, _ = normal_form(x16, 0.0, jet, params, *tail)
+            (q,) = normal_form_q(x16, 0.0, jet, params, *tail)
         except (ArithmeticError, ValueError):
             q = None
         if q is not None and all(math.isfinite(v) for v in q):

@@ -36,7 +36,8 @@ Points the architecture leaves open, fixed here and in the C identically:
   as a non-finite result.
 * step 8: with rotor limits, a force below 0 (or NaN) becomes 0 and one above Fmax becomes Fmax.
 
-The generated ``deviations``, ``normal_form`` and ``nominal_b`` are evaluated through
+The generated ``deviations``, ``normal_form_b`` (step 7d), ``normal_form_q`` (step 7e) and ``nominal_b``
+(``normal_form_b``/``_q``: ``normal_form``'s b/q alone, the same operations) are evaluated through
 :func:`quadpath.control.compiled.fast_function` (the same operations as the generated C).
 """
 
@@ -149,7 +150,8 @@ class ObserverController:
         suffix = "_yawref" if self.yaw_reference else ""
         self._deviations = fast_function("deviations" + suffix)
         self._nominal_b = fast_function("nominal_b" + suffix)
-        self._normal_form = fast_function("normal_form" + suffix)
+        self._normal_form_b = fast_function("normal_form_b" + suffix)
+        self._normal_form_q = fast_function("normal_form_q" + suffix)
         self._params = (self.g, self.l)
         self._lg = self.l * self.g
         self._mixer = ExtensionForces(vehicle, self.g, self.l, self.limit_forces)
@@ -242,7 +244,7 @@ class ObserverController:
         tail = () if yaw_jet is None else (yaw_jet,)
         try:
             x16 = reference_state(P, yaw, f, mu, self.g, self._lg)
-            _, _, b_ref = self._normal_form(x16, 0.0, jet, self._params, *tail)
+            (b_ref,) = self._normal_form_b(x16, 0.0, jet, self._params, *tail)
             b0 = scale_columns(b_ref, mu, self.inertia.beta)
         except (ArithmeticError, ValueError):
             b0 = None
@@ -412,7 +414,7 @@ class ObserverController:
         snap = reference.set_snap(self.v_t)
         # 7d. b0 at the reference flight state; 7e. path feed-forward
         b0 = self._b0(P_b0, yaw_b0, jet, yaw_jet, f, mu)
-        ff = path_feedforward(self._normal_form, jet, yaw_jet, reference.ref, snap, self._params)
+        ff = path_feedforward(self._normal_form_q, jet, yaw_jet, reference.ref, snap, self._params)
         # 7f. U = sat_N(b0^-1 (w + ff)), held at 0 while the observer settles
         g1, g2, g3, g4 = gains.gamma
         w = [-Z[i][4] - g1 * xi1[i] - g2 * Z[i][1] - g3 * Z[i][2] - g4 * Z[i][3] for i in range(4)]
