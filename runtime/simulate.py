@@ -37,8 +37,9 @@ yaw-reference frame of Remark 2), ``dyaw`` (yaw minus the
 tangent heading or yaw reference, wrapped), ``dist = |P - eta(s)|``, ``sigma_dot =
 |eta'| (eta'.V) / (|eta'|^2 - (P - eta).eta'')``, ``speed_error = sigma_dot - V*``,
 ``tube_ok`` (1 where the closest point is regular, g' < 0); with a controller whose
-``gains_summary()`` has ``governor`` (the observer law) also ``v_target``, the speed governor's
-target at ``s_controller`` (V* where it is inactive).
+``gains_summary()`` has ``governor`` (the observer law) also ``v_target``, recorded from the
+controller: the governed target speed ``v_t`` its step used (evaluated every ``GOV_EVERY`` samples
+and held between; V* where the governor is inactive or the controller is not initialised).
 """
 
 from __future__ import annotations
@@ -51,7 +52,6 @@ from typing import Any
 
 import numpy as np
 from quadpath.control.protocol import ContinuousController, Controller
-from quadpath.control.reference import governed_speeds
 from quadpath.flight.faults import fault_schedule
 from quadpath.flight.plant import Plant
 from quadpath.paths.frames import frame_at, wrap_angle
@@ -192,6 +192,7 @@ def simulate(
     if noise is not None and hasattr(noise, "reset"):
         noise.reset()
 
+    governed = "governor" in controller.gains_summary()
     wall0 = time.perf_counter()
     if mode == "continuous":
         if measures != "state" or not isinstance(controller, ContinuousController):
@@ -217,7 +218,7 @@ def simulate(
             data = fly(controller, plant, x0, n_steps, cdt, substeps, h, noise, schedule, record_every)
         else:
             rows, n_steps = _run_sampled(controller, plant, x0, duration, cdt, substeps, h, noise,
-                                         record_every, progress, schedule)
+                                         record_every, progress, schedule, governed)
             data = _columns(rows)
         controller_dt = cdt
     wall_loop = time.perf_counter() - wall0
@@ -226,11 +227,10 @@ def simulate(
     cols.update(truth_columns(path, cols["t"], data[_POSITION].T, data[_VELOCITY].T, controller.speed,
                               cols["yaw"], cols["s_controller"]))
     gains = controller.gains_summary()
-    if "governor" in gains:
+    if governed:
         # where and by how much the controller's speed governor lowers V* (objective (5) judges the
-        # speed against this target where it is below V*)
-        cols["v_target"] = governed_speeds(path, cols["s_controller"], controller.speed,
-                                           gains["governor"]["a_lat"])
+        # speed against this target where it is below V*): recorded after BASE_COLUMNS
+        cols["v_target"] = data[len(BASE_COLUMNS)]
     wall = time.perf_counter() - wall0
     statuses, counts = np.unique(cols["status"].astype(int), return_counts=True)
     meta = {
@@ -263,13 +263,13 @@ def simulate(
 
 
 def _columns(rows: list[list[float]]) -> np.ndarray:
-    """The recorded rows as one block (len(BASE_COLUMNS), N), each column a contiguous row (the C
-    engine records its columns so already)."""
+    """The recorded rows as one block (len(BASE_COLUMNS), N) (+ 1 row: v_target of a governed
+    controller), each column a contiguous row (the C engine records its columns so already)."""
     return np.array(rows, dtype=float).T.copy()
 
 
 def _run_sampled(controller, plant, x, duration, cdt, substeps, h, noise, record_every, progress,
-                 faults=None):
+                 faults=None, governed=False):
     n = round(duration / cdt)
     observer = controller.measures == "position_yaw"
     rows = []
@@ -296,7 +296,10 @@ def _run_sampled(controller, plant, x, duration, cdt, substeps, h, noise, record
             F, status = step_ctrl(t, x)
         if k % record_every == 0:
             s_ctrl = controller.s if controller.initialised else math.nan
-            rows.append([t, *x, *controller.ext_sample, *clip(F), status, s_ctrl, *m])
+            row = [t, *x, *controller.ext_sample, *clip(F), status, s_ctrl, *m]
+            if governed:
+                row.append(controller.v_t)
+            rows.append(row)
         if k == n:
             break
         x = steps_plant(t, x, F, h, substeps)

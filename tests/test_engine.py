@@ -323,3 +323,26 @@ def test_builtin_curve_with_a_yaw_reference_gets_c_jets(path_table):
     assert engine.engine_controller(controller).provider == "curve"
     assert np.max(np.abs(_positions(r["c"]) - _positions(r["python"]))) <= 1e-9
     assert np.max(np.abs(r["c"]["dyaw"] - r["python"]["dyaw"])) <= 1e-9
+
+
+@pytest.mark.parametrize("engine_name", ["python", "c"])
+def test_v_target_is_the_governed_target_the_controller_held(engine_name):
+    """v_target is the v_t each step used: the governor at the step's s every GOV_EVERY samples from
+    the first initialised one, held between, below V* in the figure-eight's tight turns at 1.5 m/s."""
+    from quadpath.control.reference import GOV_EVERY, governor
+
+    sc, path, base, plant, x0 = _setup("figure-eight")
+    controller = type(base)(path, base.vehicle, base.gains, 1.5, base.dt, g=base.g, l=base.l,
+                            limit_forces=base.limit_forces)
+    r = simulate(path, controller, 3.0, x0, plant=plant, dt=sc.simulation.dt, engine=engine_name)
+    v, s = r["v_target"], r["s_controller"]
+    k0 = int(np.argmax(np.isfinite(s)))
+    assert np.all(v[:k0] == 1.5)
+    a_lat = controller.gains_summary()["governor"]["a_lat"]
+    for k in range(k0, len(v)):
+        if (k - k0) % GOV_EVERY == 0:
+            want = governor(path, float(s[k]), path.jet(float(s[k])).ravel().tolist(), 1.5, a_lat)
+            assert v[k] == pytest.approx(want, rel=1e-9, abs=0), k
+        else:
+            assert v[k] == v[k - 1], k
+    assert np.min(v) < 1.5

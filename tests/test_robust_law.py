@@ -19,14 +19,13 @@ from quadpath.control.reference import (
     OMEGA_R,
     R_MAX,
     Reference,
-    governed_speeds,
     governor,
     lateral_acceleration_bound,
 )
 from quadpath.derive.contract import STATUS, STATUS_NAMES
 from quadpath.flight.vehicle import Vehicle, crazyflie, one_kg
 from quadpath.normal_form import generated_function
-from quadpath.paths import Circle, FigureEight, Helix, Line
+from quadpath.paths import Circle, Helix, Line
 
 DT = 0.002
 
@@ -79,11 +78,6 @@ def test_governor_bounds():
     assert governor(circle, 0.4, jet, 1.0, a_lat) == 1.0
     line = Line((0, 0, 1), (5, 1, 1))
     assert governor(line, 0.5, line.jet(0.5).ravel().tolist(), 7.0, a_lat) == 7.0
-    # vectorised twin for the results: the same numbers
-    f8 = FigureEight()
-    s = np.linspace(0.0, 6.0, 41)
-    scalar = [governor(f8, x, f8.jet(x).ravel().tolist(), 2.5, a_lat) for x in s]
-    assert np.allclose(governed_speeds(f8, s, 2.5, a_lat), scalar, rtol=1e-12, atol=0)
 
 
 def _mp_figure_eight(s, k):

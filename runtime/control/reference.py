@@ -16,7 +16,6 @@ from collections.abc import Sequence
 
 import numpy as np
 from quadpath.derive.contract import ROBUST
-from quadpath.paths.base import dot3
 
 OMEGA_R = ROBUST["OMEGA_R"][0]
 A_LAT_MARGIN = ROBUST["A_LAT_MARGIN"][0]
@@ -25,7 +24,6 @@ LOOK = ROBUST["LOOK"][0]
 GOV_SAMPLES = ROBUST["GOV_SAMPLES"][0]
 GOV_EVERY = ROBUST["GOV_EVERY"][0]
 
-_D12 = slice(1, 3)  # the jet rows eta', eta''
 _C3 = OMEGA_R * OMEGA_R * OMEGA_R
 _C2 = 3 * OMEGA_R * OMEGA_R
 _C1 = 3 * OMEGA_R
@@ -37,34 +35,26 @@ def lateral_acceleration_bound(g: float, l: float) -> float:
     return A_LAT_MARGIN * g * math.sqrt((1 + l) * (1 + l) - 1)
 
 
-def curvature(jet, row: int = 1) -> float:
-    """``|eta' x eta''| / |eta'|^3`` from a flat jet (``jet[3 k + i]``; rows of an (18, N) array
-    give N curvatures) whose row ``row`` is eta' (1: a whole jet; 0: one that starts at eta')."""
-    j = 3 * row
-    a0, a1, a2, b0, b1, b2 = jet[j], jet[j + 1], jet[j + 2], jet[j + 3], jet[j + 4], jet[j + 5]
+def curvature(jet) -> float:
+    """``|eta' x eta''| / |eta'|^3`` from a flat jet (``jet[3 k + i]``)."""
+    a0, a1, a2, b0, b1, b2 = jet[3], jet[4], jet[5], jet[6], jet[7], jet[8]
     c0, c1, c2 = a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0
     p = np.sqrt(a0 * a0 + a1 * a1 + a2 * a2)
     return np.sqrt(c0 * c0 + c1 * c1 + c2 * c2) / ((p * p) * p)
 
 
-def _look_ahead(path, s, sp, speed: float, i):
+def _look_ahead(path, s: float, sp: float, speed: float, i: int) -> float:
     """Parameters ``s + i ds``, ``ds = ((V* LOOK) / |eta'|) / GOV_SAMPLES``, clamped to an open
     path's range."""
     si = s + i * (((speed * LOOK) / sp) / GOV_SAMPLES)
     if not path.closed:
         lo, hi = path.s_range
-        si = np.clip(si, lo, hi) if isinstance(si, np.ndarray) else min(max(si, lo), hi)
+        si = min(max(si, lo), hi)
     return si
 
 
-def speed_limit(K, speed: float, a_lat: float):
-    """``min(V*, sqrt(a_lat / K), R_MAX / K)``; V* unless ``K > 0``. Elementwise for an array K."""
-    if isinstance(K, np.ndarray):
-        out = np.full(K.shape, float(speed))
-        pos = K > 0.0
-        k = K[pos]
-        out[pos] = np.minimum(np.minimum(speed, np.sqrt(a_lat / k)), R_MAX / k)
-        return out
+def speed_limit(K: float, speed: float, a_lat: float) -> float:
+    """``min(V*, sqrt(a_lat / K), R_MAX / K)``; V* unless ``K > 0``."""
     if not K > 0.0:
         return speed
     return min(min(speed, math.sqrt(a_lat / K)), R_MAX / K)
@@ -81,26 +71,6 @@ def governor(path, s: float, jet: Sequence[float], speed: float, a_lat: float) -
         if kap > K:  # noqa: PLR1730 (a NaN curvature is skipped, as in the C twin)
             K = kap
     return speed_limit(K, speed, a_lat)
-
-
-def governed_speeds(path, s: np.ndarray, speed: float, a_lat: float) -> np.ndarray:
-    """:func:`governor` at every parameter of ``s`` (vectorised jets; for the results: where and by
-    how much the governor lowers V*)."""
-    s = np.asarray(s, dtype=float)
-    out = np.full(s.shape, float(speed))
-    ok = np.isfinite(s)
-    if not np.any(ok):
-        return out
-    s = s[ok]
-    J = path.jet(s, _D12)  # (N, 2, 3): eta', eta''
-    sp = np.sqrt(dot3(J[:, 0, :], J[:, 0, :]))
-    K = np.zeros(s.size)
-    for i in range(GOV_SAMPLES + 1):
-        Ji = J if i == 0 else path.jet(_look_ahead(path, s, sp, speed, i), _D12)
-        kap = curvature(Ji.reshape(-1, 6).T, row=0)
-        K = np.where(kap > K, kap, K)
-    out[ok] = speed_limit(K, speed, a_lat)
-    return out
 
 
 class Reference:

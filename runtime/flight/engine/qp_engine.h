@@ -2,7 +2,7 @@
  * (quadpath_controller.h, qp_step every dt), the plant of qp_plant.h integrated over the sample
  * with the rotor forces held (zero-order hold), measurement noise and the faults of the
  * [[faults]] schedule given as per-sample arrays (quadpath.flight.faults). One call flies a whole
- * flight and records the columns of quadpath.simulate's BASE_COLUMNS; it is
+ * flight and records the columns of quadpath.simulate's BASE_COLUMNS and v_target; it is
  * quadpath.simulate's sampled loop, step for step. */
 #ifndef QP_ENGINE_H
 #define QP_ENGINE_H
@@ -11,8 +11,9 @@
 #include "quadpath_controller.h"
 
 /* t, 12 states, ubar1, rho1, u2, rho2, F1..F4, status, s_controller, then the measurement given to
-   the controller: t_meas, x_meas, y_meas, z_meas, yaw_meas */
-#define QP_ENGINE_COLUMNS 28
+   the controller: t_meas, x_meas, y_meas, z_meas, yaw_meas, then v_target (the governed target
+   speed v_t the step used) */
+#define QP_ENGINE_COLUMNS 29
 
 /* Per-sample inputs, k = 0..n_samples - 1 (sample k at t = k dt); a NULL array means "none". */
 typedef struct {
