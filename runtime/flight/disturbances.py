@@ -108,11 +108,19 @@ class Gust:
         rng = np.random.default_rng(seed)
         a = math.exp(-dt / tau)
         w = rng.standard_normal((n, 3)) * std3 * math.sqrt(1.0 - a * a)
+        x0 = rng.standard_normal(3) * std3
         x = np.empty((n, 3))
-        x[0] = rng.standard_normal(3) * std3
-        for i in range(1, n):
-            x[i] = a * x[i - 1] + w[i]
-        self._samples = [tuple(float(v) for v in row) for row in x + np.array(self.mean)]
+        for j in range(3):  # x[i] = a x[i-1] + w[i], one axis at a time in Python floats
+            xi = float(x0[j])
+            column = [xi]
+            for wi in w[1:, j].tolist():
+                xi = a * xi + wi
+                column.append(xi)
+            x[:, j] = column
+        self.samples = x + np.array(self.mean)
+        """(n, 3) the gust at ``t = i dt`` (read-only)."""
+        self.samples.flags.writeable = False
+        self._samples = list(map(tuple, self.samples.tolist()))
 
     def __call__(self, t: float) -> Vector3:
         u = max(t, 0.0) / self.dt

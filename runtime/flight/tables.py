@@ -12,6 +12,7 @@
 
 from __future__ import annotations
 
+import functools
 import math
 
 import numpy as np
@@ -57,33 +58,61 @@ def force_table(force, n_samples: int, dt: float, substeps: int,
     if force is None:
         return None
     entries = _entries(force)
-    steps = max(0, n_samples - 1) * substeps
-    k = np.repeat(np.arange(max(0, n_samples - 1)), substeps)
-    i = np.tile(np.arange(substeps), max(0, n_samples - 1))
-    ti = k * float(dt) + i * float(h)
-    h2 = 0.5 * float(h)
-    times = np.stack([ti, ti + h2, ti + float(h)], axis=1)  # (steps, 3)
+    grid = (int(n_samples), float(dt), int(substeps), float(h))
+    times = _stage_times(*grid)
     drag = np.empty(len(entries))
-    profile = np.empty((len(entries), steps, 3, 3))
+    profile = np.empty((len(entries), *times.shape, 3))
     for e, entry in enumerate(entries):
         drag[e] = entry.drag if isinstance(entry, Wind) else -1.0
-        profile[e] = _profile_values(entry.profile, times)
+        _profile_values(entry.profile, grid, profile[e])
     return drag, profile
 
 
-def _profile_values(p, times: np.ndarray) -> np.ndarray:
-    """``p(t)`` for every entry of ``times`` (shape + (3,)): the profile's own arithmetic,
-    vectorized for the profiles of quadpath.flight.disturbances whose formula has no library
-    function (numpy's sin may differ from math.sin in the last bit), else called per time."""
+@functools.lru_cache(maxsize=8)
+def _stage_times(n_samples: int, dt: float, substeps: int, h: float) -> np.ndarray:
+    """(steps, 3) RK4 stage times ``t_i, t_i + h/2, t_i + h`` of every plant step (read-only;
+    the same for every flight of a campaign)."""
+    k = np.repeat(np.arange(max(0, n_samples - 1)), substeps)
+    i = np.tile(np.arange(substeps), max(0, n_samples - 1))
+    ti = k * dt + i * h
+    h2 = 0.5 * h
+    times = np.stack([ti, ti + h2, ti + h], axis=1)
+    times.flags.writeable = False
+    return times
+
+
+@functools.lru_cache(maxsize=8)
+def _gust_weights(grid: tuple[int, float, int, float], dt: float, n: int
+                  ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Where :meth:`quadpath.flight.disturbances.Gust.__call__` reads its ``n`` samples (period
+    ``dt``) at the stage times of ``grid`` (:func:`_stage_times`, flat): sample ``i``, ``i + 1``,
+    the fraction ``f`` and where it holds the last sample."""
+    u = np.maximum(_stage_times(*grid).ravel(), 0.0) / dt
+    i = np.minimum(u.astype(np.int64), n - 1)
+    weights = i, np.minimum(i + 1, n - 1), (u - i)[:, None], np.flatnonzero(i >= n - 1)
+    for a in weights:
+        a.flags.writeable = False
+    return weights
+
+
+def _profile_values(p, grid: tuple[int, float, int, float], out: np.ndarray) -> None:
+    """``out[...] = p(t)`` for every stage time of ``grid`` (``out``: (steps, 3, 3)): the profile's own
+    arithmetic, vectorized for the profiles of quadpath.flight.disturbances whose formula has no
+    library function (numpy's sin may differ from math.sin in the last bit), else called per time."""
+    times = _stage_times(*grid)
     if isinstance(p, Constant):
-        return np.broadcast_to(np.array(p.value), times.shape + (3,))
-    if isinstance(p, Step):
-        return np.where((times >= p.t_step)[..., None], np.array(p.value), np.array(p.before))
-    if isinstance(p, Gust):
-        samples = np.array(p._samples)
-        u = np.maximum(times, 0.0) / p.dt
-        i = np.minimum(u.astype(np.int64), len(samples) - 1)
-        f = (u - i)[..., None]
-        a, b = samples[i], samples[np.minimum(i + 1, len(samples) - 1)]
-        return np.where((i >= len(samples) - 1)[..., None], samples[-1], a + f * (b - a))
-    return np.array([p(t) for t in times.ravel().tolist()], dtype=float).reshape(times.shape + (3,))
+        out[...] = p.value
+    elif isinstance(p, Step):
+        out[...] = p.before
+        out[times >= p.t_step] = p.value
+    elif isinstance(p, Gust):
+        i, i1, f, held = _gust_weights(grid, p.dt, len(p.samples))
+        flat = out.reshape(-1, 3)
+        a = np.take(p.samples, i, axis=0)
+        np.take(p.samples, i1, axis=0, out=flat)
+        flat -= a
+        flat *= f
+        flat += a  # a + f (b - a), as Gust.__call__
+        flat[held] = p.samples[-1]
+    else:
+        out[...] = np.array([p(t) for t in times.ravel().tolist()], dtype=float).reshape(out.shape)
