@@ -17,6 +17,8 @@ import pytest
 from quadpath import cli
 from quadpath.campaign import CampaignError, execute, load_campaign, parse_campaign, run_campaign, store
 from quadpath.campaign.draws import plan_flights
+from quadpath.results.metrics import summarize
+from quadpath.scenario import run_scenario
 
 # 10 draws x 2 grid points = 20 short flights on two cheap bases, every kind of draw and a set
 # expression; flights that cannot meet objective (5) in 0.6 s are fine (rows are compared).
@@ -163,11 +165,34 @@ def test_a_killed_campaign_resumes_to_the_same_rows(reference, tmp_path):
 
 
 def test_paths_are_built_once_per_base(tmp_path):
-    execute._PATHS.clear()
+    execute._SHARED.paths.clear()
     campaign = load_campaign(_write(tmp_path))
     for p in plan_flights(campaign, range(6)):
         assert execute.fly(p, {})["error"] is None
-    assert len(execute._PATHS) == 2
+    assert len(execute._SHARED.paths) == 2
+
+
+@pytest.mark.parametrize("engine", ["python", "c"])
+def test_a_row_equals_the_summary_of_flying_that_flight_alone(tmp_path, engine):
+    """Flights of one worker share their base's path, controller and projector
+    (scenario.run.SharedBuilds); each row still equals what a lone `quadpath simulate` of that
+    flight (run_scenario from scratch) reports, whatever flew before it on the worker."""
+    text = CAMPAIGN.replace('seed = 7', f'seed = 7\nengine = "{engine}"').replace(
+        'offset = {normal', 'gust_seed = {integers = [0, 1000]}\noffset = {normal').replace(
+        '"disturbances.noise_position" = 5e-4', '"disturbances.noise_position" = 5e-4\n'
+        '"disturbances.wind" = [{type = "gust", force = [0.01, 0.01, 0.01], seed = {expr = "gust_seed"}},'
+        ' {type = "step", velocity = [1.0, 0.5, 0.0], drag = 0.01, start = 0.2}]')
+    campaign = load_campaign(_write(tmp_path, text=text))
+    planned = plan_flights(campaign, [5, 0, 2, 7, 1, 4])  # both bases, both speeds, several draws each
+    execute._SHARED.paths.clear()
+    rows = [execute.fly(p, campaign.thresholds) for p in planned]
+    for p, row in zip(planned, rows, strict=True):
+        assert row["error"] is None
+        alone = run_scenario(p.scenario)
+        for name, _ in store.METRICS:
+            assert row[name] == alone.summary[name], (p.flight, name)
+        wide = summarize(alone.result, transient=p.scenario.objective.transient, **campaign.thresholds["wide"])
+        assert row["wide_met"] == wide["objective_5_met"]
 
 
 def test_flights_are_seeded_by_index(tmp_path):

@@ -2,8 +2,9 @@
 an existing scheduler by address; rows stream into the Parquet store as flights finish.
 
 Workers receive validated scenarios (:class:`quadpath.campaign.draws.PlannedFlight`) and fly them
-with :func:`quadpath.scenario.run_scenario`, reusing the path of a base scenario they already
-built (one build per distinct ``[path]`` per worker process, not one per flight).
+with :func:`quadpath.scenario.run_scenario`, reusing what the flights of a base scenario share
+(:class:`quadpath.scenario.run.SharedBuilds`: the path, the controller with its observer tables and
+compiled C, the start projector), built once per worker process, not once per flight.
 """
 
 from __future__ import annotations
@@ -22,18 +23,10 @@ from typing import Any
 from quadpath.campaign import store
 from quadpath.campaign.draws import PlannedFlight, plan_flights
 from quadpath.campaign.spec import Campaign, CampaignError
+from quadpath.scenario.run import SharedBuilds
 
-_PATHS: dict[str, Any] = {}
-"""Paths built in this (worker) process, by the repr of their ``[path]`` spec."""
-
-
-def _path(scenario) -> Any:
-    from quadpath.scenario import build_path
-
-    key = repr(scenario.path)
-    if key not in _PATHS:
-        _PATHS[key] = build_path(scenario.path, scenario.source)
-    return _PATHS[key]
+_SHARED = SharedBuilds()
+"""What the flights of a base scenario share, built in this (worker) process."""
 
 
 def fly(planned: PlannedFlight, thresholds: dict[str, dict[str, float]]) -> dict[str, Any]:
@@ -46,7 +39,7 @@ def fly(planned: PlannedFlight, thresholds: dict[str, dict[str, float]]) -> dict
     row: dict[str, Any] = {"flight": planned.flight, "base": planned.base, **planned.inputs, "error": None}
     try:
         scenario = planned.scenario
-        flight = run_scenario(scenario, path=_path(scenario))
+        flight = run_scenario(scenario, shared=_SHARED)
         for name, _ in store.METRICS:
             value = flight.summary.get(name)
             row[name] = None if isinstance(value, float) and math.isnan(value) else value

@@ -29,6 +29,7 @@ __all__ = [
     "build_noise",
     "build_path",
     "build_vehicles",
+    "controller_key",
     "scenario_error",
 ]
 
@@ -262,6 +263,14 @@ CONTROLLER_BUILDERS: dict[str, Callable[..., Any]] = {"observer": _observer, "st
 assert set(CONTROLLER_BUILDERS) == set(CONTROLLER_TYPES)
 
 
+def controller_key(scenario: Scenario) -> str:
+    """Everything :func:`build_controller` reads besides the path object, as one string: ``[path]``,
+    ``[vehicle]`` (the model; the mismatch changes the plant only), ``[controller]``, ``[reference]``
+    and the simulation mode. Scenarios with equal keys get equal controllers on the same path."""
+    return repr((scenario.source, scenario.path, scenario.vehicle, scenario.controller, scenario.reference,
+                 scenario.simulation.mode))
+
+
 def build_controller(scenario: Scenario, path, model):
     """The controller of ``[controller]`` on ``path`` with the vehicle ``model``:
     :class:`quadpath.control.ObserverController` (the observer-based law) or
@@ -314,7 +323,8 @@ def build_noise(scenario: Scenario):
 _INITIAL = "initial.offset_e1, initial.offset_e2"
 
 
-def build_initial_state(scenario: Scenario, path, pos_limit: float = math.inf) -> list[float]:
+def build_initial_state(scenario: Scenario, path, pos_limit: float = math.inf, projector: Any = None
+                        ) -> list[float]:
     """The plant state (12,) at rest at ``eta(s) + offset_e1 n1 + offset_e2 n2``, after checking
     that the start is one the controller can fly from:
 
@@ -324,6 +334,9 @@ def build_initial_state(scenario: Scenario, path, pos_limit: float = math.inf) -
       next coil of a helix, or the circle's centre has no closest point at all);
     - within ``pos_limit`` (m) of the origin, the controller's measurement limit;
     - an open path long enough for V* x duration of arc length from the start.
+
+    ``projector``: a :class:`quadpath.paths.projection.Projector` of ``path`` to check the start
+    with (default: a new one).
     """
     from quadpath.paths.projection import ProjectionStatus, Projector
     from quadpath.simulate import initial_state
@@ -346,7 +359,11 @@ def build_initial_state(scenario: Scenario, path, pos_limit: float = math.inf) -
     offset = math.hypot(init.offset_e1, init.offset_e2)
     s0 = a if init.s is None else init.s
     if offset > 0.0:
-        found = Projector(path).global_search(P0, s_reference=s0)
+        if projector is None:
+            projector = Projector(path)
+        elif projector.path is not path:
+            raise ValueError("projector: expected a Projector of the scenario's path, got one of another path")
+        found = projector.global_search(P0, s_reference=s0)
         if found.status == ProjectionStatus.NOT_UNIQUE:
             raise ScenarioError(
                 f"{source}: {_INITIAL}: the start point, {offset:.3g} m from the path at s = "

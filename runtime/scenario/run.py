@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from functools import cached_property
 from typing import Any
 
 from quadpath.scenario.build import (
@@ -18,6 +19,7 @@ from quadpath.scenario.build import (
     build_noise,
     build_path,
     build_vehicles,
+    controller_key,
 )
 from quadpath.scenario.spec import Scenario
 
@@ -28,6 +30,7 @@ __all__ = [
     "TIMESERIES_COLUMNS",
     "Flight",
     "Prepared",
+    "SharedBuilds",
     "fly",
     "path_points",
     "prepare",
@@ -129,18 +132,22 @@ class Prepared:
 class Flight:
     """One simulated scenario: the :class:`quadpath.simulate.SimulationResult`, its summary
     (objective (5) from :func:`quadpath.results.metrics.summarize` with the scenario's thresholds,
-    plus ``diverged``, units, gains and seeds), the path and points along it for plots, the
-    rotor limit in force (N, or None) and the disturbances flown (external force f(t, P, V),
-    measurement noise; None when absent)."""
+    plus ``diverged``, units, gains and seeds), the path (``path_points``: points along it for
+    plots, computed on first use), the rotor limit in force (N, or None) and the disturbances
+    flown (external force f(t, P, V), measurement noise; None when absent)."""
 
     scenario: Scenario
     result: Any
     summary: dict[str, Any]
     path: Any
-    path_points: Any
     rotor_max: float | None
     external_force: Any = None
     noise: Any = None
+
+    @cached_property
+    def path_points(self) -> Any:
+        """(2000, 3) points along the path (:func:`path_points`)."""
+        return path_points(self.path)
 
     @property
     def timeseries(self) -> dict[str, Any]:
@@ -156,25 +163,67 @@ def path_points(path, samples: int = 2000):
     return path.position(np.linspace(a, b, int(samples)))
 
 
-def prepare(scenario: Scenario, path: Any = None) -> Prepared:
+class SharedBuilds:
+    """What many flights of the same base scenario share, built once and reused by
+    :func:`prepare` (a campaign keeps one per worker process): the path per distinct ``[path]``;
+    the controller per path and :func:`quadpath.scenario.build.controller_key` (its observer
+    tables and, for the C engine, its compiled C twin: :func:`quadpath.simulate.simulate` resets
+    a controller before every flight, so a reused one flies as a new one); the projector that
+    checks the start, per path. What a flight draws (plant mismatch, wind, noise, start, faults)
+    is built afresh for every flight."""
+
+    def __init__(self) -> None:
+        self.paths: dict[str, Any] = {}
+        self._controllers: dict[tuple[int, str], Any] = {}
+        self._projectors: dict[int, Any] = {}
+
+    def path(self, scenario: Scenario) -> Any:
+        """The path of ``scenario.path`` (:func:`build_path` on first use)."""
+        key = repr(scenario.path)
+        if key not in self.paths:
+            self.paths[key] = build_path(scenario.path, scenario.source)
+        return self.paths[key]
+
+    def controller(self, scenario: Scenario, path: Any, model: Any) -> Any:
+        """The controller of ``scenario`` on ``path`` (:func:`build_controller` on first use; kept
+        with a reference to ``path``, so the path's id identifies it while cached)."""
+        key = (id(path), controller_key(scenario))
+        if key not in self._controllers:
+            self._controllers[key] = build_controller(scenario, path, model)
+        return self._controllers[key]
+
+    def projector(self, path: Any) -> Any:
+        """A :class:`quadpath.paths.projection.Projector` of ``path``."""
+        from quadpath.paths.projection import Projector
+
+        if id(path) not in self._projectors:
+            self._projectors[id(path)] = Projector(path)
+        return self._projectors[id(path)]
+
+
+def prepare(scenario: Scenario, path: Any = None, shared: SharedBuilds | None = None) -> Prepared:
     """Build the path (unless given, from :func:`build_path`), vehicles, controller, plant, noise
-    and start of ``scenario``. Bad values
+    and start of ``scenario``; with ``shared``, take the path, controller and start projector
+    from it (:class:`SharedBuilds`). Bad values
     that only the built objects reveal (a vertical tangent, a curve that cannot be evaluated, a
     rotor limit below hover, a start whose closest point is elsewhere) raise
     :class:`ScenarioError` naming the field, before anything is flown."""
     from quadpath.flight.plant import Plant
 
     if path is None:
-        path = build_path(scenario.path, scenario.source)
+        path = build_path(scenario.path, scenario.source) if shared is None else shared.path(scenario)
+    projector = None if shared is None else shared.projector(path)
     if scenario.simulation.plant == "rotorpy":  # the RotorPy build hook: RotorPy's own vehicle
         from quadpath.adapters.rotorpy.scenario import check_scenario
 
         check_scenario(scenario)
-        return Prepared(scenario, path, None, None, build_initial_state(scenario, path), None)
+        return Prepared(scenario, path, None, None, build_initial_state(scenario, path, projector=projector),
+                        None)
     model, plant_vehicle, limit = build_vehicles(scenario)
-    controller = build_controller(scenario, path, model)
+    controller = (build_controller(scenario, path, model) if shared is None
+                  else shared.controller(scenario, path, model))
     plant = Plant(plant_vehicle, limit_forces=limit, external_force=build_external_force(scenario))
-    state0 = build_initial_state(scenario, path, getattr(controller, "pos_limit", math.inf))
+    state0 = build_initial_state(scenario, path, getattr(controller, "pos_limit", math.inf), projector)
     return Prepared(scenario, path, controller, plant, state0, build_noise(scenario))
 
 
@@ -271,14 +320,15 @@ def fly(prepared: Prepared, progress: bool = False) -> Flight:
         result=result,
         summary=summary,
         path=prepared.path,
-        path_points=path_points(prepared.path),
         rotor_max=result.meta["Fmax"] if prepared.plant is None else prepared.plant.fmax,
         external_force=None if prepared.plant is None else prepared.plant.external_force,
         noise=prepared.noise,
     )
 
 
-def run_scenario(scenario: Scenario, progress: bool = False, path: Any = None) -> Flight:
+def run_scenario(scenario: Scenario, progress: bool = False, path: Any = None,
+                 shared: SharedBuilds | None = None) -> Flight:
     """Build everything the scenario describes (:func:`prepare`; ``path``: one already built
-    from ``scenario.path``, e.g. shared by many flights) and fly it (:func:`fly`)."""
-    return fly(prepare(scenario, path), progress=progress)
+    from ``scenario.path``; ``shared``: the builds many flights share, :class:`SharedBuilds`) and
+    fly it (:func:`fly`)."""
+    return fly(prepare(scenario, path, shared), progress=progress)
