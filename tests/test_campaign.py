@@ -5,6 +5,7 @@ resumed equals an uninterrupted one; a bad draw fails before any flight, naming 
 from __future__ import annotations
 
 import contextlib
+import math
 import os
 import signal
 import socket
@@ -82,6 +83,14 @@ def test_rows_hold_the_inputs_and_the_metrics(reference, tmp_path):
                     "rotor_saturation_fraction"):
             assert row[key] >= 0
         assert isinstance(row["objective_5_met"], bool) and isinstance(row["wide_met"], bool)
+        # the criteria a miss breaks: none when met; distance and yaw exactly those above the threshold
+        for name, th in (("objective_5", {"dist_max": 0.02, "yaw_error_max_deg": 1.0}),
+                         ("wide", {"dist_max": 0.5, "yaw_error_max_deg": 5.0})):
+            broken = row[f"{name}_broken"].split("+") if row[f"{name}_broken"] else []
+            assert (broken == []) == row[f"{name}_met"]
+            assert set(broken) <= {"dist", "speed", "yaw"}
+            assert ("dist" in broken) == (row["max_dist_after_transient"] > th["dist_max"])
+            assert ("yaw" in broken) == (row["max_yaw_error_after_transient"] > math.radians(th["yaw_error_max_deg"]))
     # the same draw at both grid points, different draws differ
     assert reference[0]["disturbances.seed"] == reference[1]["disturbances.seed"]
     assert reference[0]["reference.speed"] != reference[1]["reference.speed"]
@@ -240,6 +249,9 @@ def test_campaign_schema_errors_name_the_key():
         parse_campaign('[campaign]\nbase = ["no-such-scenario"]\nflights = 1\n')
     with pytest.raises(CampaignError, match="campaign.flights"):
         parse_campaign('[campaign]\nbase = ["circle"]\nflights = 0\n')
+    with pytest.raises(CampaignError, match="campaign.thresholds.objective_5"):
+        parse_campaign('[campaign]\nbase = ["circle"]\nflights = 1\n[campaign.thresholds.objective_5]\n'
+                       'dist_max = 1\nspeed_error_max = 1\nyaw_error_max_deg = 1\n')
     with pytest.raises(CampaignError, match="campaign.repeat"):
         parse_campaign('[campaign]\nbase = ["circle"]\nflights = 1\nrepeat = 2\n')
     with pytest.raises(CampaignError, match='campaign.grid."reference.speed"'):

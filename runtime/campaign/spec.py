@@ -205,8 +205,9 @@ def parse_campaign(data: dict[str, Any] | str, source: str = "campaign.toml",
     thresholds: dict[str, dict[str, float]] = {}
     for tname, table in tables["thresholds"].items():
         where = f"campaign.thresholds.{tname}"
-        if not tname.isidentifier():
-            raise CampaignError(f"{source}: {where}: expected a name made of letters, digits and _")
+        if not tname.isidentifier() or tname == "objective_5":
+            raise CampaignError(f"{source}: {where}: expected a name made of letters, digits and _ "
+                                "(not objective_5: the columns of the base scenarios' own objective)")
         if not isinstance(table, dict) or set(table) != set(THRESHOLD_KEYS) or not all(
                 _is_number(v) and v > 0 for v in table.values()):
             raise CampaignError(f"{source}: {where}: expected positive numbers for exactly "

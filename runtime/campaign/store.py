@@ -5,8 +5,10 @@ or ``pandas.read_parquet``.
 Each part is written to a temporary name and renamed into place, so a run that is killed keeps
 every batch it finished; a rerun reads the flights already stored and flies only the others.
 One row per flight: ``flight``, ``base``, one column per drawn or grid key (dotted names), the
-metrics of :data:`METRICS`, ``<name>_met`` per ``[campaign.thresholds.<name>]``, ``wall_s``
-(seconds the flight took on its worker) and ``error`` (null, or why the flight stopped).
+metrics of :data:`METRICS`, ``objective_5_broken`` (the criteria of objective (5) a miss breaks:
+``dist``, ``speed``, ``yaw`` joined by ``+``; empty when met, null when the flight raised),
+``<name>_met`` and ``<name>_broken`` per ``[campaign.thresholds.<name>]``, ``wall_s`` (seconds
+the flight took on its worker) and ``error`` (null, or why the flight stopped).
 """
 
 from __future__ import annotations
@@ -50,7 +52,9 @@ def schema(campaign: Campaign) -> pa.Schema:
         fields.append(pa.field(d.key, kind))
     fields += [pa.field(k, _value_type(v)) for k, v in campaign.grid]
     fields += [pa.field(name, kind) for name, kind in METRICS]
-    fields += [pa.field(f"{name}_met", pa.bool_()) for name in campaign.thresholds]
+    fields.append(pa.field("objective_5_broken", pa.string()))
+    for name in campaign.thresholds:
+        fields += [pa.field(f"{name}_met", pa.bool_()), pa.field(f"{name}_broken", pa.string())]
     fields += [pa.field("wall_s", pa.float64()), pa.field("error", pa.string())]
     return pa.schema(fields)
 
