@@ -1,3 +1,3 @@
 """quadpath's benchmarks: run each as a module from the repository root, e.g.
 ``python -m bench.report`` (`make bench`), ``python -m bench.compare`` (`make compare`),
-``python -m bench.monte_carlo``, ``python -m bench.bench_simulation``, ``python -m bench.bench_derive``."""
+``python -m bench.bench_campaign``, ``python -m bench.bench_simulation``, ``python -m bench.bench_derive``."""

@@ -18,8 +18,9 @@ Sections (``SECTIONS``):
 * ``embedded``: instructions per controller step, host callgrind (double) and Cortex-M4 under QEMU
   with ``-icount`` (float), from ``make -C embedded callgrind`` and ``make -C embedded run`` built
   in a temporary folder (``BUILD=...``), or "not measured: toolchain missing".
-* ``monte-carlo``: the robustness batch of bench/monte_carlo.py (success rate of objective (5)),
-  and the first ``--ablation-flights`` of the same draws flown again without the random gust.
+* ``monte-carlo``: the Monte Carlo campaign scenarios/campaigns/monte-carlo.toml flown through
+  ``quadpath.campaign`` (success of objective (5) and the wide thresholds per base scenario, read from
+  its flights.parquet), and its first ``--ablation-flights`` flown again without the random gust.
 
 Nothing is hard-coded: gains come from ``quadpath.control.tuning.default_gains()`` when the flights are
 built, counts from the manifest, times and instruction counts from the runs.
@@ -358,123 +359,213 @@ def embedded_section() -> Section:
 
 
 # ------------------------------------------------------------------------------- monte carlo
-def _mc_args(mc: Any, config: Any) -> list[str]:
-    """Command-line arguments of bench/monte_carlo.py that reproduce ``config``."""
-    args = [] if config.flights == mc.Config.flights else ["--flights", str(config.flights)]
-    if config.seed != mc.Config.seed:
-        args += ["--seed", str(config.seed)]
-    if config.duration is not None:
-        args += ["--duration", f"{config.duration:g}"]
-    if config.gust_std != mc.Config.gust_std:
-        args += ["--gust-std", f"{config.gust_std:g}"]
-    return args
+MC_CAMPAIGN = ROOT / "scenarios" / "campaigns" / "monte-carlo.toml"
+"""The Monte Carlo campaign the section flies (quadpath.campaign)."""
+
+CRITERIA = ("dist", "speed", "yaw")
+"""The criteria of objective (5), as the ``*_broken`` columns of the campaign name them."""
 
 
-def monte_carlo_section(config: Any = None, processes: int = 2, progress: bool = True,
-                        thresholds: dict[str, dict[str, float]] | None = None,
-                        ablation_flights: int = 54) -> tuple[Section, list[dict]]:
-    """Run the batch of bench/monte_carlo.py and tabulate its success rates; then, when
-    ``ablation_flights`` > 0, the first ``ablation_flights`` of the same draws again without the
-    random gust (everything else identical), to show what the gust alone costs."""
+def mc_campaign(flights: int | None = None, seed: int | None = None, duration: float | None = None,
+                engine: str | None = None, gust: bool = True) -> Any:
+    """The campaign of :data:`MC_CAMPAIGN` with the report's overrides: number of flights, seed,
+    every flight's duration (the transient becomes half of it), ``simulation.engine``; ``gust=False``
+    drops the random gust from the wind (the draws stay those of the file: flight i keeps its
+    offset, mass, noise and step wind)."""
+    from quadpath.campaign import load_campaign
+
+    if flights is not None and not (isinstance(flights, int) and flights >= 1):
+        raise ValueError(f"flights: expected an integer >= 1, got {flights!r}")
+    if duration is not None and not (math.isfinite(duration) and duration > 0):
+        raise ValueError(f"duration: expected a positive time in s, got {duration!r}")
+    campaign = load_campaign(MC_CAMPAIGN)
+    changes: dict[str, Any] = {k: v for k, v in (("flights", flights), ("seed", seed), ("engine", engine))
+                               if v is not None}
+    sets = dict(campaign.set)
+    if duration is not None:
+        sets |= {"simulation.duration": float(duration), "objective.transient": 0.5 * float(duration)}
+    if not gust:
+        sets["disturbances.wind"] = [w for w in sets["disturbances.wind"] if w.get("type") != "gust"]
+    return dataclasses.replace(campaign, set=sets, **changes)
+
+
+def fly_campaign(campaign: Any, workers: int = 2, progress: bool = True) -> tuple[list[dict[str, Any]], float]:
+    """Fly ``campaign`` with ``quadpath.campaign.run_campaign`` (a LocalCluster of ``workers``) into a
+    temporary folder; returns its Parquet rows in flight order, each with the flight's ``speed`` (V*,
+    m/s) added, and the wall time of the run (s)."""
+    from quadpath.campaign import run_campaign, store
+    from quadpath.campaign.draws import plan_flights
+
+    speeds = {p.flight: p.scenario.reference.speed for p in plan_flights(campaign)}
+    with tempfile.TemporaryDirectory(prefix="quadpath-bench-mc-") as out:
+        start = time.perf_counter()
+        run_campaign(campaign, out, workers=workers, progress=progress, report=False)
+        wall = time.perf_counter() - start
+        rows = store.read_rows(out).to_pylist()
+    return [dict(r, speed=speeds[r["flight"]]) for r in rows], wall
+
+
+def _mc_args(flights: int, seed: int | None, duration: float | None, engine: str | None, workers: int,
+             gust: bool = True) -> list[str]:
+    """Arguments of ``bench.report --only monte-carlo`` that reproduce a run."""
+    args = ["--flights", str(flights)] + ([] if gust else ["--no-gust", "--ablation-flights", "0"])
+    if seed is not None:
+        args += ["--seed", str(seed)]
+    if duration is not None:
+        args += ["--duration", f"{duration:g}"]
+    if engine is not None:
+        args += ["--engine", engine]
+    return args + ["--workers", str(workers)]
+
+
+def broken_counts(rows: Sequence[dict[str, Any]], column: str) -> dict[str, int]:
+    """Flights breaking each criterion (``dist``, ``speed``, ``yaw``; one flight can break several)
+    by the campaign column ``column`` (``objective_5_broken``, ``wide_broken``), and ``error``: the
+    flights that raised."""
+    out = dict.fromkeys((*CRITERIA, "error"), 0)
+    for r in rows:
+        if r["error"] is not None:
+            out["error"] += 1
+            continue
+        for crit in filter(None, (r[column] or "").split("+")):
+            out[crit] += 1
+    return out
+
+
+def _worst(values: Sequence[float | None], scale: float = 1.0) -> str:
+    vals = [v * scale for v in values if v is not None and math.isfinite(v)]
+    return f"{max(vals):.3g}" if vals else "-"
+
+
+def _thresholds_text(campaign: Any) -> str:
+    """The objective (5) thresholds of the base scenarios (one text when they agree)."""
+    from quadpath.campaign.draws import plan_flights
+
+    texts = {}
+    for p in plan_flights(campaign, range(min(len(campaign.bases), campaign.total_flights))):
+        o = p.scenario.objective
+        texts.setdefault(f"dist <= {100 * o.dist_max:g} cm, |sigma' - V*| <= {100 * o.speed_error_max:g} % V*, "
+                         f"yaw error <= {o.yaw_error_max_deg:g} deg", []).append(p.base)
+    if len(texts) == 1:
+        return next(iter(texts))
+    return "; ".join(f"{', '.join(bases)}: {text}" for text, bases in texts.items())
+
+
+def monte_carlo_section(flights: int = 200, seed: int | None = None, duration: float | None = None,
+                        engine: str | None = None, workers: int = 2, progress: bool = True,
+                        ablation_flights: int = 54, gust: bool = True) -> tuple[Section, list[dict[str, Any]]]:
+    """Fly the Monte Carlo campaign (:func:`mc_campaign`, :func:`fly_campaign`) and tabulate its
+    Parquet rows: success of objective (5) (each base scenario's ``[objective]``) and of the
+    campaign's wide thresholds, divergences, the criteria the misses break, per base scenario;
+    then, when ``ablation_flights`` > 0, the first ``ablation_flights`` flights again without the
+    random gust, to show what the gust alone costs (``gust=False``: every flight without it, no
+    ablation). Returns the section and the rows."""
     from quadpath.control.tuning import default_gains
 
-    from bench import monte_carlo as mc
-
-    config = mc.Config() if config is None else config
-    thresholds = mc.DEFAULT_THRESHOLDS if thresholds is None else thresholds
-    flights = mc.draw_flights(config)
-    start = time.perf_counter()
-    records = mc.run_batch(flights, thresholds=thresholds, processes=processes, progress=progress)
-    wall = time.perf_counter() - start
-    counts = mc.success_counts(records, group=lambda r: r["scenario"])
-    cmd = _cmd(PY, "-m bench.monte_carlo", *_mc_args(mc, config), "--processes", str(processes))
-    sec = Section(f"Monte Carlo: {len(records)} flights, observer-based controller, built-in paths")
-    for name, th in thresholds.items():
-        ok, n = counts[name]["all"]
-        desc = (f"dist <= {100 * th['dist_max']:g} cm, |sigma' - V*| <= {100 * th['speed_error_max']:g} % V*, "
-                f"yaw error <= {th['yaw_error_max_deg']:g} deg after the transient")
-        sec.figures.append(Figure(f"success rate, {name}: {desc}", f"{ok}/{n} = {100.0 * ok / n:.1f} %", cmd))
-    errors = [r for r in records if r["error"]]
-    for name, th in thresholds.items():
-        f = mc.criterion_failures(records, name, th)
+    campaign = mc_campaign(flights, seed, duration, engine, gust)
+    rows, wall = fly_campaign(campaign, workers, progress)
+    cmd = _cmd(PY, "-m bench.report --only monte-carlo", *_mc_args(flights, seed, duration, engine, workers, gust))
+    names = ["objective_5", *campaign.thresholds]
+    labels = {"objective_5": "objective (5)", **{n: n for n in campaign.thresholds}}
+    limits = {"objective_5": _thresholds_text(campaign)} | {
+        n: f"dist <= {100 * th['dist_max']:g} cm, |sigma' - V*| <= {100 * th['speed_error_max']:g} % V*, "
+           f"yaw error <= {th['yaw_error_max_deg']:g} deg" for n, th in campaign.thresholds.items()}
+    sec = Section(f"Monte Carlo: {len(rows)} flights, observer-based controller, built-in paths")
+    n = len(rows)
+    for name in names:
+        ok = sum(bool(r[f"{name}_met"]) for r in rows)
+        sec.figures.append(Figure(f"success rate, {labels[name]}: {limits[name]} after the transient",
+                                  f"{ok}/{n} = {100.0 * ok / n:.1f} %", cmd))
+    diverged = sum(bool(r["diverged"]) for r in rows)
+    errors = [r for r in rows if r["error"] is not None]
+    sec.figures.append(Figure("flights that diverged / raised", f"{diverged} / {len(errors)}", cmd))
+    for name in names:
+        f = broken_counts(rows, f"{name}_broken")
         sec.figures.append(Figure(
-            f"flights breaking each criterion of {name} (one flight can break several)",
+            f"flights breaking each criterion of {labels[name]} (one flight can break several)",
             f"dist {f['dist']}, speed {f['speed']}, yaw {f['yaw']}; raised {f['error']}", cmd))
-    if ablation_flights > 0 and config.gust_std > 0:
-        calm = dataclasses.replace(config, flights=min(ablation_flights, config.flights), gust_std=0.0)
-        calm_records = mc.run_batch(mc.draw_flights(calm), thresholds=thresholds, processes=processes,
-                                    progress=progress)
-        calm_counts = mc.success_counts(calm_records)
-        calm_cmd = _cmd(PY, "-m bench.monte_carlo", *_mc_args(mc, calm), "--processes", str(processes))
-        base_counts = mc.success_counts(records[:calm.flights])
-        for name, th in thresholds.items():
-            ok, n = calm_counts[name]["all"]
-            ok_g, _ = base_counts[name]["all"]
-            f = mc.criterion_failures(calm_records, name, th)
+    if ablation_flights > 0 and gust:
+        calm_flights = min(ablation_flights, flights)
+        calm_rows, _ = fly_campaign(mc_campaign(calm_flights, seed, duration, engine, gust=False), workers, progress)
+        calm_cmd = _cmd(PY, "-m bench.report --only monte-carlo",
+                        *_mc_args(calm_flights, seed, duration, engine, workers, gust=False))
+        for name in names:
+            ok = sum(bool(r[f"{name}_met"]) for r in calm_rows)
+            ok_g = sum(bool(r[f"{name}_met"]) for r in rows[:calm_flights])
+            f = broken_counts(calm_rows, f"{name}_broken")
             sec.figures.append(Figure(
-                f"the same first {n} flights without the random gust, {name}",
-                f"{ok}/{n} = {100.0 * ok / n:.1f} % (with the gust: {ok_g}/{n}); breaking dist {f['dist']}, "
-                f"speed {f['speed']}, yaw {f['yaw']}; raised {f['error']}", calm_cmd))
+                f"the same first {calm_flights} flights without the random gust, {labels[name]}",
+                f"{ok}/{calm_flights} = {100.0 * ok / calm_flights:.1f} % (with the gust: {ok_g}/{calm_flights}); "
+                f"breaking dist {f['dist']}, speed {f['speed']}, yaw {f['yaw']}; raised {f['error']}", calm_cmd))
     g = default_gains()
     sec.notes.append(
-        f"Drawn with seed {config.seed} (numpy default_rng) in the parent, flown over {processes} processes in "
-        f"{wall:.0f} s wall. Gains: `quadpath.control.tuning.default_gains()` read at run time: gamma = "
+        f"The campaign {MC_CAMPAIGN.relative_to(ROOT)} (`quadpath campaign`, seed {campaign.seed}: flight i draws from "
+        f"numpy default_rng([seed, i])), {campaign.flights} flights, engine "
+        f"{campaign.engine or 'of each base scenario'}, flown on a LocalCluster of {workers} workers in {wall:.0f} s "
+        "wall (validation, cluster start, flights, Parquet rows); every figure is read from its flights.parquet. "
+        f"Gains: `quadpath.control.tuning.default_gains()` read at run time: gamma = "
         f"({', '.join(f'{v:g}' for v in g.gamma)}), a = ({', '.join(f'{v:g}' for v in g.a)}), k = {g.k:g}, "
         f"N = ({', '.join(f'{v:g}' for v in g.N)}).")
+    draws = "; ".join(f"`{d.key}` {d.kind} {list(d.args)}" for d in campaign.draws)
     sec.notes.append(
-        f"Per flight: initial offset up to {config.max_offset:g} m in a uniform direction of the (n1, n2) plane; "
-        f"plant mass mismatch uniform in +-{100 * config.mass_mismatch:g} %; measurement noise "
-        f"{1e3 * config.noise_position:g} mm (x, y, z) and {1e3 * config.noise_yaw:g} mrad (yaw) standard "
-        f"deviation; a horizontal step wind up to {config.wind_max:g} m/s in a uniform direction from a time "
-        f"uniform in [{config.wind_start[0]:g}, {config.wind_start[1]:g}] s plus a random gust of "
-        f"{config.gust_std:g} m/s per axis, through linear drag {mc.DRAG_PER_KG:g} N s/m per kg of mass. "
-        "Duration, transient, speed and vehicle: those of each base scenario file"
-        + (f" (duration overridden to {config.duration:g} s, transient half of it)." if config.duration else "."))
-    names = list(thresholds)
-    sec.notes += ["", "| base scenario | flights | " + " | ".join(f"{n} met" for n in names)
-                  + " | median / worst max dist after transient (m) | worst speed error (% V*) | worst yaw error (deg) |",
-                  "|---|---|" + "---|" * len(names) + "---|---|---|"]
-    for scen in dict.fromkeys(r["scenario"] for r in records):
-        recs = [r for r in records if r["scenario"] == scen]
+        f"Per flight, drawn (`[campaign.draw]`): {draws}; set from them (`[campaign.set]`, the file's header says what "
+        f"they mean): {', '.join(f'`{k}`' for k in campaign.set)}"
+        + ("" if gust else " (the random gust left out: --no-gust)")
+        + ". Controller, gains, rate, vehicle, speed, duration and transient: those of each base scenario file"
+        + (f" (duration overridden to {duration:g} s, transient half of it)." if duration else "."))
+    sec.notes += ["", "| base scenario | flights | " + " | ".join(f"{labels[n]} met" for n in names)
+                  + " | diverged | median / worst max dist after transient (m) | worst speed error (% V*) | "
+                  "worst yaw error (deg) | misses of objective (5) by the criteria they break |",
+                  "|---|---|" + "---|" * len(names) + "---|---|---|---|---|"]
+    for base in dict.fromkeys(r["base"] for r in rows):
+        recs = [r for r in rows if r["base"] == base]
         done = [r for r in recs if r["error"] is None]
-        first = names[0]
-
-        def worst(key: str, scale: float = 1.0, done=done, first=first) -> str:
-            vals = [r["scores"][first][key] * scale for r in done if math.isfinite(r["scores"][first][key])]
-            return f"{max(vals):.3g}" if vals else "-"
-
-        dists = [r["scores"][first]["max_dist"] for r in done if math.isfinite(r["scores"][first]["max_dist"])]
+        dists = [r["max_dist_after_transient"] for r in done if r["max_dist_after_transient"] is not None]
         med = f"{statistics.median(dists):.3g}" if dists else "-"
-        cells = [f"{counts[n][scen][0]}/{counts[n][scen][1]}" for n in names]
-        sec.notes.append(f"| {scen} | {len(recs)} | " + " | ".join(cells)
-                         + f" | {med} / {worst('max_dist')} | {worst('max_speed_error', 100.0)} | "
-                         f"{worst('max_yaw_error_deg')} |")
-    first, th0 = names[0], thresholds[names[0]]
+        cells = [f"{sum(bool(r[f'{n}_met']) for r in recs)}/{len(recs)}" for n in names]
+        speed = [None if r["max_speed_error_after_transient"] is None else r["max_speed_error_after_transient"] / r["speed"]
+                 for r in done]
+        misses: dict[str, int] = {}
+        for r in recs:
+            if not r["objective_5_met"]:
+                key = "raised" if r["error"] is not None else (r["objective_5_broken"] or "?")
+                misses[key] = misses.get(key, 0) + 1
+        sec.notes.append(
+            f"| {base} | {len(recs)} | " + " | ".join(cells) + f" | {sum(bool(r['diverged']) for r in recs)} | "
+            f"{med} / {_worst(dists)} | {_worst(speed, 100.0)} | "
+            f"{_worst([r['max_yaw_error_after_transient'] for r in done], 180.0 / math.pi)} | "
+            + (", ".join(f"{k} {v}" for k, v in sorted(misses.items(), key=lambda kv: -kv[1])) or "-") + " |")
 
-    def violation(r: dict) -> float:
-        """Largest ratio of a maximum after the transient to its threshold (> 1: broken)."""
-        sc = r["scores"][first]
-        ratios = [sc[key] / th0[t] for _, key, t in mc.CRITERIA]
-        return max((v for v in ratios if math.isfinite(v)), default=float("inf"))
+    def violation(r: dict[str, Any]) -> float:
+        """Largest ratio of a maximum after the transient to its threshold in the base's objective
+        (a miss has one above 1; a missing maximum, e.g. of a non-finite flight, counts as infinite)."""
+        o = r["objective"]
+        values = (r["max_dist_after_transient"], r["max_speed_error_after_transient"], r["max_yaw_error_after_transient"])
+        limits = (o.dist_max, o.speed_error_max * r["speed"], math.radians(o.yaw_error_max_deg))
+        return max(math.inf if v is None else v / lim for v, lim in zip(values, limits, strict=True))
 
-    failed = [r for r in records if not r["scores"][first]["met"] and r["error"] is None]
+    failed = [r for r in rows if not r["objective_5_met"] and r["error"] is None]
     if failed:
-        sec.notes += ["", (f"The {min(8, len(failed))} worst of the {len(failed)} completed flights that miss {first} "
-                      "(largest ratio of a maximum after the transient to its threshold):"), "",
-                      ("| # | scenario | offset (m) | mass mismatch | step wind (m/s) at (s) | max dist (m) | "
-                      "max speed error (% V*) | max yaw error (deg) | broken |"),
-                      "|---|---|---|---|---|---|---|---|---|"]
+        from quadpath.campaign.draws import plan_flights
+
+        objectives = {p.flight: p.scenario.objective for p in plan_flights(campaign, [r["flight"] for r in failed])}
+        failed = [dict(r, objective=objectives[r["flight"]]) for r in failed]
+        sec.notes += ["", (f"The {min(8, len(failed))} worst of the {len(failed)} completed flights that miss objective "
+                      "(5) (largest ratio of a maximum after the transient to its threshold):"), "",
+                      ("| # | base scenario | offset (m) | mass mismatch | step wind (m/s) at (s) | max dist (m) | "
+                      "max speed error (% V*) | max yaw error (deg) | diverged | broken |"),
+                      "|---|---|---|---|---|---|---|---|---|---|"]
         for r in sorted(failed, key=violation, reverse=True)[:8]:
-            sc = r["scores"][first]
-            broken = [c for c, key, t in mc.CRITERIA if not (math.isfinite(sc[key]) and sc[key] <= th0[t])]
-            sec.notes.append(f"| {r['index']} | {r['scenario']} | {r['offset']:.2f} | {r['mass_mismatch']:+.3f} | "
-                             f"{r['wind_speed']:.2f} at {r['wind_start']:.1f} | {sc['max_dist']:.3g} | "
-                             f"{100 * sc['max_speed_error']:.3g} | {sc['max_yaw_error_deg']:.3g} | "
-                             f"{', '.join(broken)} |")
+            sec.notes.append(
+                f"| {r['flight']} | {r['base']} | {r['offset']:.2f} | {r['disturbances.mass_mismatch']:+.3f} | "
+                f"{r['wind_speed']:.2f} at {r['wind_start']:.1f} | {_worst([r['max_dist_after_transient']])} | "
+                f"{_worst([r['max_speed_error_after_transient']], 100.0 / r['speed'])} | "
+                f"{_worst([r['max_yaw_error_after_transient']], 180.0 / math.pi)} | "
+                f"{'yes' if r['diverged'] else 'no'} | {(r['objective_5_broken'] or '').replace('+', ', ')} |")
     if errors:
-        sec.notes += ["", (f"{len(errors)} flights raised (counted as failures), e.g. #{errors[0]['index']} "
-                      f"({errors[0]['scenario']}): {errors[0]['error']}")]
-    return sec, records
+        sec.notes += ["", (f"{len(errors)} flights raised (counted as failures), e.g. #{errors[0]['flight']} "
+                      f"({errors[0]['base']}): {errors[0]['error']}")]
+    return sec, rows
 
 
 # -------------------------------------------------------------------------------- the report
@@ -517,10 +608,13 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--only", choices=SECTIONS, action="append",
                     help="run only this section (repeatable); prints the markdown instead of writing --out")
     ap.add_argument("--out", type=Path, default=None, help=f"output file (default {DEFAULT_OUT.relative_to(ROOT)})")
-    ap.add_argument("--flights", type=int, default=200)
-    ap.add_argument("--seed", type=int, default=None)
-    ap.add_argument("--processes", type=int, default=2)
+    ap.add_argument("--flights", type=int, default=200, help="Monte Carlo flights (campaign.flights)")
+    ap.add_argument("--seed", type=int, default=None, help="Monte Carlo seed (default: the campaign file's)")
+    ap.add_argument("--workers", type=int, default=2, help="Monte Carlo LocalCluster workers")
     ap.add_argument("--duration", type=float, default=None, help="Monte Carlo flight length override, s")
+    ap.add_argument("--engine", choices=("python", "c"), default=None,
+                    help="Monte Carlo simulation.engine (default: each base scenario's)")
+    ap.add_argument("--no-gust", action="store_true", help="Monte Carlo flights without the random gust")
     ap.add_argument("--ablation-flights", type=int, default=54,
                     help="fly this many of the Monte Carlo draws again without the gust (0: skip)")
     ap.add_argument("--sim-duration", type=float, default=20.0)
@@ -542,12 +636,9 @@ def main(argv: list[str] | None = None) -> int:
         elif name == "embedded":
             sections.append(embedded_section())
         else:
-            from bench import monte_carlo as mc
-            kw: dict[str, Any] = {"flights": args.flights, "duration": args.duration}
-            if args.seed is not None:
-                kw["seed"] = args.seed
-            sec, _ = monte_carlo_section(mc.Config(**kw), processes=args.processes, progress=not args.no_progress,
-                                         ablation_flights=args.ablation_flights)
+            sec, _ = monte_carlo_section(args.flights, args.seed, args.duration, args.engine, workers=args.workers,
+                                         progress=not args.no_progress, ablation_flights=args.ablation_flights,
+                                         gust=not args.no_gust)
             sections.append(sec)
     given = sys.argv[1:] if argv is None else list(argv)
     command = f"{PY} -m bench.report" + (" " + shlex.join(given) if given else "")

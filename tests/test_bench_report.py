@@ -1,6 +1,6 @@
-"""The benchmark report machinery (bench/report.py, bench/monte_carlo.py) on tiny configurations:
-seeded draws, objective-(5) success counting, the parallel batch, the markdown report, the
-parsers of the embedded figures and the quadpath / RotorPy speed ratio."""
+"""The benchmark report machinery (bench/report.py) on tiny configurations: the Monte Carlo
+section flown as a campaign (quadpath.campaign) and read from its Parquet rows, the parsers of
+the embedded figures and the quadpath / RotorPy speed ratio."""
 
 from __future__ import annotations
 
@@ -10,121 +10,95 @@ import re
 from pathlib import Path
 
 import pytest
+from quadpath.campaign.draws import plan_flights
 
-import bench.monte_carlo
 import bench.report
 
 ROOT = Path(__file__).resolve().parents[1]
-mc = bench.monte_carlo
 report = bench.report
 
-LOOSE = {"dist_max": 10.0, "speed_error_max": 10.0, "yaw_error_max_deg": 180.0}
-IMPOSSIBLE = {"dist_max": 1e-12, "speed_error_max": 1e-12, "yaw_error_max_deg": 1e-12}
+
+def test_broken_counts_count_each_criterion_and_the_errors():
+    rows = [{"error": None, "objective_5_broken": ""}, {"error": None, "objective_5_broken": "speed"},
+            {"error": None, "objective_5_broken": "dist+speed+yaw"}, {"error": None, "objective_5_broken": "dist"},
+            {"error": "ValueError: x", "objective_5_broken": None}]
+    assert report.broken_counts(rows, "objective_5_broken") == {"dist": 2, "speed": 2, "yaw": 1, "error": 1}
 
 
-def _record(index, scenario, **met):
-    return {"index": index, "scenario": scenario, "error": None,
-            "scores": {k: {"met": v, "max_dist": 0.0, "max_speed_error": 0.0, "max_yaw_error_deg": 0.0}
-                       for k, v in met.items()}}
-
-
-def test_success_counts_by_threshold_and_group():
-    records = [_record(0, "circle", strict=True, wide=True),
-               _record(1, "circle", strict=False, wide=True),
-               _record(2, "line", strict=False, wide=False),
-               _record(3, "line", strict=True, wide=True)]
-    counts = mc.success_counts(records, group=lambda r: r["scenario"])
-    assert counts["strict"] == {"all": (2, 4), "circle": (1, 2), "line": (1, 2)}
-    assert counts["wide"] == {"all": (3, 4), "circle": (2, 2), "line": (1, 2)}
-    assert mc.success_counts(records)["strict"] == {"all": (2, 4)}
-
-
-def test_criterion_failures_count_each_broken_threshold():
-    th = {"dist_max": 0.02, "speed_error_max": 0.02, "yaw_error_max_deg": 1.0}
-
-    def rec(d, v, y, error=None):
-        return {"error": error, "scores": {"s": {"met": False, "max_dist": d, "max_speed_error": v,
-                                                 "max_yaw_error_deg": y}}}
-
-    records = [rec(0.01, 0.01, 0.5), rec(0.03, 0.01, 0.5), rec(0.03, 0.05, 2.0), rec(0.01, 0.021, 0.5),
-               rec(float("nan"), 0.0, 0.0), rec(0.0, 0.0, 0.0, error="ValueError: x")]
-    assert mc.criterion_failures(records, "s", th) == {"dist": 3, "speed": 2, "yaw": 1, "error": 1}
-
-
-def test_draws_are_seeded_and_within_the_stated_ranges():
-    config = mc.Config(flights=30, seed=7)
-    a, b = mc.draw_flights(config), mc.draw_flights(config)
-    assert a == b
-    assert a != mc.draw_flights(mc.Config(flights=30, seed=8))
-    assert [f["scenario"] for f in a[:len(mc.BASE_SCENARIOS)]] == list(mc.BASE_SCENARIOS)
-    for f in a:
-        assert math.hypot(f["offset_e1"], f["offset_e2"]) == pytest.approx(f["offset"])
-        assert 0.0 <= f["offset"] <= 0.5
-        assert -0.2 <= f["mass_mismatch"] <= 0.2
-        assert 0.0 <= f["wind_speed"] <= 2.5
-        assert 2.0 <= f["wind_start"] <= 6.0
-
-
-def test_bad_configuration_names_the_field():
+def test_the_monte_carlo_campaign_with_the_report_overrides():
+    """Overrides change what they name; without the gust every flight keeps its other draws."""
+    base = report.mc_campaign()
+    assert base.flights == 200 and base.seed == 2026 and len(base.bases) == 9
+    c = report.mc_campaign(flights=12, seed=5, duration=3.0, engine="c")
+    calm = report.mc_campaign(flights=12, seed=5, duration=3.0, engine="c", gust=False)
+    for p, q in zip(plan_flights(c), plan_flights(calm), strict=True):
+        assert p.inputs == q.inputs and p.base == q.base
+        assert p.scenario.simulation.duration == 3.0 and p.scenario.objective.transient == 1.5
+        assert p.scenario.simulation.engine == "c"
+        assert [w.type for w in p.scenario.disturbances.wind] == ["step", "gust"]
+        assert [w.type for w in q.scenario.disturbances.wind] == ["step"]
+        assert q.scenario.disturbances.wind[0] == p.scenario.disturbances.wind[0]
+    assert plan_flights(c)[0].inputs != plan_flights(report.mc_campaign(flights=1))[0].inputs
     with pytest.raises(ValueError, match="flights"):
-        mc.Config(flights=0)
-    with pytest.raises(ValueError, match="mass_mismatch"):
-        mc.Config(mass_mismatch=-0.1)
-    with pytest.raises(ValueError, match="scenarios"):
-        mc.draw_flights(mc.Config(flights=1, scenarios=("no-such-scenario",)))
-    with pytest.raises(ValueError, match="processes"):
-        mc.run_batch([], processes=0, progress=False)
-
-
-def test_monte_carlo_counts_objective_5_successes():
-    """Three short circle flights: every flight meets absurdly loose thresholds and none meets
-    impossible ones; the counts follow each flight's own summary; 2 processes give the same
-    records as 1; a flight that raises is a failure with its message kept."""
-    config = mc.Config(flights=3, seed=3, scenarios=("circle",), duration=3.0)
-    flights = mc.draw_flights(config)
-    thresholds = {"loose": LOOSE, "impossible": IMPOSSIBLE, "objective (5)": mc.STRICT}
-    records = mc.run_batch(flights, thresholds=thresholds, processes=1, progress=False)
-    assert [r["index"] for r in records] == [0, 1, 2]
-    assert all(r["error"] is None for r in records)
-    counts = mc.success_counts(records)
-    assert counts["loose"]["all"] == (3, 3)
-    assert counts["impossible"]["all"] == (0, 3)
-    strict_met = sum(r["scores"]["objective (5)"]["met"] for r in records)
-    assert counts["objective (5)"]["all"] == (strict_met, 3)
-    for r in records:  # "met" is exactly the thresholds applied to the flight's maxima
-        s = r["scores"]["objective (5)"]
-        expected = (s["max_dist"] <= 0.02 and s["max_speed_error"] <= 0.02 and s["max_yaw_error_deg"] <= 1.0)
-        assert s["met"] == expected
-    parallel = mc.run_batch(flights, thresholds=thresholds, processes=2, progress=False)
-    assert [r["scores"] for r in parallel] == [r["scores"] for r in records]
-
-    broken = dict(flights[0], file=str(ROOT / "scenarios" / "does-not-exist.toml"))
-    rec = mc.run_flight(broken, thresholds)
-    assert rec["error"] is not None and "does-not-exist" in rec["error"]
-    assert not any(s["met"] for s in rec["scores"].values())
-    assert mc.success_counts([rec])["loose"]["all"] == (0, 1)
+        report.mc_campaign(flights=0)
+    with pytest.raises(ValueError, match="duration"):
+        report.mc_campaign(duration=-1.0)
 
 
 def test_report_writes_the_monte_carlo_section(tmp_path):
+    """Three 3 s flights and their gust-free twins through the campaign: the counts of the section
+    are those of the Parquet rows, each miss names the criteria it breaks."""
     out = tmp_path / "benchmarks.md"
-    rc = report.main(["--only", "monte-carlo", "--flights", "3", "--duration", "3", "--processes", "2",
-                      "--no-progress", "--out", str(out)])
+    rc = report.main(["--only", "monte-carlo", "--flights", "3", "--duration", "3", "--workers", "2",
+                      "--ablation-flights", "3", "--no-progress", "--out", str(out)])
     assert rc == 0
     text = out.read_text()
     assert "## Monte Carlo: 3 flights" in text
-    assert "-m bench.monte_carlo --flights 3 --duration 3 --processes 2" in text
-    assert f"{report.PY} -m bench.report --only monte-carlo --flights 3" in text
+    assert "-m bench.report --only monte-carlo --flights 3 --duration 3 --workers 2" in text
+    assert "--flights 3 --no-gust --ablation-flights 0 --duration 3 --workers 2" in text
+    assert "scenarios/campaigns/monte-carlo.toml" in text
     assert text.count("| flights breaking each criterion") == 2
     assert text.count("| the same first 3 flights without the random gust") == 2
-    assert "-m bench.monte_carlo --flights 3 --duration 3 --gust-std 0 --processes 2" in text
     lines = [ln for ln in text.splitlines() if ln.startswith("| success rate")]
     assert len(lines) == 2
     for ln in lines:
         m = re.search(r"\| (\d+)/3 = [\d.]+ % \|", ln)
         assert m is not None and 0 <= int(m.group(1)) <= 3
+    for base in ("circle", "default", "helix"):
+        assert f"| {base} | 1 | " in text
     from quadpath.control.tuning import default_gains
 
     assert f"k = {default_gains().k:g}" in text
+
+
+def test_the_section_reads_the_campaign_rows(monkeypatch):
+    """The section tabulates the rows it is given: success, divergence and broken criteria per
+    base, the worst misses with what they break."""
+
+    def row(flight, base, met, broken, dist=0.01, diverged=False):
+        return {"flight": flight, "base": base, "objective_5_met": met, "wide_met": met or broken == "speed",
+                "objective_5_broken": broken, "wide_broken": "" if met or broken == "speed" else broken,
+                "diverged": diverged, "error": None, "max_dist_after_transient": dist,
+                "max_speed_error_after_transient": 0.05 if "speed" in broken else 0.001,
+                "max_yaw_error_after_transient": 0.001, "rotor_saturation_fraction": 0.0, "speed": 1.0,
+                "offset": 0.1, "disturbances.mass_mismatch": 0.05, "wind_speed": 1.0, "wind_start": 3.0}
+
+    rows = [row(0, "circle", True, ""), row(1, "default", False, "speed"),
+            row(2, "helix", False, "dist+speed", dist=2.0, diverged=True), row(3, "line", False, "speed")]
+    monkeypatch.setattr(report, "fly_campaign", lambda c, workers, progress: (rows, 1.0))
+    sec, got = report.monte_carlo_section(4, ablation_flights=0)
+    assert got == rows
+    values = {f.name.split(":")[0]: f.value for f in sec.figures}
+    assert values["success rate, objective (5)"] == "1/4 = 25.0 %"
+    assert values["success rate, wide"] == "3/4 = 75.0 %"
+    assert values["flights that diverged / raised"] == "1 / 0"
+    assert values["flights breaking each criterion of objective (5) (one flight can break several)"] == \
+        "dist 1, speed 3, yaw 0; raised 0"
+    notes = "\n".join(sec.notes)
+    assert "| helix | 1 | 0/1 | 0/1 | 1 | 2 / 2 | 5 | 0.0573 | dist+speed 1 |" in notes
+    assert "| circle | 1 | 1/1 | 1/1 | 0 | 0.01 / 0.01 | 0.1 | 0.0573 | - |" in notes
+    worst = [ln for ln in sec.notes if ln.startswith("| 2 | helix |")]
+    assert worst and worst[0].endswith("| yes | dist, speed |")
 
 
 def test_embedded_figures_from_json_and_missing_toolchain(monkeypatch, tmp_path):
