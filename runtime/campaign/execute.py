@@ -95,12 +95,17 @@ QUIET_CLUSTER = {
     "distributed.admin.system-monitor.interval": "5s",
     "distributed.admin.tick.interval": "200ms",
     "distributed.scheduler.work-stealing": False,
+    "distributed.nanny.pre-spawn-environ.MALLOC_MMAP_THRESHOLD_": 32 * 2**20,
+    "distributed.nanny.pre-spawn-environ.MALLOC_TRIM_THRESHOLD_": 256 * 2**20,
 }
 """Dask settings of the local cluster: the workers' statistical profiler off, the system monitor
 and the event-loop health check slowed down and no work stealing (flights are independent and
-queued on the scheduler). Their periodic work otherwise takes CPU from the flights on the same
+queued on the scheduler): their periodic work otherwise takes CPU from the flights on the same
 cores (measured: an idle 2-worker cluster used 5 % of a core in the client and 4 % per worker,
-with these 2.7 % and 1.3 %)."""
+with these 2.7 % and 1.3 %). And glibc's allocator in the workers keeps the arrays of a flight
+(up to 32 MB each, 256 MB free at most) for the next one instead of Dask's default trim at 64 kB,
+which maps and faults in every large array afresh (measured on the Monte Carlo flights: 24000
+page faults and 80 ms of system time per flight; with these 400 and 12 ms)."""
 
 
 def flights_per_task(n_flights: int, n_threads: int) -> int:
