@@ -107,6 +107,10 @@ class PiecewisePolynomialPath(Path):
         return (self._powers(w) @ self._dtab[i, :3]).tolist()
 
     def _jet_array(self, s: np.ndarray) -> np.ndarray:
+        return self._jet_rows(s, slice(None))
+
+    def _jet_rows(self, s: np.ndarray, rows: slice) -> np.ndarray:
+        # only the asked rows of the piece tables are gathered (N x rows x (degree + 1) x 3)
         flat = s.reshape(-1)
         if self.closed:
             a = self.breakpoints[0]
@@ -115,8 +119,9 @@ class PiecewisePolynomialPath(Path):
                       self.breakpoints.size - 2)
         w = flat - self.breakpoints[idx]
         powers = w[:, None] ** self._exponents
-        out = np.einsum("np,nkpd->nkd", powers, self._dtab[idx])
-        return out.reshape(s.shape + (JET_ORDER + 1, 3))
+        tab = self._dtab[:, rows]
+        out = np.einsum("np,nkpd->nkd", powers, tab[idx])
+        return out.reshape(s.shape + (tab.shape[1], 3))
 
     def _arc_breakpoints(self) -> np.ndarray:
         sv = self.breakpoints

@@ -156,6 +156,7 @@ class SurfacePath(PiecewisePolynomialPath):
         self._query = ca.Function("surface_query", [p], [jet_fn(corrected)])
         jet2_fn = ca.Function("jet2", [p], [ca.horzcat(p, *fields[:2])])
         self._query2 = ca.Function("surface_query2", [p], [jet2_fn(corrected)])
+        self._maps: dict[tuple[str, int], ca.Function] = {}
 
         p0 = self._project(as_point(start, f"{field_prefix}.start"), f"{field_prefix}.start")
         if s_range is None:
@@ -352,11 +353,27 @@ class SurfacePath(PiecewisePolynomialPath):
         return [v[0:3], v[3:6], v[6:9]]
 
     def _jet_array(self, s: np.ndarray) -> np.ndarray:
+        return self._jet_rows(s, slice(None))
+
+    def _jet_rows(self, s: np.ndarray, rows: slice) -> np.ndarray:
+        # rows below 3 come from the eta, eta', eta'' query (half the work of the full jet)
         flat = s.reshape(-1)
-        points = super()._jet_array(flat)[:, 0, :]  # table position, corrected in the query
-        out = np.asarray(self._query.map(flat.size)(points.T))  # (3, 6 N)
-        jets = out.reshape(3, flat.size, JET_ORDER + 1).transpose(1, 2, 0)
-        return jets.reshape(s.shape + (JET_ORDER + 1, 3))
+        points = super()._jet_rows(flat, slice(0, 1))[:, 0, :]  # table position, corrected below
+        _, stop, step = rows.indices(JET_ORDER + 1)
+        query, n_rows = (self._query2, 3) if stop <= 3 and step == 1 else (self._query, JET_ORDER + 1)
+        out = np.asarray(self._mapped(query, flat.size)(points.T))  # (3, n_rows N)
+        jets = out.reshape(3, flat.size, n_rows).transpose(1, 2, 0)[:, rows]
+        return jets.reshape(s.shape + jets.shape[1:])
+
+    def _mapped(self, query, n: int):
+        """``query.map(n)``, kept for the last few sizes (building a map costs ~20 ms)."""
+        key = (query.name(), n)
+        fn = self._maps.get(key)
+        if fn is None:
+            if len(self._maps) >= 8:
+                self._maps.pop(next(iter(self._maps)))
+            fn = self._maps[key] = query.map(n)
+        return fn
 
     def arc_length(self, s: float | np.ndarray) -> float | np.ndarray:
         """sigma(s) = s - s_range[0]: the path is parameterized by arc length."""
