@@ -1,0 +1,343 @@
+"""How far a random gust alone puts the along-path speed from V*: the linearised sampled loop of one
+channel, analytically, for the observer-based law and for the exact state feedback (eq. 21).
+
+    python -m bench.gust_limit                              # the tables below (a few seconds)
+    python -m bench.gust_limit --campaign DIR [DIR ...]     # + per-base success of stored campaigns
+
+One channel of the deviation dynamics (Statement 1 with the exact q, b = b0), sampled at the
+controller's rate with a zero-order hold on the input. The along-path acceleration disturbance
+``d`` (the gust through drag, an Ornstein-Uhlenbeck process: std ``sigma_a`` m/s^2, correlation
+time ``tau``) enters where the vehicle's true acceleration differs from the model's, and the
+vehicle's own drag ``-c sigma'`` damps the speed::
+
+    p1' = p2,  p2' = a + d - c p2,  a' = j,  j' = u (held),  d' = -d / tau + white noise.
+
+Observer-based law (docs/architecture.md, steps 6 and 7f): the exact first-order-hold observer
+of :func:`quadpath.control.observer.discretize_foh` on ``y = p1 + noise``, ``u = -z5 - g1 y - g2 z2
+- g3 z3 - g4 z4``. State feedback (eq. 21 on the true state, no noise): ``u = -g1 p1 - g2 p2 - g3 a
+- g4 j``: ``a`` is the model's acceleration, so the gust is not rejected, only filtered by the
+designed dynamics; the observer-based law estimates it (the lumped term ``z5``) and cancels it
+up to the observer's bandwidth.
+
+Printed: the stationary RMS of the speed error (discrete Lyapunov equation, exact for the linear
+loop), the probability that its maximum over the scored window (duration - transient) stays within
+2 % and 5 % of V* (linear Monte Carlo of the same loop, seeded), and the rotor-force fluctuation the
+measurement noise costs, as a fraction of the hover force per rotor (horizontal channels through
+the attitude: ``theta'' = u / g``, ``dF = J0 theta'' / (4 l_arm)``, pitch and roll; vertical: the
+thrust, ``dF = m a / 4``). The figures are for the linear loop: they omit the rotor limits, the
+step wind's turning along-path component (given separately as the gain at the heading rate) and
+the governor.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import tomllib
+from dataclasses import dataclass
+
+import numpy as np
+from quadpath.control.observer import discretize_foh
+from quadpath.control.tuning import DEFAULT_K, DEFAULT_LAMBDA, gamma_from_poles, observer_coefficients
+from quadpath.flight.vehicle import G, preset
+from quadpath.scenario import example_scenario_paths
+from scipy.linalg import expm, solve_discrete_are, solve_discrete_lyapunov
+
+CAMPAIGN = "scenarios/campaigns/monte-carlo.toml"
+DRAG_PER_KG = 0.34
+"""Linear drag per kg (N s/m/kg) of the Monte Carlo campaign."""
+GUST_STD = 0.3
+"""Gust velocity std per axis (m/s) of the campaign: acceleration std DRAG_PER_KG * GUST_STD."""
+GUST_TAU = 0.5
+NOISE = 5e-4
+BASES = ("circle", "default", "helix", "line", "figure-eight", "viviani", "spline", "parametric", "surface")
+
+# state layout of the sampled loop
+P1, P2, A, J, D = range(5)
+
+
+@dataclass(frozen=True)
+class Loop:
+    """Sampled closed loop ``S_{k+1} = F S_k + G v_k``, ``v`` white with covariance ``W`` (the
+    discretized process noise of the gust, then the measurement noise); ``S[1]`` is the speed error."""
+
+    F: np.ndarray
+    G: np.ndarray
+    W: np.ndarray
+    u_row: np.ndarray | None  # u_k as a row of S_k (None: no input in the state)
+
+
+def _plant(dt: float, tau: float, drag: float, sigma_a: float):
+    Ac = np.zeros((5, 5))
+    Ac[P1, P2] = 1.0
+    Ac[P2, P2] = -drag
+    Ac[P2, A] = 1.0
+    Ac[P2, D] = 1.0
+    Ac[A, J] = 1.0
+    Ac[D, D] = -1.0 / tau
+    Bu = np.zeros(5)
+    Bu[J] = 1.0
+    n = 5
+    M = np.zeros((n + 1, n + 1))
+    M[:n, :n] = Ac
+    M[:n, n] = Bu
+    E = expm(M * dt)
+    Phi, Gam = E[:n, :n], E[:n, n]
+    # Van Loan: covariance of the process noise over one sample (white noise on d', 2 sigma^2 / tau)
+    Qc = np.zeros((n, n))
+    Qc[D, D] = 2.0 * sigma_a**2 / tau
+    V = np.zeros((2 * n, 2 * n))
+    V[:n, :n] = -Ac
+    V[:n, n:] = Qc
+    V[n:, n:] = Ac.T
+    EV = expm(V * dt)
+    Qd = EV[n:, n:].T @ EV[:n, n:]
+    return Phi, Gam, 0.5 * (Qd + Qd.T)
+
+
+def loop(law: str, lam: float = DEFAULT_LAMBDA, k: float = DEFAULT_K, dt: float = 0.002,
+         tau: float = GUST_TAU, drag: float = DRAG_PER_KG, sigma_a: float = DRAG_PER_KG * GUST_STD,
+         noise: float = NOISE) -> Loop:
+    """The sampled loop of ``law`` (``"observer"`` or ``"state"``), closed-loop poles all at ``-lam``,
+    observer ``(p + 1)^5`` scaled by ``k``, gust std ``sigma_a`` (m/s^2), measurement noise std ``noise`` (m)."""
+    g1, g2, g3, g4 = gamma_from_poles(lam=lam)
+    Phi, Gam, Qd = _plant(dt, tau, drag, sigma_a)
+    if law == "state":
+        # S = (p1, p2, a, j, d, u); u_{k+1} = -K x_{k+1}
+        K = np.array([g1, g2, g3, g4, 0.0])
+        F = np.zeros((6, 6))
+        F[:5, :5] = Phi
+        F[:5, 5] = Gam
+        F[5] = -K @ F[:5]
+        G_ = np.zeros((6, 5))
+        G_[:5, :5] = np.eye(5)
+        G_[5, :5] = -K
+        return Loop(F, G_, Qd, np.eye(6)[5])
+    if law != "observer":
+        raise ValueError(f"law: expected 'observer' or 'state', got {law!r}")
+    Ad, By0, By1, Bu = discretize_foh(observer_coefficients(), k, dt)
+    # S = (p1, p2, a, j, d, z1..z5, y, u): n = 12; inputs (w (5), n (1))
+    n = 12
+    F = np.zeros((n, n))
+    G_ = np.zeros((n, 6))
+    F[:5, :5] = Phi
+    F[:5, 11] = Gam
+    G_[:5, :5] = np.eye(5)
+    # y_{k+1} = p1_{k+1} + noise n_{k+1}
+    F[10] = F[P1]
+    G_[10] = G_[P1]
+    G_[10, 5] = noise
+    # z_{k+1} = Ad z_k + By0 y_k + By1 y_{k+1} + Bu u_k
+    F[5:10, 5:10] = Ad
+    F[5:10, 10] += By0
+    F[5:10, 11] += Bu
+    F[5:10] += np.outer(By1, F[10])
+    G_[5:10] += np.outer(By1, G_[10])
+    # u_{k+1} = -z5 - g1 y - g2 z2 - g3 z3 - g4 z4 (at k + 1)
+    c = np.zeros(n)
+    c[9], c[10], c[6], c[7], c[8] = -1.0, -g1, -g2, -g3, -g4
+    F[11] = c @ F
+    G_[11] = c @ G_
+    W = np.zeros((6, 6))
+    W[:5, :5] = Qd
+    W[5, 5] = 1.0
+    return Loop(F, G_, W, np.eye(n)[11])
+
+
+def kalman_bound(dt: float = 0.002, tau: float = GUST_TAU, drag: float = DRAG_PER_KG,
+                 sigma_a: float = DRAG_PER_KG * GUST_STD, noise: float = NOISE) -> Loop:
+    """Lower bound for ANY causal controller measuring the position only: the steady-state Kalman
+    filter's posterior error of the speed, for the plant ``p1'' = d - c p1' + (known control)`` with
+    the gust model ``d`` itself known to the filter and ``y = p1 + noise`` at every sample. A
+    controller that cancelled the estimated speed error and disturbance instantly, with unlimited
+    force, would leave exactly this error: the returned loop is the error's dynamics."""
+    Phi5, _, Q5 = _plant(dt, tau, drag, sigma_a)
+    keep = [P1, P2, D]
+    Phi, Q = Phi5[np.ix_(keep, keep)], Q5[np.ix_(keep, keep)]
+    H = np.array([[1.0, 0.0, 0.0]])
+    R = np.array([[noise**2]])
+    Pm = solve_discrete_are(Phi.T, H.T, Q + 1e-30 * np.eye(3), R)
+    K = Pm @ H.T / (H @ Pm @ H.T + R)
+    IKH = np.eye(3) - K @ H
+    G_ = np.zeros((3, 4))
+    G_[:, :3] = IKH
+    G_[:, 3] = -K[:, 0] * noise
+    W = np.zeros((4, 4))
+    W[:3, :3] = Q
+    W[3, 3] = 1.0
+    return Loop(IKH @ Phi, G_, W, None)
+
+
+def rms(lp: Loop) -> dict[str, float]:
+    """Stationary RMS of the speed error p2 (m/s), the model acceleration a (m/s^2) and u (m/s^4)."""
+    if np.max(np.abs(np.linalg.eigvals(lp.F))) >= 1.0:
+        return {"speed": math.inf, "a": math.inf, "u": math.inf}
+    P = solve_discrete_lyapunov(lp.F, lp.G @ lp.W @ lp.G.T)
+    if lp.u_row is None:
+        return {"speed": math.sqrt(P[P2, P2]), "a": math.nan, "u": math.nan}
+    return {"speed": math.sqrt(P[P2, P2]), "a": math.sqrt(P[A, A]), "u": math.sqrt(lp.u_row @ P @ lp.u_row)}
+
+
+def _sqrt_psd(P: np.ndarray) -> np.ndarray:
+    w, V = np.linalg.eigh(0.5 * (P + P.T))
+    return V * np.sqrt(np.clip(w, 0.0, None))
+
+
+def max_speed_error(lp: Loop, window: float, dt: float = 0.002, runs: int = 400, seed: int = 0) -> np.ndarray:
+    """Max |p2| over ``window`` s of the stationary loop, ``runs`` seeded realisations (m/s)."""
+    rng = np.random.default_rng(seed)
+    P = solve_discrete_lyapunov(lp.F, lp.G @ lp.W @ lp.G.T)
+    Ls = _sqrt_psd(P)
+    W = lp.W
+    Lw = _sqrt_psd(W)
+    S = rng.standard_normal((runs, len(P))) @ Ls.T
+    Ft, Gt = lp.F.T, (lp.G @ Lw).T
+    peak = np.abs(S[:, P2])
+    for _ in range(round(window / dt)):
+        S = S @ Ft + rng.standard_normal((runs, W.shape[0])) @ Gt
+        np.maximum(peak, np.abs(S[:, P2]), out=peak)
+    return peak
+
+
+def step_and_turn(law: str, dt: float = 0.002, omegas: tuple[float, ...] = (1.0, 2.2)) -> tuple[float, list[float]]:
+    """(peak |speed error| per m/s^2 of an along-path acceleration step, |H(j omega)| of the speed
+    error per m/s^2 of a sinusoidal along-path acceleration at each ``omega`` rad/s: a fixed wind
+    seen from a path whose heading turns at omega). No gust, no noise; ``d`` held over each sample."""
+    lp = loop(law, dt=dt, tau=1e12, sigma_a=0.0, noise=0.0)
+    n = lp.F.shape[0]
+    x = np.zeros(n)
+    x[D] = 1.0
+    peak = 0.0
+    for _ in range(int(10.0 / dt)):
+        x = lp.F @ x
+        peak = max(peak, abs(x[P2]))
+    B = lp.F[:, D].copy()
+    B[D] = 0.0
+    Fo = lp.F.copy()
+    Fo[:, D] = 0.0
+    Fo[D, D] = 0.0
+    gains = [abs(np.linalg.solve(np.exp(1j * w * dt) * np.eye(n) - Fo, B)[P2]) for w in omegas]
+    return peak, gains
+
+
+def _bases() -> dict[str, dict]:
+    files = {p.stem: p for p in example_scenario_paths()}
+    out = {}
+    for name in BASES:
+        data = tomllib.loads(files[name].read_text())
+        sim, obj = data["simulation"], data.get("objective", {})
+        out[name] = {"speed": float(data["reference"]["speed"]),
+                     "window": float(sim["duration"]) - float(obj.get("transient", 0.0)),
+                     "vehicle": data.get("vehicle", {}).get("preset", "crazyflie")}
+    return out
+
+
+def force_fraction(u_rms: float, a_rms: float, vehicle: str) -> tuple[float, float]:
+    """(horizontal, vertical) RMS rotor-force fluctuation as a fraction of the hover force per rotor."""
+    v = preset(vehicle)
+    hover = v.m * G / 4.0
+    horizontal = (u_rms / G) * v.J0 / (4.0 * v.l_arm) / hover
+    vertical = v.m * a_rms / 4.0 / hover
+    return horizontal, vertical
+
+
+def _fmt_p(x: np.ndarray, bound: float) -> str:
+    return f"{100.0 * float(np.mean(x <= bound)):5.1f} %"
+
+
+def table_laws(runs: int) -> None:
+    bases = _bases()
+    print("1. Speed error of the linear loop per base scenario (gust 0.3 m/s per axis through 0.34 N s/m/kg:"
+          f" sigma_a = {DRAG_PER_KG * GUST_STD:.3f} m/s^2, tau = {GUST_TAU} s; noise 0.5 mm; poles -4, k = 30, 500 Hz)")
+    print("   RMS in mm/s; P(max over the scored window <= 2 % / 5 % V*), linear Monte Carlo, "
+          f"{runs} runs")
+    cases = (("observer, gust + noise", "observer", 1.0, 1.0), ("observer, gust only", "observer", 1.0, 0.0),
+             ("observer, noise only", "observer", 0.0, 1.0), ("state feedback, gust", "state", 1.0, 0.0))
+    print(f"   {'case':26s} {'RMS':>7s}  " + "  ".join(f"{b:>16s}" for b in bases))
+    for label, law, gust, noise in cases + (("bound: Kalman, any law", "bound", 1.0, 1.0),):
+        if law == "bound":
+            lp = kalman_bound()
+        else:
+            lp = loop(law, sigma_a=gust * DRAG_PER_KG * GUST_STD, noise=noise * NOISE)
+        r = rms(lp)
+        cells = []
+        cache: dict[float, np.ndarray] = {}
+        for b in bases.values():
+            w = b["window"]
+            if w not in cache:
+                cache[w] = max_speed_error(lp, w, runs=runs)
+            peak = cache[w]
+            cells.append(f"{_fmt_p(peak, 0.02 * b['speed'])}/{_fmt_p(peak, 0.05 * b['speed'])}")
+        print(f"   {label:26s} {1e3 * r['speed']:7.2f}  " + "  ".join(f"{c:>16s}" for c in cells))
+    print("   V* (m/s), window (s): " + ", ".join(f"{n} {b['speed']:g}/{b['window']:g}" for n, b in bases.items()))
+    print()
+    print("2. Step wind (along-path acceleration step, per m/s^2; 2.5 m/s through 0.34 N s/m/kg = 0.85 m/s^2)")
+    for law in ("observer", "state"):
+        peak, (h1, h2) = step_and_turn(law)
+        print(f"   {law:9s} peak speed error of a step {1e3 * peak:7.2f} mm/s per m/s^2 ({1e3 * 0.85 * peak:6.2f} mm/s at"
+              f" 0.85); turning wind |H| at 1 rad/s {1e3 * h1:7.2f}, at 2.2 rad/s {1e3 * h2:7.2f} mm/s per m/s^2")
+
+
+def table_gains(runs: int, speed: float, window: float, vehicle: str) -> None:
+    print(f"3. Observer law: gains vs the 2 % bound at V* = {speed:g} m/s ({1e3 * 0.02 * speed:.1f} mm/s), window"
+          f" {window:g} s, and what the 0.5 mm noise costs ({vehicle}: rotor-force RMS / hover, horizontal channel"
+          " via attitude, vertical via thrust)")
+    print(f"   {'poles':>5s} {'k':>5s} {'RMS gust':>9s} {'RMS noise':>9s} {'RMS both':>9s} {'P(2 %) gust':>12s}"
+          f" {'P(2 %) both':>12s} {'dF/hover h':>11s} {'dF/hover v':>11s}")
+    kb = kalman_bound()
+    print(f"   bound (Kalman, any law, unlimited force): RMS {1e3 * rms(kb)['speed']:.2f} mm/s,"
+          f" P(2 %) {_fmt_p(max_speed_error(kb, window, runs=runs), 0.02 * speed)}")
+    for lam in (4.0, 6.0):
+        for k in (30.0, 40.0, 50.0, 60.0, 90.0):
+            if k < 5 * lam:
+                continue
+            lg = loop("observer", lam=lam, k=k, noise=0.0)
+            ln = loop("observer", lam=lam, k=k, sigma_a=0.0)
+            lb = loop("observer", lam=lam, k=k)
+            rg, rn, rb = rms(lg), rms(ln), rms(lb)
+            if not math.isfinite(rb["speed"]):
+                print(f"   {lam:5g} {k:5g}  unstable")
+                continue
+            pg = max_speed_error(lg, window, runs=runs)
+            pb = max_speed_error(lb, window, runs=runs)
+            fh, fv = force_fraction(rn["u"], rn["a"], vehicle)
+            print(f"   {-lam:5g} {k:5g} {1e3 * rg['speed']:8.2f}  {1e3 * rn['speed']:8.2f}  {1e3 * rb['speed']:8.2f}"
+                  f"  {_fmt_p(pg, 0.02 * speed):>11s}  {_fmt_p(pb, 0.02 * speed):>11s}  {100 * fh:9.1f} % {100 * fv:9.1f} %")
+
+
+def table_campaigns(dirs: list[str]) -> None:
+    import pyarrow.parquet as pq
+
+    for d in dirs:
+        t = pq.read_table(f"{d}/flights.parquet").to_pandas()
+        keys = [c for c in ("controller.type", "gust", "noise") if c in t.columns]
+        print(f"campaign {d}: {len(t)} flights; met (5) / wide per base scenario, grouped by {keys or 'nothing'}")
+        groups = t.groupby(keys) if keys else [((), t)]
+        for key, g in groups:
+            cells = []
+            for b in BASES:
+                s = g[g["base"] == b]
+                cells.append(f"{b} {int(s['objective_5_met'].sum())}/{int(s['wide_met'].sum())}/{len(s)}")
+            tot = f"all {int(g['objective_5_met'].sum())}/{int(g['wide_met'].sum())}/{len(g)}, diverged {int(g['diverged'].sum())}"
+            print(f"  {dict(zip(keys, key if isinstance(key, tuple) else (key,), strict=False))}: {tot}")
+            print("    " + "; ".join(cells))
+
+
+def main(argv: list[str] | None = None) -> None:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--runs", type=int, default=300, help="linear Monte Carlo runs per figure (default 300)")
+    ap.add_argument("--campaign", nargs="*", default=[], help="campaign output folders to tabulate")
+    ap.add_argument("--no-analysis", action="store_true", help="only the campaign tables")
+    args = ap.parse_args(argv)
+    if not args.no_analysis:
+        table_laws(args.runs)
+        print()
+        table_gains(args.runs, 0.45, 20.0, "crazyflie")
+        print()
+        table_gains(args.runs, 1.0, 10.0, "crazyflie")
+        print()
+    table_campaigns(args.campaign)
+
+
+if __name__ == "__main__":
+    main()
