@@ -310,7 +310,7 @@ def table_campaigns(dirs: list[str]) -> None:
 
     for d in dirs:
         t = pq.read_table(f"{d}/flights.parquet").to_pandas()
-        keys = [c for c in ("controller.type", "gust", "noise") if c in t.columns]
+        keys = [c for c in ("controller.type", "controller.k", "gust", "noise") if c in t.columns]
         print(f"campaign {d}: {len(t)} flights; met (5) / wide per base scenario, grouped by {keys or 'nothing'}")
         groups = t.groupby(keys) if keys else [((), t)]
         for key, g in groups:
