@@ -325,7 +325,7 @@ def table_campaigns(dirs: list[str]) -> None:
 
 def main(argv: list[str] | None = None) -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    ap.add_argument("--runs", type=int, default=300, help="linear Monte Carlo runs per figure (default 300)")
+    ap.add_argument("--runs", type=int, default=200, help="linear Monte Carlo runs per figure (default 200)")
     ap.add_argument("--campaign", nargs="*", default=[], help="campaign output folders to tabulate")
     ap.add_argument("--no-analysis", action="store_true", help="only the campaign tables")
     args = ap.parse_args(argv)
