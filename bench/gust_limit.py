@@ -283,7 +283,7 @@ def table_gains(runs: int, speed: float, window: float, vehicle: str) -> None:
           f" {window:g} s, and what the 0.5 mm noise costs ({vehicle}: rotor-force RMS / hover, horizontal channel"
           " via attitude, vertical via thrust)")
     print(f"   {'poles':>5s} {'k':>5s} {'RMS gust':>9s} {'RMS noise':>9s} {'RMS both':>9s} {'P(2 %) gust':>12s}"
-          f" {'P(2 %) both':>12s} {'dF/hover h':>11s} {'dF/hover v':>11s}")
+          f" {'P(2 %) both':>12s} {'P(5 %) both':>12s} {'dF/hover h':>11s} {'dF/hover v':>11s}")
     kb = kalman_bound()
     print(f"   bound (Kalman, any law, unlimited force): RMS {1e3 * rms(kb)['speed']:.2f} mm/s,"
           f" P(2 %) {_fmt_p(max_speed_error(kb, window, runs=runs), 0.02 * speed)}")
@@ -302,7 +302,8 @@ def table_gains(runs: int, speed: float, window: float, vehicle: str) -> None:
             pb = max_speed_error(lb, window, runs=runs)
             fh, fv = force_fraction(rn["u"], rn["a"], vehicle)
             print(f"   {-lam:5g} {k:5g} {1e3 * rg['speed']:8.2f}  {1e3 * rn['speed']:8.2f}  {1e3 * rb['speed']:8.2f}"
-                  f"  {_fmt_p(pg, 0.02 * speed):>11s}  {_fmt_p(pb, 0.02 * speed):>11s}  {100 * fh:9.1f} % {100 * fv:9.1f} %")
+                  f"  {_fmt_p(pg, 0.02 * speed):>11s}  {_fmt_p(pb, 0.02 * speed):>11s}  {_fmt_p(pb, 0.05 * speed):>11s}"
+                  f"  {100 * fh:9.1f} % {100 * fv:9.1f} %")
 
 
 def table_campaigns(dirs: list[str]) -> None:
