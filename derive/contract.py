@@ -58,7 +58,7 @@ ROBUST = {
     "LOOK": (1.5, "governor: look-ahead along the path at V* (s)"),
     "GOV_SAMPLES": (8, "governor: look-ahead intervals (GOV_SAMPLES + 1 curvature samples)"),
     "GOV_EVERY": (10, "governor: samples between two evaluations"),
-    "FF_MIN_HORIZONTAL": (0.01, "yaw feed-forward off where |t_xy|^2 < this (near-vertical tangent)"),
+    "FF_MIN_HORIZONTAL": (0.01, "path feed-forward off where |t_xy|^2 < this (near-vertical tangent, no yaw reference)"),
     "GATE_POS": (0.15, "gate: position jump allowed beyond v_bound times the elapsed samples (m)"),
     "GATE_YAW": (0.3, "gate: yaw jump allowed beyond YAW_RATE_BOUND times the elapsed samples (rad)"),
     "V_BOUND_MIN": (5.0, "gate: v_bound = max(V_BOUND_MIN, V_BOUND_FACTOR V*) (m/s)"),

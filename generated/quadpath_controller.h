@@ -52,7 +52,7 @@ extern "C" {
 /* Constants of the robust law (quadpath.derive.contract.ROBUST, docs/architecture.md). */
 #define QP_A_LAT_MARGIN QP_R(0.6)  /* governor: share of the lateral acceleration the tanh cap allows */
 #define QP_CLOCK_TOL QP_R(0.5)  /* timestamp fault when |t - t_prev - dt| > CLOCK_TOL dt */
-#define QP_FF_MIN_HORIZONTAL QP_R(0.01)  /* yaw feed-forward off where |t_xy|^2 < this (near-vertical tangent) */
+#define QP_FF_MIN_HORIZONTAL QP_R(0.01)  /* path feed-forward off where |t_xy|^2 < this (near-vertical tangent, no yaw reference) */
 #define QP_GATE_POS QP_R(0.15)  /* gate: position jump allowed beyond v_bound times the elapsed samples (m) */
 #define QP_GATE_YAW QP_R(0.3)  /* gate: yaw jump allowed beyond YAW_RATE_BOUND times the elapsed samples (rad) */
 #define QP_GOV_EVERY 10  /* governor: samples between two evaluations */
