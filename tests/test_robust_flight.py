@@ -109,6 +109,21 @@ def test_fault_recovery(name, fault, engine):
         assert counts["timestamp_faults"] >= 1
 
 
+@pytest.mark.parametrize("t_fault", [5.5, 6.0, 11.25])
+def test_a_3_s_dropout_through_the_figure_eight_lobes_recovers(t_fault):
+    """Blind for 3 s through a 0.45 m lobe end (these start times diverged before the path
+    feed-forward: the frozen lumped terms let the dead reckoning drift like t^4, 1.8 m after 3 s):
+    back within 2 cm 5 s after the gap, having been re-acquired, on the C engine."""
+    flight = fly("figure-eight", duration=t_fault + 8.5, transient=t_fault,
+                 faults=[{"type": "dropout", "time": t_fault, "duration": 3.0}], engine="c")
+    r = flight.result
+    after = r["t"] >= t_fault + 3.0 + 5.0
+    assert not flight.summary["diverged"]
+    assert np.max(r["dist"][after]) <= 0.02, np.max(r["dist"][after])
+    assert flight.summary["degraded"]["reacquired"] >= 1
+    _assert_forces_in_range(flight)
+
+
 @pytest.mark.parametrize("name, mass", [("circle", -0.4), ("circle", 0.4), ("helix", -0.4),
                                         ("helix", 0.4), ("figure-eight", -0.4), ("figure-eight", 0.35)])
 def test_mass_mismatch_meets_objective_5(name, mass):
