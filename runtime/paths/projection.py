@@ -233,7 +233,10 @@ def arc_lengths(path, s: np.ndarray) -> np.ndarray:
     mid = 0.5 * (s[1:] + s[:-1])
     nodes = mid[:, None] + half[:, None] * x[None, :]
     speed = path.speed(nodes)
-    return np.concatenate(([0.0], np.cumsum(half * (speed @ w))))
+    # the weighted sum in arc_increment's order (a BLAS matrix-vector product would start threads
+    # that cost more CPU than the sum on a flight's (N, 4) nodes)
+    acc = ((w[0] * speed[:, 0] + w[1] * speed[:, 1]) + w[2] * speed[:, 2]) + w[3] * speed[:, 3]
+    return np.concatenate(([0.0], np.cumsum(half * acc)))
 
 
 class Projector:
