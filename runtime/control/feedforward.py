@@ -22,6 +22,7 @@ from __future__ import annotations
 import math
 from collections.abc import Callable, Sequence
 
+from quadpath.control.linalg import clamp
 from quadpath.derive.contract import ROBUST
 
 FF_MIN_HORIZONTAL = ROBUST["FF_MIN_HORIZONTAL"][0]
@@ -69,14 +70,6 @@ def parameter_rates(jet: Sequence[float], ref: Sequence[float]) -> tuple[float, 
     return s1, s2, s3
 
 
-def _clamp(x: float, lo: float, hi: float) -> float:
-    if x < lo:
-        return lo
-    if x > hi:
-        return hi
-    return x
-
-
 def flat_state(jet: Sequence[float], yaw_jet: Sequence[float] | None, ref: Sequence[float], g: float,
                lg: float) -> list[float] | None:
     """The extended state x (16) of the reference flight at the jet's point, by differential
@@ -118,8 +111,8 @@ def flat_state(jet: Sequence[float], yaw_jet: Sequence[float] | None, ref: Seque
         bpx = phi1 * by + (cy * rp0 + sy * rp1)
         bpy = (cy * rp1 - sy * rp0) - phi1 * bx
         c2 = bx * bx + r2 * r2  # cos(psi)^2
-        th = _clamp((d - g) / lg, -_TMAX, _TMAX)
-        x16 = [jet[0], jet[1], jet[2], V[0], V[1], V[2], phi, math.atan2(bx, r2), -math.asin(_clamp(by, -1.0, 1.0)),
+        th = clamp((d - g) / lg, -_TMAX, _TMAX)
+        x16 = [jet[0], jet[1], jet[2], V[0], V[1], V[2], phi, math.atan2(bx, r2), -math.asin(clamp(by, -1.0, 1.0)),
                phi1, (r2 * bpx - bx * rp2) / c2, -bpy / math.sqrt(c2), lg * math.atanh(th), dd / (1.0 - th * th),
                phi2, phi3]
     except ArithmeticError:  # a zero tangent, thrust or cos(psi)

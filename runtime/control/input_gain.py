@@ -20,6 +20,7 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 
+from quadpath.control.linalg import clamp
 from quadpath.derive.contract import ROBUST
 from quadpath.flight.vehicle import G, Vehicle
 
@@ -50,15 +51,6 @@ def default_level(vehicle: Vehicle, g: float = G) -> float:
     return l
 
 
-def _clamp(x: float, lo: float, hi: float) -> float:
-    """lo if x < lo, hi if x > hi, else x (NaN passes through, as in the C twin)."""
-    if x < lo:
-        return lo
-    if x > hi:
-        return hi
-    return x
-
-
 class HoverEstimate:
     """``d_f``: the specific thrust ``d = l g tanh(ubar1 / (l g)) + g`` scaled to level flight,
     ``g d / dn`` with ``dn`` the specific thrust the reference flight needs (:func:`reference_thrust`),
@@ -79,7 +71,7 @@ class HoverEstimate:
         ``dn``; returns ``mu``."""
         d = self.lg * math.tanh(ubar1 / self.lg) + self.g
         self.d_f = self.d_f + self.kh * (self.g * (d / dn) - self.d_f)
-        return _clamp(self.d_f / self.g, MU_MIN, MU_MAX)
+        return clamp(self.d_f / self.g, MU_MIN, MU_MAX)
 
 
 def reference_thrust(jet: Sequence[float], vr: float, ar: float, g: float) -> tuple[float, float, float, float]:
@@ -105,9 +97,9 @@ def reference_state(P: Sequence[float], yaw: float, f: Sequence[float], mu: floa
     bx = (cy * f0 + sy * f1) / dn
     by = (-sy * f0 + cy * f1) / dn
     bz = f2 / dn
-    psi = -math.asin(_clamp(by, -1.0, 1.0))
+    psi = -math.asin(clamp(by, -1.0, 1.0))
     theta = math.atan2(bx, bz)
-    th = _clamp((mu * dn - g) / lg, -_TMAX, _TMAX)
+    th = clamp((mu * dn - g) / lg, -_TMAX, _TMAX)
     ub = lg * math.atanh(th)
     return [P[0], P[1], P[2], 0.0, 0.0, 0.0, yaw, theta, psi, 0.0, 0.0, 0.0, ub, 0.0, 0.0, 0.0]
 
@@ -198,5 +190,5 @@ class AttitudeGainEstimate:
                 rows[i] = [ag * rows[i][j] + bg * rows[i - 1][j] for j in range(3)]
             rows[0] = [ag * rows[0][j] + bg * (scale * U[j + 1]) for j in range(3)]
         if r is not None and self.sxx > X_MIN:
-            target = _clamp(self.sxy / self.sxx, BETA_MIN, BETA_MAX)
+            target = clamp(self.sxy / self.sxx, BETA_MIN, BETA_MAX)
             self.beta = beta + self.ab * (target - beta)

@@ -1,4 +1,5 @@
-"""The 4x4 solve of the control step (b0 U = w, eq. 21 and the output-feedback law)."""
+"""The scalar arithmetic the control step shares: the 4x4 solve (b0 U = w, eq. 21 and the
+output-feedback law) and the clamp, each the twin of its C helper."""
 
 from __future__ import annotations
 
@@ -44,3 +45,12 @@ def lu_solve4(b_colmajor: Sequence[float], w: Sequence[float]) -> list[float] | 
     r0 = A[0]
     x0 = (x[0] - r0[1] * x1 - r0[2] * x2 - r0[3] * x3) / r0[0]
     return [x0, x1, x2, x3]
+
+
+def clamp(x: float, lo: float, hi: float) -> float:
+    """lo if x < lo, hi if x > hi, else x (NaN passes through, as ``qp_clamp`` in the C twin)."""
+    if x < lo:
+        return lo
+    if x > hi:
+        return hi
+    return x
