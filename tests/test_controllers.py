@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import math
 
-import casadi as ca
 import numpy as np
 import pytest
 import quadpath
@@ -17,7 +16,7 @@ from quadpath.control import (
     ObserverController,
     StateFeedbackController,
 )
-from quadpath.control.compiled import fast_function, python_from_sx
+from quadpath.control.compiled import fast_function
 from quadpath.control.feedforward import flat_state
 from quadpath.control.linalg import lu_solve4
 from quadpath.control.observer import discretize_foh, open_loop_matrices
@@ -60,10 +59,15 @@ def test_fast_functions_equal_the_casadi_functions(name):
             assert np.allclose(g, e, rtol=1e-14, atol=1e-14 * (1 + np.max(np.abs(e))))
 
 
-def test_python_from_sx_rejects_non_sx():
-    x = ca.MX.sym("x")
-    with pytest.raises(ValueError, match="SXFunction"):
-        python_from_sx(ca.Function("f", [x], [ca.sin(x)]))
+def test_fast_function_refuses_an_unknown_name_and_a_wrong_argument_size():
+    with pytest.raises(ValueError, match="^name: no generated function 'nope'"):
+        fast_function("nope")
+    deviations = fast_function("deviations")
+    with pytest.raises(ValueError, match=r"^deviations: expected the numbers P \(3\), yaw \(1\)"):
+        deviations([0.0, 0.0], 0.0, 0.0, [0.0] * 18)
+    with pytest.raises(ValueError, match="^deviations: expected"):
+        deviations([0.0, 0.0, 0.0], "yaw", 0.0, [0.0] * 18)
+
 
 
 # --------------------------------------------------------------------------- small helpers

@@ -84,7 +84,7 @@ def test_normal_form_is_within_1_5x_of_the_automatic_differentiation_baseline():
 @pytest.mark.parametrize("suffix", ["", "_yawref"])
 def test_normal_form_b_and_q_are_the_full_functions_outputs_bit_for_bit(curve, suffix):
     """normal_form_b / normal_form_q (steps 7d, 7e) give exactly normal_form's b / q, through CasADi
-    and through the straight-line Python the controller runs."""
+    and through the compiled C the controller runs (:func:`quadpath.control.compiled.fast_function`)."""
     rng = np.random.default_rng(23)
     x, s, jets = random_states(curve, 40, rng)
     params = [9.81, 0.5]
@@ -97,9 +97,8 @@ def test_normal_form_b_and_q_are_the_full_functions_outputs_bit_for_bit(curve, s
         _, q, b = full(*args)
         assert np.array(part_b(*args)).tobytes() == np.array(b).tobytes()
         assert np.array(part_q(*args)).tobytes() == np.array(q).tobytes()
-        try:
-            _, q_fast, b_fast = fast_full(*args)
-        except (ArithmeticError, ValueError):  # a degenerate random yaw-reference frame
+        _, q_fast, b_fast = fast_full(*args)
+        if not np.isfinite(b_fast + q_fast).all():  # a degenerate random yaw-reference frame
             continue
         assert np.array(fast_b(*args)[0]).tobytes() == np.array(b_fast).tobytes()
         assert np.array(fast_q(*args)[0]).tobytes() == np.array(q_fast).tobytes()

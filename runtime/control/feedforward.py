@@ -132,10 +132,7 @@ def path_feedforward(normal_form_q: Callable, jet: Sequence[float], yaw_jet: Seq
     x16 = flat_state(jet, yaw_jet, ref, g, l * g)
     if x16 is not None:
         tail = () if yaw_jet is None else (yaw_jet,)
-        try:
-            (q,) = normal_form_q(x16, 0.0, jet, params, *tail)
-        except (ArithmeticError, ValueError):
-            q = None
-        if q is not None and all(math.isfinite(v) for v in q):
+        (q,) = normal_form_q(x16, 0.0, jet, params, *tail)
+        if all(math.isfinite(v) for v in q):
             return [snap - q[0], -q[1], -q[2], -q[3]]
     return [snap, 0.0, 0.0, 0.0]

@@ -32,13 +32,12 @@ Points the architecture leaves open, fixed here and in the C identically:
 * step 6: ``Ad, By0, By1, Bu`` come from :func:`quadpath.control.observer.discretize_foh`;
   ``T, c`` of the zero-innovation case from :func:`quadpath.control.observer.open_loop_matrices`.
 * step 7: a singular ``b0`` (zero pivot in the LU with partial pivoting) gives ``U = 0``; ``U``
-  entries that are not finite are set to 0; a failing generated function (ArithmeticError) counts
-  as a non-finite result.
+  entries that are not finite are set to 0.
 * step 8: with rotor limits, a force below 0 (or NaN) becomes 0 and one above Fmax becomes Fmax.
 
 The generated ``deviations``, ``normal_form_b`` (step 7d), ``normal_form_q`` (step 7e) and ``nominal_b``
 (``normal_form_b``/``_q``: ``normal_form``'s b/q alone, the same operations) are evaluated through
-:func:`quadpath.control.compiled.fast_function` (the same operations as the generated C).
+:func:`quadpath.control.compiled.fast_function` (the compiled generated C the C twin runs).
 """
 
 from __future__ import annotations
@@ -223,12 +222,9 @@ class ObserverController:
     def _yaw_jet(self, s: float) -> list[float] | None:
         return self.path.yaw_jet(s).tolist() if self.yaw_reference else None
 
-    def _xi1(self, P, yaw, sigma, jet, yaw_jet) -> list[float] | None:
+    def _xi1(self, P, yaw, sigma, jet, yaw_jet) -> list[float]:
         args = (P, yaw, sigma, jet) if yaw_jet is None else (P, yaw, sigma, jet, yaw_jet)
-        try:
-            (xi1,) = self._deviations(*args)
-        except (ArithmeticError, ValueError):
-            return None
+        (xi1,) = self._deviations(*args)
         return xi1
 
     def _search(self, P) -> float | None:
@@ -249,9 +245,8 @@ class ObserverController:
         except (ArithmeticError, ValueError):
             b0 = None
         if b0 is None:
-            try:
-                (b0,) = self._nominal_b(yaw, jet, self._params, *tail)
-            except (ArithmeticError, ValueError):
+            (b0,) = self._nominal_b(yaw, jet, self._params, *tail)
+            if not _finite(b0):
                 b0 = [0.0] * 16
         return b0
 
@@ -328,11 +323,10 @@ class ObserverController:
                 sigma = 0.0 if first else self.sigma_acc + dsigma
                 # 5. regulated outputs xi~1 against the reference
                 xi1 = self._xi1(P, yaw, sigma, jet, yaw_jet)
-                if xi1 is not None:
-                    xi1[0] = xi1[0] - reference.ref[0]
-                    xi1[3] = wrap_angle(xi1[3])
-                    if not _finite(xi1):
-                        xi1 = None
+                xi1[0] = xi1[0] - reference.ref[0]
+                xi1[3] = wrap_angle(xi1[3])
+                if not _finite(xi1):
+                    xi1 = None
             if xi1 is None:
                 status = STATUS_PROJECTION_FAILED
             else:
