@@ -130,7 +130,12 @@ def test_scalar_and_array_jets_agree(name: str) -> None:
     for i, si in enumerate(s.tolist()):
         assert np.allclose(arr[i], path.jet(si), rtol=1e-13, atol=1e-13)
         assert np.array_equal(np.array(path.jet2(si)), path.jet(si)[:3])
+        flat = path.jet_flat(si)
+        assert type(flat) is list and all(type(v) is float for v in flat)
+        assert np.array_equal(np.array(flat), path.jet(si).ravel())
     assert path.jet(s.reshape(3, 3)).shape == (3, 3, 6, 3)
+    with pytest.raises(ValueError, match="^s: expected a finite parameter"):
+        path.jet_flat(math.nan)
     assert np.array_equal(path.jet(np.float64(s[0])), path.jet(float(s[0])))
 
 

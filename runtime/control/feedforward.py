@@ -22,7 +22,7 @@ from __future__ import annotations
 import math
 from collections.abc import Callable, Sequence
 
-from quadpath.control.linalg import clamp
+from quadpath.control.linalg import clamp, finite
 from quadpath.derive.contract import ROBUST
 
 FF_MIN_HORIZONTAL = ROBUST["FF_MIN_HORIZONTAL"][0]
@@ -117,10 +117,7 @@ def flat_state(jet: Sequence[float], yaw_jet: Sequence[float] | None, ref: Seque
                phi2, phi3]
     except ArithmeticError:  # a zero tangent, thrust or cos(psi)
         return None
-    for v in x16:
-        if not math.isfinite(v):
-            return None
-    return x16
+    return x16 if finite(x16) else None
 
 
 def path_feedforward(normal_form_q: Callable, jet: Sequence[float], yaw_jet: Sequence[float] | None,
@@ -133,6 +130,6 @@ def path_feedforward(normal_form_q: Callable, jet: Sequence[float], yaw_jet: Seq
     if x16 is not None:
         tail = () if yaw_jet is None else (yaw_jet,)
         (q,) = normal_form_q(x16, 0.0, jet, params, *tail)
-        if all(math.isfinite(v) for v in q):
+        if finite(q):
             return [snap - q[0], -q[1], -q[2], -q[3]]
     return [snap, 0.0, 0.0, 0.0]

@@ -20,7 +20,7 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 
-from quadpath.control.linalg import clamp
+from quadpath.control.linalg import clamp, finite
 from quadpath.derive.contract import ROBUST
 from quadpath.flight.vehicle import G, Vehicle
 
@@ -112,10 +112,7 @@ def scale_columns(b_ref: Sequence[float], mu: float, beta: float = 1.0) -> list[
     b0 = [b_ref[i] if 4 <= i < 8 else b_ref[i] * im for i in range(16)]
     if beta != 1.0:  # the estimate is off (or at 1): skip the pass on the step's hot path
         b0 = [v if i < 4 else v * beta for i, v in enumerate(b0)]
-    for v in b0:
-        if not math.isfinite(v):
-            return None
-    return b0
+    return b0 if finite(b0) else None
 
 
 # Attitude input-gain estimate (step 9b, beyond the paper; Python only, the C twin does not have it)

@@ -1,5 +1,6 @@
 """The scalar arithmetic the control step shares: the 4x4 solve (b0 U = w, eq. 21 and the
-output-feedback law) and the clamp, each the twin of its C helper."""
+output-feedback law) and the clamp, each the twin of its C helper, and the finiteness check of
+a list of numbers."""
 
 from __future__ import annotations
 
@@ -45,6 +46,13 @@ def lu_solve4(b_colmajor: Sequence[float], w: Sequence[float]) -> list[float] | 
     r0 = A[0]
     x0 = (x[0] - r0[1] * x1 - r0[2] * x2 - r0[3] * x3) / r0[0]
     return [x0, x1, x2, x3]
+
+
+def finite(values: Sequence[float]) -> bool:
+    """True if every value is finite. One sum first: a NaN or Inf among the values makes it
+    non-finite, so a finite sum settles it (the common case); an overflowing sum of finite values
+    falls through to the check of each."""
+    return math.isfinite(sum(values)) or all(map(math.isfinite, values))
 
 
 def clamp(x: float, lo: float, hi: float) -> float:

@@ -59,7 +59,7 @@ from quadpath.control.input_gain import (
     reference_thrust,
     scale_columns,
 )
-from quadpath.control.linalg import lu_solve4
+from quadpath.control.linalg import finite, lu_solve4
 from quadpath.control.observer import ObserverBank
 from quadpath.control.reference import GOV_EVERY, Reference, governor, lateral_acceleration_bound
 from quadpath.control.tuning import Gains
@@ -81,14 +81,6 @@ from quadpath.paths.projection import SEARCH_SAMPLES, arc_increment, global_sear
 N_RESEARCH = ROBUST["N_RESEARCH"][0]
 HOLD_K = ROBUST["HOLD_K"][0]
 SYNC_K = ROBUST["SYNC_K"][0]
-
-
-def _finite(values) -> bool:
-    isfinite = math.isfinite
-    for v in values:
-        if not isfinite(v):
-            return False
-    return True
 
 
 class ObserverController:
@@ -246,7 +238,7 @@ class ObserverController:
             b0 = None
         if b0 is None:
             (b0,) = self._nominal_b(yaw, jet, self._params, *tail)
-            if not _finite(b0):
+            if not finite(b0):
                 b0 = [0.0] * 16
         return b0
 
@@ -318,14 +310,14 @@ class ObserverController:
                 # 4. arc length increment from s_prev
                 s = s_new
                 dsigma = arc_increment(path, self.s_prev, s)
-                jet = path.jet(s).ravel().tolist()
+                jet = path.jet_flat(s)
                 yaw_jet = self._yaw_jet(s)
                 sigma = 0.0 if first else self.sigma_acc + dsigma
                 # 5. regulated outputs xi~1 against the reference
                 xi1 = self._xi1(P, yaw, sigma, jet, yaw_jet)
                 xi1[0] = xi1[0] - reference.ref[0]
                 xi1[3] = wrap_angle(xi1[3])
-                if not _finite(xi1):
+                if not finite(xi1):
                     xi1 = None
             if xi1 is None:
                 status = STATUS_PROJECTION_FAILED
@@ -377,11 +369,11 @@ class ObserverController:
             # bad sample: the estimate stands in for the measurement; dead reckoning along the path
             xi1 = [Z[i][0] for i in range(4)]
             cache = self._jet_cache
-            jet = cache[1] if cache[0] == self.s_prev else path.jet(self.s_prev).ravel().tolist()
+            jet = cache[1] if cache[0] == self.s_prev else path.jet_flat(self.s_prev)
             dsig = (reference.ref[0] + xi1[0]) - self.sigma_acc
             s = self.s_prev + dsig / math.sqrt(jet[3] * jet[3] + jet[4] * jet[4] + jet[5] * jet[5])
             if math.isfinite(s):
-                jet = path.jet(s).ravel().tolist()
+                jet = path.jet_flat(s)
                 self._jet_cache = (s, jet)
                 self.s_prev = s
                 self.sigma_acc = self.sigma_acc + dsig
@@ -447,10 +439,10 @@ class ObserverController:
         self.s = s
         self.xi1, self.U, self.b0, self.F, self.status, self.ff = xi1, U, b0, F, status, ff
         # 10. non-finite internal state: reported and reset
-        if not (_finite(observer.z.ravel().tolist()) and _finite(self.ext) and _finite(reference.ref)
-                and _finite((self.hover.d_f, self.v_t, self.sigma_acc, self.s_prev))
-                and _finite(self.inertia.state())
-                and _finite(self._y_prev) and _finite(bu)):
+        if not (finite(observer.z.ravel().tolist()) and finite(self.ext) and finite(reference.ref)
+                and finite((self.hover.d_f, self.v_t, self.sigma_acc, self.s_prev))
+                and (not self.inertia_estimate or finite(self.inertia.state()))
+                and finite(self._y_prev) and finite(bu)):
             self.reset()
             return self._hover(STATUS_STATE_RESET)
         return F, status

@@ -14,7 +14,6 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 
-import numpy as np
 from quadpath.derive.contract import ROBUST
 
 OMEGA_R = ROBUST["OMEGA_R"][0]
@@ -39,8 +38,11 @@ def curvature(jet) -> float:
     """``|eta' x eta''| / |eta'|^3`` from a flat jet (``jet[3 k + i]``)."""
     a0, a1, a2, b0, b1, b2 = jet[3], jet[4], jet[5], jet[6], jet[7], jet[8]
     c0, c1, c2 = a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0
-    p = np.sqrt(a0 * a0 + a1 * a1 + a2 * a2)
-    return np.sqrt(c0 * c0 + c1 * c1 + c2 * c2) / ((p * p) * p)
+    p = math.sqrt(a0 * a0 + a1 * a1 + a2 * a2)
+    n, d = math.sqrt(c0 * c0 + c1 * c1 + c2 * c2), (p * p) * p
+    if d == 0.0:  # a zero tangent: Inf or NaN as in C (the governor skips a NaN)
+        return math.inf if n > 0.0 else math.nan
+    return n / d
 
 
 def _look_ahead(path, s: float, sp: float, speed: float, i: int) -> float:
@@ -67,7 +69,7 @@ def governor(path, s: float, jet: Sequence[float], speed: float, a_lat: float) -
     sp = math.sqrt(jet[3] * jet[3] + jet[4] * jet[4] + jet[5] * jet[5])
     K = 0.0
     for i in range(GOV_SAMPLES + 1):
-        kap = float(curvature(jet if i == 0 else path.jet(_look_ahead(path, s, sp, speed, i)).ravel().tolist()))
+        kap = curvature(jet if i == 0 else path.jet_flat(_look_ahead(path, s, sp, speed, i)))
         if kap > K:  # noqa: PLR1730 (a NaN curvature is skipped, as in the C twin)
             K = kap
     return speed_limit(K, speed, a_lat)

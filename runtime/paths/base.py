@@ -157,6 +157,16 @@ class Path(ABC):
             return self.jet(float(arr), rows)
         return self._jet_array(arr) if rows is None else self._jet_rows(arr, rows)
 
+    def jet_flat(self, s: float) -> list[float]:
+        """The jet (6, 3) at a float s flattened row-major as 18 Python floats (``jet[3 k + i]``, the
+        controller step's form), without array overhead where the path has a scalar formula."""
+        if s - s != 0.0:  # NaN or inf
+            raise ValueError(f"s: expected a finite parameter, got {s!r}")
+        return self._jet_flat(s)
+
+    def _jet_flat(self, s: float) -> list[float]:
+        return self._jet_scalar(s).ravel().tolist()
+
     def jet2(self, s: float) -> list[list[float]]:
         """[eta, eta', eta''] at a finite float s as nested lists of floats: the part of the jet
         the closest-point Newton needs, without array overhead (:mod:`quadpath.paths.projection`)."""
@@ -316,6 +326,9 @@ class YawReferencedPath(Path):
 
     def _jet_rows(self, s: np.ndarray, rows: slice) -> np.ndarray:
         return self.base._jet_rows(s, rows)
+
+    def _jet_flat(self, s: float) -> list[float]:
+        return self.base._jet_flat(s)
 
     def jet2(self, s: float) -> list[list[float]]:
         return self.base.jet2(s)

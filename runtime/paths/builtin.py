@@ -227,6 +227,9 @@ class _RowsPath(Path):
     def _jet_scalar(self, s: float) -> np.ndarray:
         return np.array(self._rows(s, math))
 
+    def _jet_flat(self, s: float) -> list[float]:
+        return [v for row in self._rows(s, math) for v in row]
+
     def jet2(self, s: float) -> list[list[float]]:
         return self._rows(s, math, False)
 
