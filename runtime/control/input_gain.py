@@ -109,7 +109,7 @@ def scale_columns(b_ref: Sequence[float], mu: float, beta: float = 1.0) -> list[
     columns 1, 2, 3 times ``beta`` (:class:`AttitudeGainEstimate`; 1 leaves them bit for bit);
     None when an entry is not finite (the caller falls back to the nominal b0)."""
     im = 1 / mu
-    b0 = [b_ref[i] if 4 <= i < 8 else b_ref[i] * im for i in range(16)]
+    b0 = [v * im for v in b_ref[0:4]] + list(b_ref[4:8]) + [v * im for v in b_ref[8:16]]
     if beta != 1.0:  # the estimate is off (or at 1): skip the pass on the step's hot path
         b0 = [v if i < 4 else v * beta for i, v in enumerate(b0)]
     return b0 if finite(b0) else None

@@ -8,43 +8,60 @@ import math
 from collections.abc import Sequence
 
 
+def _pivot(A: list[list[float]], k: int) -> bool:
+    """Partial pivoting of column k: swap the row with the first largest ``|A[i][k]|``, i >= k,
+    into row k; False if that pivot is 0 or not finite (singular)."""
+    p, best = k, abs(A[k][k])
+    for i in range(k + 1, 4):
+        v = abs(A[i][k])
+        if v > best:
+            best, p = v, i
+    if not (best > 0.0 and best != math.inf):
+        return False
+    if p != k:
+        A[k], A[p] = A[p], A[k]
+    return True
+
+
 def lu_solve4(b_colmajor: Sequence[float], w: Sequence[float]) -> list[float] | None:
     """Solve ``b x = w`` for a 4x4 ``b`` given column-major (CasADi layout) by LU with partial
-    pivoting (first largest pivot), the C controller's ``qp_lu_solve``; None if singular."""
+    pivoting (first largest pivot), the C controller's ``qp_lu_solve``; None if singular.
+
+    The elimination is written out for k = 0..3 on the rows ``[b_k0, b_k1, b_k2, b_k3, w_k]``
+    (``w`` as a fifth column, eliminated with the row), the same operations in the same order as
+    the C loops."""
     b = b_colmajor
-    A = [[b[0], b[4], b[8], b[12]], [b[1], b[5], b[9], b[13]],
-         [b[2], b[6], b[10], b[14]], [b[3], b[7], b[11], b[15]]]
-    x = [w[0], w[1], w[2], w[3]]
-    for k in range(4):
-        p = k
-        best = abs(A[k][k])
-        for i in range(k + 1, 4):
-            v = abs(A[i][k])
-            if v > best:
-                best = v
-                p = i
-        if not (best > 0.0 and best != math.inf):
-            return None
-        if p != k:
-            A[k], A[p] = A[p], A[k]
-            x[k], x[p] = x[p], x[k]
-        rk = A[k]
-        pivot = rk[k]
-        xk = x[k]
-        for i in range(k + 1, 4):
-            ri = A[i]
-            f = ri[k] / pivot
-            ri[k] = f
-            for j in range(k + 1, 4):
-                ri[j] -= f * rk[j]
-            x[i] -= f * xk
-    x3 = x[3] / A[3][3]
-    r2 = A[2]
-    x2 = (x[2] - r2[3] * x3) / r2[2]
-    r1 = A[1]
-    x1 = (x[1] - r1[2] * x2 - r1[3] * x3) / r1[1]
+    A = [[b[0], b[4], b[8], b[12], w[0]], [b[1], b[5], b[9], b[13], w[1]],
+         [b[2], b[6], b[10], b[14], w[2]], [b[3], b[7], b[11], b[15], w[3]]]
+    if not _pivot(A, 0):
+        return None
     r0 = A[0]
-    x0 = (x[0] - r0[1] * x1 - r0[2] * x2 - r0[3] * x3) / r0[0]
+    for ri in A[1:]:
+        f = ri[0] / r0[0]
+        ri[1] -= f * r0[1]
+        ri[2] -= f * r0[2]
+        ri[3] -= f * r0[3]
+        ri[4] -= f * r0[4]
+    if not _pivot(A, 1):
+        return None
+    r1 = A[1]
+    for ri in A[2:]:
+        f = ri[1] / r1[1]
+        ri[2] -= f * r1[2]
+        ri[3] -= f * r1[3]
+        ri[4] -= f * r1[4]
+    if not _pivot(A, 2):
+        return None
+    r2, r3 = A[2], A[3]
+    f = r3[2] / r2[2]
+    r3[3] -= f * r2[3]
+    r3[4] -= f * r2[4]
+    if not _pivot(A, 3):
+        return None
+    x3 = r3[4] / r3[3]
+    x2 = (r2[4] - r2[3] * x3) / r2[2]
+    x1 = (r1[4] - r1[2] * x2 - r1[3] * x3) / r1[1]
+    x0 = (r0[4] - r0[1] * x1 - r0[2] * x2 - r0[3] * x3) / r0[0]
     return [x0, x1, x2, x3]
 
 
