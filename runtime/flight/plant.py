@@ -64,10 +64,9 @@ class Plant:
         fmax = self.fmax
         if fmax is None:
             return (float(f1), float(f2), float(f3), float(f4))
-        return (
-            min(max(f1, 0.0), fmax), min(max(f2, 0.0), fmax),
-            min(max(f3, 0.0), fmax), min(max(f4, 0.0), fmax),
-        )
+        # 0 below 0, Fmax above Fmax, NaN through (as min(max(f, 0), Fmax) and qp_plant_clip)
+        return (0.0 if f1 < 0.0 else min(f1, fmax), 0.0 if f2 < 0.0 else min(f2, fmax),
+                0.0 if f3 < 0.0 else min(f3, fmax), 0.0 if f4 < 0.0 else min(f4, fmax))
 
     def accelerations(self, F: Sequence[float]) -> tuple[float, float, float, float]:
         """(d, u2, u3, u4) of eq. 4 for already-limited forces; d = u1 + g = sum(F)/m."""

@@ -64,6 +64,9 @@ class ProjectionStatus(IntEnum):
     OUT_OF_RANGE = 4
 
 
+_OK, _TUBE_LIMIT, _NO_CONVERGENCE = ProjectionStatus.OK, ProjectionStatus.TUBE_LIMIT, ProjectionStatus.NO_CONVERGENCE
+
+
 @dataclass(frozen=True, slots=True)
 class ProjectionResult:
     """s: closest-point parameter; distance: |P - eta(s)|; status: ProjectionStatus;
@@ -108,22 +111,22 @@ def newton_steps(path, P: Sequence[float], s: float, jet_at_s: Sequence[float] |
     margin = min_margin != 0.0
     for it in range(max_iter):
         if it == 0 and jet_at_s is not None:
-            e, d1, d2 = jet_at_s[0:3], jet_at_s[3:6], jet_at_s[6:9]
+            e0, e1, e2, t0, t1, t2, k0, k1, k2 = jet_at_s[0:9]
         else:
-            e, d1, d2 = jet2(s)
-        d0x, d0y, d0z = px - e[0], py - e[1], pz - e[2]
-        g = d0x * d1[0] + d0y * d1[1] + d0z * d1[2]
-        sp2 = d1[0] * d1[0] + d1[1] * d1[1] + d1[2] * d1[2]
-        gp = d0x * d2[0] + d0y * d2[1] + d0z * d2[2] - sp2
+            (e0, e1, e2), (t0, t1, t2), (k0, k1, k2) = jet2(s)
+        d0x, d0y, d0z = px - e0, py - e1, pz - e2
+        g = d0x * t0 + d0y * t1 + d0z * t2
+        sp2 = t0 * t0 + t1 * t1 + t2 * t2
+        gp = d0x * k0 + d0y * k1 + d0z * k2 - sp2
         if not gp < (-min_margin * sp2 if margin else 0.0):
-            return s, ProjectionStatus.TUBE_LIMIT, it + 1
+            return s, _TUBE_LIMIT, it + 1
         ds = -g / gp
         s = s + ds
         if abs(ds) < NEWTON_TOL * (1.0 + abs(s)):
             if math.isfinite(s):
-                return s, ProjectionStatus.OK, it + 1
-            return s, ProjectionStatus.NO_CONVERGENCE, it + 1
-    return s, ProjectionStatus.NO_CONVERGENCE, max_iter
+                return s, _OK, it + 1
+            return s, _NO_CONVERGENCE, it + 1
+    return s, _NO_CONVERGENCE, max_iter
 
 
 def newton(path, P: Sequence[float], s: float,
@@ -131,7 +134,7 @@ def newton(path, P: Sequence[float], s: float,
     """Step 3: the closest-point parameter by :func:`newton_steps` from ``s``; None when it
     fails (outside the tube, non-finite, no convergence in 20 iterations)."""
     s, status, _ = newton_steps(path, P, s, jet_at_s)
-    return s if status == ProjectionStatus.OK else None
+    return s if status is _OK else None
 
 
 def sample_grid(path, samples: int = SEARCH_SAMPLES) -> np.ndarray:
