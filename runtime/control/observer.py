@@ -176,9 +176,10 @@ class ObserverBank:
             for (z0, z1, z2, z3, z4), u in zip(self.z.tolist(), _floats(bu_prev, "bu_prev"))])
 
 
-def _floats(v, name: str) -> list[float]:
+def _floats(v, name: str) -> tuple[float, float, float, float]:
     """The 4 channel values of ``v`` as floats, else ValueError naming ``name``."""
-    values = [float(x) for x in v]
-    if len(values) != CHANNELS:
-        raise ValueError(f"{name}: expected {CHANNELS} channel values, got {len(values)}")
-    return values
+    try:
+        a, b, c, d = v
+        return float(a), float(b), float(c), float(d)
+    except (TypeError, ValueError):
+        raise ValueError(f"{name}: expected {CHANNELS} channel values (numbers), got {v!r}") from None
