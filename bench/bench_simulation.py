@@ -3,11 +3,17 @@ controller at 500 Hz (plant RK4 at 1 ms) in Python, target <= 1 s wall (>= 20x r
 
     python -m bench.bench_simulation            # default: 5 repetitions
     python -m bench.bench_simulation --repeat 9 --path helix
+    python -m bench.bench_simulation --controller c   # the C controller in the same Python loop
+
+``--controller c`` flies :class:`quadpath.control.c_controller.CController` (the generated C law,
+with the C jets of the curve the C engine uses, :func:`quadpath.flight.engine.jets.c_jet_path`)
+in the same Python plant loop (``simulate(..., engine="python")``): what the loop and the plant
+cost around a C law.
 
 Prints the wall time of each run (the whole ``simulate`` call: controller and plant loop plus
 the post-processing of the recorded states), the median, the real-time factor, the loop alone,
-and the microseconds per controller sample. A first short run warms up the generated functions
-(their one-time translation to Python) and is not counted. Wall time depends on the machine's
+and the microseconds per controller sample. A first short run (loading the compiled generated
+functions, building the C library on first use) is not counted. Wall time depends on the machine's
 load (other processes on the 2 cores): the CPU time of the process is printed too.
 """
 
@@ -18,7 +24,9 @@ import statistics
 import time
 
 from quadpath.control import ObserverController
+from quadpath.control.c_controller import CController
 from quadpath.control.tuning import default_gains
+from quadpath.flight.engine.jets import c_jet_path
 from quadpath.flight.vehicle import crazyflie
 from quadpath.paths import Circle, FigureEight, Helix
 from quadpath.simulate import initial_state, simulate
@@ -36,13 +44,18 @@ def main() -> None:
     ap.add_argument("--duration", type=float, default=20.0)
     ap.add_argument("--rate", type=float, default=500.0, help="controller rate, Hz")
     ap.add_argument("--path", choices=sorted(PATHS), default="figure-eight")
+    ap.add_argument("--controller", choices=("python", "c"), default="python",
+                    help="the observer-based law in Python (ObserverController) or in C (CController)")
     args = ap.parse_args()
     path, speed = PATHS[args.path]()
     dt = 1.0 / args.rate
     x0 = initial_state(path, 0.4, 0.3)
+    if args.controller == "c":
+        path = c_jet_path(path)
+    law = ObserverController if args.controller == "python" else CController
 
     def run(duration: float):
-        ctrl = ObserverController(path, crazyflie(), default_gains(), speed, dt)
+        ctrl = law(path, crazyflie(), default_gains(), speed, dt)
         t, c = time.perf_counter(), time.process_time()
         result = simulate(path, ctrl, duration, x0, dt=min(0.001, dt))
         return time.perf_counter() - t, time.process_time() - c, result
@@ -58,7 +71,7 @@ def main() -> None:
               f"{cpu:.3f} s CPU, loop {result.meta['wall_time_loop_s']:.3f} s wall")
     med = statistics.median(walls)
     samples = round(args.duration * args.rate)
-    print(f"{args.path}, {args.duration:g} s flight, observer controller at {args.rate:g} Hz, "
+    print(f"{args.path}, {args.duration:g} s flight, observer controller ({args.controller}) at {args.rate:g} Hz, "
           f"plant RK4 1 ms: median {med:.3f} s wall = {args.duration / med:.1f}x real time "
           f"({statistics.median(cpus):.3f} s CPU; loop {statistics.median(loops):.3f} s; "
           f"{1e6 * statistics.median(loops) / samples:.0f} us per controller sample incl. plant)")

@@ -11,7 +11,8 @@ Sections (``SECTIONS``):
   CasADi instruction counts of the generated functions against the automatic-differentiation
   baseline recorded in generated/manifest.json, ``quadpath.normal_form`` call time single and
   batched; all from the functions of bench/bench_derive.py.
-* ``simulation``: bench/bench_simulation.py's own figure (run as a subprocess), and the ratio to
+* ``simulation``: bench/bench_simulation.py's own figures (run as subprocesses: the Python law and
+  the C law in the Python loop), bench/bench_python_engine.py's arithmetic floor, and the ratio to
   RotorPy measured here in one process, back to back: quadpath's ``simulate`` with the
   observer-based controller against ``rotorpy.simulate.simulate`` with RotorPy's ``SE3Control``,
   the same path, flight length and control rate.
@@ -221,16 +222,25 @@ def speed_ratio(duration: float = 20.0, rate: float = 500.0, repeat: int = 3, sp
 
 def simulation_section(duration: float = 20.0, rate: float = 500.0, repeat: int = 3,
                        run_bench_simulation: bool = True) -> Section:
-    """bench/bench_simulation.py's figure and the quadpath / RotorPy ratio (:func:`speed_ratio`)."""
+    """bench/bench_simulation.py's figures (the Python law, the C law in the Python loop), the Python
+    engine's arithmetic floor (bench/bench_python_engine.py --floor) and the quadpath / RotorPy ratio
+    (:func:`speed_ratio`)."""
     sec = Section("Closed-loop simulation speed")
     if run_bench_simulation:
-        args = ["-m", "bench.bench_simulation", "--repeat", str(repeat), "--duration", f"{duration:g}",
-                "--rate", f"{rate:g}"]
-        proc = subprocess.run([sys.executable, *args], cwd=ROOT, capture_output=True, text=True, check=False)
-        lines = [ln for ln in proc.stdout.splitlines() if ln.strip()]
-        value = lines[-1] if proc.returncode == 0 and lines else f"failed (exit code {proc.returncode})"
-        sec.figures.append(Figure("quadpath `simulate`, observer controller (bench/bench_simulation.py, "
-                                  "figure-eight, median)", value, _cmd(PY, *args)))
+        sim = ["-m", "bench.bench_simulation", "--repeat", str(repeat), "--duration", f"{duration:g}",
+               "--rate", f"{rate:g}"]
+        runs = [
+            ("quadpath `simulate`, observer controller (bench/bench_simulation.py, figure-eight, median)", sim, 1),
+            (('the same loop (Python plant, `engine = "python"`) with the C controller (CController, C jets of '
+              "the curve)"), [*sim, "--controller", "c"], 1),
+            (("the Python engine's arithmetic floor (bytecodes per sample; the cheapest float operation and math "
+              "call times their counts)"), ["-m", "bench.bench_python_engine", "--floor"], 2),
+        ]
+        for what, args, last in runs:
+            proc = subprocess.run([sys.executable, *args], cwd=ROOT, capture_output=True, text=True, check=False)
+            lines = [ln for ln in proc.stdout.splitlines() if ln.strip()]
+            value = " ".join(lines[-last:]) if proc.returncode == 0 and lines else f"failed (exit code {proc.returncode})"
+            sec.figures.append(Figure(what, value, _cmd(PY, *args)))
     cmd = _cmd(PY, "-m bench.report --only simulation"
                + (f" --sim-duration {duration:g} --sim-rate {rate:g} --sim-repeat {repeat}"
                   if (duration, rate, repeat) != (20.0, 500.0, 3) else ""))
