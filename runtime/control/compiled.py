@@ -37,7 +37,7 @@ def fast_function(name: str) -> Callable:
     ins = [(ctypes.c_double * math.prod(i["shape"]))() for i in spec["inputs"]]
     outs = [(ctypes.c_double * math.prod(o["shape"]))() for o in spec["outputs"]]
     fn, call = bind(spec["c_name"], [ctypes.addressof(a) for a in ins], [ctypes.addressof(a) for a in outs])
-    # straight-line Python for this signature: one copy per argument, the C call, one copy per output
+    # a Python function for this signature: one copy per argument, the C call, one copy per output
     args = ", ".join(f"a{k}" for k in range(len(ins)))
     expected = ", ".join(f"{i['name']} ({len(buf)})" for i, buf in zip(spec["inputs"], ins))
     lines = [f"def {name}({args}):", "    try:"]
