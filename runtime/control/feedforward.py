@@ -96,14 +96,16 @@ def flat_state(jet: Sequence[float], yaw_jet: Sequence[float] | None, ref: Seque
         phi1 = al1 * s1
         phi2 = al2 * s11 + al1 * s2
         phi3 = (al3 * s111 + 3 * (al2 * s12)) + al1 * s3
-        V = [jet[3 + i] * s1 for i in range(3)]
-        f = [jet[6 + i] * s11 + jet[3 + i] * s2 for i in range(3)]
-        f[2] = f[2] + g
-        jk = [(jet[9 + i] * s111 + 3 * (jet[6 + i] * s12)) + jet[3 + i] * s3 for i in range(3)]
-        d = math.sqrt(f[0] * f[0] + f[1] * f[1] + f[2] * f[2])
-        r0, r1, r2 = f[0] / d, f[1] / d, f[2] / d
-        dd = r0 * jk[0] + r1 * jk[1] + r2 * jk[2]
-        rp0, rp1, rp2 = (jk[0] - dd * r0) / d, (jk[1] - dd * r1) / d, (jk[2] - dd * r2) / d
+        # the specific thrust f = P'' + g e3 and its rate jk = P''' from the jet rows 1..3 (t, k, j)
+        t0, t1, t2, k0, k1, k2, j0, j1, j2 = jet[3:12]
+        f0, f1, f2 = k0 * s11 + t0 * s2, k1 * s11 + t1 * s2, (k2 * s11 + t2 * s2) + g
+        jk0 = (j0 * s111 + 3 * (k0 * s12)) + t0 * s3
+        jk1 = (j1 * s111 + 3 * (k1 * s12)) + t1 * s3
+        jk2 = (j2 * s111 + 3 * (k2 * s12)) + t2 * s3
+        d = math.sqrt(f0 * f0 + f1 * f1 + f2 * f2)
+        r0, r1, r2 = f0 / d, f1 / d, f2 / d
+        dd = r0 * jk0 + r1 * jk1 + r2 * jk2
+        rp0, rp1, rp2 = (jk0 - dd * r0) / d, (jk1 - dd * r1) / d, (jk2 - dd * r2) / d
         # Rz(-phi) r = (s_theta c_psi, -s_psi, c_theta c_psi) and its rate
         cy, sy = math.cos(phi), math.sin(phi)
         bx = cy * r0 + sy * r1
@@ -112,7 +114,7 @@ def flat_state(jet: Sequence[float], yaw_jet: Sequence[float] | None, ref: Seque
         bpy = (cy * rp1 - sy * rp0) - phi1 * bx
         c2 = bx * bx + r2 * r2  # cos(psi)^2
         th = clamp((d - g) / lg, -_TMAX, _TMAX)
-        x16 = [jet[0], jet[1], jet[2], V[0], V[1], V[2], phi, math.atan2(bx, r2), -math.asin(clamp(by, -1.0, 1.0)),
+        x16 = [jet[0], jet[1], jet[2], t0 * s1, t1 * s1, t2 * s1, phi, math.atan2(bx, r2), -math.asin(clamp(by, -1.0, 1.0)),
                phi1, (r2 * bpx - bx * rp2) / c2, -bpy / math.sqrt(c2), lg * math.atanh(th), dd / (1.0 - th * th),
                phi2, phi3]
     except ArithmeticError:  # a zero tangent, thrust or cos(psi)
