@@ -30,10 +30,6 @@ SECH2_MIN = ROBUST["SECH2_MIN"][0]
 _TMAX = math.sqrt(1 - SECH2_MIN)
 
 
-def _dot(j: Sequence[float], a: int, b: int) -> float:
-    return j[3 * a] * j[3 * b] + j[3 * a + 1] * j[3 * b + 1] + j[3 * a + 2] * j[3 * b + 2]
-
-
 def _mul(ar: float, ai: float, br: float, bi: float) -> tuple[float, float]:
     return ar * br - ai * bi, ar * bi + ai * br
 
@@ -41,15 +37,15 @@ def _mul(ar: float, ai: float, br: float, bi: float) -> tuple[float, float]:
 def heading_derivatives(jet: Sequence[float]) -> tuple[float, float, float] | None:
     """``d^k alpha / ds^k``, k = 1..3, of the tangent heading ``atan2(eta'_y, eta'_x)``; None near
     a vertical tangent (``|t_xy|^2 < FF_MIN_HORIZONTAL``)."""
-    X0, Y0 = jet[3], jet[4]
+    X0, Y0, Z0 = jet[3], jet[4], jet[5]
     r2 = X0 * X0 + Y0 * Y0
-    if not r2 >= FF_MIN_HORIZONTAL * _dot(jet, 1, 1):
+    if not r2 >= FF_MIN_HORIZONTAL * (r2 + Z0 * Z0):
         return None
-    w = []
-    for k in (2, 3, 4):
-        Xk, Yk = jet[3 * k], jet[3 * k + 1]
-        w.append(((Xk * X0 + Yk * Y0) / r2, (Yk * X0 - Xk * Y0) / r2))
-    (w1r, w1i), (w2r, w2i), (_, w3i) = w
+    # w_k = (X_k + i Y_k) / (X_0 + i Y_0), the horizontal parts of eta^(k+1) over that of eta'
+    X1, Y1, X2, Y2, X3, Y3 = jet[6], jet[7], jet[9], jet[10], jet[12], jet[13]
+    w1r, w1i = (X1 * X0 + Y1 * Y0) / r2, (Y1 * X0 - X1 * Y0) / r2
+    w2r, w2i = (X2 * X0 + Y2 * Y0) / r2, (Y2 * X0 - X2 * Y0) / r2
+    w3i = (Y3 * X0 - X3 * Y0) / r2
     qr, qi = _mul(w1r, w1i, w1r, w1i)
     al1 = w1i
     al2 = w2i - qi
@@ -60,9 +56,10 @@ def heading_derivatives(jet: Sequence[float]) -> tuple[float, float, float] | No
 def parameter_rates(jet: Sequence[float], ref: Sequence[float]) -> tuple[float, float, float]:
     """``(s', s'', s''')`` of the path parameter along the reference's arc-length motion
     ``(sigma', sigma'', sigma''') = (ref[1], ref[2], ref[3])``."""
-    sp = math.sqrt(_dot(jet, 1, 1))
-    p1 = _dot(jet, 1, 2) / sp
-    p2 = ((_dot(jet, 2, 2) + _dot(jet, 1, 3)) - p1 * p1) / sp
+    t0, t1, t2, k0, k1, k2, j0, j1, j2 = jet[3:12]  # the jet rows eta', eta'', eta'''
+    sp = math.sqrt(t0 * t0 + t1 * t1 + t2 * t2)
+    p1 = (t0 * k0 + t1 * k1 + t2 * k2) / sp
+    p2 = (((k0 * k0 + k1 * k1 + k2 * k2) + (t0 * j0 + t1 * j1 + t2 * j2)) - p1 * p1) / sp
     s1 = ref[1] / sp
     s11 = s1 * s1
     s2 = (ref[2] - p1 * s11) / sp

@@ -228,7 +228,8 @@ class _RowsPath(Path):
         return np.array(self._rows(s, math))
 
     def _jet_flat(self, s: float) -> list[float]:
-        return [v for row in self._rows(s, math) for v in row]
+        r0, r1, r2, r3, r4, r5 = self._rows(s, math)
+        return [*r0, *r1, *r2, *r3, *r4, *r5]
 
     def jet2(self, s: float) -> list[list[float]]:
         return self._rows(s, math, False)
