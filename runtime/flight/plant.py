@@ -59,11 +59,14 @@ class Plant:
         self._inv_m = self.mixing.inv_m
 
     def clip(self, F: Sequence[float]) -> tuple[float, float, float, float]:
-        """Rotor forces after the per-rotor limits [0, Fmax] (unchanged without limits)."""
+        """Rotor forces after the per-rotor limits [0, Fmax] (unchanged without limits), as Python
+        floats (numpy scalars, e.g. from an array of forces, would make every plant operation a
+        numpy one: the same numbers, several times slower)."""
         f1, f2, f3, f4 = F
+        f1, f2, f3, f4 = float(f1), float(f2), float(f3), float(f4)
         fmax = self.fmax
         if fmax is None:
-            return (float(f1), float(f2), float(f3), float(f4))
+            return (f1, f2, f3, f4)
         # 0 below 0, Fmax above Fmax, NaN through (as min(max(f, 0), Fmax) and qp_plant_clip)
         return (0.0 if f1 < 0.0 else min(f1, fmax), 0.0 if f2 < 0.0 else min(f2, fmax),
                 0.0 if f3 < 0.0 else min(f3, fmax), 0.0 if f4 < 0.0 else min(f4, fmax))
