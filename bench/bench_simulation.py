@@ -73,7 +73,8 @@ def main() -> None:
     samples = round(args.duration * args.rate)
     print(f"{args.path}, {args.duration:g} s flight, observer controller ({args.controller}) at {args.rate:g} Hz, "
           f"plant RK4 1 ms: median {med:.3f} s wall = {args.duration / med:.1f}x real time "
-          f"({statistics.median(cpus):.3f} s CPU; loop {statistics.median(loops):.3f} s; "
+          f"({statistics.median(cpus):.3f} s CPU = {args.duration / statistics.median(cpus):.1f}x; "
+          f"loop {statistics.median(loops):.3f} s; "
           f"{1e6 * statistics.median(loops) / samples:.0f} us per controller sample incl. plant)")
 
 
