@@ -145,6 +145,7 @@ def floor(path, controller, x0) -> None:
     duration = 1.0
     samples = round(duration * 500) + 1
     simulate(path, controller, 0.1, x0, dt=1e-3)
+
     def fly():
         return simulate(path, controller, duration, x0, dt=1e-3)
 
