@@ -54,7 +54,7 @@ ROBUST = {
     "MU_MAX": (2.0, "upper clamp of mu"),
     "SECH2_MIN": (0.5, "floor of sech^2(ubar1 / (l g)) in b0 at the reference flight state"),
     "A_LAT_MARGIN": (0.6, "governor: share of the lateral acceleration the tanh cap allows"),
-    "R_MAX": (2.5, "governor: heading-rate bound V kappa (rad/s)"),
+    "R_MAX": (4.0, "governor: default heading-rate bound V kappa (rad/s), qp_params.max_heading_rate = 0"),
     "LOOK": (1.5, "governor: look-ahead along the path at V* (s)"),
     "GOV_SAMPLES": (8, "governor: look-ahead intervals (GOV_SAMPLES + 1 curvature samples)"),
     "GOV_EVERY": (10, "governor: samples between two evaluations"),
@@ -74,7 +74,7 @@ ROBUST = {
 
 # Error codes of qp_init (negative, ``QP_<NAME>``): code -> what was rejected.
 INIT_ERRORS = {
-    "EINVAL_PARAMS": (-1, "params (vehicle, g, l, dt, pos_limit)"),
+    "EINVAL_PARAMS": (-1, "params (vehicle, g, l, dt, pos_limit, max_heading_rate)"),
     "EINVAL_GAINS": (-2, "gains"),
     "EINVAL_PATH": (-3, "path"),
     "EINVAL_OBSERVER": (-4, "observer tables (not finite, or for another dt)"),
@@ -157,6 +157,7 @@ STRUCTS: dict[str, list[tuple[str, str, tuple[str, ...], str]]] = {
         ("F_max", _R, (), "per-rotor force limit (N); 0 = no limit (forces are then not clipped)"),
         ("dt", _R, (), "sample time (s)"),
         ("pos_limit", _R, (), "a measurement with |(x, y, z)| > pos_limit is rejected (m)"),
+        ("max_heading_rate", _R, (), "governor's heading-rate bound V kappa (rad/s); 0 = QP_R_MAX"),
     ],
     "qp_gains": [
         ("gamma", _R, ("GAMMA",), "(g1, g2, g3, g4) of p^4 + g4 p^3 + g3 p^2 + g2 p + g1 (eq. 21)"),

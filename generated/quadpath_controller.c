@@ -375,7 +375,8 @@ int qp_init(qp_controller *c, const qp_params *params, const qp_gains *gains, co
         || !qp_positive(params->m) || !qp_positive(params->l_arm) || !qp_positive(params->J0)
         || !qp_positive(params->Jpsi) || !qp_positive(params->C_rho) || !qp_positive(params->dt)
         || !(params->F_max >= QP_R(0.0)) || !qp_finite(params->F_max)
-        || !(params->pos_limit > QP_R(0.0)))
+        || !(params->pos_limit > QP_R(0.0))
+        || !(params->max_heading_rate >= QP_R(0.0)) || !qp_finite(params->max_heading_rate))
         return QP_EINVAL_PARAMS;
     for (i = 0; i < QP_CHANNELS; ++i)
         if (!qp_positive(gains->gamma[i]) || !qp_positive(gains->N[i])) return QP_EINVAL_GAINS;
@@ -426,10 +427,12 @@ static qp_real qp_unwrap(const qp_controller *c, qp_real s0)
     return s0 + period * QP_FLOOR((c->s_prev - s0) / period + QP_R(0.5));
 }
 
-/* R6: target speed from the largest curvature over the next LOOK seconds of path at V*. */
+/* R6: target speed from the largest curvature over the next LOOK seconds of path at V*
+   (lateral acceleration within a_lat, heading rate within params.max_heading_rate). */
 static qp_real qp_governor(const qp_controller *c, qp_real s, const qp_real jet[QP_JET])
 {
     const qp_real V = c->gains.V_star, g = c->params.g, l = c->params.l;
+    const qp_real r_max = c->params.max_heading_rate > QP_R(0.0) ? c->params.max_heading_rate : QP_R_MAX;
     qp_real a_lat = (QP_A_LAT_MARGIN * g) * QP_SQRT((QP_R(1.0) + l) * (QP_R(1.0) + l) - QP_R(1.0));
     qp_real sp = QP_SQRT(qp_dot(jet + 3, jet + 3)), ds = ((V * QP_LOOK) / sp) / (qp_real)QP_GOV_SAMPLES;
     qp_real K = QP_R(0.0), jt[QP_JET], r;
@@ -453,7 +456,7 @@ static qp_real qp_governor(const qp_controller *c, qp_real s, const qp_real jet[
     if (!(K > QP_R(0.0))) return V;
     r = QP_SQRT(a_lat / K);
     r = r < V ? r : V;
-    return QP_R_MAX / K < r ? QP_R_MAX / K : r;
+    return r_max / K < r ? r_max / K : r;
 }
 
 /* R7: the extended state of the reference flight at the jet's point by differential flatness

@@ -65,7 +65,7 @@ extern "C" {
 #define QP_N_JUMP 25  /* consistent rejected samples accepted as a persistent jump (re-acquisition) */
 #define QP_N_RESEARCH 5  /* consecutive projection failures before a global re-search */
 #define QP_OMEGA_R QP_R(1.5)  /* reference filter (p + OMEGA_R)^3 from rest to the target speed (rad/s) */
-#define QP_R_MAX QP_R(2.5)  /* governor: heading-rate bound V kappa (rad/s) */
+#define QP_R_MAX QP_R(4.0)  /* governor: default heading-rate bound V kappa (rad/s), qp_params.max_heading_rate = 0 */
 #define QP_SECH2_MIN QP_R(0.5)  /* floor of sech^2(ubar1 / (l g)) in b0 at the reference flight state */
 #define QP_SYNC_K QP_R(6.0)  /* reference re-sync to the observer's speed estimate floor(SYNC_K / (k dt) + 0.5) samples in */
 #define QP_TAU_H QP_R(1.0)  /* time constant of the hover-thrust estimate d_f (s) */
@@ -74,7 +74,7 @@ extern "C" {
 #define QP_YAW_RATE_BOUND QP_R(6.0)  /* gate: yaw rate bound (rad/s) */
 
 /* Error codes of qp_init (negative; the field named is the one that was rejected). */
-#define QP_EINVAL_PARAMS (-1)  /* params (vehicle, g, l, dt, pos_limit) */
+#define QP_EINVAL_PARAMS (-1)  /* params (vehicle, g, l, dt, pos_limit, max_heading_rate) */
 #define QP_EINVAL_GAINS (-2)  /* gains */
 #define QP_EINVAL_PATH (-3)  /* path */
 #define QP_EINVAL_OBSERVER (-4)  /* observer tables (not finite, or for another dt) */
@@ -129,6 +129,7 @@ typedef struct {
     qp_real F_max;  /* per-rotor force limit (N); 0 = no limit (forces are then not clipped) */
     qp_real dt;  /* sample time (s) */
     qp_real pos_limit;  /* a measurement with |(x, y, z)| > pos_limit is rejected (m) */
+    qp_real max_heading_rate;  /* governor's heading-rate bound V kappa (rad/s); 0 = QP_R_MAX */
 } qp_params;
 
 typedef struct {

@@ -21,7 +21,7 @@ from quadpath.control.compiled import fast_function, python_from_sx
 from quadpath.control.feedforward import flat_state
 from quadpath.control.linalg import lu_solve4
 from quadpath.control.observer import discretize_foh, open_loop_matrices
-from quadpath.control.reference import governor
+from quadpath.control.reference import R_MAX, governor
 from quadpath.control.tuning import default_gains
 from quadpath.flight.plant import Plant
 from quadpath.flight.vehicle import controls_to_forces, crazyflie, one_kg
@@ -199,7 +199,7 @@ class ReferenceStep:
         self.d_f += self.dt / self.TAU * ((lg * math.tanh(self.ext[0] / lg) + G) * G / dn - self.d_f)
         mu = min(max(self.d_f / G, 0.5), 2.0)
         if self.k % 10 == 0:
-            self.v_t = governor(self.path, s, jet.ravel().tolist(), self.V, self.a_lat)
+            self.v_t = governor(self.path, s, jet.ravel().tolist(), self.V, self.a_lat, R_MAX)
         self.k += 1
         W = self.W
         snap = W**3 * (self.v_t - self.ref[1]) - 3 * W**2 * self.ref[2] - 3 * W * self.ref[3]

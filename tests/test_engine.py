@@ -328,12 +328,13 @@ def test_builtin_curve_with_a_yaw_reference_gets_c_jets(path_table):
 @pytest.mark.parametrize("engine_name", ["python", "c"])
 def test_v_target_is_the_governed_target_the_controller_held(engine_name):
     """v_target is the v_t each step used: the governor at the step's s every GOV_EVERY samples from
-    the first initialised one, held between, below V* in the figure-eight's tight turns at 1.5 m/s."""
+    the first initialised one, held between, below V* in the figure-eight's tight turns at 1.5 m/s
+    with a heading-rate bound of 2.5 rad/s (the controller's max_heading_rate, in C qp_params')."""
     from quadpath.control.reference import GOV_EVERY, governor
 
     sc, path, base, plant, x0 = _setup("figure-eight")
     controller = type(base)(path, base.vehicle, base.gains, 1.5, base.dt, g=base.g, l=base.l,
-                            limit_forces=base.limit_forces)
+                            limit_forces=base.limit_forces, max_heading_rate=2.5)
     r = simulate(path, controller, 3.0, x0, plant=plant, dt=sc.simulation.dt, engine=engine_name)
     v, s = r["v_target"], r["s_controller"]
     k0 = int(np.argmax(np.isfinite(s)))
@@ -341,7 +342,7 @@ def test_v_target_is_the_governed_target_the_controller_held(engine_name):
     a_lat = controller.gains_summary()["governor"]["a_lat"]
     for k in range(k0, len(v)):
         if (k - k0) % GOV_EVERY == 0:
-            want = governor(path, float(s[k]), path.jet(float(s[k])).ravel().tolist(), 1.5, a_lat)
+            want = governor(path, float(s[k]), path.jet(float(s[k])).ravel().tolist(), 1.5, a_lat, 2.5)
             assert v[k] == pytest.approx(want, rel=1e-9, abs=0), k
         else:
             assert v[k] == v[k - 1], k

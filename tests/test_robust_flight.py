@@ -5,8 +5,8 @@ Targets: after each fault the vehicle is back within 2 cm of the path within 5 s
 end and stays there, forces always in [0, Fmax]; objective (5) under +-40 % mass, the reachable
 inertia range (x0.6..x1.5: the gain-ratio window of tests/test_robust_law.py excludes x0.5 and
 x2) and, with the online inertia estimate (controller.inertia_estimate), x0.5..x3; the circle and
-the helix at 3 m/s, the figure-eight at 1 m/s (also with 1 mm / 1 mrad of noise), governed and
-tracked at 1.5 m/s; no divergence at any requested speed (the governor).
+the helix at 3 m/s, the figure-eight at 1 and 1.5 m/s (1 m/s also with 1 mm / 1 mrad of noise),
+governed and tracked at 1.5 m/s behind a lower heading-rate bound; no divergence at any requested speed (the governor).
 The flights are short and some differ on purpose from the shipped scenarios (other radii,
 speeds, fault times and directions).
 """
@@ -208,17 +208,38 @@ def test_tight_turns_meet_objective_5():
     _assert_forces_in_range(flight)
 
 
-def test_tight_turns_above_the_heading_rate_bound_are_governed_and_tracked():
-    """Requested at 1.5 m/s the 0.45 m turns need 3.3 rad/s of heading rate: the governor holds them
-    at R_MAX x 0.45 m and the path is still tracked within objective (5)'s distance bound."""
-    from quadpath.control.reference import R_MAX
-
-    flight = fly("figure-eight", speed=1.5, duration=16.0, transient=9.0)
+@pytest.mark.parametrize("engine", ["python", "c"])
+def test_tight_turns_at_1_5_m_s_meet_objective_5_with_the_default_bound(engine):
+    """The figure-eight at 1.5 m/s: its 0.45 m turns need 3.3 rad/s of heading rate, within the
+    default bound R_MAX (the rigid vehicle of eq. 4): ungoverned and within objective (5)."""
+    flight = fly("figure-eight", speed=1.5, duration=16.0, transient=9.0, engine=engine)
     s = flight.summary
+    assert s["objective_5_met"], s
+    assert s["governor"]["active_fraction"] == 0.0
+    _assert_forces_in_range(flight)
+
+
+@pytest.mark.parametrize("engine", ["python", "c"])
+def test_tight_turns_above_the_heading_rate_bound_are_governed_and_tracked(engine):
+    """With [controller] max_heading_rate = 2.5 rad/s (what a 72 ms motor lag allows) the 1.5 m/s
+    figure-eight's turns are governed down to 2.5 x 0.45 m, and the path is still tracked within
+    objective (5)'s distance bound."""
+    flight = fly("figure-eight", speed=1.5, duration=16.0, transient=9.0, engine=engine,
+                 controller={"max_heading_rate": 2.5})
+    s = flight.summary
+    assert flight.summary["gains"]["max_heading_rate"] == 2.5
     assert s["governor"]["active_fraction"] > 0.3
-    assert s["governor"]["min_target_speed"] == pytest.approx(R_MAX * 0.45, rel=0.02)
+    assert s["governor"]["min_target_speed"] == pytest.approx(2.5 * 0.45, rel=0.02)
     assert not s["diverged"] and s["max_dist_after_transient"] <= 0.02
     _assert_forces_in_range(flight)
+
+
+@pytest.mark.parametrize("bad", [0.0, -2.0, "fast"])
+def test_max_heading_rate_is_validated_by_name(bad):
+    data = deepcopy(_data("figure-eight"))
+    data["controller"]["max_heading_rate"] = bad
+    with pytest.raises(ScenarioError, match="controller.max_heading_rate"):
+        parse_scenario(data, "figure-eight.toml")
 
 
 def test_tight_turns_with_noise_meet_objective_5():

@@ -19,6 +19,7 @@ from quadpath.control.reference import (
     OMEGA_R,
     R_MAX,
     Reference,
+    as_heading_rate,
     governor,
     lateral_acceleration_bound,
 )
@@ -73,11 +74,20 @@ def test_governor_bounds():
     a_lat = lateral_acceleration_bound(g, l)
     circle = Circle(1.2)
     jet = circle.jet(0.4).ravel().tolist()
-    expect = min(math.sqrt(a_lat * 1.2), R_MAX * 1.2)
-    assert governor(circle, 0.4, jet, 5.0, a_lat) == pytest.approx(expect, rel=1e-12)
-    assert governor(circle, 0.4, jet, 1.0, a_lat) == 1.0
+    for r_max in (R_MAX, 2.5, 1.0):  # R_MAX: the lateral acceleration binds; 2.5, 1.0: the heading rate
+        expect = min(math.sqrt(a_lat * 1.2), r_max * 1.2)
+        assert governor(circle, 0.4, jet, 5.0, a_lat, r_max) == pytest.approx(expect, rel=1e-12)
+    assert governor(circle, 0.4, jet, 1.0, a_lat, R_MAX) == 1.0
     line = Line((0, 0, 1), (5, 1, 1))
-    assert governor(line, 0.5, line.jet(0.5).ravel().tolist(), 7.0, a_lat) == 7.0
+    assert governor(line, 0.5, line.jet(0.5).ravel().tolist(), 7.0, a_lat, R_MAX) == 7.0
+
+
+@pytest.mark.parametrize("bad", [0.0, -1.0, math.nan, math.inf, "fast"])
+def test_heading_rate_bound_is_validated(bad):
+    assert as_heading_rate(None) == R_MAX
+    assert as_heading_rate(2.5) == 2.5
+    with pytest.raises(ValueError, match="max_heading_rate"):
+        as_heading_rate(bad)
 
 
 def _mp_figure_eight(s, k):

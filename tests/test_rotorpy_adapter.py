@@ -454,8 +454,9 @@ class _ReferenceProbe:
 
 def test_tight_turns_at_2_m_s_reconstruct_against_the_law_s_own_reference():
     """The scenario figure-eight (radius of curvature down to 0.45 m) at V* = 2 m/s, 4 s from
-    rest on the IMU attitude: the law's governor lowers the target speed to the heading-rate bound
-    of the turns (R_MAX times the 0.45 m radius of curvature), the flight stays within 5 cm of the path (2.6 cm seen), the
+    rest on the IMU attitude: the law's governor lowers the target speed to the adapter's motor-lag
+    heading-rate bound (lag_heading_rate(tau_m) = 2.5 rad/s, below the rigid vehicle's R_MAX, times
+    the 0.45 m radius of curvature), the flight stays within 5 cm of the path (2.6 cm seen), the
     reference the adapter reconstructs against is the one the law's step used, and the
     reconstructed velocity matches RotorPy's true one within 1 cm/s while that reference is
     still accelerating from rest (the former assumption sigma*' = V* was off by V* - sigma*',
@@ -467,6 +468,8 @@ def test_tight_turns_at_2_m_s_reconstruct_against_the_law_s_own_reference():
     traj = adapter.ArcLengthTrajectory(path, 2.0)
     f = traj.update(0.0)
     ctrl = adapter.QuadpathController(path, 2.0, QP, 0.002, gains=adapter.crazyflie_gains())
+    r_max = adapter.lag_heading_rate(QP["tau_m"])
+    assert ctrl.inner.max_heading_rate == r_max < R_MAX
     probe = _ReferenceProbe(ctrl)
     veh = Multirotor(QP, control_abstraction="cmd_ctbm", aero=True)
     out = adapter.fly(veh, probe, traj, NoWind(), adapter.hover_state(f["x"], f["yaw"], QP),
@@ -475,13 +478,32 @@ def test_tight_turns_at_2_m_s_reconstruct_against_the_law_s_own_reference():
     dist = truth_columns(path, out["t"], out["x"], out["v"], 2.0)["dist"]
     assert dist.max() < 0.05, dist.max()
     t, ref_gap, vel_err, v_t, ref1 = np.array(probe.rows).T
-    assert v_t.min() == pytest.approx(R_MAX * 0.45, rel=0.01), v_t.min()
+    assert v_t.min() == pytest.approx(r_max * 0.45, rel=0.01), v_t.min()
     solved = np.isfinite(ref_gap)
     assert solved[1:].all()
     assert np.abs(ref_gap[solved]).max() < 1e-9
     accelerating = (t >= 0.5) & (ref1 < 0.9 * v_t)
     assert accelerating.sum() > 250
     assert vel_err[accelerating].max() < 0.01, vel_err[accelerating].max()
+
+
+@pytest.mark.parametrize("implementation", ["python", "c"])
+def test_adapter_passes_the_motor_lag_heading_rate_bound(implementation):
+    """Without max_heading_rate the inner law gets lag_heading_rate(tau_m) (lower for a longer lag,
+    R_MAX for a short one), with it the given value; a bad one is refused by name."""
+    from quadpath.control.reference import R_MAX
+
+    path = Circle(1.0, center=(0, 0, 1))
+    assert adapter.lag_heading_rate(0.144) < adapter.lag_heading_rate(0.072) < R_MAX
+    assert adapter.lag_heading_rate(0.01) == R_MAX
+    for tau in (0.072, 0.144):
+        ctrl = adapter.QuadpathController(path, 1.0, {**QP, "tau_m": tau}, 0.002, implementation=implementation)
+        assert ctrl.inner.max_heading_rate == adapter.lag_heading_rate(tau)
+        assert ctrl.inner.gains_summary()["governor"]["max_heading_rate"] == adapter.lag_heading_rate(tau)
+    ctrl = adapter.QuadpathController(path, 1.0, QP, 0.002, implementation=implementation, max_heading_rate=3.0)
+    assert ctrl.inner.max_heading_rate == 3.0
+    with pytest.raises(ValueError, match="max_heading_rate"):
+        adapter.QuadpathController(path, 1.0, QP, 0.002, implementation=implementation, max_heading_rate=-1.0)
 
 
 def test_lag_aware_gains_follow_the_motor_lag():

@@ -16,6 +16,7 @@ from typing import Any
 
 import numpy as np
 from quadpath.control.observer import discretize_foh, open_loop_matrices
+from quadpath.control.reference import as_heading_rate
 from quadpath.control.tuning import Gains
 from quadpath.flight.vehicle import G, Vehicle
 
@@ -41,7 +42,8 @@ def observer_tables(gains: Gains, dt: float) -> dict[str, np.ndarray]:
 
 
 def controller_config(vehicle: Vehicle, gains: Gains, speed: float, dt: float, *, g: float = G, l: float = 0.5,
-                      pos_limit: float = 1.0e4, limit_forces: bool = True) -> dict[str, dict[str, Any]]:
+                      pos_limit: float = 1.0e4, limit_forces: bool = True,
+                      max_heading_rate: float | None = None) -> dict[str, dict[str, Any]]:
     """``{"qp_params": ..., "qp_gains": ..., "qp_observer": ...}``, each a field -> value dict in
     the order of the C struct (arguments as for :class:`quadpath.control.c_controller.CController`)."""
     if not isinstance(vehicle, Vehicle):
@@ -52,6 +54,7 @@ def controller_config(vehicle: Vehicle, gains: Gains, speed: float, dt: float, *
         "Jpsi": vehicle.Jpsi, "C_rho": vehicle.C_rho,
         "F_max": vehicle.Fmax if (limit_forces and vehicle.Fmax is not None) else 0.0,
         "dt": dt, "pos_limit": _finite("pos_limit", pos_limit),
+        "max_heading_rate": as_heading_rate(max_heading_rate),
     }
     cgains = {"gamma": tuple(gains.gamma), "k": float(gains.k), "a": tuple(gains.a), "N": tuple(gains.N),
               "V_star": _finite("speed", speed)}
@@ -73,14 +76,14 @@ def header_text(config: dict[str, dict[str, Any]], prefix: str, guard: str, sour
 
 def config_of(controller: Any) -> dict[str, dict[str, Any]]:
     """:func:`controller_config` of an observer-based controller (its ``vehicle``, ``gains``,
-    ``speed``, ``dt``, ``g``, ``l``, ``pos_limit``, ``limit_forces``)."""
+    ``speed``, ``dt``, ``g``, ``l``, ``pos_limit``, ``limit_forces``, ``max_heading_rate``)."""
     if getattr(controller, "measures", None) != "position_yaw" or not hasattr(controller, "gains") \
             or getattr(controller, "dt", None) is None:
         raise ValueError("controller: expected the observer-based controller (controller.type = \"observer\"), "
                          f"got {type(controller).__name__}")
     return controller_config(controller.vehicle, controller.gains, controller.speed, controller.dt,
                              g=controller.g, l=controller.l, pos_limit=controller.pos_limit,
-                             limit_forces=controller.limit_forces)
+                             limit_forces=controller.limit_forces, max_heading_rate=controller.max_heading_rate)
 
 
 def emit_config(controller: Any, out_dir: str | pathlib.Path, source: str, name: str = "qp_config") -> pathlib.Path:

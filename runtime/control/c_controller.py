@@ -248,6 +248,7 @@ class CController:
         precision: ``"double"`` (host variant) or ``"float"`` (embedded variant on the host).
         provider: ``"auto"``, ``"callback"``, ``"spline"`` or ``"curve"`` (module docstring).
         search_samples: samples of the first-sample global search (step 2).
+        max_heading_rate: the governor's heading-rate bound (rad/s; None: ``R_MAX``), as the Python law.
         extra_sources, extra_include_dirs: more C linked into the library (e.g. the flight
             engine of ``quadpath.flight.engine``, which calls ``qp_step`` itself).
 
@@ -270,6 +271,7 @@ class CController:
         precision: str = "double",
         provider: str = "auto",
         search_samples: int = SEARCH_SAMPLES,
+        max_heading_rate: float | None = None,
         extra_sources: Sequence[pathlib.Path] = (),
         extra_include_dirs: Sequence[pathlib.Path] = (),
     ) -> None:
@@ -338,13 +340,14 @@ class CController:
 
             l = default_level(vehicle, float(g))
         config = controller_config(vehicle, gains, speed, dt, g=g, l=l, pos_limit=pos_limit,
-                                   limit_forces=limit_forces)
+                                   limit_forces=limit_forces, max_heading_rate=max_heading_rate)
         # the Controller protocol's description of the controller (quadpath.control.protocol)
         self.vehicle, self.gains = vehicle, gains
         self.speed, self.dt = config["qp_gains"]["V_star"], config["qp_params"]["dt"]
         self.g, self.l = config["qp_params"]["g"], config["qp_params"]["l"]
         self.limit_forces, self.pos_limit = bool(limit_forces), config["qp_params"]["pos_limit"]
         self.search_samples = int(search_samples)
+        self.max_heading_rate = config["qp_params"]["max_heading_rate"]
         self._params, self._gains, self._observer = (_fill(T[key](), config[name]) for key, name in (
             ("Params", "qp_params"), ("Gains", "qp_gains"), ("Observer", "qp_observer")))
         self._init_errors = list(contract["init_errors"].values())
@@ -368,7 +371,8 @@ class CController:
         from quadpath.control.reference import lateral_acceleration_bound
 
         return {"gamma": [float(v) for v in g.gamma], "k": float(g.k), "a": [float(v) for v in g.a],
-                "N": [float(v) for v in g.N], "governor": {"a_lat": lateral_acceleration_bound(self.g, self.l)}}
+                "N": [float(v) for v in g.N], "governor": {"a_lat": lateral_acceleration_bound(self.g, self.l),
+                                                           "max_heading_rate": self.max_heading_rate}}
 
     def _install_callbacks(self, cpath: Any, jet: bool, yaw: bool) -> None:
         T, path = self._T, self.path

@@ -62,7 +62,7 @@ from quadpath.control.input_gain import (
 )
 from quadpath.control.linalg import lu_solve4
 from quadpath.control.observer import ObserverBank
-from quadpath.control.reference import GOV_EVERY, Reference, governor, lateral_acceleration_bound
+from quadpath.control.reference import GOV_EVERY, Reference, as_heading_rate, governor, lateral_acceleration_bound
 from quadpath.control.tuning import Gains
 from quadpath.derive.contract import (
     ROBUST,
@@ -108,6 +108,9 @@ class ObserverController:
         pos_limit: measurements with ``|(x, y, z)| > pos_limit`` (m) are rejected (status 1).
         limit_forces: clip the output to [0, vehicle.Fmax] (when the vehicle has Fmax).
         search_samples: samples of the global search (steps 2, 2b, 3).
+        max_heading_rate: the governor's heading-rate bound V kappa (rad/s, step 7b); None:
+            ``R_MAX`` (4 rad/s, the rigid vehicle of eq. 4; a vehicle with a motor lag needs less,
+            :func:`quadpath.adapters.rotorpy.lag.lag_heading_rate`).
         inertia_estimate: estimate the attitude input gain online and scale b0's attitude columns
             by it (step 9b, :class:`quadpath.control.input_gain.AttitudeGainEstimate`; beyond the
             paper, Python only: the C twin does not have it). Off: the law is the C ``qp_step``'s.
@@ -128,7 +131,7 @@ class ObserverController:
     def __init__(self, path, vehicle: Vehicle, gains: Gains, speed: float, dt: float, *,
                  g: float = G, l: float | None = None, pos_limit: float = 1.0e4,
                  limit_forces: bool = True, search_samples: int = SEARCH_SAMPLES,
-                 inertia_estimate: bool = False) -> None:
+                 inertia_estimate: bool = False, max_heading_rate: float | None = None) -> None:
         if l is None and isinstance(vehicle, Vehicle):
             l = default_level(vehicle, float(g))
         self.speed, self.g, self.l = check_model(path, vehicle, speed, g, l)
@@ -157,6 +160,7 @@ class ObserverController:
         self._mixer = ExtensionForces(vehicle, self.g, self.l, self.limit_forces)
         self.observer = ObserverBank(gains.a, gains.k, dt)
         self.a_lat = lateral_acceleration_bound(self.g, self.l)
+        self.max_heading_rate = as_heading_rate(max_heading_rate)
         self.n_hold = math.floor(HOLD_K / (gains.k * dt) + 0.5)
         self.n_sync = math.floor(SYNC_K / (gains.k * dt) + 0.5)
         self.reference = Reference(dt)
@@ -204,12 +208,12 @@ class ObserverController:
         return self.observer.z
 
     def gains_summary(self) -> dict:
-        """``gamma``, ``k``, ``a``, ``N`` of the gains and the governor's lateral acceleration bound
-        (for ``SimulationResult.meta``; ``simulate`` adds the governed target speed as ``v_target``);
+        """``gamma``, ``k``, ``a``, ``N`` of the gains and the governor's bounds ``a_lat`` and
+        ``max_heading_rate`` (for ``SimulationResult.meta``; ``simulate`` adds the governed target speed as ``v_target``);
         with ``inertia_estimate`` also the estimate's current ``beta`` and its projection range."""
         gains = self.gains
         out = {"gamma": list(gains.gamma), "k": gains.k, "a": list(gains.a), "N": list(gains.N),
-               "governor": {"a_lat": self.a_lat}}
+               "governor": {"a_lat": self.a_lat, "max_heading_rate": self.max_heading_rate}}
         if self.inertia_estimate:
             out["inertia_estimate"] = {"beta": self.inertia.beta, "beta_range": [BETA_MIN, BETA_MAX]}
         return out
@@ -406,7 +410,7 @@ class ObserverController:
         mu = self.hover.update(self.ext[0], f[3])
         if self.gov_left == 0:
             try:
-                self.v_t = governor(path, s, jet, self.speed, self.a_lat)
+                self.v_t = governor(path, s, jet, self.speed, self.a_lat, self.max_heading_rate)
             except ArithmeticError:
                 self.v_t = self.speed
             self.gov_left = GOV_EVERY

@@ -5,7 +5,9 @@ rest and reads the measurement's clock. Here the reference ``ref = (sigma*, sigm
 sigma*''')`` is the state of a critically damped third-order filter ``(p + OMEGA_R)^3`` driven by
 its snap from rest to the target speed ``v_t``, advanced on the controller's own sample clock
 (exact zero-order hold of the snap), so clock faults cannot reach it. The governor lowers ``v_t``
-below V* ahead of curvature the vehicle's thrust/tilt envelope cannot sustain (docs/architecture.md
+below V* ahead of curvature the vehicle's thrust/tilt envelope (``a_lat``) or its attitude
+bandwidth (the heading-rate bound, per vehicle: ``R_MAX`` for the rigid vehicle of eq. 4, lower
+behind a motor lag, :func:`quadpath.adapters.rotorpy.lag.lag_heading_rate`) cannot sustain (docs/architecture.md
 "Observer-based controller step", steps 7b, 7c, 9).
 """
 
@@ -53,24 +55,38 @@ def _look_ahead(path, s: float, sp: float, speed: float, i: int) -> float:
     return si
 
 
-def speed_limit(K: float, speed: float, a_lat: float) -> float:
-    """``min(V*, sqrt(a_lat / K), R_MAX / K)``; V* unless ``K > 0``."""
+def as_heading_rate(value: float | None) -> float:
+    """The governor's heading-rate bound (rad/s): ``value``, or ``R_MAX`` (the default of a
+    vehicle without a motor-lag model, the rigid vehicle of eq. 4) when it is None."""
+    if value is None:
+        return R_MAX
+    try:
+        r = float(value)
+    except (TypeError, ValueError):
+        r = math.nan
+    if not (math.isfinite(r) and r > 0.0):
+        raise ValueError(f"max_heading_rate: expected a positive heading-rate bound in rad/s, got {value!r}")
+    return r
+
+
+def speed_limit(K: float, speed: float, a_lat: float, r_max: float) -> float:
+    """``min(V*, sqrt(a_lat / K), r_max / K)``; V* unless ``K > 0``."""
     if not K > 0.0:
         return speed
-    return min(min(speed, math.sqrt(a_lat / K)), R_MAX / K)
+    return min(min(speed, math.sqrt(a_lat / K)), r_max / K)
 
 
-def governor(path, s: float, jet: Sequence[float], speed: float, a_lat: float) -> float:
+def governor(path, s: float, jet: Sequence[float], speed: float, a_lat: float, r_max: float) -> float:
     """Target speed at ``s`` (step 7b): V* unless the largest curvature ``K`` over the next
     ``LOOK`` seconds of path at V* needs more than ``a_lat`` of lateral acceleration or more than
-    ``R_MAX`` of heading rate: :func:`speed_limit`."""
+    ``r_max`` of heading rate (:func:`as_heading_rate`): :func:`speed_limit`."""
     sp = math.sqrt(jet[3] * jet[3] + jet[4] * jet[4] + jet[5] * jet[5])
     K = 0.0
     for i in range(GOV_SAMPLES + 1):
         kap = float(curvature(jet if i == 0 else path.jet(_look_ahead(path, s, sp, speed, i)).ravel().tolist()))
         if kap > K:  # noqa: PLR1730 (a NaN curvature is skipped, as in the C twin)
             K = kap
-    return speed_limit(K, speed, a_lat)
+    return speed_limit(K, speed, a_lat, r_max)
 
 
 class Reference:

@@ -246,7 +246,7 @@ def _observer(scenario: Scenario, path, model, gains):
     spec = scenario.controller
     return ObserverController(path, model, gains, scenario.reference.speed, 1.0 / spec.rate,
                               l=spec.l, limit_forces=scenario.vehicle.rotor_limits,
-                              inertia_estimate=spec.inertia_estimate)
+                              inertia_estimate=spec.inertia_estimate, max_heading_rate=spec.max_heading_rate)
 
 
 def _state(scenario: Scenario, path, model, gains):

@@ -110,6 +110,7 @@ SUMMARY_UNITS = {
     "gains.a": "1 (coefficients of a(p), p in units of k)",
     "gains.N": "v1 m s^-4, v2 rad s^-4, v3 rad s^-2, v4 rad s^-2",
     "gains.l": "1 (fraction of g)",
+    "gains.max_heading_rate": "rad/s",
     "gains.rate": "Hz",
 }
 """Unit of every numeric summary key (``units`` in summary.json)."""
@@ -243,10 +244,14 @@ def _diverged(columns: dict[str, Any]) -> str:
     return ""
 
 
-def _provenance(scenario: Scenario, controller: Any) -> dict[str, Any]:
-    """The gains and seeds a flight used."""
+def _provenance(scenario: Scenario, controller: Any, meta: dict[str, Any]) -> dict[str, Any]:
+    """The gains, the governor's heading-rate bound (from the flight's ``meta``: the RotorPy
+    adapter's is its own) and the seeds a flight used."""
     gains = getattr(controller, "gains", None)
     used: dict[str, Any] = {"rate": scenario.controller.rate, "l": scenario.controller.l}
+    governor = meta.get("gains", meta).get("governor", {})
+    if "max_heading_rate" in governor:
+        used["max_heading_rate"] = governor["max_heading_rate"]
     if gains is not None:
         used |= {"gamma": list(gains.gamma), "k": gains.k, "a": list(gains.a), "N": list(gains.N)}
     d = scenario.disturbances
@@ -310,7 +315,7 @@ def fly(prepared: Prepared, progress: bool = False) -> Flight:
         "final_dist": float(result.columns["dist"][-1]),
         "diverged": bool(reason),
         "diverged_reason": reason,
-        **_provenance(scenario, prepared.controller),
+        **_provenance(scenario, prepared.controller, result.meta),
         "units": SUMMARY_UNITS,
     }
     if "rotorpy" in result.meta:  # the RotorPy flight's exit, filter rejections, bad statuses

@@ -210,6 +210,9 @@ CONTROLLER_TYPES: dict[str, Variant] = {
             Field("inertia_estimate", Boolean(), False, "",
                   "estimate the attitude input gain (inertia factor) online and scale b0 by it "
                   "(beyond the paper; Python engine only)"),
+            Field("max_heading_rate", Number(positive=True), None, "rad/s",
+                  "speed governor: heading-rate bound V kappa [4 rad/s, the rigid vehicle of eq. 4; "
+                  "RotorPy: from its motor lag]"),
         ),
     ),
 }

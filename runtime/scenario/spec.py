@@ -65,7 +65,8 @@ class ControllerSpec:
     or all closed-loop poles at ``-poles``; observer ``k`` with ``a`` (a1..a5, default from
     (p+1)^5); ``saturation`` N per channel (sat_N); ``l`` the thrust saturation level of
     Statement 1. None means the tuning module's default. ``inertia_estimate``: the observer law's
-    online attitude input-gain estimate (Python only).
+    online attitude input-gain estimate (Python only). ``max_heading_rate``: the observer law's
+    governor bound (rad/s; None: ``R_MAX``, on RotorPy the motor-lag value).
     """
 
     type: str = "observer"
@@ -77,6 +78,7 @@ class ControllerSpec:
     saturation: tuple[float, ...] | None = None
     l: float | None = None
     inertia_estimate: bool = False
+    max_heading_rate: float | None = None
 
 
 @dataclass(frozen=True)

@@ -19,7 +19,7 @@ Modules: :mod:`~quadpath.adapters.rotorpy.mapping` (frames and the exact mapping
 :mod:`~quadpath.adapters.rotorpy.reconstruction`, :mod:`~quadpath.adapters.rotorpy.trajectory`,
 :mod:`~quadpath.adapters.rotorpy.controller`, :mod:`~quadpath.adapters.rotorpy.params`,
 :mod:`~quadpath.adapters.rotorpy.loop`, :mod:`~quadpath.adapters.rotorpy.imu` (the attitude filter on
-RotorPy's IMU), :mod:`~quadpath.adapters.rotorpy.lag` (motor-lag-aware gains),
+RotorPy's IMU), :mod:`~quadpath.adapters.rotorpy.lag` (motor-lag-aware gains and heading-rate bound),
 :mod:`~quadpath.adapters.rotorpy.scenario` (``[simulation] plant = "rotorpy"``).
 
 Unmodelled here, on purpose (they are what makes the plant independent): the first-order motor
@@ -36,7 +36,7 @@ from quadpath.adapters.rotorpy.controller import (
     crazyflie_gains,
 )
 from quadpath.adapters.rotorpy.imu import AttitudeFilter
-from quadpath.adapters.rotorpy.lag import lag_aware_choice, lag_aware_gains, lag_growth_rate
+from quadpath.adapters.rotorpy.lag import lag_aware_choice, lag_aware_gains, lag_growth_rate, lag_heading_rate
 from quadpath.adapters.rotorpy.loop import fly, hover_state
 from quadpath.adapters.rotorpy.mapping import (
     ctbm_to_virtual,
@@ -68,6 +68,7 @@ __all__ = [
     "lag_aware_choice",
     "lag_aware_gains",
     "lag_growth_rate",
+    "lag_heading_rate",
     "rotorpy_vehicle",
     "virtual_to_ctbm",
     "yaw_from_quaternion",

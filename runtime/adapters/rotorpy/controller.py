@@ -9,6 +9,7 @@ from typing import Any
 
 import numpy as np
 from quadpath.adapters.rotorpy.imu import AttitudeFilter, euler_zyx
+from quadpath.adapters.rotorpy.lag import lag_heading_rate
 from quadpath.adapters.rotorpy.mapping import euler_rate_matrix, virtual_to_ctbm, yaw_from_quaternion
 from quadpath.adapters.rotorpy.params import inertia_matrix, rotorpy_vehicle
 from quadpath.adapters.rotorpy.reconstruction import StateReconstruction
@@ -102,11 +103,16 @@ class QuadpathController:
             (``quadpath.control.c_controller.CController``, the generated C in double).
         g, l: gravity and thrust saturation level; further keyword arguments go to the inner
             controller.
+        max_heading_rate: the inner law's governor bound (rad/s, step 7b); None: the motor-lag
+            value :func:`~quadpath.adapters.rotorpy.lag.lag_heading_rate` of ``quad_params["tau_m"]``
+            (2.5 rad/s for the Crazyflie; the rigid vehicle's 4 rad/s diverges behind its 72 ms lag
+            on the 2 m/s figure-eight), the inner law's default without ``tau_m``.
     """
 
     def __init__(self, path: Any, speed: float, quad_params: Mapping, dt: float,
                  gains: Any = None, *, attitude: str = "imu", implementation: str = "python",
-                 g: float = G, l: float | None = None, **inner_kwargs: Any) -> None:
+                 g: float = G, l: float | None = None, max_heading_rate: float | None = None,
+                 **inner_kwargs: Any) -> None:
         if attitude not in ATTITUDE_SOURCES:
             raise ValueError(f"attitude: expected one of {ATTITUDE_SOURCES}, got {attitude!r}")
         if not (math.isfinite(dt) and dt > 0.0):
@@ -118,6 +124,9 @@ class QuadpathController:
 
             gains = default_gains()
         self.vehicle = rotorpy_vehicle(quad_params)
+        if max_heading_rate is None and "tau_m" in quad_params:
+            max_heading_rate = lag_heading_rate(quad_params["tau_m"])
+        inner_kwargs["max_heading_rate"] = max_heading_rate
         if implementation == "python":
             from quadpath.control import ObserverController
 

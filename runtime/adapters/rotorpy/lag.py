@@ -1,4 +1,5 @@
-"""Motor-lag-aware tuning: the closed-loop poles and observer gain a first-order rotor lag allows.
+"""Motor-lag-aware tuning: the closed-loop poles, observer gain and governor heading-rate bound a
+first-order rotor lag allows.
 
 The paper's model (eq. 4) has no rotor dynamics; RotorPy's rotors follow their command through
 a first-order lag (``tau_m`` = 0.072 s on the Crazyflie). quadpath's default poles (-4 rad/s)
@@ -15,6 +16,7 @@ from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
+from quadpath.control.reference import R_MAX
 
 LAMBDAS = (1.0, 1.25, 1.5, 1.75, 2.0, 2.5, 3.0, 4.0)
 """Candidate closed-loop poles (all at -lambda, rad/s), in increasing order."""
@@ -23,6 +25,12 @@ KS = (20.0, 30.0, 40.0, 60.0)
 does the job is taken (the noise the observer passes on grows like k^4..k^5)."""
 DECAY_FRACTION = 0.5
 """Required decay of the slowest loop mode, as a fraction of lambda."""
+LAG_HEADING = 0.18
+"""Heading (rad) the governor lets the path turn per motor time constant: the heading-rate bound
+behind a lag ``tau`` is ``LAG_HEADING / tau`` (:func:`lag_heading_rate`). Measured on RotorPy's
+Crazyflie (tau_m = 0.072 s), the 2 m/s figure-eight in calm air (``bench.compare``, settled worst
+distance): 0.18 rad (2.5 rad/s) 0.7 cm, 0.216 (3 rad/s) 1.9 cm, 0.252 (3.5 rad/s) 7.6 cm, 0.288
+(4 rad/s) diverges at 8.9 s."""
 
 
 def lag_growth_rate(lam: float, k: float, dt: float, tau: float) -> float:
@@ -84,3 +92,15 @@ def lag_aware_gains(tau: float, dt: float, N: Any = None) -> Any:
 
     lam, k, _ = lag_aware_choice(tau, dt)
     return default_gains(lam=lam, k=k, N=DEFAULT_N if N is None else N)
+
+
+def lag_heading_rate(tau: float) -> float:
+    """The speed governor's heading-rate bound (rad/s, the law's ``max_heading_rate``, step 7b)
+    behind a first-order motor lag ``tau`` (s): ``min(R_MAX, LAG_HEADING / tau)`` (2.5 rad/s for
+    RotorPy's Crazyflie; ``R_MAX`` = 4 rad/s, the rigid vehicle's, for lags up to 45 ms). A turn at
+    heading rate ``r`` rotates the thrust the rotors must deliver at ``r``, which the lag follows
+    ``atan(r tau)`` behind (10 degrees at the bound)."""
+    tau = float(tau)
+    if not (math.isfinite(tau) and tau > 0.0):
+        raise ValueError(f"tau: expected a positive finite motor time constant (s), got {tau!r}")
+    return min(R_MAX, LAG_HEADING / tau)

@@ -9,6 +9,7 @@ seeded by ``disturbances.seed``), one RotorPy step per controller sample (``1/co
 - the path, ``reference.speed``, the start (position and heading of ``[initial]``, at rest);
 - ``[controller]`` gains; with neither ``poles``/``gamma`` nor ``k`` given, the motor-lag-aware
   choice for RotorPy's rotor lag (:func:`~quadpath.adapters.rotorpy.lag.lag_aware_choice`);
+  ``max_heading_rate``, without it the motor-lag value (:func:`~quadpath.adapters.rotorpy.lag.lag_heading_rate`);
 - ``[[disturbances.wind]]`` entries with ``velocity``: their profiles summed into RotorPy's wind
   (which acts through RotorPy's own rotor drag, so ``drag`` is not used); ``force`` entries
   cannot be mapped (RotorPy has no external force) and are refused.
@@ -123,7 +124,8 @@ def fly_scenario(scenario: Any, path: Any, state0: Any, progress: bool = False) 
     dt = 1.0 / scenario.controller.rate
     speed = scenario.reference.speed
     gains = _gains(scenario, qp, dt)
-    controller = QuadpathController(path, speed, qp, dt, gains=gains, l=scenario.controller.l)
+    controller = QuadpathController(path, speed, qp, dt, gains=gains, l=scenario.controller.l,
+                                    max_heading_rate=scenario.controller.max_heading_rate)
     vehicle = Multirotor(qp, control_abstraction="cmd_ctbm", aero=True)
     state = hover_state(np.asarray(state0[0:3], dtype=float), float(state0[6]), qp)
     bar = None

@@ -86,7 +86,7 @@ def engine_controller(controller: Any) -> CController:
         c_jet_path(controller.path), controller.vehicle, gains, controller.speed,
         controller.dt, g=controller.g, l=controller.l, pos_limit=controller.pos_limit,
         limit_forces=controller.limit_forces, search_samples=controller.search_samples,
-        extra_sources=ENGINE_SOURCES, extra_include_dirs=[ENGINE_DIR])
+        max_heading_rate=controller.max_heading_rate, extra_sources=ENGINE_SOURCES, extra_include_dirs=[ENGINE_DIR])
     _controllers[controller] = c
     return c
 
