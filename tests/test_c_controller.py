@@ -581,7 +581,7 @@ int main(void)
 {
     qp_spline sp = {1, 1, 0, brk, coef};
     qp_params p = {QP_R(9.81), QP_R(0.5), QP_R(1.2), QP_R(0.113), QP_R(0.0123), QP_R(0.0123),
-                   QP_R(0.68), QP_R(9.18), QP_R(0.002), QP_R(1000.0)};
+                   QP_R(0.68), QP_R(9.18), QP_R(0.002), QP_R(1000.0), QP_R(0.0)};
     qp_gains g = {{QP_R(16.0), QP_R(32.0), QP_R(24.0), QP_R(8.0)}, QP_R(20.0),
                   {QP_R(5.0), QP_R(10.0), QP_R(10.0), QP_R(5.0), QP_R(1.0)},
                   {QP_R(40.0), QP_R(40.0), QP_R(40.0), QP_R(40.0)}, QP_R(1.0)};
