@@ -20,6 +20,7 @@ from quadpath.control import ObserverController
 from quadpath.control.c_config import observer_tables
 from quadpath.control.c_controller import CController, build_library, controller_source_dir
 from quadpath.control.observer import discretize_foh, open_loop_matrices
+from quadpath.control.reference import R_MAX
 from quadpath.control.tuning import default_gains
 from quadpath.derive import render_controller as render_controller_module
 from quadpath.derive.curve_printer import emit_curve
@@ -198,6 +199,27 @@ def test_qp_init_rejects_tables_that_are_not_finite_or_for_another_dt():
             c.reset()
     c._observer = good
     c.reset()
+
+
+def test_qp_init_takes_a_heading_rate_bound_of_0_as_the_default_and_rejects_a_negative_one():
+    """qp_params.max_heading_rate: 0 means QP_R_MAX (an older initialiser without the field), a
+    negative or non-finite bound is rejected; the Python side refuses it by name first."""
+    path, V = Circle(radius=0.3, center=(0, 0, 1)), 3.0  # the heading rate binds: R_MAX x 0.3 m < V
+    c = CController(path, crazyflie(), default_gains(), V, DT)
+    assert c.max_heading_rate == R_MAX
+    zero = CController(path, crazyflie(), default_gains(), V, DT)
+    zero._params.max_heading_rate = 0.0
+    zero.reset()
+    P = path.jet(0.0)[0]
+    for ctrl in (c, zero):
+        ctrl.step(0.0, P[0], P[1], P[2], math.pi / 2)
+    assert zero._c.v_t == c._c.v_t == pytest.approx(R_MAX * 0.3, rel=1e-12)
+    for value in (-1.0, math.nan, math.inf):
+        zero._params.max_heading_rate = value
+        with pytest.raises(ValueError, match="max_heading_rate"):
+            zero.reset()
+    with pytest.raises(ValueError, match="max_heading_rate"):
+        CController(path, crazyflie(), default_gains(), V, DT, max_heading_rate=0.0)
 
 
 def test_expm_in_c_matches_scipy():
