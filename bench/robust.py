@@ -107,7 +107,7 @@ def speed(engine: str) -> None:
     for name, v, path in (("circle", 2.5, {}), ("circle", 3.0, {}), ("circle", 4.0, {}), ("circle", 6.0, {}),
                           ("helix", 3.0, {"turns": 6.0}), ("helix", 6.0, {"turns": 12.0}),
                           ("figure-eight", 0.6, {}), ("figure-eight", 0.8, {}), ("figure-eight", 1.0, {}),
-                          ("figure-eight", 1.5, {}), ("figure-eight", 2.5, {})):
+                          ("figure-eight", 1.5, {}), ("figure-eight", 2.0, {}), ("figure-eight", 2.5, {})):
         print(" ", _row(f"{name} {v} m/s", fly(name, engine, speed=v, duration=20.0, transient=10.0, path=path)),
               flush=True)
 

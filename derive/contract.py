@@ -56,7 +56,7 @@ ROBUST = {
     "A_LAT_MARGIN": (0.6, "governor: share of the lateral acceleration the tanh cap allows"),
     "R_MAX": (4.0, "governor: default heading-rate bound V kappa (rad/s), qp_params.max_heading_rate = 0"),
     "LOOK": (1.5, "governor: look-ahead along the path at V* (s)"),
-    "GOV_SAMPLES": (8, "governor: look-ahead intervals (GOV_SAMPLES + 1 curvature samples)"),
+    "GOV_SAMPLES": (32, "governor: look-ahead intervals (GOV_SAMPLES + 1 curvature samples)"),
     "GOV_EVERY": (10, "governor: samples between two evaluations"),
     "FF_MIN_HORIZONTAL": (0.01, "path feed-forward off where |t_xy|^2 < this (near-vertical tangent, no yaw reference)"),
     "GATE_POS": (0.15, "gate: position jump allowed beyond v_bound times the elapsed samples (m)"),

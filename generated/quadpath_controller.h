@@ -56,7 +56,7 @@ extern "C" {
 #define QP_GATE_POS QP_R(0.15)  /* gate: position jump allowed beyond v_bound times the elapsed samples (m) */
 #define QP_GATE_YAW QP_R(0.3)  /* gate: yaw jump allowed beyond YAW_RATE_BOUND times the elapsed samples (rad) */
 #define QP_GOV_EVERY 10  /* governor: samples between two evaluations */
-#define QP_GOV_SAMPLES 8  /* governor: look-ahead intervals (GOV_SAMPLES + 1 curvature samples) */
+#define QP_GOV_SAMPLES 32  /* governor: look-ahead intervals (GOV_SAMPLES + 1 curvature samples) */
 #define QP_HOLD_K QP_R(6.0)  /* control hold after a re-acquisition: floor(HOLD_K / (k dt) + 0.5) samples */
 #define QP_LOOK QP_R(1.5)  /* governor: look-ahead along the path at V* (s) */
 #define QP_MU_MAX QP_R(2.0)  /* upper clamp of mu */

@@ -252,13 +252,15 @@ def test_tight_turns_with_noise_meet_objective_5():
 @pytest.mark.parametrize("name, speed, path", [("circle", 6.0, {}), ("helix", 6.0, {"turns": 12.0}),
                                                ("figure-eight", 2.5, {})])
 def test_governor_prevents_divergence(name, speed, path):
+    """Requested above what the envelope or the heading-rate bound allows, each path is flown at
+    the governed target within objective (5) (judged against that target): on the figure-eight
+    every look-ahead window holds a 0.45 m turn, so the target is steady and the reference
+    follows it."""
     flight = fly(name, speed=speed, duration=14.0, transient=8.0, path=path)
     s = flight.summary
     gov = s["governor"]
     assert gov["active_fraction"] > 0.5 and gov["min_target_speed"] < speed
-    assert s["max_dist_after_transient"] < 0.06
-    if name == "circle":  # constant curvature: flown at the governed speed within objective (5)
-        assert s["objective_5_met"], s
+    assert s["objective_5_met"], s
     _assert_forces_in_range(flight)
     # where governed, the speed is judged against the governed target, not V*
     r = flight.result

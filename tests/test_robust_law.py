@@ -26,7 +26,7 @@ from quadpath.control.reference import (
 from quadpath.derive.contract import STATUS, STATUS_NAMES
 from quadpath.flight.vehicle import Vehicle, crazyflie, one_kg
 from quadpath.normal_form import generated_function
-from quadpath.paths import Circle, Helix, Line
+from quadpath.paths import Circle, FigureEight, Helix, Line
 
 DT = 0.002
 
@@ -80,6 +80,20 @@ def test_governor_bounds():
     assert governor(circle, 0.4, jet, 1.0, a_lat, R_MAX) == 1.0
     line = Line((0, 0, 1), (5, 1, 1))
     assert governor(line, 0.5, line.jet(0.5).ravel().tolist(), 7.0, a_lat, R_MAX) == 7.0
+
+
+def test_governed_target_does_not_alias_on_tight_turns():
+    """On the figure-eight at 2.5 m/s every look-ahead window holds one of its 0.45 m turns, so the
+    target stays at the heading-rate bound R_MAX x 0.45 m wherever the governor is evaluated: the
+    curvature samples are dense enough not to step over the turn (8 samples let it jump between
+    1.81 and 2.13 m/s, faster than the reference filter follows)."""
+    path = FigureEight(2.0, 2.0, 0.5, center=(0, 0, 1.5))
+    a_lat = lateral_acceleration_bound(9.81, 0.7)
+    lo, hi = path.s_range
+    v = np.array([governor(path, s, path.jet(s).ravel().tolist(), 2.5, a_lat, R_MAX)
+                  for s in np.linspace(lo, hi, 1001)])
+    assert v.min() == pytest.approx(R_MAX * 0.45, rel=0.02)
+    assert v.max() < 1.03 * v.min()
 
 
 @pytest.mark.parametrize("bad", [0.0, -1.0, math.nan, math.inf, "fast"])
