@@ -421,7 +421,7 @@ int main(int argc, char **argv)
             qp_gains g2 = gains;
             qp_path path2 = path;
             qp_controller before = c;
-            int field = (int)(rng_next() % 8u), invalid = 1;
+            int field = (int)(rng_next() % 9u), invalid = 1;
             switch (field) {
             case 0: p2.l = (qp_real)rng_range(-1.0, 2.0); invalid = !(p2.l > 0 && p2.l < 1); break;
             case 1: p2.dt = rng_junk(); invalid = !(p2.dt > 0 && isfinite(p2.dt)) ? 1 : -1; break;
@@ -430,6 +430,8 @@ int main(int argc, char **argv)
             case 4: path2.s_max = path2.s_min - QP_R(1.0); break;
             case 5: path2.jet = 0; break;
             case 6: p2.m = rng_junk(); invalid = !(p2.m > 0 && isfinite(p2.m)) ? 1 : -1; break;
+            case 7: p2.max_heading_rate = rng_junk(); /* 0: QP_R_MAX */
+                invalid = !(p2.max_heading_rate >= 0 && isfinite(p2.max_heading_rate)) ? 1 : 0; break;
             default: g2.a[rng_next() % 5u] = (qp_real)rng_range(-1.0, 20.0); invalid = -1; break;
             }
             { /* NULL arguments and a zeroed, never-initialised struct: a status and zero forces */
