@@ -56,6 +56,7 @@ extern "C" {
 #define QP_GATE_POS QP_R(0.15)  /* gate: position jump allowed beyond v_bound times the elapsed samples (m) */
 #define QP_GATE_YAW QP_R(0.3)  /* gate: yaw jump allowed beyond YAW_RATE_BOUND times the elapsed samples (rad) */
 #define QP_GOV_EVERY 10  /* governor: samples between two evaluations */
+#define QP_GOV_HOLD QP_R(5.0)  /* governor: a lowered target is held this long (s) before it may rise (7.5 / OMEGA_R) */
 #define QP_GOV_SAMPLES 32  /* governor: look-ahead intervals (GOV_SAMPLES + 1 curvature samples) */
 #define QP_HOLD_K QP_R(6.0)  /* control hold after a re-acquisition: floor(HOLD_K / (k dt) + 0.5) samples */
 #define QP_LOOK QP_R(1.5)  /* governor: look-ahead along the path at V* (s) */
@@ -179,6 +180,7 @@ typedef struct {
     qp_real d_f;  /* hover-thrust estimate d_f (m s^-2) */
     qp_real v_t;  /* target speed of the governor (m/s) */
     int gov_left;  /* samples until the next governor evaluation */
+    int gov_hold;  /* governor evaluations the lowered target v_t is still held */
     qp_real P_last[QP_SPACE];  /* position of the last good sample (gate, bad-sample b0) */
     qp_real yaw_last;  /* yaw of the last good sample */
     int n_since;  /* samples since the last good one */

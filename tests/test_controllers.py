@@ -173,7 +173,7 @@ class ReferenceStep:
             s_grid = np.linspace(*self.path.s_range, 512, endpoint=not self.path.closed)
             s0 = s_grid[np.argmin(np.sum((self.path.jet(s_grid)[:, 0] - P) ** 2, axis=1))]
             self.s_prev = self.project(P, s0)
-            self.ref, self.d_f, self.k = np.zeros(4), G, 0
+            self.ref, self.d_f, self.k, self.v_t, self.gov_hold = np.zeros(4), G, 0, self.V, 0
         s = self.project(P, self.s_prev)
         sigma = 0.0 if not self.init else self.sigma + self.arc(self.s_prev, s)
         jet = self.path.jet(s)
@@ -198,8 +198,14 @@ class ReferenceStep:
         dn = np.linalg.norm(acc + [0.0, 0.0, G])  # the reference flight's specific thrust
         self.d_f += self.dt / self.TAU * ((lg * math.tanh(self.ext[0] / lg) + G) * G / dn - self.d_f)
         mu = min(max(self.d_f / G, 0.5), 2.0)
-        if self.k % 10 == 0:
-            self.v_t = governor(self.path, s, jet.ravel().tolist(), self.V, self.a_lat, R_MAX)
+        if self.k % 10 == 0:  # a lowered target is held 5 s (250 evaluations at 500 Hz) before it rises
+            v = governor(self.path, s, jet.ravel().tolist(), self.V, self.a_lat, R_MAX)
+            if v <= self.v_t:
+                self.v_t, self.gov_hold = v, round(5.0 / (10 * self.dt))
+            elif self.gov_hold > 0:
+                self.gov_hold -= 1
+            else:
+                self.v_t = v
         self.k += 1
         W = self.W
         snap = W**3 * (self.v_t - self.ref[1]) - 3 * W**2 * self.ref[2] - 3 * W * self.ref[3]

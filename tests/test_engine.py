@@ -328,9 +328,10 @@ def test_builtin_curve_with_a_yaw_reference_gets_c_jets(path_table):
 @pytest.mark.parametrize("engine_name", ["python", "c"])
 def test_v_target_is_the_governed_target_the_controller_held(engine_name):
     """v_target is the v_t each step used: the governor at the step's s every GOV_EVERY samples from
-    the first initialised one, held between, below V* in the figure-eight's tight turns at 1.5 m/s
-    with a heading-rate bound of 2.5 rad/s (the controller's max_heading_rate, in C qp_params')."""
-    from quadpath.control.reference import GOV_EVERY, governor
+    the first initialised one (a rise only once the lowered target has been held GOV_HOLD), held
+    between, below V* in the figure-eight's tight turns at 1.5 m/s with a heading-rate bound of
+    2.5 rad/s (the controller's max_heading_rate, in C qp_params')."""
+    from quadpath.control.reference import GOV_EVERY, GOV_HOLD, governor
 
     sc, path, base, plant, x0 = _setup("figure-eight")
     controller = type(base)(path, base.vehicle, base.gains, 1.5, base.dt, g=base.g, l=base.l,
@@ -340,10 +341,17 @@ def test_v_target_is_the_governed_target_the_controller_held(engine_name):
     k0 = int(np.argmax(np.isfinite(s)))
     assert np.all(v[:k0] == 1.5)
     a_lat = controller.gains_summary()["governor"]["a_lat"]
+    n_hold, want, hold, held = math.floor(GOV_HOLD / (GOV_EVERY * base.dt) + 0.5), 1.5, 0, 0
     for k in range(k0, len(v)):
         if (k - k0) % GOV_EVERY == 0:
-            want = governor(path, float(s[k]), path.jet(float(s[k])).ravel().tolist(), 1.5, a_lat, 2.5)
+            g = governor(path, float(s[k]), path.jet(float(s[k])).ravel().tolist(), 1.5, a_lat, 2.5)
+            if g <= want:
+                want, hold = g, n_hold
+            elif hold > 0:
+                hold, held = hold - 1, held + 1
+            else:
+                want = g
             assert v[k] == pytest.approx(want, rel=1e-9, abs=0), k
         else:
             assert v[k] == v[k - 1], k
-    assert np.min(v) < 1.5
+    assert np.min(v) < 1.5 and held > 0

@@ -341,7 +341,7 @@ static void qp_reset_state(qp_controller *c)
     c->v_t = c->gains.V_star;
     c->yaw_last = QP_R(0.0);
     c->t_prev = (qp_real)NAN;
-    c->gov_left = c->n_since = c->n_rej = c->has_cand = c->n_fail = c->hold_left = c->sync_left = 0;
+    c->gov_left = c->gov_hold = c->n_since = c->n_rej = c->has_cand = c->n_fail = c->hold_left = c->sync_left = 0;
     c->status = QP_NOT_INITIALISED;
 }
 
@@ -730,7 +730,7 @@ static int qp_law_step(qp_controller *c, const qp_measurement *meas, qp_real F_o
         }
         c->d_f = p->g;
         c->v_t = gn->V_star;
-        c->gov_left = c->hold_left = c->n_since = c->n_rej = c->n_fail = c->has_cand = 0;
+        c->gov_left = c->gov_hold = c->hold_left = c->n_since = c->n_rej = c->n_fail = c->has_cand = 0;
         c->sync_left = qp_samples(QP_SYNC_K, c);
         c->initialised = 1;
     } else {
@@ -805,7 +805,17 @@ static int qp_law_step(qp_controller *c, const qp_measurement *meas, qp_real F_o
     mu = qp_clamp(c->d_f / p->g, QP_MU_MIN, QP_MU_MAX);
     /* 7b. speed governor */
     if (c->gov_left == 0) {
-        if (jet_ok) c->v_t = qp_governor(c, s, jet);
+        if (jet_ok) {
+            qp_real v = qp_governor(c, s, jet);
+            if (v <= c->v_t) { /* a lower (or the same) target: taken, and held GOV_HOLD from now */
+                c->v_t = v;
+                c->gov_hold = (int)QP_FLOOR(QP_GOV_HOLD / ((qp_real)QP_GOV_EVERY * dt) + QP_R(0.5));
+            } else if (c->gov_hold > 0) {
+                c->gov_hold -= 1;
+            } else {
+                c->v_t = v;
+            }
+        }
         c->gov_left = QP_GOV_EVERY;
     }
     c->gov_left -= 1;

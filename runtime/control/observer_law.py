@@ -62,7 +62,14 @@ from quadpath.control.input_gain import (
 )
 from quadpath.control.linalg import lu_solve4
 from quadpath.control.observer import ObserverBank
-from quadpath.control.reference import GOV_EVERY, Reference, as_heading_rate, governor, lateral_acceleration_bound
+from quadpath.control.reference import (
+    GOV_EVERY,
+    GOV_HOLD,
+    Reference,
+    as_heading_rate,
+    governor,
+    lateral_acceleration_bound,
+)
 from quadpath.control.tuning import Gains
 from quadpath.derive.contract import (
     ROBUST,
@@ -162,6 +169,7 @@ class ObserverController:
         self.a_lat = lateral_acceleration_bound(self.g, self.l)
         self.max_heading_rate = as_heading_rate(max_heading_rate)
         self.n_hold = math.floor(HOLD_K / (gains.k * dt) + 0.5)
+        self.n_gov_hold = math.floor(GOV_HOLD / (GOV_EVERY * dt) + 0.5)
         self.n_sync = math.floor(SYNC_K / (gains.k * dt) + 0.5)
         self.reference = Reference(dt)
         self.hover = HoverEstimate(self.g, self.l, dt)
@@ -193,7 +201,7 @@ class ObserverController:
         self.clock.reset()
         self.v_t = self.speed
         self.ff = [0.0] * 4
-        self.gov_left = self.hold_left = self.sync_left = self.n_fail = 0
+        self.gov_left = self.gov_hold = self.hold_left = self.sync_left = self.n_fail = 0
         self.status = STATUS_NOT_INITIALISED
         self._jet_cache: tuple[float | None, list[float]] = (None, [])
 
@@ -353,7 +361,7 @@ class ObserverController:
                     reference.reset()
                     self.hover.reset()
                     self.v_t = self.speed
-                    self.gov_left = self.hold_left = 0
+                    self.gov_left = self.gov_hold = self.hold_left = 0
                     self.sync_left = self.n_sync
             if first and status != STATUS_OK:
                 return self._hover(status)
@@ -410,9 +418,16 @@ class ObserverController:
         mu = self.hover.update(self.ext[0], f[3])
         if self.gov_left == 0:
             try:
-                self.v_t = governor(path, s, jet, self.speed, self.a_lat, self.max_heading_rate)
+                v = governor(path, s, jet, self.speed, self.a_lat, self.max_heading_rate)
             except ArithmeticError:
-                self.v_t = self.speed
+                v = self.speed
+            if v <= self.v_t:  # a lower (or the same) target: taken, and held GOV_HOLD from now
+                self.v_t = v
+                self.gov_hold = self.n_gov_hold
+            elif self.gov_hold > 0:
+                self.gov_hold -= 1
+            else:
+                self.v_t = v
             self.gov_left = GOV_EVERY
         self.gov_left -= 1
         snap = reference.set_snap(self.v_t)
