@@ -234,6 +234,19 @@ def test_tight_turns_above_the_heading_rate_bound_are_governed_and_tracked(engin
     _assert_forces_in_range(flight)
 
 
+@pytest.mark.parametrize("engine", ["python", "c"])
+def test_partly_governed_tight_turns_meet_objective_5(engine):
+    """At 1.9 m/s the figure-eight's look-ahead holds a 0.45 m turn only most of the time: the governor
+    holds the lowered target between the turns, so the reference settles at it and the flight meets
+    (5) against it (a target rising between the turns was averaged by the reference, which then flew
+    the turns above the bound: 4.4 % speed error against the target)."""
+    flight = fly("figure-eight", speed=1.9, duration=20.0, transient=10.0, engine=engine)
+    s = flight.summary
+    assert s["governor"]["active_fraction"] > 0.9
+    assert s["objective_5_met"], s
+    _assert_forces_in_range(flight)
+
+
 @pytest.mark.parametrize("bad", [0.0, -2.0, "fast"])
 def test_max_heading_rate_is_validated_by_name(bad):
     data = deepcopy(_data("figure-eight"))
