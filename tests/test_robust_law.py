@@ -19,13 +19,14 @@ from quadpath.control.reference import (
     OMEGA_R,
     R_MAX,
     Reference,
+    as_heading_rate,
     governor,
     lateral_acceleration_bound,
 )
 from quadpath.derive.contract import STATUS, STATUS_NAMES
 from quadpath.flight.vehicle import Vehicle, crazyflie, one_kg
 from quadpath.normal_form import generated_function
-from quadpath.paths import Circle, Helix, Line
+from quadpath.paths import Circle, FigureEight, Helix, Line
 
 DT = 0.002
 
@@ -73,11 +74,34 @@ def test_governor_bounds():
     a_lat = lateral_acceleration_bound(g, l)
     circle = Circle(1.2)
     jet = circle.jet(0.4).ravel().tolist()
-    expect = min(math.sqrt(a_lat * 1.2), R_MAX * 1.2)
-    assert governor(circle, 0.4, jet, 5.0, a_lat) == pytest.approx(expect, rel=1e-12)
-    assert governor(circle, 0.4, jet, 1.0, a_lat) == 1.0
+    for r_max in (R_MAX, 2.5, 1.0):  # R_MAX: the lateral acceleration binds; 2.5, 1.0: the heading rate
+        expect = min(math.sqrt(a_lat * 1.2), r_max * 1.2)
+        assert governor(circle, 0.4, jet, 5.0, a_lat, r_max) == pytest.approx(expect, rel=1e-12)
+    assert governor(circle, 0.4, jet, 1.0, a_lat, R_MAX) == 1.0
     line = Line((0, 0, 1), (5, 1, 1))
-    assert governor(line, 0.5, line.jet(0.5).ravel().tolist(), 7.0, a_lat) == 7.0
+    assert governor(line, 0.5, line.jet(0.5).ravel().tolist(), 7.0, a_lat, R_MAX) == 7.0
+
+
+def test_governed_target_does_not_alias_on_tight_turns():
+    """On the figure-eight at 2.5 m/s every look-ahead window holds one of its 0.45 m turns, so the
+    target stays at the heading-rate bound R_MAX x 0.45 m wherever the governor is evaluated: the
+    curvature samples are dense enough not to step over the turn (8 samples let it jump between
+    1.81 and 2.13 m/s, faster than the reference filter follows)."""
+    path = FigureEight(2.0, 2.0, 0.5, center=(0, 0, 1.5))
+    a_lat = lateral_acceleration_bound(9.81, 0.7)
+    lo, hi = path.s_range
+    v = np.array([governor(path, s, path.jet(s).ravel().tolist(), 2.5, a_lat, R_MAX)
+                  for s in np.linspace(lo, hi, 1001)])
+    assert v.min() == pytest.approx(R_MAX * 0.45, rel=0.02)
+    assert v.max() < 1.03 * v.min()
+
+
+@pytest.mark.parametrize("bad", [0.0, -1.0, math.nan, math.inf, "fast"])
+def test_heading_rate_bound_is_validated(bad):
+    assert as_heading_rate(None) == R_MAX
+    assert as_heading_rate(2.5) == 2.5
+    with pytest.raises(ValueError, match="max_heading_rate"):
+        as_heading_rate(bad)
 
 
 def _mp_figure_eight(s, k):
