@@ -94,7 +94,7 @@ class StateFeedbackController:
         """(xi~, q, b) at the extended state from the generated ``normal_form``: ``xi~`` a
         4x4 nested list, rows xi~1..xi~4 (eq. 19), columns (sigma, e1, e2, dphi); ``q`` (4,);
         ``b`` column-major flat (16,)."""
-        jet = self.path.jet(s).ravel().tolist()
+        jet = self.path.jet_flat(s)
         x = list(x16)
         if self.yaw_reference:
             xi, q, b = self._normal_form(x, sigma, jet, self._params, self.path.yaw_jet(s).tolist())
