@@ -4,7 +4,7 @@ observer law, flown from the shipped scenarios with overrides (the rows of READM
     python -m bench.robust                 # every group
     python -m bench.robust faults speed    # some of: faults mismatch speed noise
     python -m bench.robust --engine c      # the C flight engine (needs the robust C controller)
-    python -m bench.robust --inertia-estimate mismatch   # controller.inertia_estimate = true (Python only)
+    python -m bench.robust --inertia-estimate mismatch   # controller.inertia_estimate = true
 
 Per flight: objective (5) met, the worst distance (cm), speed error (% of V*, or of the governed
 target where the governor lowered it) and yaw error (deg) after the transient, and the degraded

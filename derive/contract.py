@@ -70,6 +70,12 @@ ROBUST = {
     "HOLD_K": (6.0, "control hold after a re-acquisition: floor(HOLD_K / (k dt) + 0.5) samples"),
     "SYNC_K": (6.0, "reference re-sync to the observer's speed estimate floor(SYNC_K / (k dt) + 0.5) samples in"),
     "CLOCK_TOL": (0.5, "timestamp fault when |t - t_prev - dt| > CLOCK_TOL dt"),
+    "BETA_MIN": (0.25, "inertia estimate (step 9b): lower bound of the attitude input gain beta"),
+    "BETA_MAX": (2.5, "inertia estimate: upper bound of beta"),
+    "TAU_HP": (0.1, "inertia estimate: second-order washout of the regression (s)"),
+    "TAU_W": (10.0, "inertia estimate: exponential window of the least squares (s)"),
+    "TAU_B": (0.5, "inertia estimate: low-pass of beta towards the least-squares slope (s)"),
+    "X_MIN": (1.0e-2, "inertia estimate: excitation floor of the window ((rad/s^2)^2); below it beta is frozen"),
 }
 
 # Error codes of qp_init (negative, ``QP_<NAME>``): code -> what was rejected.
@@ -122,6 +128,8 @@ DIMENSIONS = {
     "MEASUREMENT": (5, "measured (t, x, y, z, yaw)"),
     "GL4": (4, "Gauss-Legendre nodes of the arc increment (step 4)"),
     "MODEL_PARAMS": (2, "model parameters (g, l) of the generated functions"),
+    "ATTITUDE": (3, "attitude inputs U1..U3 (yaw, pitch, roll) of the inertia estimate (step 9b)"),
+    "REGRESSION": (6, "inertia estimate's regression signals (Y1..Y3, phi1..phi3)"),
     "AUGMENTED": (8, "augmented first-order-hold system (z, y, delta, bu); leading dimension of qp_lu_solve"),
 }
 
@@ -157,6 +165,7 @@ STRUCTS: dict[str, list[tuple[str, str, tuple[str, ...], str]]] = {
         ("F_max", _R, (), "per-rotor force limit (N); 0 = no limit (forces are then not clipped)"),
         ("dt", _R, (), "sample time (s)"),
         ("pos_limit", _R, (), "a measurement with |(x, y, z)| > pos_limit is rejected (m)"),
+        ("inertia_estimate", "int", (), "1: estimate the attitude input gain beta online (step 9b); 0: beta = 1"),
     ],
     "qp_gains": [
         ("gamma", _R, ("GAMMA",), "(g1, g2, g3, g4) of p^4 + g4 p^3 + g3 p^2 + g2 p + g1 (eq. 21)"),
@@ -214,6 +223,14 @@ STRUCTS: dict[str, list[tuple[str, str, tuple[str, ...], str]]] = {
         ("hold_left", "int", (), "samples of control hold left after a re-acquisition"),
         ("sync_left", "int", (), "samples until the reference re-sync"),
         ("t_prev", _R, (), "last finite timestamp (NaN before one; diagnostics only)"),
+        ("beta", _R, (), "attitude input-gain estimate scaling b0's columns 1..3 (step 9b; 1 when off)"),
+        ("ie_phi", _R, ("OBSERVER_ORDER", "ATTITUDE"), "step 9b: U1..U3 through the observer's five lags"),
+        ("ie_chi", _R, ("OBSERVER_ORDER", "ATTITUDE"), "step 9b: beta U1..U3 through the five lags"),
+        ("ie_hp0", _R, ("REGRESSION",), "step 9b: first washout stage of (Y, phi)"),
+        ("ie_hp1", _R, ("REGRESSION",), "step 9b: second washout stage"),
+        ("ie_sxy", _R, (), "step 9b: windowed sum Y phi"),
+        ("ie_sxx", _R, (), "step 9b: windowed sum phi phi (excitation)"),
+        ("ie_started", "int", (), "step 9b: 1 once the washout is initialised"),
     ],
 }
 

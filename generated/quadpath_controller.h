@@ -19,6 +19,7 @@ extern "C" {
 #endif
 
 /* Dimensions (quadpath.derive.contract.DIMENSIONS). */
+#define QP_ATTITUDE 3  /* attitude inputs U1..U3 (yaw, pitch, roll) of the inertia estimate (step 9b) */
 #define QP_AUGMENTED 8  /* augmented first-order-hold system (z, y, delta, bu); leading dimension of qp_lu_solve */
 #define QP_B0 16  /* b0 (4 x 4), column-major */
 #define QP_CHANNELS 4  /* regulated outputs (sigma, e1, e2, dphi) and inputs v1..v4 */
@@ -31,6 +32,7 @@ extern "C" {
 #define QP_MODEL_PARAMS 2  /* model parameters (g, l) of the generated functions */
 #define QP_OBSERVER_ORDER 5  /* observer states per channel: xi^1..xi^4, sigma^ (a1..a5) */
 #define QP_REFERENCE 4  /* along-path reference sigma* and its first three time derivatives */
+#define QP_REGRESSION 6  /* inertia estimate's regression signals (Y1..Y3, phi1..phi3) */
 #define QP_ROTORS 4  /* rotor forces F1..F4 */
 #define QP_SPACE 3  /* position (x, y, z) */
 #define QP_STATE 16  /* model state x16 (P, V, angles, body rates, extension) and xi of normal_form */
@@ -51,6 +53,8 @@ extern "C" {
 
 /* Constants of the robust law (quadpath.derive.contract.ROBUST, docs/architecture.md). */
 #define QP_A_LAT_MARGIN QP_R(0.6)  /* governor: share of the lateral acceleration the tanh cap allows */
+#define QP_BETA_MAX QP_R(2.5)  /* inertia estimate: upper bound of beta */
+#define QP_BETA_MIN QP_R(0.25)  /* inertia estimate (step 9b): lower bound of the attitude input gain beta */
 #define QP_CLOCK_TOL QP_R(0.5)  /* timestamp fault when |t - t_prev - dt| > CLOCK_TOL dt */
 #define QP_FF_MIN_HORIZONTAL QP_R(0.01)  /* path feed-forward off where |t_xy|^2 < this (near-vertical tangent, no yaw reference) */
 #define QP_GATE_POS QP_R(0.15)  /* gate: position jump allowed beyond v_bound times the elapsed samples (m) */
@@ -68,9 +72,13 @@ extern "C" {
 #define QP_R_MAX QP_R(2.5)  /* governor: heading-rate bound V kappa (rad/s) */
 #define QP_SECH2_MIN QP_R(0.5)  /* floor of sech^2(ubar1 / (l g)) in b0 at the reference flight state */
 #define QP_SYNC_K QP_R(6.0)  /* reference re-sync to the observer's speed estimate floor(SYNC_K / (k dt) + 0.5) samples in */
+#define QP_TAU_B QP_R(0.5)  /* inertia estimate: low-pass of beta towards the least-squares slope (s) */
 #define QP_TAU_H QP_R(1.0)  /* time constant of the hover-thrust estimate d_f (s) */
+#define QP_TAU_HP QP_R(0.1)  /* inertia estimate: second-order washout of the regression (s) */
+#define QP_TAU_W QP_R(10.0)  /* inertia estimate: exponential window of the least squares (s) */
 #define QP_V_BOUND_FACTOR QP_R(3.0)  /* gate: see V_BOUND_MIN */
 #define QP_V_BOUND_MIN QP_R(5.0)  /* gate: v_bound = max(V_BOUND_MIN, V_BOUND_FACTOR V*) (m/s) */
+#define QP_X_MIN QP_R(0.01)  /* inertia estimate: excitation floor of the window ((rad/s^2)^2); below it beta is frozen */
 #define QP_YAW_RATE_BOUND QP_R(6.0)  /* gate: yaw rate bound (rad/s) */
 
 /* Error codes of qp_init (negative; the field named is the one that was rejected). */
@@ -129,6 +137,7 @@ typedef struct {
     qp_real F_max;  /* per-rotor force limit (N); 0 = no limit (forces are then not clipped) */
     qp_real dt;  /* sample time (s) */
     qp_real pos_limit;  /* a measurement with |(x, y, z)| > pos_limit is rejected (m) */
+    int inertia_estimate;  /* 1: estimate the attitude input gain beta online (step 9b); 0: beta = 1 */
 } qp_params;
 
 typedef struct {
@@ -188,6 +197,14 @@ typedef struct {
     int hold_left;  /* samples of control hold left after a re-acquisition */
     int sync_left;  /* samples until the reference re-sync */
     qp_real t_prev;  /* last finite timestamp (NaN before one; diagnostics only) */
+    qp_real beta;  /* attitude input-gain estimate scaling b0's columns 1..3 (step 9b; 1 when off) */
+    qp_real ie_phi[QP_OBSERVER_ORDER][QP_ATTITUDE];  /* step 9b: U1..U3 through the observer's five lags */
+    qp_real ie_chi[QP_OBSERVER_ORDER][QP_ATTITUDE];  /* step 9b: beta U1..U3 through the five lags */
+    qp_real ie_hp0[QP_REGRESSION];  /* step 9b: first washout stage of (Y, phi) */
+    qp_real ie_hp1[QP_REGRESSION];  /* step 9b: second washout stage */
+    qp_real ie_sxy;  /* step 9b: windowed sum Y phi */
+    qp_real ie_sxx;  /* step 9b: windowed sum phi phi (excitation) */
+    int ie_started;  /* step 9b: 1 once the washout is initialised */
 } qp_controller;
 
 /* Check the arguments, copy them and reset the state; c is left untouched on every error.

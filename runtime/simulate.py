@@ -226,7 +226,12 @@ def simulate(
     cols = dict(zip(BASE_COLUMNS, data))
     cols.update(truth_columns(path, cols["t"], data[_POSITION].T, data[_VELOCITY].T, controller.speed,
                               cols["yaw"], cols["s_controller"]))
-    gains = controller.gains_summary()
+    if engine == "c":
+        from quadpath.flight.engine import engine_controller
+
+        gains = engine_controller(controller).gains_summary()  # the C twin's (its inertia estimate)
+    else:
+        gains = controller.gains_summary()
     if governed:
         # where and by how much the controller's speed governor lowers V* (objective (5) judges the
         # speed against this target where it is below V*): recorded after BASE_COLUMNS

@@ -24,6 +24,8 @@ from quadpath.control.tuning import default_gains
 from quadpath.derive import render_controller as render_controller_module
 from quadpath.derive.curve_printer import emit_curve
 from quadpath.derive.render_controller import render_controller
+from quadpath.flight.disturbances import ParameterMismatch
+from quadpath.flight.plant import Plant
 from quadpath.flight.vehicle import crazyflie
 from quadpath.paths import Circle, Helix
 from quadpath.paths.expression import ExpressionPath
@@ -54,10 +56,10 @@ class Shadow(ObserverController):
     on the same measurements; ``drive`` says whose forces reach the plant."""
 
     def __init__(self, path, *, drive: str = "python", precision: str = "double",
-                 provider: str = "callback", **kw) -> None:
-        super().__init__(path, crazyflie(), default_gains(), SPEED, DT, **kw)
+                 provider: str = "callback", inertia_estimate: bool = False, **kw) -> None:
+        super().__init__(path, crazyflie(), default_gains(), SPEED, DT, inertia_estimate=inertia_estimate, **kw)
         self.c = CController(path, crazyflie(), default_gains(), SPEED, DT, precision=precision,
-                             provider=provider)
+                             provider=provider, inertia_estimate=inertia_estimate)
         self.drive = drive
         self.records: list[tuple] = []
 
@@ -238,6 +240,45 @@ def test_double_build_reproduces_python_forces_over_a_flight(drive):
     print(f"drive={drive}: max relative force difference C vs Python {gap:.2e}")
     assert gap <= 1e-9
     assert np.max(res["dist"][res["t"] > 10.0]) < 0.2  # a sane flight (noise, dropout)
+
+
+@pytest.mark.parametrize("precision", ["double", "float"])
+def test_inertia_estimate_matches_python_in_both_builds(precision):
+    """Step 9b in C (params.inertia_estimate): on a plant with 3x the model's inertia, with 2 mm of
+    noise and a 20 ms dropout, the double build gives the Python controller's forces to <= 1e-9
+    relative and its beta to the bit; the float build's beta stays within 1 % of it. beta leaves the
+    fixed window (below 0.65; the Python controller drives the plant)."""
+    path = helix()
+    ctrl = Shadow(path, precision=precision, inertia_estimate=True)
+    plant = Plant(ParameterMismatch(inertia=3.0, yaw_inertia=3.0).apply(crazyflie()))
+    noise = DropoutNoise(first=4000, last=4010, position=0.002)
+    res = simulate(path, ctrl, 12.0, initial_state(path, offset_e1=0.3), plant=plant, noise=noise)
+    assert all(sp == sc for _Fp, sp, _Fc, sc in ctrl.records)
+    assert 0.25 <= ctrl.inertia.beta < 0.65, ctrl.inertia.beta
+    if precision == "double":
+        assert max_relative_force_gap(ctrl.records) <= 1e-9
+        assert ctrl.c.beta == ctrl.inertia.beta
+    else:
+        assert abs(ctrl.c.beta - ctrl.inertia.beta) <= 0.01 * ctrl.inertia.beta
+    assert res.meta["inertia_estimate"]["beta"] == ctrl.inertia.beta
+    assert c_summary_beta(ctrl.c) == ctrl.c.beta
+
+
+def c_summary_beta(c: CController) -> float:
+    return c.gains_summary()["inertia_estimate"]["beta"]
+
+
+def test_inertia_estimate_off_keeps_beta_at_one_and_is_a_checked_flag():
+    """Off (the default): beta stays 1 in C and gains_summary has no estimate; qp_init refuses a
+    flag other than 0 or 1 (EINVAL_PARAMS)."""
+    path = helix()
+    ctrl = Shadow(path)
+    plant = Plant(ParameterMismatch(inertia=1.5, yaw_inertia=1.5).apply(crazyflie()))
+    simulate(path, ctrl, 3.0, initial_state(path, offset_e1=0.3), plant=plant)
+    assert ctrl.c.beta == 1.0 and "inertia_estimate" not in ctrl.c.gains_summary()
+    ctrl.c._params.inertia_estimate = 2
+    with pytest.raises(ValueError, match="params"):
+        ctrl.c.reset()
 
 
 def test_c_controller_describes_itself_like_the_python_one():
@@ -581,7 +622,7 @@ int main(void)
 {
     qp_spline sp = {1, 1, 0, brk, coef};
     qp_params p = {QP_R(9.81), QP_R(0.5), QP_R(1.2), QP_R(0.113), QP_R(0.0123), QP_R(0.0123),
-                   QP_R(0.68), QP_R(9.18), QP_R(0.002), QP_R(1000.0)};
+                   QP_R(0.68), QP_R(9.18), QP_R(0.002), QP_R(1000.0), 0};
     qp_gains g = {{QP_R(16.0), QP_R(32.0), QP_R(24.0), QP_R(8.0)}, QP_R(20.0),
                   {QP_R(5.0), QP_R(10.0), QP_R(10.0), QP_R(5.0), QP_R(1.0)},
                   {QP_R(40.0), QP_R(40.0), QP_R(40.0), QP_R(40.0)}, QP_R(1.0)};

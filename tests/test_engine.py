@@ -80,18 +80,21 @@ FAULTS = [
 ]
 
 
-@pytest.mark.parametrize(("name", "faults"), [
-    ("circle-disturbed", FAULTS),
-    ("default", [{"type": "teleport", "time": 0.5, "offset": [-1.5, 0.0, 0.0]}]),  # lost: status 2
-    ("default", [{"type": "outlier", "time": 0.5, "offset": [1000.0, 0.0, 0.0]}]),
-], ids=["all-faults-disturbed", "teleport-inward", "outlier-1km"])
-def test_c_engine_is_bit_identical_given_the_python_jets(name, faults):
+@pytest.mark.parametrize(("name", "faults", "estimate"), [
+    ("circle-disturbed", FAULTS, False),
+    ("circle-disturbed", FAULTS, True),
+    ("default", [{"type": "teleport", "time": 0.5, "offset": [-1.5, 0.0, 0.0]}], False),  # lost: status 2
+    ("default", [{"type": "outlier", "time": 0.5, "offset": [1000.0, 0.0, 0.0]}], False),
+], ids=["all-faults-disturbed", "all-faults-disturbed-inertia-estimate", "teleport-inward", "outlier-1km"])
+def test_c_engine_is_bit_identical_given_the_python_jets(name, faults, estimate):
     """With the path's Python jet (callback provider) every operation is the Python engine's:
-    mismatch, noise, wind, every fault type, failing flights; all columns equal to the bit."""
+    mismatch, noise, wind, every fault type, failing flights, the inertia estimate (step 9b);
+    all columns equal to the bit."""
     sc, path, controller, plant, x0 = _setup(name)
+    controller.inertia_estimate = estimate
     c_ctrl = CController(path, controller.vehicle, controller.gains, controller.speed, controller.dt,
                          g=controller.g, l=controller.l, limit_forces=controller.limit_forces,
-                         provider="callback",
+                         provider="callback", inertia_estimate=estimate,
                          extra_sources=engine.ENGINE_SOURCES, extra_include_dirs=[engine.ENGINE_DIR])
     args = {"plant": plant, "dt": sc.simulation.dt, "faults": faults}
     py = simulate(path, controller, 2.0, x0, noise=build_noise(sc), **args)
@@ -102,6 +105,8 @@ def test_c_engine_is_bit_identical_given_the_python_jets(name, faults):
         del engine._controllers[controller]
     for column in py.columns:
         assert np.array_equal(py[column], c[column], equal_nan=True), column
+    if estimate:  # the estimate moved, to the same bit in both engines
+        assert c.meta["inertia_estimate"]["beta"] == py.meta["inertia_estimate"]["beta"] != 1.0
 
 
 def test_noise_table_is_the_measurement_noise_stream():

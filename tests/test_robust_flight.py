@@ -21,7 +21,7 @@ from functools import cache
 import numpy as np
 import pytest
 from quadpath.paths import project_points
-from quadpath.scenario import ScenarioError, example_scenario_paths, parse_scenario, run_scenario
+from quadpath.scenario import example_scenario_paths, parse_scenario, run_scenario
 
 SCENARIOS = {p.stem: p for p in example_scenario_paths()}
 
@@ -182,12 +182,14 @@ def test_inertia_estimate_keeps_noise_and_mass_mismatch_within_objective_5(name,
     _assert_forces_in_range(flight)
 
 
-def test_inertia_estimate_is_python_only():
-    with pytest.raises(ScenarioError, match="controller.inertia_estimate"):
-        data = deepcopy(_data("circle"))
-        data["simulation"]["engine"] = "c"
-        data["controller"]["inertia_estimate"] = True
-        parse_scenario(data, "circle.toml")
+def test_inertia_estimate_flies_in_the_c_engine_like_python():
+    """The C engine has step 9b too (params.inertia_estimate): x3 on the circle meets objective (5)
+    there, with the Python engine's beta."""
+    flights = [fly("circle", duration=16.0, transient=9.0, disturbances={"inertia_mismatch": 2.0},
+                   controller=ESTIMATE, engine=engine) for engine in ("c", "python")]
+    assert flights[0].summary["objective_5_met"], flights[0].summary
+    betas = [f.result.meta["inertia_estimate"]["beta"] for f in flights]
+    assert abs(betas[0] - betas[1]) <= 1e-9 and abs(3.0 * betas[0] - 1.0) < 0.1, betas
 
 
 @pytest.mark.parametrize("name, speed, path", [("circle", 3.0, {}), ("helix", 3.0, {"turns": 6.0}),

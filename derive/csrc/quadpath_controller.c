@@ -1,7 +1,7 @@
 /* quadpath_controller.c - the observer-based controller step of docs/architecture.md,
  * "Observer-based controller step" (the robust law: feasible reference, hover-thrust estimate, b0 at
  * the reference flight state, governor, path feed-forward, gate, re-acquisition, hold, timestamp and
- * state checks), numbered 1..10 as there. Python's quadpath.control.observer_law.ObserverController does the
+ * state checks; optional: the attitude input-gain estimate of step 9b), numbered 1..10 as there. Python's quadpath.control.observer_law.ObserverController does the
  * same arithmetic in the same order; the double build reproduces its forces bit for bit.
  * The generated model functions it calls are named in qp_model.h (rendered from
  * generated/manifest.json). Plain C: `make derive` copies it into generated/ unchanged.
@@ -342,15 +342,26 @@ static void qp_reset_state(qp_controller *c)
     c->yaw_last = QP_R(0.0);
     c->t_prev = (qp_real)NAN;
     c->gov_left = c->n_since = c->n_rej = c->has_cand = c->n_fail = c->hold_left = c->sync_left = 0;
+    c->beta = QP_R(1.0);
+    for (i = 0; i < QP_OBSERVER_ORDER; ++i)
+        for (j = 0; j < QP_ATTITUDE; ++j) c->ie_phi[i][j] = c->ie_chi[i][j] = QP_R(0.0);
+    for (i = 0; i < QP_REGRESSION; ++i) c->ie_hp0[i] = c->ie_hp1[i] = QP_R(0.0);
+    c->ie_sxy = c->ie_sxx = QP_R(0.0);
+    c->ie_started = 0;
     c->status = QP_NOT_INITIALISED;
 }
 
 /* 1 when every state the next step reads is finite (step 10: observer, extension, reference,
-   hover estimate, target speed, arc length, s_prev, step-6 inputs; here also b0 and the forces). */
+   hover estimate, target speed, arc length, s_prev, step-6 inputs, the step-9b estimate; here also b0
+   and the forces). */
 static int qp_state_finite(const qp_controller *c)
 {
-    qp_real acc = c->s_prev * QP_R(0.0) + c->sigma_acc * QP_R(0.0) + c->d_f * QP_R(0.0) + c->v_t * QP_R(0.0);
+    qp_real acc = c->s_prev * QP_R(0.0) + c->sigma_acc * QP_R(0.0) + c->d_f * QP_R(0.0) + c->v_t * QP_R(0.0)
+                  + c->beta * QP_R(0.0) + c->ie_sxy * QP_R(0.0) + c->ie_sxx * QP_R(0.0);
     int i, j;
+    for (i = 0; i < QP_OBSERVER_ORDER; ++i)
+        for (j = 0; j < QP_ATTITUDE; ++j) acc += c->ie_phi[i][j] * QP_R(0.0) + c->ie_chi[i][j] * QP_R(0.0);
+    for (i = 0; i < QP_REGRESSION; ++i) acc += c->ie_hp0[i] * QP_R(0.0) + c->ie_hp1[i] * QP_R(0.0);
     for (i = 0; i < QP_CHANNELS; ++i) {
         for (j = 0; j < QP_OBSERVER_ORDER; ++j) acc += c->z[i][j] * QP_R(0.0);
         acc += c->ext[i] * QP_R(0.0) + c->y_prev[i] * QP_R(0.0) + c->bu_prev[i] * QP_R(0.0)
@@ -374,7 +385,7 @@ int qp_init(qp_controller *c, const qp_params *params, const qp_gains *gains, co
         || !qp_positive(params->m) || !qp_positive(params->l_arm) || !qp_positive(params->J0)
         || !qp_positive(params->Jpsi) || !qp_positive(params->C_rho) || !qp_positive(params->dt)
         || !(params->F_max >= QP_R(0.0)) || !qp_finite(params->F_max)
-        || !(params->pos_limit > QP_R(0.0)))
+        || !(params->pos_limit > QP_R(0.0)) || (params->inertia_estimate != 0 && params->inertia_estimate != 1))
         return QP_EINVAL_PARAMS;
     for (i = 0; i < QP_CHANNELS; ++i)
         if (!qp_positive(gains->gamma[i]) || !qp_positive(gains->N[i])) return QP_EINVAL_GAINS;
@@ -600,10 +611,60 @@ static int qp_reference_b0(const qp_controller *c, const qp_real P[QP_SPACE], qp
         for (j = 0; j < QP_CHANNELS; ++j)
             for (i = 0; i < QP_CHANNELS; ++i)
                 b0[4 * j + i] = j == 1 ? b_ref[4 * j + i] : b_ref[4 * j + i] * im;
+        if (c->beta != QP_R(1.0)) /* step 9b: the attitude columns times the estimated input gain */
+            for (i = QP_CHANNELS; i < QP_B0; ++i) b0[i] = b0[i] * c->beta;
         for (i = 0; i < QP_B0; ++i) acc += b0[i] * QP_R(0.0);
         if (acc == QP_R(0.0)) return 0;
     }
     return qp_eval_nominal_b(c, yaw_b0, jet, yaw_jet, b0);
+}
+
+/* Step 9b (R11, optional): the attitude input gain beta from r = b0^-1 z[:,4] regressed on U1..U3
+   through the observer's lag; afterwards beta is the next step's. */
+static void qp_inertia_estimate(qp_controller *c, const qp_real U[QP_CHANNELS])
+{
+    const qp_real dt = c->params.dt, beta = c->beta;
+    const qp_real ag = QP_EXP(-c->gains.k * dt), bg = QP_R(1.0) - ag, ah = dt / QP_TAU_HP;
+    qp_real LU[QP_AUGMENTED][QP_AUGMENTED], r[QP_AUGMENTED][QP_AUGMENTED], x[QP_REGRESSION];
+    int i, j, solved;
+    for (i = 0; i < QP_CHANNELS; ++i) {
+        for (j = 0; j < QP_CHANNELS; ++j) LU[i][j] = c->b0[i + QP_CHANNELS * j];
+        r[i][0] = c->z[i][4];
+    }
+    solved = qp_lu_solve(QP_CHANNELS, LU, 1, r) == 0;
+    if (solved) {
+        qp_real xy, xx;
+        for (j = 0; j < QP_ATTITUDE; ++j) {
+            x[j] = beta * r[j + 1][0] + c->ie_chi[4][j];
+            x[QP_ATTITUDE + j] = c->ie_phi[4][j];
+        }
+        if (!c->ie_started) {
+            for (i = 0; i < QP_REGRESSION; ++i) c->ie_hp0[i] = x[i];
+            c->ie_started = 1;
+        }
+        for (i = 0; i < QP_REGRESSION; ++i) { /* second-order washout */
+            qp_real u;
+            c->ie_hp0[i] = c->ie_hp0[i] + ah * (x[i] - c->ie_hp0[i]);
+            u = x[i] - c->ie_hp0[i];
+            c->ie_hp1[i] = c->ie_hp1[i] + ah * (u - c->ie_hp1[i]);
+            x[i] = u - c->ie_hp1[i];
+        }
+        xy = (x[0] * x[3] + x[1] * x[4]) + x[2] * x[5];
+        xx = (x[3] * x[3] + x[4] * x[4]) + x[5] * x[5];
+        c->ie_sxy = c->ie_sxy + (dt / QP_TAU_W) * (xy - c->ie_sxy);
+        c->ie_sxx = c->ie_sxx + (dt / QP_TAU_W) * (xx - c->ie_sxx);
+    }
+    for (i = QP_OBSERVER_ORDER - 1; i > 0; --i) /* the lag filters G = (1 + s/k)^-5 of U and beta U */
+        for (j = 0; j < QP_ATTITUDE; ++j) {
+            c->ie_phi[i][j] = ag * c->ie_phi[i][j] + bg * c->ie_phi[i - 1][j];
+            c->ie_chi[i][j] = ag * c->ie_chi[i][j] + bg * c->ie_chi[i - 1][j];
+        }
+    for (j = 0; j < QP_ATTITUDE; ++j) {
+        c->ie_phi[0][j] = ag * c->ie_phi[0][j] + bg * U[j + 1];
+        c->ie_chi[0][j] = ag * c->ie_chi[0][j] + bg * (beta * U[j + 1]);
+    }
+    if (solved && c->ie_sxx > QP_X_MIN)
+        c->beta = beta + (dt / QP_TAU_B) * (qp_clamp(c->ie_sxy / c->ie_sxx, QP_BETA_MIN, QP_BETA_MAX) - beta);
 }
 
 /* ---------------------------------------------------------------- step */
@@ -859,6 +920,7 @@ static int qp_law_step(qp_controller *c, const qp_measurement *meas, qp_real F_o
         c->y_prev[i] = xi1[i];
     }
     for (i = 0; i < QP_CHANNELS; ++i) c->bu_prev[i] -= ff[i];
+    if (p->inertia_estimate && status == QP_OK && !reinit && !first) qp_inertia_estimate(c, U);
     c->ext[0] += c->ext[1] * dt + U[0] * dt * dt / QP_R(2.0);
     c->ext[1] += U[0] * dt;
     c->ext[2] += c->ext[3] * dt + U[1] * dt * dt / QP_R(2.0);

@@ -41,9 +41,11 @@ def observer_tables(gains: Gains, dt: float) -> dict[str, np.ndarray]:
 
 
 def controller_config(vehicle: Vehicle, gains: Gains, speed: float, dt: float, *, g: float = G, l: float = 0.5,
-                      pos_limit: float = 1.0e4, limit_forces: bool = True) -> dict[str, dict[str, Any]]:
+                      pos_limit: float = 1.0e4, limit_forces: bool = True,
+                      inertia_estimate: bool = False) -> dict[str, dict[str, Any]]:
     """``{"qp_params": ..., "qp_gains": ..., "qp_observer": ...}``, each a field -> value dict in
-    the order of the C struct (arguments as for :class:`quadpath.control.c_controller.CController`)."""
+    the order of the C struct (arguments as for :class:`quadpath.control.c_controller.CController`;
+    the int field ``inertia_estimate`` stays an int)."""
     if not isinstance(vehicle, Vehicle):
         raise ValueError(f"vehicle: expected a quadpath.flight.vehicle.Vehicle, got {type(vehicle)}")
     dt = _finite("dt", dt)
@@ -51,7 +53,7 @@ def controller_config(vehicle: Vehicle, gains: Gains, speed: float, dt: float, *
         "g": _finite("g", g), "l": _finite("l", l), "m": vehicle.m, "l_arm": vehicle.l_arm, "J0": vehicle.J0,
         "Jpsi": vehicle.Jpsi, "C_rho": vehicle.C_rho,
         "F_max": vehicle.Fmax if (limit_forces and vehicle.Fmax is not None) else 0.0,
-        "dt": dt, "pos_limit": _finite("pos_limit", pos_limit),
+        "dt": dt, "pos_limit": _finite("pos_limit", pos_limit), "inertia_estimate": int(bool(inertia_estimate)),
     }
     cgains = {"gamma": tuple(gains.gamma), "k": float(gains.k), "a": tuple(gains.a), "N": tuple(gains.N),
               "V_star": _finite("speed", speed)}
@@ -66,21 +68,23 @@ def header_text(config: dict[str, dict[str, Any]], prefix: str, guard: str, sour
 
     if not (prefix.isidentifier() and guard.isidentifier()):
         raise ValueError(f"prefix, guard: expected C identifiers, got {prefix!r}, {guard!r}")
-    structs = {name: {key: np.asarray(value, dtype=float).tolist() for key, value in values.items()}
+    structs = {name: {key: value if isinstance(value, int) else np.asarray(value, dtype=float).tolist()
+                      for key, value in values.items()}
                for name, values in config.items()}
     return render_text("controller_config.h.jinja", source=source, prefix=prefix, guard=guard, structs=structs)
 
 
 def config_of(controller: Any) -> dict[str, dict[str, Any]]:
     """:func:`controller_config` of an observer-based controller (its ``vehicle``, ``gains``,
-    ``speed``, ``dt``, ``g``, ``l``, ``pos_limit``, ``limit_forces``)."""
+    ``speed``, ``dt``, ``g``, ``l``, ``pos_limit``, ``limit_forces``, ``inertia_estimate``)."""
     if getattr(controller, "measures", None) != "position_yaw" or not hasattr(controller, "gains") \
             or getattr(controller, "dt", None) is None:
         raise ValueError("controller: expected the observer-based controller (controller.type = \"observer\"), "
                          f"got {type(controller).__name__}")
     return controller_config(controller.vehicle, controller.gains, controller.speed, controller.dt,
                              g=controller.g, l=controller.l, pos_limit=controller.pos_limit,
-                             limit_forces=controller.limit_forces)
+                             limit_forces=controller.limit_forces,
+                             inertia_estimate=getattr(controller, "inertia_estimate", False))
 
 
 def emit_config(controller: Any, out_dir: str | pathlib.Path, source: str, name: str = "qp_config") -> pathlib.Path:

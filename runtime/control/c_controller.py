@@ -250,6 +250,7 @@ class CController:
         search_samples: samples of the first-sample global search (step 2).
         extra_sources, extra_include_dirs: more C linked into the library (e.g. the flight
             engine of ``quadpath.flight.engine``, which calls ``qp_step`` itself).
+        inertia_estimate: ``params.inertia_estimate`` (step 9b, as the Python law's argument).
 
     qp_init receives the observer tables of :func:`quadpath.control.c_config.observer_tables`,
     the numbers the Python controller uses.
@@ -272,6 +273,7 @@ class CController:
         search_samples: int = SEARCH_SAMPLES,
         extra_sources: Sequence[pathlib.Path] = (),
         extra_include_dirs: Sequence[pathlib.Path] = (),
+        inertia_estimate: bool = False,
     ) -> None:
         if precision not in PRECISIONS:
             raise ValueError(f"precision: expected 'double' or 'float', got {precision!r}")
@@ -338,13 +340,14 @@ class CController:
 
             l = default_level(vehicle, float(g))
         config = controller_config(vehicle, gains, speed, dt, g=g, l=l, pos_limit=pos_limit,
-                                   limit_forces=limit_forces)
+                                   limit_forces=limit_forces, inertia_estimate=inertia_estimate)
         # the Controller protocol's description of the controller (quadpath.control.protocol)
         self.vehicle, self.gains = vehicle, gains
         self.speed, self.dt = config["qp_gains"]["V_star"], config["qp_params"]["dt"]
         self.g, self.l = config["qp_params"]["g"], config["qp_params"]["l"]
         self.limit_forces, self.pos_limit = bool(limit_forces), config["qp_params"]["pos_limit"]
         self.search_samples = int(search_samples)
+        self.inertia_estimate = bool(inertia_estimate)
         self._params, self._gains, self._observer = (_fill(T[key](), config[name]) for key, name in (
             ("Params", "qp_params"), ("Gains", "qp_gains"), ("Observer", "qp_observer")))
         self._init_errors = list(contract["init_errors"].values())
@@ -367,8 +370,13 @@ class CController:
         g = self.gains
         from quadpath.control.reference import lateral_acceleration_bound
 
-        return {"gamma": [float(v) for v in g.gamma], "k": float(g.k), "a": [float(v) for v in g.a],
-                "N": [float(v) for v in g.N], "governor": {"a_lat": lateral_acceleration_bound(self.g, self.l)}}
+        out = {"gamma": [float(v) for v in g.gamma], "k": float(g.k), "a": [float(v) for v in g.a],
+               "N": [float(v) for v in g.N], "governor": {"a_lat": lateral_acceleration_bound(self.g, self.l)}}
+        if self.inertia_estimate:
+            from quadpath.control.input_gain import BETA_MAX, BETA_MIN
+
+            out["inertia_estimate"] = {"beta": self.beta, "beta_range": [BETA_MIN, BETA_MAX]}
+        return out
 
     def _install_callbacks(self, cpath: Any, jet: bool, yaw: bool) -> None:
         T, path = self._T, self.path
@@ -489,6 +497,11 @@ class CController:
     def U(self) -> np.ndarray:
         """Saturated input (v1..v4) of the last step."""
         return np.array(self._c.U[:], dtype=float)
+
+    @property
+    def beta(self) -> float:
+        """The attitude input-gain estimate of step 9b (1 unless ``inertia_estimate``)."""
+        return float(self._c.beta)
 
     @property
     def b0(self) -> np.ndarray:

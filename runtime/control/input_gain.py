@@ -118,13 +118,13 @@ def scale_columns(b_ref: Sequence[float], mu: float, beta: float = 1.0) -> list[
     return b0
 
 
-# Attitude input-gain estimate (step 9b, beyond the paper; Python only, the C twin does not have it)
-BETA_MIN = 0.25
-BETA_MAX = 2.5
-TAU_HP = 0.1  # s, second-order washout of the regression (removes the path's slow lumped terms)
-TAU_W = 10.0  # s, exponential window of the least squares
-TAU_B = 0.5  # s, low-pass of beta towards the least-squares value
-X_MIN = 1.0e-2  # (rad/s^2)^2, excitation floor of the window: below it beta is frozen
+# Attitude input-gain estimate (step 9b, beyond the paper; the C twin: qp_inertia_estimate)
+BETA_MIN = ROBUST["BETA_MIN"][0]
+BETA_MAX = ROBUST["BETA_MAX"][0]
+TAU_HP = ROBUST["TAU_HP"][0]  # s, second-order washout of the regression (removes the path's slow lumped terms)
+TAU_W = ROBUST["TAU_W"][0]  # s, exponential window of the least squares
+TAU_B = ROBUST["TAU_B"][0]  # s, low-pass of beta towards the least-squares value
+X_MIN = ROBUST["X_MIN"][0]  # (rad/s^2)^2, excitation floor of the window: below it beta is frozen
 _LAGS = 5
 
 

@@ -110,7 +110,7 @@ class ObserverController:
         search_samples: samples of the global search (steps 2, 2b, 3).
         inertia_estimate: estimate the attitude input gain online and scale b0's attitude columns
             by it (step 9b, :class:`quadpath.control.input_gain.AttitudeGainEstimate`; beyond the
-            paper, Python only: the C twin does not have it). Off: the law is the C ``qp_step``'s.
+            paper; the C twin's ``params.inertia_estimate``).
 
     The observer is propagated at the start of each sample over the previous one with the
     measurement ramping linearly from the previous ``xi~1`` to the current one and the previous

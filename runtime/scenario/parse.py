@@ -205,9 +205,6 @@ def _check_faults(source: str, faults: tuple[Fault, ...], sim: SimulationSpec,
     if sim.engine == "c" and ctrl.type != "observer":
         raise ScenarioError(f'{source}: simulation.engine: "c" flies the observer controller only '
                             f'(controller.type = "{ctrl.type}" has no C twin); use "python"')
-    if sim.engine == "c" and ctrl.inertia_estimate:
-        raise ScenarioError(f'{source}: controller.inertia_estimate: the C controller has no inertia '
-                            f'estimate yet; use simulation.engine = "python"')
     for i, f in enumerate(faults):
         if f.time > sim.duration:
             raise ScenarioError(f"{source}: faults[{i}].time: expected a time within the flight "

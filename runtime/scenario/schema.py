@@ -209,7 +209,7 @@ CONTROLLER_TYPES: dict[str, Variant] = {
             ),
             Field("inertia_estimate", Boolean(), False, "",
                   "estimate the attitude input gain (inertia factor) online and scale b0 by it "
-                  "(beyond the paper; Python engine only)"),
+                  "(beyond the paper, step 9b)"),
         ),
     ),
 }

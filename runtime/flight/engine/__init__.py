@@ -78,15 +78,12 @@ def engine_controller(controller: Any) -> CController:
     if not isinstance(controller, ObserverController):
         raise ValueError('engine: "c" flies the observer-based controller only, got '
                          f"{type(controller).__name__} (use engine = \"python\")")
-    if controller.inertia_estimate:
-        raise ValueError("controller: the C controller has no inertia estimate (inertia_estimate=True); "
-                         'use engine = "python"')
     gains = controller.gains
     c = CController(
         c_jet_path(controller.path), controller.vehicle, gains, controller.speed,
         controller.dt, g=controller.g, l=controller.l, pos_limit=controller.pos_limit,
         limit_forces=controller.limit_forces, search_samples=controller.search_samples,
-        extra_sources=ENGINE_SOURCES, extra_include_dirs=[ENGINE_DIR])
+        inertia_estimate=controller.inertia_estimate, extra_sources=ENGINE_SOURCES, extra_include_dirs=[ENGINE_DIR])
     _controllers[controller] = c
     return c
 
