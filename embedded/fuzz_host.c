@@ -114,6 +114,7 @@ static void defaults(qp_params *p, qp_gains *g)
     /* the flight's (build/flight_gains.h, flight_gains.py) */
     *p = qp_flight_params;
     *g = qp_flight_gains;
+    p->inertia_estimate = (int)(rng_next() % 2u); /* the step-9b estimate on after about half the re-inits */
 }
 
 /* qp_init with observer tables computed on the device (the optional qp_observer_expm.c), for
@@ -421,7 +422,7 @@ int main(int argc, char **argv)
             qp_gains g2 = gains;
             qp_path path2 = path;
             qp_controller before = c;
-            int field = (int)(rng_next() % 8u), invalid = 1;
+            int field = (int)(rng_next() % 9u), invalid = 1;
             switch (field) {
             case 0: p2.l = (qp_real)rng_range(-1.0, 2.0); invalid = !(p2.l > 0 && p2.l < 1); break;
             case 1: p2.dt = rng_junk(); invalid = !(p2.dt > 0 && isfinite(p2.dt)) ? 1 : -1; break;
@@ -430,6 +431,7 @@ int main(int argc, char **argv)
             case 4: path2.s_max = path2.s_min - QP_R(1.0); break;
             case 5: path2.jet = 0; break;
             case 6: p2.m = rng_junk(); invalid = !(p2.m > 0 && isfinite(p2.m)) ? 1 : -1; break;
+            case 7: p2.inertia_estimate = (int)(rng_next() % 3u); invalid = p2.inertia_estimate == 2; break;
             default: g2.a[rng_next() % 5u] = (qp_real)rng_range(-1.0, 20.0); invalid = -1; break;
             }
             { /* NULL arguments and a zeroed, never-initialised struct: a status and zero forces */
