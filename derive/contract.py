@@ -76,6 +76,7 @@ ROBUST = {
     "TAU_W": (10.0, "inertia estimate: exponential window of the least squares (s)"),
     "TAU_B": (0.5, "inertia estimate: low-pass of beta towards the least-squares slope (s)"),
     "X_MIN": (1.0e-2, "inertia estimate: excitation floor of the window ((rad/s^2)^2); below it beta is frozen"),
+    "RHO2_MIN": (0.9, "inertia estimate: beta moves only while the window's squared correlation of Y and phi exceeds it"),
 }
 
 # Error codes of qp_init (negative, ``QP_<NAME>``): code -> what was rejected.
@@ -230,6 +231,7 @@ STRUCTS: dict[str, list[tuple[str, str, tuple[str, ...], str]]] = {
         ("ie_hp1", _R, ("REGRESSION",), "step 9b: second washout stage"),
         ("ie_sxy", _R, (), "step 9b: windowed sum Y phi"),
         ("ie_sxx", _R, (), "step 9b: windowed sum phi phi (excitation)"),
+        ("ie_syy", _R, (), "step 9b: windowed sum Y Y (correlation gate)"),
         ("ie_started", "int", (), "step 9b: 1 once the washout is initialised"),
     ],
 }

@@ -69,6 +69,7 @@ extern "C" {
 #define QP_N_JUMP 25  /* consistent rejected samples accepted as a persistent jump (re-acquisition) */
 #define QP_N_RESEARCH 5  /* consecutive projection failures before a global re-search */
 #define QP_OMEGA_R QP_R(1.5)  /* reference filter (p + OMEGA_R)^3 from rest to the target speed (rad/s) */
+#define QP_RHO2_MIN QP_R(0.9)  /* inertia estimate: beta moves only while the window's squared correlation of Y and phi exceeds it */
 #define QP_R_MAX QP_R(2.5)  /* governor: heading-rate bound V kappa (rad/s) */
 #define QP_SECH2_MIN QP_R(0.5)  /* floor of sech^2(ubar1 / (l g)) in b0 at the reference flight state */
 #define QP_SYNC_K QP_R(6.0)  /* reference re-sync to the observer's speed estimate floor(SYNC_K / (k dt) + 0.5) samples in */
@@ -204,6 +205,7 @@ typedef struct {
     qp_real ie_hp1[QP_REGRESSION];  /* step 9b: second washout stage */
     qp_real ie_sxy;  /* step 9b: windowed sum Y phi */
     qp_real ie_sxx;  /* step 9b: windowed sum phi phi (excitation) */
+    qp_real ie_syy;  /* step 9b: windowed sum Y Y (correlation gate) */
     int ie_started;  /* step 9b: 1 once the washout is initialised */
 } qp_controller;
 

@@ -244,14 +244,14 @@ def test_double_build_reproduces_python_forces_over_a_flight(drive):
 
 @pytest.mark.parametrize("precision", ["double", "float"])
 def test_inertia_estimate_matches_python_in_both_builds(precision):
-    """Step 9b in C (params.inertia_estimate): on a plant with 3x the model's inertia, with 2 mm of
-    noise and a 20 ms dropout, the double build gives the Python controller's forces to <= 1e-9
+    """Step 9b in C (params.inertia_estimate): on a plant with 3x the model's inertia, with a 20 ms
+    dropout, the double build gives the Python controller's forces to <= 1e-9
     relative and its beta to the bit; the float build's beta stays within 1 % of it. beta leaves the
     fixed window (below 0.65; the Python controller drives the plant)."""
     path = helix()
     ctrl = Shadow(path, precision=precision, inertia_estimate=True)
     plant = Plant(ParameterMismatch(inertia=3.0, yaw_inertia=3.0).apply(crazyflie()))
-    noise = DropoutNoise(first=4000, last=4010, position=0.002)
+    noise = DropoutNoise(first=4000, last=4010)
     res = simulate(path, ctrl, 12.0, initial_state(path, offset_e1=0.3), plant=plant, noise=noise)
     assert all(sp == sc for _Fp, sp, _Fc, sc in ctrl.records)
     assert 0.25 <= ctrl.inertia.beta < 0.65, ctrl.inertia.beta

@@ -98,6 +98,8 @@ def test_c_engine_is_bit_identical_given_the_python_jets(name, faults, estimate)
                          extra_sources=engine.ENGINE_SOURCES, extra_include_dirs=[engine.ENGINE_DIR])
     args = {"plant": plant, "dt": sc.simulation.dt, "faults": faults}
     py = simulate(path, controller, 2.0, x0, noise=build_noise(sc), **args)
+    est = controller.inertia
+    regression = (est.beta, est.sxy, est.sxx, est.syy)
     engine._controllers[controller] = c_ctrl
     try:
         c = simulate(path, controller, 2.0, x0, noise=build_noise(sc), engine="c", **args)
@@ -105,8 +107,11 @@ def test_c_engine_is_bit_identical_given_the_python_jets(name, faults, estimate)
         del engine._controllers[controller]
     for column in py.columns:
         assert np.array_equal(py[column], c[column], equal_nan=True), column
-    if estimate:  # the estimate moved, to the same bit in both engines
-        assert c.meta["inertia_estimate"]["beta"] == py.meta["inertia_estimate"]["beta"] != 1.0
+    if estimate:  # the estimate's regression ran, to the same bit in both engines
+        cc = c_ctrl._c
+        assert c.meta["inertia_estimate"]["beta"] == py.meta["inertia_estimate"]["beta"] == regression[0]
+        assert (cc.beta, cc.ie_sxy, cc.ie_sxx, cc.ie_syy) == regression
+        assert regression[2] > 0.0 and regression[3] > 0.0
 
 
 def test_noise_table_is_the_measurement_noise_stream():

@@ -346,7 +346,7 @@ static void qp_reset_state(qp_controller *c)
     for (i = 0; i < QP_OBSERVER_ORDER; ++i)
         for (j = 0; j < QP_ATTITUDE; ++j) c->ie_phi[i][j] = c->ie_chi[i][j] = QP_R(0.0);
     for (i = 0; i < QP_REGRESSION; ++i) c->ie_hp0[i] = c->ie_hp1[i] = QP_R(0.0);
-    c->ie_sxy = c->ie_sxx = QP_R(0.0);
+    c->ie_sxy = c->ie_sxx = c->ie_syy = QP_R(0.0);
     c->ie_started = 0;
     c->status = QP_NOT_INITIALISED;
 }
@@ -357,7 +357,7 @@ static void qp_reset_state(qp_controller *c)
 static int qp_state_finite(const qp_controller *c)
 {
     qp_real acc = c->s_prev * QP_R(0.0) + c->sigma_acc * QP_R(0.0) + c->d_f * QP_R(0.0) + c->v_t * QP_R(0.0)
-                  + c->beta * QP_R(0.0) + c->ie_sxy * QP_R(0.0) + c->ie_sxx * QP_R(0.0);
+                  + c->beta * QP_R(0.0) + c->ie_sxy * QP_R(0.0) + c->ie_sxx * QP_R(0.0) + c->ie_syy * QP_R(0.0);
     int i, j;
     for (i = 0; i < QP_OBSERVER_ORDER; ++i)
         for (j = 0; j < QP_ATTITUDE; ++j) acc += c->ie_phi[i][j] * QP_R(0.0) + c->ie_chi[i][j] * QP_R(0.0);
@@ -633,7 +633,7 @@ static void qp_inertia_estimate(qp_controller *c, const qp_real U[QP_CHANNELS])
     }
     solved = qp_lu_solve(QP_CHANNELS, LU, 1, r) == 0;
     if (solved) {
-        qp_real xy, xx;
+        qp_real xy, xx, yy;
         for (j = 0; j < QP_ATTITUDE; ++j) {
             x[j] = beta * r[j + 1][0] + c->ie_chi[4][j];
             x[QP_ATTITUDE + j] = c->ie_phi[4][j];
@@ -651,8 +651,10 @@ static void qp_inertia_estimate(qp_controller *c, const qp_real U[QP_CHANNELS])
         }
         xy = (x[0] * x[3] + x[1] * x[4]) + x[2] * x[5];
         xx = (x[3] * x[3] + x[4] * x[4]) + x[5] * x[5];
+        yy = (x[0] * x[0] + x[1] * x[1]) + x[2] * x[2];
         c->ie_sxy = c->ie_sxy + (dt / QP_TAU_W) * (xy - c->ie_sxy);
         c->ie_sxx = c->ie_sxx + (dt / QP_TAU_W) * (xx - c->ie_sxx);
+        c->ie_syy = c->ie_syy + (dt / QP_TAU_W) * (yy - c->ie_syy);
     }
     for (i = QP_OBSERVER_ORDER - 1; i > 0; --i) /* the lag filters G = (1 + s/k)^-5 of U and beta U */
         for (j = 0; j < QP_ATTITUDE; ++j) {
@@ -663,7 +665,8 @@ static void qp_inertia_estimate(qp_controller *c, const qp_real U[QP_CHANNELS])
         c->ie_phi[0][j] = ag * c->ie_phi[0][j] + bg * U[j + 1];
         c->ie_chi[0][j] = ag * c->ie_chi[0][j] + bg * (beta * U[j + 1]);
     }
-    if (solved && c->ie_sxx > QP_X_MIN)
+    /* excited, and Y explained by the input gain (not by what the inputs cancel: gusts, noise) */
+    if (solved && c->ie_sxx > QP_X_MIN && c->ie_sxy * c->ie_sxy > QP_RHO2_MIN * (c->ie_sxx * c->ie_syy))
         c->beta = beta + (dt / QP_TAU_B) * (qp_clamp(c->ie_sxy / c->ie_sxx, QP_BETA_MIN, QP_BETA_MAX) - beta);
 }
 

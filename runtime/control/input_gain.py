@@ -125,6 +125,7 @@ TAU_HP = ROBUST["TAU_HP"][0]  # s, second-order washout of the regression (remov
 TAU_W = ROBUST["TAU_W"][0]  # s, exponential window of the least squares
 TAU_B = ROBUST["TAU_B"][0]  # s, low-pass of beta towards the least-squares value
 X_MIN = ROBUST["X_MIN"][0]  # (rad/s^2)^2, excitation floor of the window: below it beta is frozen
+RHO2_MIN = ROBUST["RHO2_MIN"][0]  # correlation gate: below it Y is not the input gain's signature
 _LAGS = 5
 
 
@@ -140,7 +141,10 @@ class AttitudeGainEstimate:
     least-squares slope of ``Y`` on ``phi = G[U_j]`` after a second-order washout (``TAU_HP``)
     that removes the slow path terms, pooled over the three inputs, windowed with ``TAU_W``; ``beta``
     follows it (``TAU_B``) projected into ``[BETA_MIN, BETA_MAX]``, and is frozen while the window's
-    excitation ``sum phi^2`` is below ``X_MIN`` (calm flight: no drift). A model error of ``G``
+    excitation ``sum phi^2`` is below ``X_MIN`` (calm flight: no drift) or its squared correlation
+    ``sxy^2 / (sxx syy)`` is below ``RHO2_MIN``: a force disturbance or measurement noise that the
+    attitude inputs cancel makes ``U`` correlate with the path term, which biased beta upwards
+    (3 m/s gust on the circle: 2.1, the flight diverged); such ``Y`` is not explained by ``phi``. A model error of ``G``
     enters with ``g - beta`` only, so the fixed point ``beta = g`` does not depend on it."""
 
     def __init__(self, k: float, dt: float) -> None:
@@ -154,11 +158,11 @@ class AttitudeGainEstimate:
         self.chi = [[0.0] * 3 for _ in range(_LAGS)]  # G[beta U_j]
         self.hp = [[0.0] * 6 for _ in range(2)]  # washout states of (Y, phi)
         self.started = False
-        self.sxy = self.sxx = 0.0
+        self.sxy = self.sxx = self.syy = 0.0
 
     def state(self) -> list[float]:
         """Every internal number (for the non-finite state check)."""
-        out = [self.beta, self.sxy, self.sxx]
+        out = [self.beta, self.sxy, self.sxx, self.syy]
         for rows in (self.phi, self.chi, self.hp):
             for row in rows:
                 out.extend(row)
@@ -183,13 +187,15 @@ class AttitudeGainEstimate:
                 x[i] = u - hp1[i]
             xy = (x[0] * x[3] + x[1] * x[4]) + x[2] * x[5]
             xx = (x[3] * x[3] + x[4] * x[4]) + x[5] * x[5]
+            yy = (x[0] * x[0] + x[1] * x[1]) + x[2] * x[2]
             self.sxy = self.sxy + self.aw * (xy - self.sxy)
             self.sxx = self.sxx + self.aw * (xx - self.sxx)
+            self.syy = self.syy + self.aw * (yy - self.syy)
         ag, bg = self.ag, 1.0 - self.ag
         for rows, scale in ((self.phi, 1.0), (self.chi, beta)):
             for i in range(_LAGS - 1, 0, -1):
                 rows[i] = [ag * rows[i][j] + bg * rows[i - 1][j] for j in range(3)]
             rows[0] = [ag * rows[0][j] + bg * (scale * U[j + 1]) for j in range(3)]
-        if r is not None and self.sxx > X_MIN:
+        if r is not None and self.sxx > X_MIN and self.sxy * self.sxy > RHO2_MIN * (self.sxx * self.syy):
             target = clamp(self.sxy / self.sxx, BETA_MIN, BETA_MAX)
             self.beta = beta + self.ab * (target - beta)
