@@ -4,7 +4,7 @@ observer law, flown from the shipped scenarios with overrides (the rows of READM
     python -m bench.robust                 # every group
     python -m bench.robust faults speed    # some of: faults mismatch speed noise
     python -m bench.robust --engine c      # the C flight engine (needs the robust C controller)
-    python -m bench.robust --inertia-estimate mismatch   # controller.inertia_estimate = true
+    python -m bench.robust --no-inertia-estimate mismatch   # controller.inertia_estimate = false
 
 Per flight: objective (5) met, the worst distance (cm), speed error (% of V*, or of the governed
 target where the governor lowered it) and yaw error (deg) after the transient, and the degraded
@@ -24,7 +24,7 @@ from quadpath.paths import project_points
 from quadpath.scenario import example_scenario_paths, parse_scenario, run_scenario
 
 SCENARIOS = {p.stem: p for p in example_scenario_paths()}
-CONTROLLER: dict = {}  # [controller] overrides of every flight (--inertia-estimate)
+CONTROLLER: dict = {}  # [controller] overrides of every flight (--no-inertia-estimate)
 
 
 def fly(name: str, engine: str = "python", *, speed=None, duration=None, transient=None, path=None,
@@ -95,7 +95,7 @@ def faults(engine: str) -> None:
 
 def mismatch(engine: str) -> None:
     print("model mismatch (plant = (1 + mismatch) x model), 20 s, transient 10 s")
-    inertia = (-0.4, 0.5, -0.45, 0.7) + ((-0.5, 1.0, 2.0) if CONTROLLER.get("inertia_estimate") else ())
+    inertia = (-0.4, 0.5, -0.45, 0.7) + ((-0.5, 1.0, 2.0) if CONTROLLER.get("inertia_estimate", True) else ())
     for name in ("circle", "helix", "figure-eight"):
         for key, values in (("mass_mismatch", (-0.4, 0.4)), ("inertia_mismatch", inertia)):
             for v in values:
@@ -126,11 +126,11 @@ def main(argv=None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("groups", nargs="*", help=f"some of {', '.join(GROUPS)} (default: all)")
     parser.add_argument("--engine", choices=("python", "c"), default="python")
-    parser.add_argument("--inertia-estimate", action="store_true",
-                        help="fly with controller.inertia_estimate = true (mismatch adds inertia x0.5, x2, x3)")
+    parser.add_argument("--no-inertia-estimate", action="store_true",
+                        help="fly with controller.inertia_estimate = false (mismatch drops inertia x0.5, x2, x3)")
     args = parser.parse_args(argv)
-    if args.inertia_estimate:
-        CONTROLLER["inertia_estimate"] = True
+    if args.no_inertia_estimate:
+        CONTROLLER["inertia_estimate"] = False
     unknown = sorted(set(args.groups) - set(GROUPS))
     if unknown:
         parser.error(f"groups: unknown {', '.join(unknown)}; expected some of {', '.join(GROUPS)}")

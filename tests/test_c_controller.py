@@ -56,7 +56,7 @@ class Shadow(ObserverController):
     on the same measurements; ``drive`` says whose forces reach the plant."""
 
     def __init__(self, path, *, drive: str = "python", precision: str = "double",
-                 provider: str = "callback", inertia_estimate: bool = False, **kw) -> None:
+                 provider: str = "callback", inertia_estimate: bool = True, **kw) -> None:
         super().__init__(path, crazyflie(), default_gains(), SPEED, DT, inertia_estimate=inertia_estimate, **kw)
         self.c = CController(path, crazyflie(), default_gains(), SPEED, DT, precision=precision,
                              provider=provider, inertia_estimate=inertia_estimate)
@@ -269,10 +269,10 @@ def c_summary_beta(c: CController) -> float:
 
 
 def test_inertia_estimate_off_keeps_beta_at_one_and_is_a_checked_flag():
-    """Off (the default): beta stays 1 in C and gains_summary has no estimate; qp_init refuses a
+    """Off: beta stays 1 in C and gains_summary has no estimate; qp_init refuses a
     flag other than 0 or 1 (EINVAL_PARAMS)."""
     path = helix()
-    ctrl = Shadow(path)
+    ctrl = Shadow(path, inertia_estimate=False)
     plant = Plant(ParameterMismatch(inertia=1.5, yaw_inertia=1.5).apply(crazyflie()))
     simulate(path, ctrl, 3.0, initial_state(path, offset_e1=0.3), plant=plant)
     assert ctrl.c.beta == 1.0 and "inertia_estimate" not in ctrl.c.gains_summary()

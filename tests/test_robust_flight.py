@@ -4,7 +4,7 @@ model mismatch, speed and noise, flown through the scenario layer as a user woul
 Targets: after each fault the vehicle is back within 2 cm of the path within 5 s of the fault's
 end and stays there, forces always in [0, Fmax]; objective (5) under +-40 % mass, the reachable
 inertia range (x0.6..x1.5: the gain-ratio window of tests/test_robust_law.py excludes x0.5 and
-x2) and, with the online inertia estimate (controller.inertia_estimate), x0.5..x3; the circle and
+x2) and, with the online inertia estimate (controller.inertia_estimate, the default), x0.5..x3; the circle and
 the helix at 3 m/s, the figure-eight at 1 m/s (also with 1 mm / 1 mrad of noise), governed and
 tracked at 1.5 m/s; no divergence at any requested speed (the governor).
 The flights are short and some differ on purpose from the shipped scenarios (other radii,
@@ -139,16 +139,12 @@ def test_reachable_inertia_mismatch_meets_objective_5(name, inertia):
     assert flight.summary["objective_5_met"], flight.summary
 
 
-ESTIMATE = {"inertia_estimate": True}
-
-
 @pytest.mark.parametrize("name, inertia", [("circle", -0.5), ("helix", 2.0), ("figure-eight", 1.0),
                                            ("circle", 1.0), ("helix", -0.5), ("figure-eight", 2.0)])
 def test_inertia_estimate_meets_objective_5_outside_the_fixed_window(name, inertia):
     """x0.5 (gain ratio 2), x2 (0.5) and x3 (0.33) leave the window of any fixed b0; the estimate
     brings beta to 1 / factor and the flight meets objective (5)."""
-    flight = fly(name, duration=16.0, transient=9.0, disturbances={"inertia_mismatch": inertia},
-                 controller=ESTIMATE)
+    flight = fly(name, duration=16.0, transient=9.0, disturbances={"inertia_mismatch": inertia})
     assert flight.summary["objective_5_met"], flight.summary
     beta = flight.result.meta["inertia_estimate"]["beta"]
     assert abs(beta * (1.0 + inertia) - 1.0) < 0.1, beta
@@ -156,7 +152,8 @@ def test_inertia_estimate_meets_objective_5_outside_the_fixed_window(name, inert
 
 
 def test_without_the_inertia_estimate_x3_diverges():
-    flight = fly("circle", duration=16.0, transient=9.0, disturbances={"inertia_mismatch": 2.0})
+    flight = fly("circle", duration=16.0, transient=9.0, disturbances={"inertia_mismatch": 2.0},
+                 controller={"inertia_estimate": False})
     assert not flight.summary["objective_5_met"] and flight.summary["diverged"]
     assert "inertia_estimate" not in flight.result.meta
 
@@ -165,7 +162,7 @@ def test_without_the_inertia_estimate_x3_diverges():
 def test_inertia_estimate_does_not_drift_in_calm_flight(name):
     """Nominal vehicle: beta stays near 1, and after the start-up transient it is frozen (the same
     value at 12 s and 20 s: the window's excitation is below its floor or the estimate agrees)."""
-    betas = [fly(name, duration=d, transient=d / 2, controller=ESTIMATE).result.meta["inertia_estimate"]["beta"]
+    betas = [fly(name, duration=d, transient=d / 2).result.meta["inertia_estimate"]["beta"]
              for d in (12.0, 20.0)]
     assert all(0.9 < b < 1.1 for b in betas), betas
     assert abs(betas[1] - betas[0]) < 0.01 * betas[0], betas
@@ -177,16 +174,38 @@ def test_inertia_estimate_does_not_drift_in_calm_flight(name):
     ("figure-eight", {"mass_mismatch": -0.4}),
 ])
 def test_inertia_estimate_keeps_noise_and_mass_mismatch_within_objective_5(name, disturbances):
-    flight = fly(name, disturbances=disturbances, controller=ESTIMATE)
+    flight = fly(name, disturbances=disturbances)
     assert flight.summary["objective_5_met"], flight.summary
     _assert_forces_in_range(flight)
+
+
+GUST = [{"type": "gust", "velocity": [3.0, 3.0, 3.0], "drag": 0.0102, "time_constant": 0.5, "seed": 3}]
+
+
+@pytest.mark.parametrize("name, disturbances", [
+    ("circle", {"wind": GUST}),
+    ("helix", {"wind": GUST}),
+    ("figure-eight", {"noise_position": 1e-3, "noise_yaw": 1e-3}),
+])
+def test_inertia_estimate_is_not_biased_by_what_the_attitude_inputs_cancel(name, disturbances):
+    """A 3 m/s gust (drag 0.34 N s/m per kg) or 1 mm / 1 mrad of noise on the nominal vehicle: the
+    attitude inputs cancel it, so U correlates with the path term and the slope alone read a gain
+    (the circle's gust drove beta to 2.1 and the flight diverged); the correlation gate keeps beta
+    near 1 and the flight as good as without the estimate (C engine)."""
+    on, off = (fly(name, disturbances=disturbances, engine="c", controller={"inertia_estimate": e})
+               for e in (True, False))
+    beta = on.result.meta["inertia_estimate"]["beta"]
+    assert abs(beta - 1.0) < 0.06, beta
+    assert not on.summary["diverged"]
+    dist_on, dist_off = (f.summary["max_dist_after_transient"] for f in (on, off))
+    assert dist_on <= 1.05 * dist_off + 1e-4, (dist_on, dist_off)
 
 
 def test_inertia_estimate_flies_in_the_c_engine_like_python():
     """The C engine has step 9b too (params.inertia_estimate): x3 on the circle meets objective (5)
     there, with the Python engine's beta."""
     flights = [fly("circle", duration=16.0, transient=9.0, disturbances={"inertia_mismatch": 2.0},
-                   controller=ESTIMATE, engine=engine) for engine in ("c", "python")]
+                   engine=engine) for engine in ("c", "python")]
     assert flights[0].summary["objective_5_met"], flights[0].summary
     betas = [f.result.meta["inertia_estimate"]["beta"] for f in flights]
     assert abs(betas[0] - betas[1]) <= 1e-9 and abs(3.0 * betas[0] - 1.0) < 0.1, betas

@@ -42,7 +42,7 @@ def observer_tables(gains: Gains, dt: float) -> dict[str, np.ndarray]:
 
 def controller_config(vehicle: Vehicle, gains: Gains, speed: float, dt: float, *, g: float = G, l: float = 0.5,
                       pos_limit: float = 1.0e4, limit_forces: bool = True,
-                      inertia_estimate: bool = False) -> dict[str, dict[str, Any]]:
+                      inertia_estimate: bool = True) -> dict[str, dict[str, Any]]:
     """``{"qp_params": ..., "qp_gains": ..., "qp_observer": ...}``, each a field -> value dict in
     the order of the C struct (arguments as for :class:`quadpath.control.c_controller.CController`;
     the int field ``inertia_estimate`` stays an int)."""
@@ -84,7 +84,7 @@ def config_of(controller: Any) -> dict[str, dict[str, Any]]:
     return controller_config(controller.vehicle, controller.gains, controller.speed, controller.dt,
                              g=controller.g, l=controller.l, pos_limit=controller.pos_limit,
                              limit_forces=controller.limit_forces,
-                             inertia_estimate=getattr(controller, "inertia_estimate", False))
+                             inertia_estimate=getattr(controller, "inertia_estimate", True))
 
 
 def emit_config(controller: Any, out_dir: str | pathlib.Path, source: str, name: str = "qp_config") -> pathlib.Path:

@@ -273,7 +273,7 @@ class CController:
         search_samples: int = SEARCH_SAMPLES,
         extra_sources: Sequence[pathlib.Path] = (),
         extra_include_dirs: Sequence[pathlib.Path] = (),
-        inertia_estimate: bool = False,
+        inertia_estimate: bool = True,
     ) -> None:
         if precision not in PRECISIONS:
             raise ValueError(f"precision: expected 'double' or 'float', got {precision!r}")

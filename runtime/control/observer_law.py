@@ -109,7 +109,7 @@ class ObserverController:
         limit_forces: clip the output to [0, vehicle.Fmax] (when the vehicle has Fmax).
         search_samples: samples of the global search (steps 2, 2b, 3).
         inertia_estimate: estimate the attitude input gain online and scale b0's attitude columns
-            by it (step 9b, :class:`quadpath.control.input_gain.AttitudeGainEstimate`; beyond the
+            by it (default; False: beta = 1, b0 of step 7d unscaled; step 9b, :class:`quadpath.control.input_gain.AttitudeGainEstimate`; beyond the
             paper; the C twin's ``params.inertia_estimate``).
 
     The observer is propagated at the start of each sample over the previous one with the
@@ -128,7 +128,7 @@ class ObserverController:
     def __init__(self, path, vehicle: Vehicle, gains: Gains, speed: float, dt: float, *,
                  g: float = G, l: float | None = None, pos_limit: float = 1.0e4,
                  limit_forces: bool = True, search_samples: int = SEARCH_SAMPLES,
-                 inertia_estimate: bool = False) -> None:
+                 inertia_estimate: bool = True) -> None:
         if l is None and isinstance(vehicle, Vehicle):
             l = default_level(vehicle, float(g))
         self.speed, self.g, self.l = check_model(path, vehicle, speed, g, l)

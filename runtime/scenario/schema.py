@@ -207,7 +207,7 @@ CONTROLLER_TYPES: dict[str, Variant] = {
                 "saturation", ScalarOrVector(4), None, "",
                 "sat_N level per channel v1..v4 (one number: all four) [tuning default]",
             ),
-            Field("inertia_estimate", Boolean(), False, "",
+            Field("inertia_estimate", Boolean(), True, "",
                   "estimate the attitude input gain (inertia factor) online and scale b0 by it "
                   "(beyond the paper, step 9b)"),
         ),

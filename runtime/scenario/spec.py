@@ -65,7 +65,7 @@ class ControllerSpec:
     or all closed-loop poles at ``-poles``; observer ``k`` with ``a`` (a1..a5, default from
     (p+1)^5); ``saturation`` N per channel (sat_N); ``l`` the thrust saturation level of
     Statement 1. None means the tuning module's default. ``inertia_estimate``: the observer law's
-    online attitude input-gain estimate (step 9b, both engines).
+    online attitude input-gain estimate (step 9b, both engines; on by default).
     """
 
     type: str = "observer"
@@ -76,7 +76,7 @@ class ControllerSpec:
     a: tuple[float, ...] | None = None
     saturation: tuple[float, ...] | None = None
     l: float | None = None
-    inertia_estimate: bool = False
+    inertia_estimate: bool = True
 
 
 @dataclass(frozen=True)
