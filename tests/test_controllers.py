@@ -229,7 +229,8 @@ def test_observer_step_matches_an_independent_reference_over_a_flight():
     vehicle = crazyflie()
     gains = default_gains()
     dt = 0.002
-    ctrl = ObserverController(path, vehicle, gains, 1.0, dt)
+    # steps 1-10 without the inertia estimate (step 9b has its own twin: tests/test_c_controller.py)
+    ctrl = ObserverController(path, vehicle, gains, 1.0, dt, inertia_estimate=False)
     ref = ReferenceStep(path, vehicle, gains, 1.0, dt)
     plant = Plant(vehicle)
     x = initial_state(path, 0.4, 0.3)
