@@ -70,3 +70,10 @@ start = 1.0
 def test_what_rotorpy_cannot_fly_is_refused_naming_the_field(extra, field):
     with pytest.raises(ScenarioError, match=field.replace("[", r"\[").replace("]", r"\]")):
         run_scenario(_scenario(extra=extra))
+
+
+def test_controller_inertia_estimate_reaches_the_adapter():
+    """[controller] inertia_estimate is the adapter's too: off, no estimate in the summary's gains."""
+    on = run_scenario(_scenario(duration=1.5))
+    off = run_scenario(_scenario(duration=1.5, extra="[controller]\ninertia_estimate = false"))
+    assert "inertia_estimate" in on.result.meta["gains"] and "inertia_estimate" not in off.result.meta["gains"]

@@ -123,7 +123,8 @@ def fly_scenario(scenario: Any, path: Any, state0: Any, progress: bool = False) 
     dt = 1.0 / scenario.controller.rate
     speed = scenario.reference.speed
     gains = _gains(scenario, qp, dt)
-    controller = QuadpathController(path, speed, qp, dt, gains=gains, l=scenario.controller.l)
+    controller = QuadpathController(path, speed, qp, dt, gains=gains, l=scenario.controller.l,
+                                    inertia_estimate=scenario.controller.inertia_estimate)
     vehicle = Multirotor(qp, control_abstraction="cmd_ctbm", aero=True)
     state = hover_state(np.asarray(state0[0:3], dtype=float), float(state0[6]), qp)
     bar = None
