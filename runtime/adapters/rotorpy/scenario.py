@@ -125,7 +125,8 @@ def fly_scenario(scenario: Any, path: Any, state0: Any, progress: bool = False) 
     speed = scenario.reference.speed
     gains = _gains(scenario, qp, dt)
     controller = QuadpathController(path, speed, qp, dt, gains=gains, l=scenario.controller.l,
-                                    max_heading_rate=scenario.controller.max_heading_rate)
+                                    max_heading_rate=scenario.controller.max_heading_rate,
+                                    inertia_estimate=scenario.controller.inertia_estimate)
     vehicle = Multirotor(qp, control_abstraction="cmd_ctbm", aero=True)
     state = hover_state(np.asarray(state0[0:3], dtype=float), float(state0[6]), qp)
     bar = None
