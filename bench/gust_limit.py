@@ -1,7 +1,8 @@
 """How far a random gust alone puts the along-path speed from V*: the linearised sampled loop of one
 channel, analytically, for the observer-based law and for the exact state feedback (eq. 21).
 
-    python -m bench.gust_limit                              # the tables below (a few seconds)
+    python -m bench.gust_limit                              # tables 1-3 (a few seconds)
+    python -m bench.gust_limit --shapes                     # + table 4, the estimator's shape (minutes)
     python -m bench.gust_limit --campaign DIR [DIR ...]     # + per-base success of stored campaigns
 
 One channel of the deviation dynamics (Statement 1 with the exact q, b = b0), sampled at the
@@ -18,6 +19,13 @@ of :func:`quadpath.control.observer.discretize_foh` on ``y = p1 + noise``, ``u =
 - g4 j``: ``a`` is the model's acceleration, so the gust is not rejected, only filtered by the
 designed dynamics; the observer-based law estimates it (the lumped term ``z5``) and cancels it
 up to the observer's bandwidth.
+
+Table 4 compares estimator shapes at the same noise cost (the noise's RMS of ``u``, which sets the
+rotor-force fluctuation): (a) the law's observer structure with another gain vector (the Butterworth
+pattern of the chain's steady-state Kalman filter with a random-walk lumped term, and the polynomial
+optimised for this loop, :func:`shaped_a`); (b) a Kalman filter of the gust model itself inside the law's
+control (:func:`gust_kalman_law`); and, as a reference that is not the paper's law, the LQG of the
+channel (:func:`lqg_law`), estimator and feedback designed together.
 
 Printed: the stationary RMS of the speed error (discrete Lyapunov equation, exact for the linear
 loop), the probability that its maximum over the scored window (duration - transient) stays within
@@ -42,6 +50,7 @@ from quadpath.control.tuning import DEFAULT_K, DEFAULT_LAMBDA, gamma_from_poles,
 from quadpath.flight.vehicle import G, preset
 from quadpath.scenario import example_scenario_paths
 from scipy.linalg import expm, solve_discrete_are, solve_discrete_lyapunov
+from scipy.optimize import minimize
 
 CAMPAIGN = "scenarios/campaigns/monte-carlo.toml"
 DRAG_PER_KG = 0.34
@@ -67,17 +76,23 @@ class Loop:
     u_row: np.ndarray | None  # u_k as a row of S_k (None: no input in the state)
 
 
-def _plant(dt: float, tau: float, drag: float, sigma_a: float):
-    Ac = np.zeros((5, 5))
+def _plant(dt: float, tau: float, drag: float, sigma_a: float, slow: tuple[float, float] | None = None):
+    """Sampled plant ``(Phi, Gam, Qd)`` of the state ``(p1, p2, a, j, d)``; with ``slow = (std, tau_s)``
+    a sixth state, a slow Ornstein-Uhlenbeck acceleration term (a stand-in for the constant ones:
+    step wind, mass mismatch) entering like ``d``."""
+    n = 5 if slow is None else 6
+    Ac = np.zeros((n, n))
     Ac[P1, P2] = 1.0
     Ac[P2, P2] = -drag
     Ac[P2, A] = 1.0
     Ac[P2, D] = 1.0
     Ac[A, J] = 1.0
     Ac[D, D] = -1.0 / tau
-    Bu = np.zeros(5)
+    if slow is not None:
+        Ac[P2, 5] = 1.0
+        Ac[5, 5] = -1.0 / slow[1]
+    Bu = np.zeros(n)
     Bu[J] = 1.0
-    n = 5
     M = np.zeros((n + 1, n + 1))
     M[:n, :n] = Ac
     M[:n, n] = Bu
@@ -86,6 +101,8 @@ def _plant(dt: float, tau: float, drag: float, sigma_a: float):
     # Van Loan: covariance of the process noise over one sample (white noise on d', 2 sigma^2 / tau)
     Qc = np.zeros((n, n))
     Qc[D, D] = 2.0 * sigma_a**2 / tau
+    if slow is not None:
+        Qc[5, 5] = 2.0 * slow[0] ** 2 / slow[1]
     V = np.zeros((2 * n, 2 * n))
     V[:n, :n] = -Ac
     V[:n, n:] = Qc
@@ -97,9 +114,10 @@ def _plant(dt: float, tau: float, drag: float, sigma_a: float):
 
 def loop(law: str, lam: float = DEFAULT_LAMBDA, k: float = DEFAULT_K, dt: float = 0.002,
          tau: float = GUST_TAU, drag: float = DRAG_PER_KG, sigma_a: float = DRAG_PER_KG * GUST_STD,
-         noise: float = NOISE) -> Loop:
+         noise: float = NOISE, a=None) -> Loop:
     """The sampled loop of ``law`` (``"observer"`` or ``"state"``), closed-loop poles all at ``-lam``,
-    observer ``(p + 1)^5`` scaled by ``k``, gust std ``sigma_a`` (m/s^2), measurement noise std ``noise`` (m)."""
+    observer polynomial ``a`` (default ``(p + 1)^5``) scaled by ``k``, gust std ``sigma_a`` (m/s^2),
+    measurement noise std ``noise`` (m)."""
     g1, g2, g3, g4 = gamma_from_poles(lam=lam)
     Phi, Gam, Qd = _plant(dt, tau, drag, sigma_a)
     if law == "state":
@@ -115,7 +133,7 @@ def loop(law: str, lam: float = DEFAULT_LAMBDA, k: float = DEFAULT_K, dt: float 
         return Loop(F, G_, Qd, np.eye(6)[5])
     if law != "observer":
         raise ValueError(f"law: expected 'observer' or 'state', got {law!r}")
-    Ad, By0, By1, Bu = discretize_foh(observer_coefficients(), k, dt)
+    Ad, By0, By1, Bu = discretize_foh(observer_coefficients() if a is None else a, k, dt)
     # S = (p1, p2, a, j, d, z1..z5, y, u): n = 12; inputs (w (5), n (1))
     n = 12
     F = np.zeros((n, n))
@@ -166,6 +184,144 @@ def kalman_bound(dt: float = 0.002, tau: float = GUST_TAU, drag: float = DRAG_PE
     W[:3, :3] = Q
     W[3, 3] = 1.0
     return Loop(IKH @ Phi, G_, W, None)
+
+
+def _closed_kalman(Phi: np.ndarray, Gam: np.ndarray, Qd: np.ndarray, Kf: np.ndarray, Kc: np.ndarray,
+                   noise: float) -> Loop:
+    """Loop of the plant ``(Phi, Gam, Qd)`` with a current-estimate filter of gain ``Kf`` on ``y = p1 +
+    noise`` (its model the plant itself) and the control ``u = -Kc xhat``: ``S = (x, xhat)``."""
+    n = len(Phi)
+    H = np.zeros((1, n))
+    H[0, P1] = 1.0
+    B = Gam[:, None]
+    Kf = Kf.reshape(n, 1)
+    F = np.zeros((2 * n, 2 * n))
+    G_ = np.zeros((2 * n, n + 1))
+    F[:n, :n] = Phi
+    F[:n, n:] = -B @ Kc[None, :]
+    G_[:n, :n] = np.eye(n)
+    # xhat+ = (I - Kf H)(Phi xhat + B u) + Kf (H (Phi x + B u + w) + noise)
+    F[n:, :n] = Kf @ H @ Phi
+    F[n:, n:] = (np.eye(n) - Kf @ H) @ Phi - B @ Kc[None, :]
+    G_[n:, :n] = Kf @ H
+    G_[n:, n] = Kf[:, 0] * noise
+    W = np.zeros((n + 1, n + 1))
+    W[:n, :n] = Qd
+    W[n, n] = 1.0
+    u_row = np.zeros(2 * n)
+    u_row[n:] = -Kc
+    return Loop(F, G_, W, u_row)
+
+
+def _kalman_gain(Phi: np.ndarray, Q: np.ndarray, noise: float) -> np.ndarray:
+    """Steady-state gain of the current-estimate Kalman filter on ``y = p1 + noise``. ``a`` and ``j``
+    are known to the law (integrals of its own input): a tiny process noise on them (1e-6 of the
+    gust's per sample) only makes the filter's zero error of them decay instead of stay."""
+    n = len(Phi)
+    H = np.zeros((1, n))
+    H[0, P1] = 1.0
+    Q = Q.copy()
+    Q[A, A] += 1e-6 * Q[D, D]
+    Q[J, J] += 1e-6 * Q[D, D]
+    Pm = solve_discrete_are(Phi.T, H.T, Q + 1e-30 * np.eye(n), np.array([[noise**2]]))
+    return (Pm @ H.T / (H @ Pm @ H.T + noise**2))[:, 0]
+
+
+def gust_kalman_law(lam: float = DEFAULT_LAMBDA, dt: float = 0.002, sigma_a: float = DRAG_PER_KG * GUST_STD,
+                    noise: float = NOISE) -> Loop:
+    """Candidate (b), the estimator alone shaped like the gust: the steady-state Kalman filter of the
+    plant ``(p1, p2, a, j, d)`` with the OU gust (designed for the campaign's gust and noise), its
+    estimate mapped to the law's coordinates ``z = (p1, p2, a + d, j - d / tau, d / tau^2)`` (the
+    derivatives of ``p1`` and the expected lumped term ``d''``) and the law's control ``u = -z5 - g1 p1 -
+    g2 z2 - g3 z3 - g4 z4``."""
+    Phi, Gam, Qd = _plant(dt, GUST_TAU, DRAG_PER_KG, sigma_a)
+    _, _, Qm = _plant(dt, GUST_TAU, DRAG_PER_KG, DRAG_PER_KG * GUST_STD)
+    g1, g2, g3, g4 = gamma_from_poles(lam=lam)
+    tau = GUST_TAU
+    T = np.array([[1, 0, 0, 0, 0], [0, 1, 0, 0, 0], [0, 0, 1, 0, 1], [0, 0, 0, 1, -1 / tau], [0, 0, 0, 0, 1 / tau**2]])
+    Kc = np.array([g1, g2, g3, g4, 1.0]) @ T
+    return _closed_kalman(Phi, Gam, Qd, _kalman_gain(Phi, Qm, NOISE), Kc, noise)
+
+
+SLOW = (1.0, 50.0)
+"""The slow acceleration term of the LQG design (std m/s^2, time constant s): it gives the design
+the rejection of the constant disturbances that the law's lumped term has (the LQG of the gust
+alone would leave a constant force's deviation)."""
+
+
+def lqg_law(rho: float, dt: float = 0.002, sigma_a: float = DRAG_PER_KG * GUST_STD, noise: float = NOISE) -> Loop:
+    """A law of another structure: the LQG of the channel (steady-state Kalman filter of ``(p1, p2, a,
+    j, d, slow)``, LQR of ``E[4 p1^2 + p2^2 + rho u^2]``), designed for the campaign's gust and noise
+    and the slow term :data:`SLOW`; flown on the plant with the gust ``sigma_a`` and noise ``noise``
+    (no slow term)."""
+    Phi, Gam, Qd = _plant(dt, GUST_TAU, DRAG_PER_KG, sigma_a, slow=(0.0, SLOW[1]))
+    _, _, Qm = _plant(dt, GUST_TAU, DRAG_PER_KG, DRAG_PER_KG * GUST_STD, slow=SLOW)
+    n = len(Phi)
+    Qx = np.zeros((n, n))
+    Qx[P1, P1], Qx[P2, P2] = 4.0, 1.0
+    B = Gam[:, None]
+    P = solve_discrete_are(Phi, B, Qx + 1e-12 * np.eye(n), np.array([[rho]]))
+    Kc = np.linalg.solve(rho + B.T @ P @ B, B.T @ P @ Phi)[0]
+    return _closed_kalman(Phi, Gam, Qd, _kalman_gain(Phi, Qm, NOISE), Kc, noise)
+
+
+def _noise_u(lp_noise: Loop) -> float:
+    return rms(lp_noise)["u"]
+
+
+def _bisect_log(f, target: float, lo: float, hi: float, increasing: bool, steps: int = 40) -> float:
+    """x in [lo, hi] (log scale) with f(x) = target, f monotone."""
+    for _ in range(steps):
+        mid = math.sqrt(lo * hi)
+        if (f(mid) < target) == increasing:
+            lo = mid
+        else:
+            hi = mid
+    return math.sqrt(lo * hi)
+
+
+def butterworth_a(radius: float) -> tuple:
+    """Observer polynomial of the chain's steady-state Kalman filter with a random-walk lumped term
+    (process noise at the snap level only, position measured): the Butterworth pattern of order 5,
+    poles ``radius exp(i pi (4 + 2 m) / 10)`` (m = 0..4), for ``k = 1``."""
+    return observer_coefficients([radius * complex(math.cos(t), math.sin(t))
+                                  for t in (math.pi * (6 + 2 * m) / 10 for m in range(5))])
+
+
+def shaped_a(u_budget: float, zeta_min: float, k: float = DEFAULT_K, lam: float = DEFAULT_LAMBDA) -> tuple:
+    """Candidate (a): the observer polynomial (same structure, gain vector ``k^i a_i``) minimising the
+    speed-error RMS of the loop (gust and noise), with the noise's RMS of ``u`` and of ``a`` at most
+    ``u_budget`` times those of ``(p + 1)^5``, every observer pole damped by at least ``zeta_min`` and
+    none slower than ``1.5 lam`` (the lumped estimate settles faster than the closed loop).
+    Nelder-Mead on log a from the binomial and the Butterworth pattern at the budget (the better of
+    the two), deterministic."""
+    ref = rms(loop("observer", lam=lam, k=k, sigma_a=0.0))
+
+    def cost(th: np.ndarray) -> float:
+        a = np.exp(th)
+        roots = k * np.roots(np.concatenate(([1.0], a)))
+        if np.any(roots.real >= 0):
+            return 1e6
+        speed = rms(loop("observer", lam=lam, k=k, a=a))["speed"]
+        if not math.isfinite(speed):
+            return 1e6
+        rn = rms(loop("observer", lam=lam, k=k, a=a, sigma_a=0.0))
+        zeta = float(np.min(-roots.real / np.abs(roots)))
+        slow = float(np.min(np.abs(roots)))
+        over = (max(0.0, rn["u"] / (u_budget * ref["u"]) - 1.0) ** 2 + max(0.0, rn["a"] / (u_budget * ref["a"]) - 1.0) ** 2
+                + max(0.0, zeta_min - zeta) ** 2 + max(0.0, 1.0 - slow / (1.5 * lam)) ** 2)
+        return 1e3 * speed + 1e5 * over
+
+    best = None
+    for family in (lambda r: observer_coefficients([-r] * 5), butterworth_a):  # starts at the budget
+        r = _bisect_log(lambda r, f=family: rms(loop("observer", lam=lam, k=k, a=f(r), sigma_a=0.0))["u"],
+                        u_budget * ref["u"], 0.3, 3.0, increasing=True)
+        th = np.log(np.asarray(family(r)))
+        for _ in range(2):
+            th = minimize(cost, th, method="Nelder-Mead", options={"maxiter": 3000, "xatol": 1e-5, "fatol": 1e-6}).x
+        if best is None or cost(th) < cost(best):
+            best = th
+    return tuple(float(v) for v in np.exp(best))
 
 
 def rms(lp: Loop) -> dict[str, float]:
@@ -306,6 +462,50 @@ def table_gains(runs: int, speed: float, window: float, vehicle: str) -> None:
                   f"  {100 * fh:9.1f} % {100 * fv:9.1f} %")
 
 
+def table_shapes(runs: int) -> None:
+    """4. The estimator's shape at equal noise cost (the noise's RMS of u, i.e. of the rotor forces)."""
+    print("4. Estimator shape at the noise cost of (p + 1)^5 at k = 30 / 40 / 50 (noise RMS of u equal): gust + noise,"
+          " poles -4 unless the law is the LQG")
+    print(f"   {'design':44s} {'RMS gust/noise/both':>20s} {'P(2%) 1 m/s':>11s} {'P(2%) helix':>11s}"
+          f" {'P(5%) fig-8':>11s} {'dF/hover cf / 1 kg':>19s}  observer poles (rad/s)")
+
+    def row(label: str, make, poles: str = "") -> None:
+        lg, ln, lb = make({"noise": 0.0}), make({"sigma_a": 0.0}), make({})
+        rg, rn, rb = rms(lg), rms(ln), rms(lb)
+        p10 = max_speed_error(lb, 10.0, runs=runs)
+        p20 = max_speed_error(lb, 20.0, runs=runs)
+        cf, _ = force_fraction(rn["u"], rn["a"], "crazyflie")
+        kg, _ = force_fraction(rn["u"], rn["a"], "one_kg")
+        print(f"   {label:44s} {1e3 * rg['speed']:6.2f} {1e3 * rn['speed']:6.2f} {1e3 * rb['speed']:6.2f}"
+              f" {_fmt_p(p10, 0.02):>11s} {_fmt_p(p10, 0.03):>11s} {_fmt_p(p20, 0.05 * 0.45):>11s}"
+              f" {100 * cf:8.1f} % {100 * kg:6.1f} %  {poles}")
+
+    def poles_of(a, k: float) -> str:
+        r = np.sort_complex(k * np.roots(np.concatenate(([1.0], a))))
+        r = r[r.imag >= -1e-9]
+        return ", ".join(f"{z.real:.1f}" if abs(z.imag) < 1e-9 else f"{z.real:.1f}+-{abs(z.imag):.1f}j" for z in r)
+
+    u30 = _noise_u(loop("observer", sigma_a=0.0))
+    for k in (30.0, 40.0, 50.0):
+        target = _noise_u(loop("observer", k=k, sigma_a=0.0))
+        row(f"(p + 1)^5, k = {k:g} (the law's family)", lambda kw, k=k: loop("observer", k=k, **kw),
+            poles_of(observer_coefficients(), k))
+        budget = target / u30
+        radius = _bisect_log(lambda r: _noise_u(loop("observer", a=butterworth_a(r), sigma_a=0.0)), target,
+                             0.3, 3.0, increasing=True)
+        ab = butterworth_a(radius)
+        row("(a) chain Kalman filter (Butterworth), k = 30", lambda kw, a=ab: loop("observer", a=a, **kw),
+            poles_of(ab, DEFAULT_K) + f"; a = ({', '.join(f'{v:.4f}' for v in ab)})")
+        for zeta in (0.5, 0.0) if k < 50.0 else ():
+            a = shaped_a(budget, zeta)
+            row(f"(a) L optimised, damping >= {zeta:g}, k = 30", lambda kw, a=a: loop("observer", a=a, **kw),
+                poles_of(a, DEFAULT_K) + f"; a = ({', '.join(f'{v:.4f}' for v in a)})")
+        if k == 30.0:
+            row("(b) gust Kalman filter + the law's control", lambda kw: gust_kalman_law(**kw))
+        rho = _bisect_log(lambda r: _noise_u(lqg_law(r, sigma_a=0.0)), target, 1e-14, 1e-6, increasing=False)
+        row(f"LQG of the channel (another law), rho = {rho:.2g}", lambda kw, rho=rho: lqg_law(rho, **kw))
+
+
 def table_campaigns(dirs: list[str]) -> None:
     import pyarrow.parquet as pq
 
@@ -329,6 +529,8 @@ def main(argv: list[str] | None = None) -> None:
     ap.add_argument("--runs", type=int, default=200, help="linear Monte Carlo runs per figure (default 200)")
     ap.add_argument("--campaign", nargs="*", default=[], help="campaign output folders to tabulate")
     ap.add_argument("--no-analysis", action="store_true", help="only the campaign tables")
+    ap.add_argument("--shapes", action="store_true",
+                    help="also table 4, the estimator's shape at equal noise cost (a few minutes of CPU)")
     args = ap.parse_args(argv)
     if not args.no_analysis:
         table_laws(args.runs)
@@ -337,6 +539,9 @@ def main(argv: list[str] | None = None) -> None:
         print()
         table_gains(args.runs, 1.0, 10.0, "crazyflie")
         print()
+        if args.shapes:
+            table_shapes(args.runs)
+            print()
     table_campaigns(args.campaign)
 
 
