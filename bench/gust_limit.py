@@ -483,7 +483,7 @@ def table_shapes(runs: int) -> None:
     def poles_of(a, k: float) -> str:
         r = np.sort_complex(k * np.roots(np.concatenate(([1.0], a))))
         r = r[r.imag >= -1e-9]
-        return ", ".join(f"{z.real:.1f}" if abs(z.imag) < 1e-9 else f"{z.real:.1f}+-{abs(z.imag):.1f}j" for z in r)
+        return ", ".join(f"{z.real:.1f}" if abs(z.imag) < 1e-6 * abs(z) else f"{z.real:.1f}+-{abs(z.imag):.1f}j" for z in r)
 
     u30 = _noise_u(loop("observer", sigma_a=0.0))
     for k in (30.0, 40.0, 50.0):

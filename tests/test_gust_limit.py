@@ -54,3 +54,28 @@ def test_the_step_response_of_the_observer_law_returns_to_zero_and_eq21_keeps_an
 def test_bad_law_name():
     with pytest.raises(ValueError, match="law"):
         gl.loop("oracle")
+
+
+def test_no_shaped_design_beats_the_bound():
+    bound = gl.rms(gl.kalman_bound())["speed"]
+    for rho in (1e-12, 1e-10, 1e-8):
+        assert gl.rms(gl.lqg_law(rho))["speed"] > bound
+    assert gl.rms(gl.gust_kalman_law())["speed"] > bound
+    assert gl.rms(gl.loop("observer", a=gl.butterworth_a(1.0)))["speed"] > bound
+
+
+def test_the_lqg_trades_speed_error_for_input_noise_and_rests_without_disturbances():
+    speed = [gl.rms(gl.lqg_law(rho))["speed"] for rho in (1e-8, 1e-10, 1e-12)]
+    u = [gl.rms(gl.lqg_law(rho, sigma_a=0.0))["u"] for rho in (1e-8, 1e-10, 1e-12)]
+    assert speed[0] > speed[1] > speed[2]
+    assert u[0] < u[1] < u[2]
+    assert gl.rms(gl.lqg_law(1e-10, sigma_a=0.0, noise=0.0))["speed"] == pytest.approx(0.0, abs=1e-12)
+    assert gl.rms(gl.gust_kalman_law(sigma_a=0.0, noise=0.0))["speed"] == pytest.approx(0.0, abs=1e-12)
+
+
+def test_the_butterworth_polynomial_has_its_poles_on_the_circle():
+    roots = np.roots([1.0, *gl.butterworth_a(2.0)])
+    assert np.allclose(np.abs(roots), 2.0)
+    assert np.all(roots.real < 0)
+    angles = np.sort(np.abs(np.angle(roots)))
+    assert np.allclose(angles, np.pi * np.array([0.6, 0.6, 0.8, 0.8, 1.0]))
