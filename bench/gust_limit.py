@@ -2,7 +2,7 @@
 channel, analytically, for the observer-based law and for the exact state feedback (eq. 21).
 
     python -m bench.gust_limit                              # tables 1-3 (a few seconds)
-    python -m bench.gust_limit --shapes                     # + table 4, the estimator's shape (minutes)
+    OMP_NUM_THREADS=1 python -m bench.gust_limit --shapes   # + table 4, the estimator shape (~90 s CPU)
     python -m bench.gust_limit --campaign DIR [DIR ...]     # + per-base success of stored campaigns
 
 One channel of the deviation dynamics (Statement 1 with the exact q, b = b0), sampled at the
@@ -483,7 +483,7 @@ def table_shapes(runs: int) -> None:
     def poles_of(a, k: float) -> str:
         r = np.sort_complex(k * np.roots(np.concatenate(([1.0], a))))
         r = r[r.imag >= -1e-9]
-        return ", ".join(f"{z.real:.1f}" if abs(z.imag) < 1e-6 * abs(z) else f"{z.real:.1f}+-{abs(z.imag):.1f}j" for z in r)
+        return ", ".join(f"{z.real:.1f}" if abs(z.imag) < 1e-2 * abs(z) else f"{z.real:.1f}+-{abs(z.imag):.1f}j" for z in r)
 
     u30 = _noise_u(loop("observer", sigma_a=0.0))
     for k in (30.0, 40.0, 50.0):
@@ -530,7 +530,7 @@ def main(argv: list[str] | None = None) -> None:
     ap.add_argument("--campaign", nargs="*", default=[], help="campaign output folders to tabulate")
     ap.add_argument("--no-analysis", action="store_true", help="only the campaign tables")
     ap.add_argument("--shapes", action="store_true",
-                    help="also table 4, the estimator's shape at equal noise cost (a few minutes of CPU)")
+                    help="also table 4, the estimator shape at equal noise cost (about 90 s of CPU with OMP_NUM_THREADS=1)")
     args = ap.parse_args(argv)
     if not args.no_analysis:
         table_laws(args.runs)
