@@ -71,11 +71,18 @@ ROBUST = {
     "HOLD_K": (6.0, "control hold after a re-acquisition: floor(HOLD_K / (k dt) + 0.5) samples"),
     "SYNC_K": (6.0, "reference re-sync to the observer's speed estimate floor(SYNC_K / (k dt) + 0.5) samples in"),
     "CLOCK_TOL": (0.5, "timestamp fault when |t - t_prev - dt| > CLOCK_TOL dt"),
+    "BETA_MIN": (0.25, "inertia estimate (step 9b): lower bound of the attitude input gain beta"),
+    "BETA_MAX": (2.5, "inertia estimate: upper bound of beta"),
+    "TAU_HP": (0.1, "inertia estimate: second-order washout of the regression (s)"),
+    "TAU_W": (10.0, "inertia estimate: exponential window of the least squares (s)"),
+    "TAU_B": (0.5, "inertia estimate: low-pass of beta towards the least-squares slope (s)"),
+    "X_MIN": (1.0e-2, "inertia estimate: excitation floor of the window ((rad/s^2)^2); below it beta is frozen"),
+    "RHO2_MIN": (0.9, "inertia estimate: beta moves only while the window's squared correlation of Y and phi exceeds it"),
 }
 
 # Error codes of qp_init (negative, ``QP_<NAME>``): code -> what was rejected.
 INIT_ERRORS = {
-    "EINVAL_PARAMS": (-1, "params (vehicle, g, l, dt, pos_limit, max_heading_rate)"),
+    "EINVAL_PARAMS": (-1, "params (vehicle, g, l, dt, pos_limit, max_heading_rate, inertia_estimate)"),
     "EINVAL_GAINS": (-2, "gains"),
     "EINVAL_PATH": (-3, "path"),
     "EINVAL_OBSERVER": (-4, "observer tables (not finite, or for another dt)"),
@@ -123,6 +130,8 @@ DIMENSIONS = {
     "MEASUREMENT": (5, "measured (t, x, y, z, yaw)"),
     "GL4": (4, "Gauss-Legendre nodes of the arc increment (step 4)"),
     "MODEL_PARAMS": (2, "model parameters (g, l) of the generated functions"),
+    "ATTITUDE": (3, "attitude inputs U1..U3 (yaw, pitch, roll) of the inertia estimate (step 9b)"),
+    "REGRESSION": (6, "inertia estimate's regression signals (Y1..Y3, phi1..phi3)"),
     "AUGMENTED": (8, "augmented first-order-hold system (z, y, delta, bu); leading dimension of qp_lu_solve"),
 }
 
@@ -159,6 +168,7 @@ STRUCTS: dict[str, list[tuple[str, str, tuple[str, ...], str]]] = {
         ("dt", _R, (), "sample time (s)"),
         ("pos_limit", _R, (), "a measurement with |(x, y, z)| > pos_limit is rejected (m)"),
         ("max_heading_rate", _R, (), "governor's heading-rate bound V kappa (rad/s); 0 = QP_R_MAX"),
+        ("inertia_estimate", "int", (), "1: estimate the attitude input gain beta online (step 9b); 0: beta = 1"),
     ],
     "qp_gains": [
         ("gamma", _R, ("GAMMA",), "(g1, g2, g3, g4) of p^4 + g4 p^3 + g3 p^2 + g2 p + g1 (eq. 21)"),
@@ -217,6 +227,15 @@ STRUCTS: dict[str, list[tuple[str, str, tuple[str, ...], str]]] = {
         ("hold_left", "int", (), "samples of control hold left after a re-acquisition"),
         ("sync_left", "int", (), "samples until the reference re-sync"),
         ("t_prev", _R, (), "last finite timestamp (NaN before one; diagnostics only)"),
+        ("beta", _R, (), "attitude input-gain estimate scaling b0's columns 1..3 (step 9b; 1 when off)"),
+        ("ie_phi", _R, ("OBSERVER_ORDER", "ATTITUDE"), "step 9b: U1..U3 through the observer's five lags"),
+        ("ie_chi", _R, ("OBSERVER_ORDER", "ATTITUDE"), "step 9b: beta U1..U3 through the five lags"),
+        ("ie_hp0", _R, ("REGRESSION",), "step 9b: first washout stage of (Y, phi)"),
+        ("ie_hp1", _R, ("REGRESSION",), "step 9b: second washout stage"),
+        ("ie_sxy", _R, (), "step 9b: windowed sum Y phi"),
+        ("ie_sxx", _R, (), "step 9b: windowed sum phi phi (excitation)"),
+        ("ie_syy", _R, (), "step 9b: windowed sum Y Y (correlation gate)"),
+        ("ie_started", "int", (), "step 9b: 1 once the washout is initialised"),
     ],
 }
 

@@ -43,9 +43,11 @@ def observer_tables(gains: Gains, dt: float) -> dict[str, np.ndarray]:
 
 def controller_config(vehicle: Vehicle, gains: Gains, speed: float, dt: float, *, g: float = G, l: float = 0.5,
                       pos_limit: float = 1.0e4, limit_forces: bool = True,
-                      max_heading_rate: float | None = None) -> dict[str, dict[str, Any]]:
+                      max_heading_rate: float | None = None,
+                      inertia_estimate: bool = True) -> dict[str, dict[str, Any]]:
     """``{"qp_params": ..., "qp_gains": ..., "qp_observer": ...}``, each a field -> value dict in
-    the order of the C struct (arguments as for :class:`quadpath.control.c_controller.CController`)."""
+    the order of the C struct (arguments as for :class:`quadpath.control.c_controller.CController`;
+    the int field ``inertia_estimate`` stays an int)."""
     if not isinstance(vehicle, Vehicle):
         raise ValueError(f"vehicle: expected a quadpath.flight.vehicle.Vehicle, got {type(vehicle)}")
     dt = _finite("dt", dt)
@@ -54,7 +56,7 @@ def controller_config(vehicle: Vehicle, gains: Gains, speed: float, dt: float, *
         "Jpsi": vehicle.Jpsi, "C_rho": vehicle.C_rho,
         "F_max": vehicle.Fmax if (limit_forces and vehicle.Fmax is not None) else 0.0,
         "dt": dt, "pos_limit": _finite("pos_limit", pos_limit),
-        "max_heading_rate": as_heading_rate(max_heading_rate),
+        "max_heading_rate": as_heading_rate(max_heading_rate), "inertia_estimate": int(bool(inertia_estimate)),
     }
     cgains = {"gamma": tuple(gains.gamma), "k": float(gains.k), "a": tuple(gains.a), "N": tuple(gains.N),
               "V_star": _finite("speed", speed)}
@@ -69,21 +71,24 @@ def header_text(config: dict[str, dict[str, Any]], prefix: str, guard: str, sour
 
     if not (prefix.isidentifier() and guard.isidentifier()):
         raise ValueError(f"prefix, guard: expected C identifiers, got {prefix!r}, {guard!r}")
-    structs = {name: {key: np.asarray(value, dtype=float).tolist() for key, value in values.items()}
+    structs = {name: {key: value if isinstance(value, int) else np.asarray(value, dtype=float).tolist()
+                      for key, value in values.items()}
                for name, values in config.items()}
     return render_text("controller_config.h.jinja", source=source, prefix=prefix, guard=guard, structs=structs)
 
 
 def config_of(controller: Any) -> dict[str, dict[str, Any]]:
     """:func:`controller_config` of an observer-based controller (its ``vehicle``, ``gains``,
-    ``speed``, ``dt``, ``g``, ``l``, ``pos_limit``, ``limit_forces``, ``max_heading_rate``)."""
+    ``speed``, ``dt``, ``g``, ``l``, ``pos_limit``, ``limit_forces``, ``max_heading_rate``,
+    ``inertia_estimate``)."""
     if getattr(controller, "measures", None) != "position_yaw" or not hasattr(controller, "gains") \
             or getattr(controller, "dt", None) is None:
         raise ValueError("controller: expected the observer-based controller (controller.type = \"observer\"), "
                          f"got {type(controller).__name__}")
     return controller_config(controller.vehicle, controller.gains, controller.speed, controller.dt,
                              g=controller.g, l=controller.l, pos_limit=controller.pos_limit,
-                             limit_forces=controller.limit_forces, max_heading_rate=controller.max_heading_rate)
+                             limit_forces=controller.limit_forces, max_heading_rate=controller.max_heading_rate,
+                             inertia_estimate=getattr(controller, "inertia_estimate", True))
 
 
 def emit_config(controller: Any, out_dir: str | pathlib.Path, source: str, name: str = "qp_config") -> pathlib.Path:

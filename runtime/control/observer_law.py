@@ -110,8 +110,8 @@ class ObserverController:
             ``R_MAX`` (4 rad/s, the rigid vehicle of eq. 4; a vehicle with a motor lag needs less,
             :func:`quadpath.adapters.rotorpy.lag.lag_heading_rate`).
         inertia_estimate: estimate the attitude input gain online and scale b0's attitude columns
-            by it (step 9b, :class:`quadpath.control.input_gain.AttitudeGainEstimate`; beyond the
-            paper, Python only: the C twin does not have it). Off: the law is the C ``qp_step``'s.
+            by it (default; False: beta = 1, b0 of step 7d unscaled; step 9b, :class:`quadpath.control.input_gain.AttitudeGainEstimate`; beyond the
+            paper; the C twin's ``params.inertia_estimate``).
 
     The observer is propagated at the start of each sample over the previous one with the
     measurement ramping linearly from the previous ``xi~1`` to the current one and the previous
@@ -129,7 +129,7 @@ class ObserverController:
     def __init__(self, path, vehicle: Vehicle, gains: Gains, speed: float, dt: float, *,
                  g: float = G, l: float | None = None, pos_limit: float = 1.0e4,
                  limit_forces: bool = True, search_samples: int = SEARCH_SAMPLES,
-                 inertia_estimate: bool = False, max_heading_rate: float | None = None) -> None:
+                 inertia_estimate: bool = True, max_heading_rate: float | None = None) -> None:
         if l is None and isinstance(vehicle, Vehicle):
             l = default_level(vehicle, float(g))
         self.speed, self.g, self.l = check_model(path, vehicle, speed, g, l)

@@ -207,9 +207,9 @@ CONTROLLER_TYPES: dict[str, Variant] = {
                 "saturation", ScalarOrVector(4), None, "",
                 "sat_N level per channel v1..v4 (one number: all four) [tuning default]",
             ),
-            Field("inertia_estimate", Boolean(), False, "",
+            Field("inertia_estimate", Boolean(), True, "",
                   "estimate the attitude input gain (inertia factor) online and scale b0 by it "
-                  "(beyond the paper; Python engine only)"),
+                  "(beyond the paper, step 9b)"),
             Field("max_heading_rate", Number(positive=True), None, "rad/s",
                   "speed governor: heading-rate bound V kappa [4 rad/s, the rigid vehicle of eq. 4; "
                   "RotorPy: from its motor lag]"),
