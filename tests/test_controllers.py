@@ -130,7 +130,7 @@ class ReferenceStep:
     def __init__(self, path, vehicle, gains, V, dt):
         self.path, self.vehicle, self.gains, self.V, self.dt = path, vehicle, gains, V, dt
         self.Ad, self.By0, self.By1, self.Bu = discretize_foh(gains.a, gains.k, dt)
-        self.n_sync = round(6.0 / (gains.k * dt))
+        self.n_vel, self.n_sync = round(1.5 / (gains.k * dt)), round(3.0 / (gains.k * dt))
         self.a_lat = 0.6 * G * math.sqrt((1 + self.L) ** 2 - 1)
         self.init = False
 
@@ -183,13 +183,23 @@ class ReferenceStep:
             self.z = np.zeros((4, 5))
             self.z[:, 0] = y
             self.ext = np.zeros(4)
+            self.y_start = y.copy()
             self.init = True
         else:  # first-order hold on y from the previous sample, previous known input held
             self.z = (self.z @ self.Ad.T + np.outer(self.y_prev, self.By0)
                       + np.outer(y, self.By1) + np.outer(self.bu_prev, self.Bu))
-            if self.k == self.n_sync:  # the reference takes the estimated along-path speed
-                self.ref[1] += self.z[0, 1]
-                self.z[0, 1] = 0.0
+            if self.k == self.n_vel:  # the rates from the mean rate since the first sample
+                self.z = np.zeros((4, 5))
+                self.z[:, 0] = y
+                dy = y - self.y_start
+                dy[3] = (dy[3] + math.pi) % (2 * math.pi) - math.pi
+                self.z[:, 1] = dy / (self.n_vel * self.dt)
+            if self.k == self.n_vel + self.n_sync:  # the reference restarts at the estimated state
+                y[0] -= self.z[0, 0]
+                self.ref[:2] += self.z[0, :2]
+                self.z[0, :2] = 0.0
+                self.z[0, 2:4] += self.ref[2:4]
+                self.ref[2:4] = 0.0
         self.sigma = sigma
         lg = self.L * G
         d1, d2 = jet[1], jet[2]
@@ -210,7 +220,7 @@ class ReferenceStep:
         z = self.z
         w = -z[:, 4] - g1 * y - g2 * z[:, 1] - g3 * z[:, 2] - g4 * z[:, 3] + ff
         N = np.array(self.gains.N)
-        U = N * np.tanh(np.linalg.solve(b0, w) / N)
+        U = N * np.tanh(np.linalg.solve(b0, w) / N) if self.k > self.n_vel + self.n_sync else np.zeros(4)
         u = [lg * math.tanh(self.ext[0] / lg), self.ext[2], U[2], U[3]]
         F = np.clip(controls_to_forces(self.vehicle, u, G), 0.0, self.vehicle.Fmax)
         self.y_prev, self.bu_prev = y, b0 @ U - ff

@@ -332,7 +332,7 @@ static void qp_reset_state(qp_controller *c)
     c->s_prev = c->sigma_acc = c->s = QP_R(0.0);
     for (i = 0; i < QP_CHANNELS; ++i) {
         for (j = 0; j < QP_OBSERVER_ORDER; ++j) c->z[i][j] = QP_R(0.0);
-        c->ext[i] = c->F[i] = c->xi1[i] = c->U[i] = c->y_prev[i] = c->bu_prev[i] = QP_R(0.0);
+        c->ext[i] = c->F[i] = c->xi1[i] = c->U[i] = c->y_prev[i] = c->bu_prev[i] = c->y_start[i] = QP_R(0.0);
     }
     for (i = 0; i < QP_B0; ++i) c->b0[i] = QP_R(0.0);
     for (i = 0; i < QP_REFERENCE; ++i) c->ref[i] = QP_R(0.0);
@@ -728,7 +728,9 @@ static int qp_law_step(qp_controller *c, const qp_measurement *meas, qp_real F_o
         c->d_f = p->g;
         c->v_t = gn->V_star;
         c->gov_left = c->hold_left = c->n_since = c->n_rej = c->n_fail = c->has_cand = 0;
-        c->sync_left = qp_samples(QP_SYNC_K, c);
+        /* R1b: held until the observer has the vehicle's motion and the reference takes it over */
+        c->hold_left = c->sync_left = qp_samples(QP_VEL_K, c) + qp_samples(QP_SYNC_K, c);
+        for (i = 0; i < QP_CHANNELS; ++i) c->y_start[i] = xi1[i];
         c->initialised = 1;
     } else {
         for (j = 0; j < QP_CHANNELS; ++j) {
@@ -764,10 +766,34 @@ static int qp_law_step(qp_controller *c, const qp_measurement *meas, qp_real F_o
             for (i = 0; i < QP_OBSERVER_ORDER; ++i) c->z[j][i] = z_new[i];
         }
         if (status == QP_OK && hold) c->hold_left = qp_samples(QP_HOLD_K, c);
-        /* R1b: the reference takes over the observer's along-path speed estimate once */
-        if (c->sync_left > 0 && --c->sync_left == 0) {
-            c->ref[1] = c->ref[1] + c->z[0][1];
-            c->z[0][1] = QP_R(0.0);
+        /* R1b: a start in motion (a restart in flight) */
+        if (c->sync_left > 0) {
+            c->sync_left -= 1;
+            if (c->sync_left == qp_samples(QP_SYNC_K, c) && status == QP_OK) {
+                /* the rates from xi~1's mean rate since the first sample, higher estimates 0 */
+                qp_real h = (qp_real)qp_samples(QP_VEL_K, c) * dt;
+                for (j = 0; j < QP_CHANNELS; ++j) {
+                    qp_real dy = xi1[j] - c->y_start[j];
+                    c->z[j][0] = xi1[j];
+                    c->z[j][1] = (j == 3 ? qp_wrap(dy) : dy) / h;
+                    for (i = 2; i < QP_OBSERVER_ORDER; ++i) c->z[j][i] = QP_R(0.0);
+                }
+            }
+            if (c->sync_left == 0) {
+                /* the reference restarts at the estimated along-path position and speed with no
+                   acceleration or jerk, the observer keeps the rest (ref + z unchanged: bumpless; the
+                   noisy acceleration and jerk estimates stay out of the reference) */
+                if (status == QP_OK) xi1[0] = xi1[0] - c->z[0][0];
+                for (i = 0; i < QP_REFERENCE; ++i) {
+                    if (i < 2) {
+                        c->ref[i] = c->ref[i] + c->z[0][i];
+                        c->z[0][i] = QP_R(0.0);
+                    } else {
+                        c->z[0][i] = c->z[0][i] + c->ref[i];
+                        c->ref[i] = QP_R(0.0);
+                    }
+                }
+            }
         }
     }
 

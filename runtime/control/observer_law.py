@@ -82,6 +82,7 @@ from quadpath.paths.projection import SEARCH_SAMPLES, arc_increment, global_sear
 N_RESEARCH = ROBUST["N_RESEARCH"][0]
 HOLD_K = ROBUST["HOLD_K"][0]
 SYNC_K = ROBUST["SYNC_K"][0]
+VEL_K = ROBUST["VEL_K"][0]
 
 
 def _finite(values) -> bool:
@@ -159,6 +160,7 @@ class ObserverController:
         self.a_lat = lateral_acceleration_bound(self.g, self.l)
         self.n_hold = math.floor(HOLD_K / (gains.k * dt) + 0.5)
         self.n_sync = math.floor(SYNC_K / (gains.k * dt) + 0.5)
+        self.n_vel = math.floor(VEL_K / (gains.k * dt) + 0.5)
         self.reference = Reference(dt)
         self.hover = HoverEstimate(self.g, self.l, dt)
         self.inertia_estimate = bool(inertia_estimate)
@@ -182,6 +184,7 @@ class ObserverController:
         self.b0 = [0.0] * 16
         self._y_prev = [0.0] * 4
         self._bu_prev = [0.0] * 4
+        self._y_start = [0.0] * 4
         self.reference.reset()
         self.hover.reset()
         self.inertia.reset()
@@ -349,8 +352,10 @@ class ObserverController:
                     reference.reset()
                     self.hover.reset()
                     self.v_t = self.speed
-                    self.gov_left = self.hold_left = 0
-                    self.sync_left = self.n_sync
+                    self.gov_left = 0
+                    # R1b: held until the observer has the vehicle's motion and the reference takes it over
+                    self.hold_left = self.sync_left = self.n_vel + self.n_sync
+                    self._y_start = list(xi1)
             if first and status != STATUS_OK:
                 return self._hover(status)
         good = status == STATUS_OK
@@ -370,11 +375,27 @@ class ObserverController:
             else:
                 observer.update_open_loop(self._bu_prev)
             if self.sync_left > 0:
-                # the reference takes over the observer's along-path speed estimate
+                # R1b: a start in motion (a restart in flight)
                 self.sync_left -= 1
+                if self.sync_left == self.n_sync and good:
+                    # the rates from xi~1's mean rate since the first sample, higher estimates 0
+                    h = self.n_vel * self.dt
+                    for j in range(4):
+                        dy = xi1[j] - self._y_start[j]
+                        observer.z[j, :] = (xi1[j], (wrap_angle(dy) if j == 3 else dy) / h, 0.0, 0.0, 0.0)
                 if self.sync_left == 0:
-                    reference.ref[1] = reference.ref[1] + float(observer.z[0, 1])
-                    observer.z[0, 1] = 0.0
+                    # the reference restarts at the estimated along-path position and speed with no
+                    # acceleration or jerk, the observer keeps the rest (ref + z unchanged: bumpless; the
+                    # noisy acceleration and jerk estimates stay out of the reference)
+                    ref = reference.ref
+                    if good:
+                        xi1[0] = xi1[0] - float(observer.z[0, 0])
+                    for i in range(4):
+                        zi = float(observer.z[0, i])
+                        if i < 2:
+                            ref[i], observer.z[0, i] = ref[i] + zi, 0.0
+                        else:
+                            ref[i], observer.z[0, i] = 0.0, zi + ref[i]
         Z = observer.z.tolist()
         if good:
             yaw_b0 = yaw
