@@ -642,6 +642,8 @@ static int qp_law_step(qp_controller *c, const qp_measurement *meas, qp_real F_o
         dP = QP_SQRT(dd[0] * dd[0] + dd[1] * dd[1] + dd[2] * dd[2]);
         dyaw = QP_FABS(qp_wrap(meas->yaw - c->yaw_last));
         if (dP <= QP_GATE_POS + (v_bound * m) * dt && dyaw <= QP_GATE_YAW + (QP_YAW_RATE_BOUND * m) * dt) {
+            /* accepted after rejections only because the bound grew with them: a jump */
+            if (c->n_rej > 0 && dP > QP_GATE_POS + v_bound * dt) reacq = reinit = hold = 1;
             c->n_rej = 0;
             c->has_cand = 0;
         } else {

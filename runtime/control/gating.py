@@ -4,7 +4,10 @@ controller step", steps 1a and 1b).
 
 A sample far outside what the last accepted one allows (``GATE_POS`` plus a speed bound times the
 samples elapsed) is rejected like a bad measurement; ``N_JUMP`` consecutive rejected samples that
-agree with each other are a persistent jump and accepted (the law then re-acquires). Timestamps
+agree with each other are a persistent jump and accepted (the law then re-acquires), and so is a sample
+the grown bound accepts after rejections when it is farther than one sample's move from the last good
+one (a jump of less than ``GATE_POS + v_bound N_JUMP dt``, which the growing bound would otherwise let
+into the observer as a step). Timestamps
 are not used by the law; a non-finite, frozen, backward or jumped one is only reported.
 """
 
@@ -49,14 +52,18 @@ class Gate:
         self.has_cand = False
 
     def check(self, P: Sequence[float], yaw: float) -> int:
-        """ACCEPT, REJECT (status 4) or JUMP (a persistent jump, accepted)."""
+        """ACCEPT, REJECT (status 4) or JUMP (accepted: a persistent jump, or the first sample the
+        bound accepts after rejections that is farther than one sample's move from the last good one)."""
         m = self.n_since + 1
         dt = self.dt
-        if (_distance(P, self.P_last) <= GATE_POS + self.v_bound * m * dt
+        dP = _distance(P, self.P_last)
+        if (dP <= GATE_POS + self.v_bound * m * dt
                 and abs(wrap_angle(yaw - self.yaw_last)) <= GATE_YAW + YAW_RATE_BOUND * m * dt):
+            # accepted after rejections only because the bound grew with them: a jump (JUMP)
+            verdict = JUMP if self.n_rej > 0 and dP > GATE_POS + self.v_bound * dt else ACCEPT
             self.n_rej = 0
             self.has_cand = False
-            return ACCEPT
+            return verdict
         if self.has_cand and _distance(P, self.P_cand) <= GATE_POS + self.v_bound * dt:
             self.n_rej += 1
         else:
