@@ -252,3 +252,43 @@ def test_noise_1mm_1mrad(name):
     assert s["max_dist_after_transient"] <= 0.02 and math.degrees(s["max_yaw_error_after_transient"]) <= 1.0
     assert s["max_speed_error_after_transient"] <= 0.04 * flight.scenario.reference.speed
     _assert_forces_in_range(flight)
+
+
+# Beyond the fault matrix (bench.robust sweep): cases that diverged before the law's fixes, on the C
+# engine (the C twin runs the same law as Python bit for bit, tests/test_c_controller.py).
+SWEEP_CASES = [
+    # a restart in flight (R1b start in motion): diverged at every fault time and speed swept
+    ("figure-eight", 1.0, {"type": "restart", "time": 6.0}, None),
+    ("figure-eight", 0.8, {"type": "restart", "time": 11.0}, None),
+    ("circle", 1.0, {"type": "restart", "time": 4.0}, None),
+    ("viviani", 2.0, {"type": "restart", "time": 5.0}, None),
+    ("line", 3.0, {"type": "restart", "time": 7.0}, {"end": [60.0, 16.0, 7.0]}),
+    # a 0.3 m jump at 3 m/s: the gate's growing bound accepted it as a step (G1, now a jump)
+    ("line", 3.0, {"type": "teleport", "time": 7.0, "offset": [0.0, 0.0, -0.3]}, {"end": [60.0, 16.0, 7.0]}),
+    ("spline", 3.0, {"type": "teleport", "time": 5.0, "offset": [0.0, 0.0, 0.3]}, None),
+    ("surface", 3.0, {"type": "teleport", "time": 6.0, "offset": [0.0, 0.3, 0.0]}, None),
+]
+
+
+@pytest.mark.parametrize("name, speed, entry, path", SWEEP_CASES)
+def test_faults_beyond_the_matrix_recover(name, speed, entry, path):
+    t_back = _fault_end(entry) + 5.0
+    flight = fly(name, speed=speed, duration=t_back + 2.0, transient=entry["time"], faults=[entry], path=path,
+                 engine="c")
+    r = flight.result
+    assert np.max(r["dist"][r["t"] >= t_back]) <= 0.02, np.max(r["dist"][r["t"] >= t_back])
+    assert np.max(r["dist"][r["t"] >= entry["time"]]) < 0.5  # no excursion on the way back
+    _assert_forces_in_range(flight)
+    if entry["type"] == "teleport":
+        assert flight.summary["degraded"]["reacquired"] >= 1
+
+
+def test_restart_in_flight_takes_the_vehicle_s_motion_over_without_a_speed_dip():
+    """After a restart at 1 m/s the reference restarts at the vehicle's along-path speed: the speed
+    stays within 10 % of V* throughout (initialised at rest, the vehicle pitched past 90 degrees)."""
+    entry = {"type": "restart", "time": 8.0}
+    flight = fly("figure-eight", speed=1.0, duration=14.0, transient=8.0, faults=[entry], engine="c")
+    r = flight.result
+    after = r["t"] >= 8.0
+    assert np.max(np.abs(r["sigma_dot"][after] - 1.0)) < 0.1
+    assert np.max(np.abs(r["pitch"][after])) < math.radians(20)
