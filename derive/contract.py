@@ -214,7 +214,7 @@ STRUCTS: dict[str, list[tuple[str, str, tuple[str, ...], str]]] = {
         ("n_fail", "int", (), "consecutive projection failures"),
         ("hold_left", "int", (), "samples of control hold left after a re-acquisition"),
         ("sync_left", "int", (), "samples until the reference re-sync"),
-        ("y_start", _R, ("CHANNELS",), "xi~1 of the first sample (the start's rate estimate)"),
+        ("y_start", _R, (), "xi~1[0] of the first sample (the start's along-path rate)"),
         ("t_prev", _R, (), "last finite timestamp (NaN before one; diagnostics only)"),
     ],
 }

@@ -188,7 +188,7 @@ typedef struct {
     int n_fail;  /* consecutive projection failures */
     int hold_left;  /* samples of control hold left after a re-acquisition */
     int sync_left;  /* samples until the reference re-sync */
-    qp_real y_start[QP_CHANNELS];  /* xi~1 of the first sample (the start's rate estimate) */
+    qp_real y_start;  /* xi~1[0] of the first sample (the start's along-path rate) */
     qp_real t_prev;  /* last finite timestamp (NaN before one; diagnostics only) */
 } qp_controller;
 

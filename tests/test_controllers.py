@@ -183,17 +183,13 @@ class ReferenceStep:
             self.z = np.zeros((4, 5))
             self.z[:, 0] = y
             self.ext = np.zeros(4)
-            self.y_start = y.copy()
+            self.y_start = y[0]
             self.init = True
         else:  # first-order hold on y from the previous sample, previous known input held
             self.z = (self.z @ self.Ad.T + np.outer(self.y_prev, self.By0)
                       + np.outer(y, self.By1) + np.outer(self.bu_prev, self.Bu))
-            if self.k == self.n_vel:  # the rates from the mean rate since the first sample
-                self.z = np.zeros((4, 5))
-                self.z[:, 0] = y
-                dy = y - self.y_start
-                dy[3] = (dy[3] + math.pi) % (2 * math.pi) - math.pi
-                self.z[:, 1] = dy / (self.n_vel * self.dt)
+            if self.k == self.n_vel:  # the along-path rate from the mean rate since the first sample
+                self.z[0] = [y[0], (y[0] - self.y_start) / (self.n_vel * self.dt), 0.0, 0.0, 0.0]
             if self.k == self.n_vel + self.n_sync:  # the reference restarts at the estimated state
                 y[0] -= self.z[0, 0]
                 self.ref[:2] += self.z[0, :2]
@@ -218,9 +214,12 @@ class ReferenceStep:
         ff = np.array([snap, 0.0, 0.0, 0.0]) - quadpath.normal_form(x_ref, s, 0.0, jet, g=G, l=self.L).q
         g1, g2, g3, g4 = self.gains.gamma
         z = self.z
-        w = -z[:, 4] - g1 * y - g2 * z[:, 1] - g3 * z[:, 2] - g4 * z[:, 3] + ff
+        w = -z[:, 4] - g1 * y - g2 * z[:, 1] - g3 * z[:, 2] - g4 * z[:, 3]
+        if self.k <= self.n_vel + self.n_sync:  # the start: no along-path feedback
+            w[0] = 0.0
+        w = w + ff
         N = np.array(self.gains.N)
-        U = N * np.tanh(np.linalg.solve(b0, w) / N) if self.k > self.n_vel + self.n_sync else np.zeros(4)
+        U = N * np.tanh(np.linalg.solve(b0, w) / N)
         u = [lg * math.tanh(self.ext[0] / lg), self.ext[2], U[2], U[3]]
         F = np.clip(controls_to_forces(self.vehicle, u, G), 0.0, self.vehicle.Fmax)
         self.y_prev, self.bu_prev = y, b0 @ U - ff

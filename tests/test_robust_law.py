@@ -250,19 +250,16 @@ def test_statuses_of_degraded_samples():
     ctrl = _controller(path)
     P = np.asarray(path.jet(0.0)[0])
     yaw = math.pi / 2
-    n = ctrl.n_vel + ctrl.n_sync  # the start: held until the reference restarts at the vehicle's state
-    for k in range(n + 2):
-        assert ctrl.step(k * DT, *P, yaw)[1] == 0
-        assert ctrl.hold_left == max(n - 1 - k, 0)
-    k0 = n + 1
-    assert ctrl.step(k0 * DT, *P, yaw)[1] == STATUS["TIMESTAMP_FAULT"]  # frozen clock: reported, flown
-    assert ctrl.step((k0 + 2) * DT, *(P + [1000.0, 0, 0]), yaw)[1] == STATUS["REJECTED"]
-    assert ctrl.step((k0 + 3) * DT, math.nan, 0, 0, yaw)[1] == STATUS["BAD_MEASUREMENT"]
-    for k in range(k0 + 4, k0 + 4 + N_GAP):
+    assert ctrl.step(0.0, *P, yaw)[1] == 0
+    assert ctrl.step(DT, *P, yaw)[1] == 0
+    assert ctrl.step(DT, *P, yaw)[1] == STATUS["TIMESTAMP_FAULT"]  # frozen clock: reported, flown
+    assert ctrl.step(3 * DT, *(P + [1000.0, 0, 0]), yaw)[1] == STATUS["REJECTED"]
+    assert ctrl.step(4 * DT, math.nan, 0, 0, yaw)[1] == STATUS["BAD_MEASUREMENT"]
+    for k in range(5, 5 + N_GAP):
         ctrl.step(k * DT, math.nan, 0, 0, yaw)
-    assert ctrl.step((k0 + 4 + N_GAP) * DT, *P, yaw)[1] == STATUS["REACQUIRED"]
+    assert ctrl.step((5 + N_GAP) * DT, *P, yaw)[1] == STATUS["REACQUIRED"]
     assert ctrl.hold_left == 0  # a gap shorter than the hold: re-initialised, no control hold
-    k0 = k0 + 5 + N_GAP
+    k0 = 6 + N_GAP
     for k in range(k0, k0 + ctrl.n_hold):
         ctrl.step(k * DT, math.nan, 0, 0, yaw)
     assert ctrl.step((k0 + ctrl.n_hold) * DT, *P, yaw)[1] == STATUS["REACQUIRED"]

@@ -332,14 +332,14 @@ static void qp_reset_state(qp_controller *c)
     c->s_prev = c->sigma_acc = c->s = QP_R(0.0);
     for (i = 0; i < QP_CHANNELS; ++i) {
         for (j = 0; j < QP_OBSERVER_ORDER; ++j) c->z[i][j] = QP_R(0.0);
-        c->ext[i] = c->F[i] = c->xi1[i] = c->U[i] = c->y_prev[i] = c->bu_prev[i] = c->y_start[i] = QP_R(0.0);
+        c->ext[i] = c->F[i] = c->xi1[i] = c->U[i] = c->y_prev[i] = c->bu_prev[i] = QP_R(0.0);
     }
     for (i = 0; i < QP_B0; ++i) c->b0[i] = QP_R(0.0);
     for (i = 0; i < QP_REFERENCE; ++i) c->ref[i] = QP_R(0.0);
     for (i = 0; i < QP_SPACE; ++i) c->P_last[i] = c->P_cand[i] = QP_R(0.0);
     c->d_f = c->params.g;
     c->v_t = c->gains.V_star;
-    c->yaw_last = QP_R(0.0);
+    c->yaw_last = c->y_start = QP_R(0.0);
     c->t_prev = (qp_real)NAN;
     c->gov_left = c->n_since = c->n_rej = c->has_cand = c->n_fail = c->hold_left = c->sync_left = 0;
     c->status = QP_NOT_INITIALISED;
@@ -730,9 +730,10 @@ static int qp_law_step(qp_controller *c, const qp_measurement *meas, qp_real F_o
         c->d_f = p->g;
         c->v_t = gn->V_star;
         c->gov_left = c->hold_left = c->n_since = c->n_rej = c->n_fail = c->has_cand = 0;
-        /* R1b: held until the observer has the vehicle's motion and the reference takes it over */
-        c->hold_left = c->sync_left = qp_samples(QP_VEL_K, c) + qp_samples(QP_SYNC_K, c);
-        for (i = 0; i < QP_CHANNELS; ++i) c->y_start[i] = xi1[i];
+        /* R1b: no along-path feedback until the observer has the vehicle's along-path motion and the
+           reference takes it over */
+        c->sync_left = qp_samples(QP_VEL_K, c) + qp_samples(QP_SYNC_K, c);
+        c->y_start = xi1[0];
         c->initialised = 1;
     } else {
         for (j = 0; j < QP_CHANNELS; ++j) {
@@ -763,6 +764,12 @@ static int qp_law_step(qp_controller *c, const qp_measurement *meas, qp_real F_o
                     for (m = i; m < QP_OBSERVER_ORDER; ++m) acc += ob->tz[m - i] * c->z[j][m];
                     z_new[i] = i < 4 ? acc + ob->tz[4 - i] * c->bu_prev[j] : acc;
                 }
+                if (status == QP_OK && j == 0) {
+                    /* re-acquisition: the reference takes the along-path jump */
+                    qp_real d = xi1[0] - z_new[0];
+                    c->ref[0] = c->ref[0] + d;
+                    xi1[0] = xi1[0] - d;
+                }
                 if (status == QP_OK) z_new[0] = xi1[j]; /* re-acquisition: bumpless, at the measurement */
             }
             for (i = 0; i < QP_OBSERVER_ORDER; ++i) c->z[j][i] = z_new[i];
@@ -772,14 +779,10 @@ static int qp_law_step(qp_controller *c, const qp_measurement *meas, qp_real F_o
         if (c->sync_left > 0) {
             c->sync_left -= 1;
             if (c->sync_left == qp_samples(QP_SYNC_K, c) && status == QP_OK) {
-                /* the rates from xi~1's mean rate since the first sample, higher estimates 0 */
-                qp_real h = (qp_real)qp_samples(QP_VEL_K, c) * dt;
-                for (j = 0; j < QP_CHANNELS; ++j) {
-                    qp_real dy = xi1[j] - c->y_start[j];
-                    c->z[j][0] = xi1[j];
-                    c->z[j][1] = (j == 3 ? qp_wrap(dy) : dy) / h;
-                    for (i = 2; i < QP_OBSERVER_ORDER; ++i) c->z[j][i] = QP_R(0.0);
-                }
+                /* the along-path rate from xi~1's mean rate since the first sample, higher estimates 0 */
+                c->z[0][0] = xi1[0];
+                c->z[0][1] = (xi1[0] - c->y_start) / ((qp_real)qp_samples(QP_VEL_K, c) * dt);
+                for (i = 2; i < QP_OBSERVER_ORDER; ++i) c->z[0][i] = QP_R(0.0);
             }
             if (c->sync_left == 0) {
                 /* the reference restarts at the estimated along-path position and speed with no
@@ -855,6 +858,7 @@ static int qp_law_step(qp_controller *c, const qp_measurement *meas, qp_real F_o
     for (i = 0; i < QP_CHANNELS; ++i)
         w[i] = -c->z[i][4] - gn->gamma[0] * xi1[i] - gn->gamma[1] * c->z[i][1]
                - gn->gamma[2] * c->z[i][2] - gn->gamma[3] * c->z[i][3];
+    if (c->sync_left > 0) w[0] = QP_R(0.0); /* R1b: the start, along-path feedback off */
     for (i = 0; i < QP_CHANNELS; ++i) w[i] = w[i] + ff[i];
     if (c->hold_left > 0) {
         c->hold_left -= 1;

@@ -184,7 +184,7 @@ class ObserverController:
         self.b0 = [0.0] * 16
         self._y_prev = [0.0] * 4
         self._bu_prev = [0.0] * 4
-        self._y_start = [0.0] * 4
+        self._y_start = 0.0
         self.reference.reset()
         self.hover.reset()
         self.inertia.reset()
@@ -353,9 +353,11 @@ class ObserverController:
                     self.hover.reset()
                     self.v_t = self.speed
                     self.gov_left = 0
-                    # R1b: held until the observer has the vehicle's motion and the reference takes it over
-                    self.hold_left = self.sync_left = self.n_vel + self.n_sync
-                    self._y_start = list(xi1)
+                    # R1b: no along-path feedback until the observer has the vehicle's along-path motion
+                    # and the reference takes it over
+                    self.hold_left = 0
+                    self.sync_left = self.n_vel + self.n_sync
+                    self._y_start = xi1[0]
             if first and status != STATUS_OK:
                 return self._hover(status)
         good = status == STATUS_OK
@@ -365,8 +367,12 @@ class ObserverController:
         observer = self.observer
         if not first:
             if good and reinit:
-                # re-acquisition: position-level estimates to the measurement (bumpless)
+                # re-acquisition: position-level estimates to the measurement (bumpless); the reference
+                # takes the along-path jump (the path is followed from where the vehicle is found)
                 observer.update_open_loop(self._bu_prev)
+                d = xi1[0] - float(observer.z[0, 0])
+                reference.ref[0] = reference.ref[0] + d
+                xi1[0] = xi1[0] - d
                 observer.z[:, 0] = xi1
                 if hold:
                     self.hold_left = self.n_hold
@@ -378,11 +384,9 @@ class ObserverController:
                 # R1b: a start in motion (a restart in flight)
                 self.sync_left -= 1
                 if self.sync_left == self.n_sync and good:
-                    # the rates from xi~1's mean rate since the first sample, higher estimates 0
-                    h = self.n_vel * self.dt
-                    for j in range(4):
-                        dy = xi1[j] - self._y_start[j]
-                        observer.z[j, :] = (xi1[j], (wrap_angle(dy) if j == 3 else dy) / h, 0.0, 0.0, 0.0)
+                    # the along-path rate from xi~1's mean rate since the first sample, higher estimates 0
+                    rate = (xi1[0] - self._y_start) / (self.n_vel * self.dt)
+                    observer.z[0, :] = (xi1[0], rate, 0.0, 0.0, 0.0)
                 if self.sync_left == 0:
                     # the reference restarts at the estimated along-path position and speed with no
                     # acceleration or jerk, the observer keeps the rest (ref + z unchanged: bumpless; the
@@ -439,6 +443,8 @@ class ObserverController:
         # 7f. U = sat_N(b0^-1 (w + ff)), held at 0 while the observer settles
         g1, g2, g3, g4 = gains.gamma
         w = [-Z[i][4] - g1 * xi1[i] - g2 * Z[i][1] - g3 * Z[i][2] - g4 * Z[i][3] for i in range(4)]
+        if self.sync_left > 0:
+            w[0] = 0.0  # R1b: the start, along-path feedback off
         wf = [w[0] + ff[0], w[1] + ff[1], w[2] + ff[2], w[3] + ff[3]]
         v = None
         if self.hold_left > 0:
