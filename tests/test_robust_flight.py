@@ -267,6 +267,8 @@ SWEEP_CASES = [
     ("line", 3.0, {"type": "teleport", "time": 7.0, "offset": [0.0, 0.0, -0.3]}, {"end": [60.0, 16.0, 7.0]}),
     ("spline", 3.0, {"type": "teleport", "time": 5.0, "offset": [0.0, 0.0, 0.3]}, None),
     ("surface", 3.0, {"type": "teleport", "time": 6.0, "offset": [0.0, 0.3, 0.0]}, None),
+    # 1 m up onto the next coil (1.5 m apart): re-acquired there, the reference takes the along-path jump (R9)
+    ("default", 1.0, {"type": "teleport", "time": 6.0, "offset": [0.0, 0.0, 1.0]}, None),
 ]
 
 
@@ -277,10 +279,20 @@ def test_faults_beyond_the_matrix_recover(name, speed, entry, path):
                  engine="c")
     r = flight.result
     assert np.max(r["dist"][r["t"] >= t_back]) <= 0.02, np.max(r["dist"][r["t"] >= t_back])
-    assert np.max(r["dist"][r["t"] >= entry["time"]]) < 0.5  # no excursion on the way back
+    jump = float(np.linalg.norm(entry.get("offset", [0.0, 0.0, 0.0])))
+    assert np.max(r["dist"][r["t"] >= entry["time"]]) < 0.2 + jump  # no excursion on the way back
     _assert_forces_in_range(flight)
     if entry["type"] == "teleport":
         assert flight.summary["degraded"]["reacquired"] >= 1
+
+
+def test_restart_in_flight_with_noise_recovers():
+    entry = {"type": "restart", "time": 8.0}
+    flight = fly("figure-eight", speed=1.0, duration=15.0, transient=8.0, faults=[entry], engine="c",
+                 disturbances={"noise_position": 1e-3, "noise_yaw": 1e-3})
+    r = flight.result
+    assert np.max(r["dist"][r["t"] >= 13.0]) <= 0.02
+    _assert_forces_in_range(flight)
 
 
 def test_restart_in_flight_takes_the_vehicle_s_motion_over_without_a_speed_dip():
