@@ -68,8 +68,8 @@ ROBUST = {
     "N_GAP": (10, "bad samples after which the next accepted one re-acquires"),
     "N_RESEARCH": (5, "consecutive projection failures before a global re-search"),
     "HOLD_K": (6.0, "control hold after a re-acquisition: floor(HOLD_K / (k dt) + 0.5) samples"),
-    "VEL_K": (1.5, "start: the observer's rates from xi~1's mean rate over floor(VEL_K / (k dt) + 0.5) samples"),
-    "SYNC_K": (3.0, "start: the reference restarts at the estimated along-path state and the hold ends SYNC_K / k later"),
+    "VEL_K": (1.5, "start: the along-path observer's rate from xi~1's mean rate over floor(VEL_K / (k dt) + 0.5) samples"),
+    "SYNC_K": (3.0, "start: SYNC_K / k later the reference restarts at the estimated along-path state, feedback on"),
     "CLOCK_TOL": (0.5, "timestamp fault when |t - t_prev - dt| > CLOCK_TOL dt"),
 }
 
@@ -213,7 +213,7 @@ STRUCTS: dict[str, list[tuple[str, str, tuple[str, ...], str]]] = {
         ("has_cand", "int", (), "1: P_cand is set"),
         ("n_fail", "int", (), "consecutive projection failures"),
         ("hold_left", "int", (), "samples of control hold left after a re-acquisition"),
-        ("sync_left", "int", (), "samples until the reference re-sync"),
+        ("sync_left", "int", (), "samples of the start left (no along-path feedback until the reference restart)"),
         ("y_start", _R, (), "xi~1[0] of the first sample (the start's along-path rate)"),
         ("t_prev", _R, (), "last finite timestamp (NaN before one; diagnostics only)"),
     ],

@@ -67,9 +67,9 @@ extern "C" {
 #define QP_OMEGA_R QP_R(1.5)  /* reference filter (p + OMEGA_R)^3 from rest to the target speed (rad/s) */
 #define QP_R_MAX QP_R(2.5)  /* governor: heading-rate bound V kappa (rad/s) */
 #define QP_SECH2_MIN QP_R(0.5)  /* floor of sech^2(ubar1 / (l g)) in b0 at the reference flight state */
-#define QP_SYNC_K QP_R(3.0)  /* start: the reference restarts at the estimated along-path state and the hold ends SYNC_K / k later */
+#define QP_SYNC_K QP_R(3.0)  /* start: SYNC_K / k later the reference restarts at the estimated along-path state, feedback on */
 #define QP_TAU_H QP_R(1.0)  /* time constant of the hover-thrust estimate d_f (s) */
-#define QP_VEL_K QP_R(1.5)  /* start: the observer's rates from xi~1's mean rate over floor(VEL_K / (k dt) + 0.5) samples */
+#define QP_VEL_K QP_R(1.5)  /* start: the along-path observer's rate from xi~1's mean rate over floor(VEL_K / (k dt) + 0.5) samples */
 #define QP_V_BOUND_FACTOR QP_R(3.0)  /* gate: see V_BOUND_MIN */
 #define QP_V_BOUND_MIN QP_R(5.0)  /* gate: v_bound = max(V_BOUND_MIN, V_BOUND_FACTOR V*) (m/s) */
 #define QP_YAW_RATE_BOUND QP_R(6.0)  /* gate: yaw rate bound (rad/s) */
@@ -187,7 +187,7 @@ typedef struct {
     int has_cand;  /* 1: P_cand is set */
     int n_fail;  /* consecutive projection failures */
     int hold_left;  /* samples of control hold left after a re-acquisition */
-    int sync_left;  /* samples until the reference re-sync */
+    int sync_left;  /* samples of the start left (no along-path feedback until the reference restart) */
     qp_real y_start;  /* xi~1[0] of the first sample (the start's along-path rate) */
     qp_real t_prev;  /* last finite timestamp (NaN before one; diagnostics only) */
 } qp_controller;

@@ -352,10 +352,9 @@ class ObserverController:
                     reference.reset()
                     self.hover.reset()
                     self.v_t = self.speed
-                    self.gov_left = 0
+                    self.gov_left = self.hold_left = 0
                     # R1b: no along-path feedback until the observer has the vehicle's along-path motion
                     # and the reference takes it over
-                    self.hold_left = 0
                     self.sync_left = self.n_vel + self.n_sync
                     self._y_start = xi1[0]
             if first and status != STATUS_OK:
