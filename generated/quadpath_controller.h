@@ -56,7 +56,8 @@ extern "C" {
 #define QP_GATE_POS QP_R(0.15)  /* gate: position jump allowed beyond v_bound times the elapsed samples (m) */
 #define QP_GATE_YAW QP_R(0.3)  /* gate: yaw jump allowed beyond YAW_RATE_BOUND times the elapsed samples (rad) */
 #define QP_GOV_EVERY 10  /* governor: samples between two evaluations */
-#define QP_GOV_SAMPLES 8  /* governor: look-ahead intervals (GOV_SAMPLES + 1 curvature samples) */
+#define QP_GOV_HOLD QP_R(5.0)  /* governor: a lowered target is held this long (s) before it may rise (7.5 / OMEGA_R) */
+#define QP_GOV_SAMPLES 32  /* governor: look-ahead intervals (GOV_SAMPLES + 1 curvature samples) */
 #define QP_HOLD_K QP_R(6.0)  /* control hold after a re-acquisition: floor(HOLD_K / (k dt) + 0.5) samples */
 #define QP_LOOK QP_R(1.5)  /* governor: look-ahead along the path at V* (s) */
 #define QP_MU_MAX QP_R(2.0)  /* upper clamp of mu */
@@ -65,7 +66,7 @@ extern "C" {
 #define QP_N_JUMP 25  /* consistent rejected samples accepted as a persistent jump (re-acquisition) */
 #define QP_N_RESEARCH 5  /* consecutive projection failures before a global re-search */
 #define QP_OMEGA_R QP_R(1.5)  /* reference filter (p + OMEGA_R)^3 from rest to the target speed (rad/s) */
-#define QP_R_MAX QP_R(2.5)  /* governor: heading-rate bound V kappa (rad/s) */
+#define QP_R_MAX QP_R(4.0)  /* governor: default heading-rate bound V kappa (rad/s), qp_params.max_heading_rate = 0 */
 #define QP_SECH2_MIN QP_R(0.5)  /* floor of sech^2(ubar1 / (l g)) in b0 at the reference flight state */
 #define QP_SYNC_K QP_R(3.0)  /* start: SYNC_K / k later the reference restarts at the estimated along-path state, feedback on */
 #define QP_TAU_H QP_R(1.0)  /* time constant of the hover-thrust estimate d_f (s) */
@@ -75,7 +76,7 @@ extern "C" {
 #define QP_YAW_RATE_BOUND QP_R(6.0)  /* gate: yaw rate bound (rad/s) */
 
 /* Error codes of qp_init (negative; the field named is the one that was rejected). */
-#define QP_EINVAL_PARAMS (-1)  /* params (vehicle, g, l, dt, pos_limit) */
+#define QP_EINVAL_PARAMS (-1)  /* params (vehicle, g, l, dt, pos_limit, max_heading_rate) */
 #define QP_EINVAL_GAINS (-2)  /* gains */
 #define QP_EINVAL_PATH (-3)  /* path */
 #define QP_EINVAL_OBSERVER (-4)  /* observer tables (not finite, or for another dt) */
@@ -130,6 +131,7 @@ typedef struct {
     qp_real F_max;  /* per-rotor force limit (N); 0 = no limit (forces are then not clipped) */
     qp_real dt;  /* sample time (s) */
     qp_real pos_limit;  /* a measurement with |(x, y, z)| > pos_limit is rejected (m) */
+    qp_real max_heading_rate;  /* governor's heading-rate bound V kappa (rad/s); 0 = QP_R_MAX */
 } qp_params;
 
 typedef struct {
@@ -179,6 +181,7 @@ typedef struct {
     qp_real d_f;  /* hover-thrust estimate d_f (m s^-2) */
     qp_real v_t;  /* target speed of the governor (m/s) */
     int gov_left;  /* samples until the next governor evaluation */
+    int gov_hold;  /* governor evaluations the lowered target v_t is still held */
     qp_real P_last[QP_SPACE];  /* position of the last good sample (gate, bad-sample b0) */
     qp_real yaw_last;  /* yaw of the last good sample */
     int n_since;  /* samples since the last good one */
