@@ -73,11 +73,12 @@ extern "C" {
 #define QP_RHO2_MIN QP_R(0.9)  /* inertia estimate: beta moves only while the window's squared correlation of Y and phi exceeds it */
 #define QP_R_MAX QP_R(4.0)  /* governor: default heading-rate bound V kappa (rad/s), qp_params.max_heading_rate = 0 */
 #define QP_SECH2_MIN QP_R(0.5)  /* floor of sech^2(ubar1 / (l g)) in b0 at the reference flight state */
-#define QP_SYNC_K QP_R(6.0)  /* reference re-sync to the observer's speed estimate floor(SYNC_K / (k dt) + 0.5) samples in */
+#define QP_SYNC_K QP_R(3.0)  /* start: SYNC_K / k later the reference restarts at the estimated along-path state, feedback on */
 #define QP_TAU_B QP_R(0.5)  /* inertia estimate: low-pass of beta towards the least-squares slope (s) */
 #define QP_TAU_H QP_R(1.0)  /* time constant of the hover-thrust estimate d_f (s) */
 #define QP_TAU_HP QP_R(0.1)  /* inertia estimate: second-order washout of the regression (s) */
 #define QP_TAU_W QP_R(10.0)  /* inertia estimate: exponential window of the least squares (s) */
+#define QP_VEL_K QP_R(1.5)  /* start: the along-path observer's rate from xi~1's mean rate over floor(VEL_K / (k dt) + 0.5) samples */
 #define QP_V_BOUND_FACTOR QP_R(3.0)  /* gate: see V_BOUND_MIN */
 #define QP_V_BOUND_MIN QP_R(5.0)  /* gate: v_bound = max(V_BOUND_MIN, V_BOUND_FACTOR V*) (m/s) */
 #define QP_X_MIN QP_R(0.01)  /* inertia estimate: excitation floor of the window ((rad/s^2)^2); below it beta is frozen */
@@ -199,7 +200,8 @@ typedef struct {
     int has_cand;  /* 1: P_cand is set */
     int n_fail;  /* consecutive projection failures */
     int hold_left;  /* samples of control hold left after a re-acquisition */
-    int sync_left;  /* samples until the reference re-sync */
+    int sync_left;  /* samples of the start left (no along-path feedback until the reference restart) */
+    qp_real y_start;  /* xi~1[0] of the first sample (the start's along-path rate) */
     qp_real t_prev;  /* last finite timestamp (NaN before one; diagnostics only) */
     qp_real beta;  /* attitude input-gain estimate scaling b0's columns 1..3 (step 9b; 1 when off) */
     qp_real ie_phi[QP_OBSERVER_ORDER][QP_ATTITUDE];  /* step 9b: U1..U3 through the observer's five lags */
