@@ -88,6 +88,7 @@ from quadpath.paths.projection import SEARCH_SAMPLES, arc_increment, global_sear
 N_RESEARCH = ROBUST["N_RESEARCH"][0]
 HOLD_K = ROBUST["HOLD_K"][0]
 SYNC_K = ROBUST["SYNC_K"][0]
+VEL_K = ROBUST["VEL_K"][0]
 
 
 class ObserverController:
@@ -162,6 +163,7 @@ class ObserverController:
         self.n_hold = math.floor(HOLD_K / (gains.k * dt) + 0.5)
         self.n_gov_hold = math.floor(GOV_HOLD / (GOV_EVERY * dt) + 0.5)
         self.n_sync = math.floor(SYNC_K / (gains.k * dt) + 0.5)
+        self.n_vel = math.floor(VEL_K / (gains.k * dt) + 0.5)
         self.reference = Reference(dt)
         self.hover = HoverEstimate(self.g, self.l, dt)
         self.inertia_estimate = bool(inertia_estimate)
@@ -185,6 +187,7 @@ class ObserverController:
         self.b0 = [0.0] * 16
         self._y_prev = [0.0] * 4
         self._bu_prev = [0.0] * 4
+        self._y_start = 0.0
         self.reference.reset()
         self.hover.reset()
         self.inertia.reset()
@@ -348,7 +351,10 @@ class ObserverController:
                     self.hover.reset()
                     self.v_t = self.speed
                     self.gov_left = self.gov_hold = self.hold_left = 0
-                    self.sync_left = self.n_sync
+                    # R1b: no along-path feedback until the observer has the vehicle's along-path motion
+                    # and the reference takes it over
+                    self.sync_left = self.n_vel + self.n_sync
+                    self._y_start = xi1[0]
             if first and status != STATUS_OK:
                 return self._hover(status)
         good = status == STATUS_OK
@@ -358,8 +364,12 @@ class ObserverController:
         observer = self.observer
         if not first:
             if good and reinit:
-                # re-acquisition: position-level estimates to the measurement (bumpless)
+                # re-acquisition: position-level estimates to the measurement (bumpless); the reference
+                # takes the along-path jump (the path is followed from where the vehicle is found)
                 observer.update_open_loop(self._bu_prev)
+                d = xi1[0] - float(observer.z[0, 0])
+                reference.ref[0] = reference.ref[0] + d
+                xi1[0] = xi1[0] - d
                 observer.z[:, 0] = xi1
                 if hold:
                     self.hold_left = self.n_hold
@@ -368,11 +378,25 @@ class ObserverController:
             else:
                 observer.update_open_loop(self._bu_prev)
             if self.sync_left > 0:
-                # the reference takes over the observer's along-path speed estimate
+                # R1b: a start in motion (a restart in flight)
                 self.sync_left -= 1
+                if self.sync_left == self.n_sync and good:
+                    # the along-path rate from xi~1's mean rate since the first sample, higher estimates 0
+                    rate = (xi1[0] - self._y_start) / (self.n_vel * self.dt)
+                    observer.z[0, :] = (xi1[0], rate, 0.0, 0.0, 0.0)
                 if self.sync_left == 0:
-                    reference.ref[1] = reference.ref[1] + float(observer.z[0, 1])
-                    observer.z[0, 1] = 0.0
+                    # the reference restarts at the estimated along-path position and speed with no
+                    # acceleration or jerk, the observer keeps the rest (ref + z unchanged: bumpless; the
+                    # noisy acceleration and jerk estimates stay out of the reference)
+                    ref = reference.ref
+                    if good:
+                        xi1[0] = xi1[0] - float(observer.z[0, 0])
+                    for i in range(4):
+                        zi = float(observer.z[0, i])
+                        if i < 2:
+                            ref[i], observer.z[0, i] = ref[i] + zi, 0.0
+                        else:
+                            ref[i], observer.z[0, i] = 0.0, zi + ref[i]
         Z = observer.z.tolist()
         if good:
             yaw_b0 = yaw
@@ -423,6 +447,8 @@ class ObserverController:
         # 7f. U = sat_N(b0^-1 (w + ff)), held at 0 while the observer settles
         g1, g2, g3, g4 = gains.gamma
         w = [-Z[i][4] - g1 * xi1[i] - g2 * Z[i][1] - g3 * Z[i][2] - g4 * Z[i][3] for i in range(4)]
+        if self.sync_left > 0:
+            w[0] = 0.0  # R1b: the start, along-path feedback off
         wf = [w[0] + ff[0], w[1] + ff[1], w[2] + ff[2], w[3] + ff[3]]
         v = None
         if self.hold_left > 0:
