@@ -269,6 +269,22 @@ def test_nonfinite_state_is_reported_and_reset():
     assert status == 0 and ctrl.initialised and np.all(np.isfinite(F))
 
 
+def test_b0_falls_back_to_the_previous_step_when_both_evaluations_fail():
+    """Step 7d: reference-state b not finite, then nominal_b not finite: b0 stays the previous
+    step's (the C twin keeps c->b0), so the control is not dropped to zero."""
+    path = Circle(1.5, center=(0.0, 0.0, 1.0))
+    ctrl = _controller(path)
+    P = path.jet(0.0)[0]
+    for k in range(3):
+        ctrl.step(k * DT, *P, math.pi / 2)
+    before = list(ctrl.b0)
+    assert any(v != 0.0 for v in before)
+    nan16 = ([math.nan] * 16,)
+    ctrl._normal_form_b = ctrl._nominal_b = lambda *args: nan16
+    F, status = ctrl.step(3 * DT, *P, math.pi / 2)
+    assert ctrl.b0 == before and status == 0 and np.all(np.isfinite(F))
+
+
 def test_statuses_of_degraded_samples():
     path = Circle(1.5, center=(0.0, 0.0, 1.0))
     ctrl = _controller(path)

@@ -243,7 +243,8 @@ class ObserverController:
         return s0
 
     def _b0(self, P, yaw, jet, yaw_jet, f, mu) -> list[float]:
-        """Step 7d: b at the reference flight state over mu; the nominal b0 if that fails."""
+        """Step 7d: b at the reference flight state over mu; the nominal b0 if that fails; the
+        previous step's b0 if that fails too (as the C twin)."""
         tail = () if yaw_jet is None else (yaw_jet,)
         try:
             x16 = reference_state(P, yaw, f, mu, self.g, self._lg)
@@ -254,7 +255,7 @@ class ObserverController:
         if b0 is None:
             (b0,) = self._nominal_b(yaw, jet, self._params, *tail)
             if not finite(b0):
-                b0 = [0.0] * 16
+                b0 = self.b0
         return b0
 
     def step(self, t: float, x: float, y: float, z: float, yaw: float) -> tuple[tuple, int]:
