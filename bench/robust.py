@@ -5,6 +5,7 @@ observer law, flown from the shipped scenarios with overrides (the rows of READM
     python -m bench.robust faults speed    # some of: faults mismatch speed noise
     python -m bench.robust --engine c      # the C flight engine (needs the robust C controller)
     python -m bench.robust --no-inertia-estimate mismatch   # controller.inertia_estimate = false
+    python -m bench.robust --engine c --k 20 noise          # controller.k = 20 (the observer gain)
     python -m bench.robust --engine c sweep                 # faults beyond the matrix (about 5000 flights)
     python -m bench.robust --engine c sweep --paths figure-eight --kinds restart,teleport --times 6,8
 
@@ -36,7 +37,7 @@ from quadpath.scenario import example_scenario_paths, parse_scenario, run_scenar
 from quadpath.scenario.run import SharedBuilds
 
 SCENARIOS = {p.stem: p for p in example_scenario_paths()}
-CONTROLLER: dict = {}  # [controller] overrides of every flight (--no-inertia-estimate)
+CONTROLLER: dict = {}  # [controller] overrides of every flight (--no-inertia-estimate, --k)
 
 
 def fly(name: str, engine: str = "python", *, speed=None, duration=None, transient=None, path=None,
@@ -266,6 +267,7 @@ def main(argv=None) -> None:
     parser.add_argument("--engine", choices=("python", "c"), default="python")
     parser.add_argument("--no-inertia-estimate", action="store_true",
                         help="fly with controller.inertia_estimate = false (mismatch drops inertia x0.5, x2, x3)")
+    parser.add_argument("--k", type=float, help="fly with controller.k = K (the observer gain; default: the scenario's)")
     parser.add_argument("--paths", help="sweep: comma-separated scenario names (default: every observer scenario)")
     parser.add_argument("--kinds", help="sweep: comma-separated prefixes of the fault kinds (default: all)")
     parser.add_argument("--times", help="sweep: comma-separated fault times in s (default 3..14 step 1)")
@@ -273,6 +275,8 @@ def main(argv=None) -> None:
     args = parser.parse_args(argv)
     if args.no_inertia_estimate:
         CONTROLLER["inertia_estimate"] = False
+    if args.k is not None:
+        CONTROLLER["k"] = args.k
     unknown = sorted(set(args.groups) - set(GROUPS))
     if unknown:
         parser.error(f"groups: unknown {', '.join(unknown)}; expected some of {', '.join(GROUPS)}")
