@@ -333,6 +333,7 @@ static void qp_reset_state(qp_controller *c)
     c->s_prev = c->sigma_acc = c->s = QP_R(0.0);
     for (i = 0; i < QP_CHANNELS; ++i) {
         for (j = 0; j < QP_OBSERVER_ORDER; ++j) c->z[i][j] = QP_R(0.0);
+        for (j = 0; j < QP_BLIND; ++j) c->zb[i][j] = QP_R(0.0);
         c->ext[i] = c->F[i] = c->xi1[i] = c->U[i] = c->y_prev[i] = c->bu_prev[i] = QP_R(0.0);
     }
     for (i = 0; i < QP_B0; ++i) c->b0[i] = QP_R(0.0);
@@ -365,6 +366,7 @@ static int qp_state_finite(const qp_controller *c)
     for (i = 0; i < QP_REGRESSION; ++i) acc += c->ie_hp0[i] * QP_R(0.0) + c->ie_hp1[i] * QP_R(0.0);
     for (i = 0; i < QP_CHANNELS; ++i) {
         for (j = 0; j < QP_OBSERVER_ORDER; ++j) acc += c->z[i][j] * QP_R(0.0);
+        for (j = 0; j < QP_BLIND; ++j) acc += c->zb[i][j] * QP_R(0.0);
         acc += c->ext[i] * QP_R(0.0) + c->y_prev[i] * QP_R(0.0) + c->bu_prev[i] * QP_R(0.0)
                + c->F[i] * QP_R(0.0) + c->ref[i] * QP_R(0.0);
     }
@@ -687,7 +689,7 @@ static int qp_law_step(qp_controller *c, const qp_measurement *meas, qp_real F_o
     qp_real LU[QP_AUGMENTED][QP_AUGMENTED], rhs[QP_AUGMENTED][QP_AUGMENTED];
     qp_real s = c->s_prev, warm = c->s_prev, s0, yaw_b0, dt = p->dt, lg = p->l * p->g, snap, mu, d, dn, f_ref[QP_SPACE];
     qp_real v_bound = QP_V_BOUND_FACTOR * gn->V_star > QP_V_BOUND_MIN ? QP_V_BOUND_FACTOR * gn->V_star : QP_V_BOUND_MIN;
-    int status = QP_OK, first = 0, jet_ok = 1, reacq = 0, reinit = 0, hold = 0, tfault = 0, i, j;
+    int status = QP_OK, first = 0, jet_ok = 1, reacq = 0, reinit = 0, hold = 0, gap_end = 0, tfault = 0, i, j;
 
     for (i = 0; i < QP_YAW_JET; ++i) yaw_jet[i] = QP_R(0.0);
     P[0] = meas->x;
@@ -732,7 +734,7 @@ static int qp_law_step(qp_controller *c, const qp_measurement *meas, qp_real F_o
         if (status == QP_OK && c->n_since >= QP_N_GAP) {
             /* a gap ended: warm start from a search, re-initialise; hold after a gap as long as the hold */
             reacq = reinit = 1;
-            if (c->n_since >= qp_samples(QP_HOLD_K, c)) hold = 1;
+            if (c->n_since >= qp_samples(QP_HOLD_K, c)) hold = gap_end = 1; /* R10: blind as long as the hold */
         }
     }
 
@@ -840,10 +842,35 @@ static int qp_law_step(qp_controller *c, const qp_measurement *meas, qp_real F_o
                     xi1[0] = xi1[0] - d;
                 }
                 if (status == QP_OK) z_new[0] = xi1[j]; /* re-acquisition: bumpless, at the measurement */
+                if (status != QP_OK) {
+                    /* R10: the averaged estimates follow the known input; once blind longer than a
+                       persistent jump takes (a dropout), dead reckoning goes on from them */
+                    qp_real c2 = c->zb[j][0], c3 = c->zb[j][1], c4 = c->zb[j][2];
+                    c->zb[j][0] = c2 + dt * c3;
+                    c->zb[j][1] = c3 + dt * (c4 + c->bu_prev[j]);
+                    if (c->n_since == QP_N_JUMP + 1)
+                        for (i = 0; i < QP_BLIND; ++i) z_new[i + 2] = c->zb[j][i];
+                }
             }
             for (i = 0; i < QP_OBSERVER_ORDER; ++i) c->z[j][i] = z_new[i];
+            if (status == QP_OK && !reinit) {
+                /* R10: complementary filter of the acceleration, jerk and lumped estimates: their average
+                   over BLIND_TAU plus the known input's integral (the blind mode's start) */
+                qp_real a = dt / QP_BLIND_TAU, c2 = c->zb[j][0], c3 = c->zb[j][1], c4 = c->zb[j][2];
+                c->zb[j][2] = c4 + a * (c->z[j][4] - c4);
+                c->zb[j][1] = c3 + dt * (c4 + c->bu_prev[j]) + a * (c->z[j][3] - c3);
+                c->zb[j][0] = c2 + dt * c3 + a * (c->z[j][2] - c2);
+            }
         }
-        if (status == QP_OK && hold) c->hold_left = qp_samples(QP_HOLD_K, c);
+        if (status == QP_OK && hold) {
+            c->hold_left = qp_samples(QP_HOLD_K, c);
+            if (gap_end && c->sync_left == 0) {
+                /* R10: after a gap the along-path channel restarts as at a start in motion (R1b): its rate
+                   from the mean rate of the first samples, then the reference takes it */
+                c->sync_left = qp_samples(QP_VEL_K, c) + qp_samples(QP_SYNC_K, c) + 1;
+                c->y_start = xi1[0];
+            }
+        }
         /* R1b: a start in motion (a restart in flight) */
         if (c->sync_left > 0) {
             c->sync_left -= 1;

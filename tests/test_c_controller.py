@@ -764,3 +764,18 @@ def test_codegen_curve_emits_spline_tables(tmp_path):
         rc, got = jet(float(s))
         want = path.jet(float(s))
         assert rc == 0 and np.max(np.abs(got - want)) <= 1e-11 * (1 + np.max(np.abs(want)))
+
+
+def test_blind_mode_r10_matches_python_through_a_1_s_dropout_with_noise():
+    """R10 (averaged higher estimates for the dead reckoning, the along-path re-sync after the gap) in
+    lockstep: a 1 s NaN dropout with 0.5 mm of measurement noise, C double build vs the Python
+    controller's forces to <= 1e-9 relative, the same statuses; the flight comes back to the path."""
+    path = helix()
+    ctrl = Shadow(path)
+    noise = DropoutNoise(first=3000, last=3500, position=0.0005)
+    res = simulate(path, ctrl, 12.0, initial_state(path, offset_e1=0.1), noise=noise)
+    statuses = [(sp, sc) for _Fp, sp, _Fc, sc in ctrl.records]
+    assert all(sp == sc for sp, sc in statuses)
+    assert sum(sp == 1 for sp, _ in statuses) == 500
+    assert max_relative_force_gap(ctrl.records) <= 1e-9
+    assert np.max(res["dist"][res["t"] > 10.0]) < 0.02

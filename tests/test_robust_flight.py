@@ -361,3 +361,21 @@ def test_restart_in_flight_takes_the_vehicle_s_motion_over_without_a_speed_dip()
     after = r["t"] >= 8.0
     assert np.max(np.abs(r["sigma_dot"][after] - 1.0)) < 0.1
     assert np.max(np.abs(r["pitch"][after])) < math.radians(20)
+
+
+@pytest.mark.parametrize("engine", ["python", "c"])
+@pytest.mark.parametrize("t_fault", [4.0, 8.0])
+def test_a_1_s_dropout_with_measurement_noise_recovers(t_fault, engine):
+    """R10 blind mode: circle-disturbed (0.5 mm / 0.5 mrad noise, wind from 5 s, +20 % mass and
+    inertia) blind for 1 s: the dead reckoning starts from the averaged acceleration, jerk and lumped
+    estimates (the k = 30 estimates' noise made it run away, tens of metres), and after the gap the
+    along-path channel re-syncs as at a start in motion: back within 2 cm 5 s after the gap."""
+    entry = {"type": "dropout", "time": t_fault, "duration": 1.0}
+    flight = fly("circle-disturbed", duration=t_fault + 8.0, transient=t_fault, faults=[entry], engine=engine)
+    r = flight.result
+    after = r["t"] >= t_fault + 1.0 + 5.0
+    blind = (r["t"] >= t_fault) & (r["t"] <= t_fault + 1.0)
+    assert np.max(r["dist"][blind]) < 0.3  # bounded while blind
+    assert np.max(r["dist"][after]) <= 0.02, np.max(r["dist"][after])
+    assert flight.summary["degraded"]["reacquired"] >= 1
+    _assert_forces_in_range(flight)

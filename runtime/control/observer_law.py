@@ -89,6 +89,8 @@ N_RESEARCH = ROBUST["N_RESEARCH"][0]
 HOLD_K = ROBUST["HOLD_K"][0]
 SYNC_K = ROBUST["SYNC_K"][0]
 VEL_K = ROBUST["VEL_K"][0]
+BLIND_TAU = ROBUST["BLIND_TAU"][0]
+N_JUMP = ROBUST["N_JUMP"][0]
 
 
 class ObserverController:
@@ -188,6 +190,7 @@ class ObserverController:
         self._y_prev = [0.0] * 4
         self._bu_prev = [0.0] * 4
         self._y_start = 0.0
+        self._zb = [[0.0, 0.0, 0.0] for _ in range(4)]
         self.reference.reset()
         self.hover.reset()
         self.inertia.reset()
@@ -265,7 +268,7 @@ class ObserverController:
         gate = self.gate
         reference = self.reference
         status = STATUS_OK
-        first = reacq = reinit = hold = False
+        first = reacq = reinit = hold = gap_end = False
         # 1. validate the measurement (t is not used by the law)
         try:
             x, y, z, yaw = float(x), float(y), float(z), float(yaw)
@@ -293,6 +296,7 @@ class ObserverController:
                 # after a persistent jump the control also holds while the observer settles
                 reacq = reinit = True
                 hold = verdict == JUMP or gate.n_since >= self.n_hold  # a jump, or a gap as long as the hold
+                gap_end = gate.n_since >= self.n_hold  # R10: blind at least as long as the hold
         s = self.s_prev
         if not self.initialised:
             # 2. first valid sample: global search
@@ -374,10 +378,39 @@ class ObserverController:
                 observer.z[:, 0] = xi1
                 if hold:
                     self.hold_left = self.n_hold
+                    if gap_end and self.sync_left == 0:
+                        # R10: after a gap the along-path channel restarts as at a start in motion (R1b):
+                        # its rate from the mean rate of the first samples, then the reference takes it
+                        self.sync_left = self.n_vel + self.n_sync + 1
+                        self._y_start = xi1[0]
             elif good:
                 observer.update(self._y_prev, xi1, self._bu_prev)
+                # R10: complementary filter of the acceleration, jerk and lumped estimates: their
+                # average over BLIND_TAU plus the known input's integral (the blind mode's start)
+                a = self.dt / BLIND_TAU
+                dt = self.dt
+                bu = self._bu_prev
+                zo = observer.z
+                for i in range(4):
+                    cb = self._zb[i]
+                    c2, c3, c4 = cb
+                    cb[2] = c4 + a * (float(zo[i, 4]) - c4)
+                    cb[1] = c3 + dt * (c4 + bu[i]) + a * (float(zo[i, 3]) - c3)
+                    cb[0] = c2 + dt * c3 + a * (float(zo[i, 2]) - c2)
             else:
                 observer.update_open_loop(self._bu_prev)
+                # R10: the averaged estimates follow the known input; once blind longer than a
+                # persistent jump takes (a dropout), dead reckoning goes on from them
+                dt = self.dt
+                bu = self._bu_prev
+                for i in range(4):
+                    cb = self._zb[i]
+                    c2, c3, c4 = cb
+                    cb[0] = c2 + dt * c3
+                    cb[1] = c3 + dt * (c4 + bu[i])
+                if gate.n_since == N_JUMP + 1:
+                    for i in range(4):
+                        observer.z[i, 2:5] = self._zb[i]
             if self.sync_left > 0:
                 # R1b: a start in motion (a restart in flight)
                 self.sync_left -= 1
@@ -488,7 +521,7 @@ class ObserverController:
         if not (finite(observer.z.ravel().tolist()) and finite(self.ext) and finite(reference.ref)
                 and finite((self.hover.d_f, self.v_t, self.sigma_acc, self.s_prev))
                 and (not self.inertia_estimate or finite(self.inertia.state()))
-                and finite(self._y_prev) and finite(bu)):
+                and finite(self._y_prev) and finite(bu) and finite(self._zb[0] + self._zb[1] + self._zb[2] + self._zb[3])):
             self.reset()
             return self._hover(STATUS_STATE_RESET)
         return F, status
