@@ -22,7 +22,7 @@ extern "C" {
 #define QP_ATTITUDE 3  /* attitude inputs U1..U3 (yaw, pitch, roll) of the inertia estimate (step 9b) */
 #define QP_AUGMENTED 8  /* augmented first-order-hold system (z, y, delta, bu); leading dimension of qp_lu_solve */
 #define QP_B0 16  /* b0 (4 x 4), column-major */
-#define QP_BLIND 3  /* R10 blind mode: averaged xi^3, xi^4, sigma^ per channel */
+#define QP_BLIND 3  /* R12 blind mode: averaged xi^3, xi^4, sigma^ per channel */
 #define QP_CHANNELS 4  /* regulated outputs (sigma, e1, e2, dphi) and inputs v1..v4 */
 #define QP_EXTENSION 4  /* dynamic extension (ubar1, rho1, u2, rho2) */
 #define QP_GAMMA 4  /* gamma = (g1..g4) of p^4 + g4 p^3 + g3 p^2 + g2 p + g1 (eq. 21) */
@@ -56,7 +56,7 @@ extern "C" {
 #define QP_A_LAT_MARGIN QP_R(0.6)  /* governor: share of the lateral acceleration the tanh cap allows */
 #define QP_BETA_MAX QP_R(2.5)  /* inertia estimate: upper bound of beta */
 #define QP_BETA_MIN QP_R(0.25)  /* inertia estimate (step 9b): lower bound of the attitude input gain beta */
-#define QP_BLIND_TAU QP_R(0.5)  /* blind mode (R10): time constant of the averaged acceleration, jerk and lumped estimates (s) */
+#define QP_BLIND_TAU QP_R(0.5)  /* blind mode (R12): time constant of the averaged acceleration, jerk and lumped estimates (s) */
 #define QP_CLOCK_TOL QP_R(0.5)  /* timestamp fault when |t - t_prev - dt| > CLOCK_TOL dt */
 #define QP_FF_MIN_HORIZONTAL QP_R(0.01)  /* path feed-forward off where |t_xy|^2 < this (near-vertical tangent, no yaw reference) */
 #define QP_GATE_POS QP_R(0.15)  /* gate: position jump allowed beyond v_bound times the elapsed samples (m) */
@@ -204,7 +204,7 @@ typedef struct {
     int hold_left;  /* samples of control hold left after a re-acquisition */
     int sync_left;  /* samples of the start left (no along-path feedback until the reference restart) */
     qp_real y_start;  /* xi~1[0] of the first sample (the start's along-path rate) */
-    qp_real zb[QP_CHANNELS][QP_BLIND];  /* R10: averaged xi^3, xi^4, sigma^ per channel (complementary filter of z, good samples) */
+    qp_real zb[QP_CHANNELS][QP_BLIND];  /* R12: averaged xi^3, xi^4, sigma^ per channel (complementary filter of z, good samples) */
     qp_real t_prev;  /* last finite timestamp (NaN before one; diagnostics only) */
     qp_real beta;  /* attitude input-gain estimate scaling b0's columns 1..3 (step 9b; 1 when off) */
     qp_real ie_phi[QP_OBSERVER_ORDER][QP_ATTITUDE];  /* step 9b: U1..U3 through the observer's five lags */

@@ -766,8 +766,8 @@ def test_codegen_curve_emits_spline_tables(tmp_path):
         assert rc == 0 and np.max(np.abs(got - want)) <= 1e-11 * (1 + np.max(np.abs(want)))
 
 
-def test_blind_mode_r10_matches_python_through_a_1_s_dropout_with_noise():
-    """R10 (averaged higher estimates for the dead reckoning, the along-path re-sync after the gap) in
+def test_blind_mode_r12_matches_python_through_a_1_s_dropout_with_noise():
+    """R12 (averaged higher estimates for the dead reckoning, the along-path re-sync after the gap) in
     lockstep: a 1 s NaN dropout with 0.5 mm of measurement noise, C double build vs the Python
     controller's forces to <= 1e-9 relative, the same statuses; the flight comes back to the path."""
     path = helix()

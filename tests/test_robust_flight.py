@@ -366,7 +366,7 @@ def test_restart_in_flight_takes_the_vehicle_s_motion_over_without_a_speed_dip()
 @pytest.mark.parametrize("engine", ["python", "c"])
 @pytest.mark.parametrize("t_fault", [4.0, 8.0])
 def test_a_1_s_dropout_with_measurement_noise_recovers(t_fault, engine):
-    """R10 blind mode: circle-disturbed (0.5 mm / 0.5 mrad noise, wind from 5 s, +20 % mass and
+    """R12 blind mode: circle-disturbed (0.5 mm / 0.5 mrad noise, wind from 5 s, +20 % mass and
     inertia) blind for 1 s: the dead reckoning starts from the averaged acceleration, jerk and lumped
     estimates (the k = 30 estimates' noise made it run away, tens of metres), and after the gap the
     along-path channel re-syncs as at a start in motion: back within 2 cm 5 s after the gap."""

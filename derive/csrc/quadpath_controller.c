@@ -733,7 +733,7 @@ static int qp_law_step(qp_controller *c, const qp_measurement *meas, qp_real F_o
         if (status == QP_OK && c->n_since >= QP_N_GAP) {
             /* a gap ended: warm start from a search, re-initialise; hold after a gap as long as the hold */
             reacq = reinit = 1;
-            if (c->n_since >= qp_samples(QP_HOLD_K, c)) hold = gap_end = 1; /* R10: blind as long as the hold */
+            if (c->n_since >= qp_samples(QP_HOLD_K, c)) hold = gap_end = 1; /* R12: blind as long as the hold */
         }
     }
 
@@ -842,7 +842,7 @@ static int qp_law_step(qp_controller *c, const qp_measurement *meas, qp_real F_o
                 }
                 if (status == QP_OK) z_new[0] = xi1[j]; /* re-acquisition: bumpless, at the measurement */
                 if (status != QP_OK) {
-                    /* R10: the averaged estimates follow the known input; once blind longer than a
+                    /* R12: the averaged estimates follow the known input; once blind longer than a
                        persistent jump takes (a dropout), dead reckoning goes on from them */
                     qp_real c2 = c->zb[j][0], c3 = c->zb[j][1], c4 = c->zb[j][2];
                     c->zb[j][0] = c2 + dt * c3;
@@ -853,7 +853,7 @@ static int qp_law_step(qp_controller *c, const qp_measurement *meas, qp_real F_o
             }
             for (i = 0; i < QP_OBSERVER_ORDER; ++i) c->z[j][i] = z_new[i];
             if (status == QP_OK && !reinit) {
-                /* R10: complementary filter of the acceleration, jerk and lumped estimates: their average
+                /* R12: complementary filter of the acceleration, jerk and lumped estimates: their average
                    over BLIND_TAU plus the known input's integral (the blind mode's start) */
                 qp_real a = dt / QP_BLIND_TAU, c2 = c->zb[j][0], c3 = c->zb[j][1], c4 = c->zb[j][2];
                 c->zb[j][2] = c4 + a * (c->z[j][4] - c4);
@@ -864,7 +864,7 @@ static int qp_law_step(qp_controller *c, const qp_measurement *meas, qp_real F_o
         if (status == QP_OK && hold) {
             c->hold_left = qp_samples(QP_HOLD_K, c);
             if (gap_end && c->sync_left == 0) {
-                /* R10: after a gap the along-path channel restarts as at a start in motion (R1b): its rate
+                /* R12: after a gap the along-path channel restarts as at a start in motion (R1b): its rate
                    from the mean rate of the first samples, then the reference takes it */
                 c->sync_left = qp_samples(QP_VEL_K, c) + qp_samples(QP_SYNC_K, c) + 1;
                 c->y_start = xi1[0];

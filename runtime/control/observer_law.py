@@ -296,7 +296,7 @@ class ObserverController:
                 # after a persistent jump the control also holds while the observer settles
                 reacq = reinit = True
                 hold = verdict == JUMP or gate.n_since >= self.n_hold  # a jump, or a gap as long as the hold
-                gap_end = gate.n_since >= self.n_hold  # R10: blind at least as long as the hold
+                gap_end = gate.n_since >= self.n_hold  # R12: blind at least as long as the hold
         s = self.s_prev
         if not self.initialised:
             # 2. first valid sample: global search
@@ -379,13 +379,13 @@ class ObserverController:
                 if hold:
                     self.hold_left = self.n_hold
                     if gap_end and self.sync_left == 0:
-                        # R10: after a gap the along-path channel restarts as at a start in motion (R1b):
+                        # R12: after a gap the along-path channel restarts as at a start in motion (R1b):
                         # its rate from the mean rate of the first samples, then the reference takes it
                         self.sync_left = self.n_vel + self.n_sync + 1
                         self._y_start = xi1[0]
             elif good:
                 observer.update(self._y_prev, xi1, self._bu_prev)
-                # R10: complementary filter of the acceleration, jerk and lumped estimates: their
+                # R12: complementary filter of the acceleration, jerk and lumped estimates: their
                 # average over BLIND_TAU plus the known input's integral (the blind mode's start)
                 a = self.dt / BLIND_TAU
                 dt = self.dt
@@ -399,7 +399,7 @@ class ObserverController:
                     cb[0] = c2 + dt * c3 + a * (float(zo[i, 2]) - c2)
             else:
                 observer.update_open_loop(self._bu_prev)
-                # R10: the averaged estimates follow the known input; once blind longer than a
+                # R12: the averaged estimates follow the known input; once blind longer than a
                 # persistent jump takes (a dropout), dead reckoning goes on from them
                 dt = self.dt
                 bu = self._bu_prev
