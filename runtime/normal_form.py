@@ -73,8 +73,11 @@ def _array(value: object, name: str, shape: tuple[int, ...], finite: bool = True
     return array
 
 
+_PLAIN_REALS = (float, int, np.float64)
+
+
 def _scalar(value: object, name: str) -> float:
-    if type(value) is float or type(value) is int:  # the common case, without numpy
+    if type(value) in _PLAIN_REALS:  # the common cases (numpy's float64 is a float), without numpy
         if math.isfinite(value):
             return float(value)
         raise ValueError(f"{name}: expected finite values, got NaN or Inf")
