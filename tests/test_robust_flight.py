@@ -304,11 +304,15 @@ def test_governor_prevents_divergence(name, speed, path):
 
 @pytest.mark.parametrize("name", ["circle", "helix", "figure-eight"])
 def test_noise_1mm_1mrad(name):
-    flight = fly(name, disturbances={"noise_position": 1e-3, "noise_yaw": 1e-3})
-    s = flight.summary
-    assert s["max_dist_after_transient"] <= 0.02 and math.degrees(s["max_yaw_error_after_transient"]) <= 1.0
-    assert s["max_speed_error_after_transient"] <= 0.04 * flight.scenario.reference.speed
-    _assert_forces_in_range(flight)
+    """Issue 9's noise target: objective (5) at the scenario speed with 1 mm / 1 mrad of noise, every
+    seed tried (at k = 30, poles -4 the helix missed by 2.55 % and the figure-eight by 2.8-3.8 %);
+    the default gains are those of the sensor rule (k = 15, poles -2 at 1 mm)."""
+    for seed in (0, 5):
+        flight = fly(name, engine="c", disturbances={"noise_position": 1e-3, "noise_yaw": 1e-3, "seed": seed})
+        s = flight.summary
+        assert s["objective_5_met"], (seed, s)
+        assert s["gains"]["k"] == 15.0 and s["gains"]["gamma"] == [16.0, 32.0, 24.0, 8.0]
+        _assert_forces_in_range(flight)
 
 
 # Beyond the fault matrix (bench.robust sweep): cases that diverged before the law's fixes, on the C

@@ -210,27 +210,34 @@ def build_vehicles(scenario: Scenario):
 
 # -------------------------------------------------------------------------------- controller
 _GAIN_KEYS = {"gamma": "gamma", "a": "a", "k": "k", "N": "saturation", "poles": "poles",
-              "lam": "poles"}
+              "lam": "poles", "sensor_noise": "sensor_noise"}
 
 
-def build_gains(spec: ControllerSpec, source: str = "scenario.toml"):
+def build_gains(spec: ControllerSpec, source: str = "scenario.toml", noise: float = 0.0):
     """:class:`quadpath.control.tuning.Gains` from ``[controller]``: gamma explicit or from
     ``poles`` (all closed-loop poles at -poles, eq. 21), observer ``a`` (default (p+1)^5), ``k``
-    and ``saturation`` N; missing values come from :func:`quadpath.control.tuning.default_gains`."""
+    and ``saturation`` N; missing values come from :func:`quadpath.control.tuning.default_gains`.
+    The observer law's default bandwidth (neither ``k`` nor ``poles`` nor ``gamma`` given) is scaled for the sensor:
+    ``controller.sensor_noise``, else ``noise`` (the scenario's position noise), through
+    :func:`quadpath.control.bandwidth.bandwidth_scale` (observer k r, poles r)."""
     from quadpath.control import tuning
+    from quadpath.control.bandwidth import bandwidth_scale, scaled_gamma
 
     defaults = tuning.default_gains()
     try:
+        r = 1.0
+        if spec.type == "observer" and spec.k is None and spec.poles is None and spec.gamma is None:
+            r = bandwidth_scale(spec.sensor_noise if spec.sensor_noise is not None else noise)
         if spec.gamma is not None:
             gamma = spec.gamma
         elif spec.poles is not None:
             gamma = tuning.gamma_from_poles(lam=spec.poles)
         else:
-            gamma = defaults.gamma
+            gamma = scaled_gamma(defaults.gamma, r) if r != 1.0 else defaults.gamma
         return tuning.Gains(
             gamma=gamma,
             a=spec.a if spec.a is not None else defaults.a,
-            k=spec.k if spec.k is not None else defaults.k,
+            k=spec.k if spec.k is not None else defaults.k * r,
             N=spec.saturation if spec.saturation is not None else defaults.N,
         )
     except ValueError as exc:
@@ -276,7 +283,7 @@ def build_controller(scenario: Scenario, path, model):
     """The controller of ``[controller]`` on ``path`` with the vehicle ``model``:
     :class:`quadpath.control.ObserverController` (the observer-based law) or
     :class:`quadpath.control.StateFeedbackController` (eq. 21)."""
-    gains = build_gains(scenario.controller, scenario.source)
+    gains = build_gains(scenario.controller, scenario.source, scenario.disturbances.noise_position)
     try:
         return CONTROLLER_BUILDERS[scenario.controller.type](scenario, path, model, gains)
     except ValueError as exc:

@@ -213,6 +213,10 @@ CONTROLLER_TYPES: dict[str, Variant] = {
             Field("max_heading_rate", Number(positive=True), None, "rad/s",
                   "speed governor: heading-rate bound V kappa [4 rad/s, the rigid vehicle of eq. 4; "
                   "RotorPy: from its motor lag]"),
+            Field("sensor_noise", Number(nonnegative=True), None, "m",
+                  "position noise (RMS) the default gains are tuned for: above 0.5 mm the observer k "
+                  "and the poles are scaled by r = 0.5 mm / sensor_noise, r >= 1/2 (beyond the paper) "
+                  "[the scenario's disturbances.noise_position]"),
         ),
     ),
 }

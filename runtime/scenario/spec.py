@@ -67,6 +67,8 @@ class ControllerSpec:
     Statement 1. None means the tuning module's default. ``inertia_estimate``: the observer law's
     online attitude input-gain estimate (step 9b, both engines; on by default). ``max_heading_rate``: the
     observer law's governor bound (rad/s; None: ``R_MAX``, on RotorPy the motor-lag value).
+    ``sensor_noise``: the position noise (m RMS) the default gains are tuned for (None: the scenario's
+    ``disturbances.noise_position``; :mod:`quadpath.control.bandwidth`).
     """
 
     type: str = "observer"
@@ -79,6 +81,7 @@ class ControllerSpec:
     l: float | None = None
     inertia_estimate: bool = True
     max_heading_rate: float | None = None
+    sensor_noise: float | None = None
 
 
 @dataclass(frozen=True)

@@ -1,0 +1,49 @@
+"""The loop's bandwidth from the sensor's position noise: a tuning rule for the default gains
+(beyond the paper; docs/robustness.md "1 mm of noise in calm air").
+
+The observer gain k and the closed-loop poles trade the disturbance the law rejects against the
+measurement noise it passes into the control. The default gains (k = 30, poles -4) are designed for
+position noise of ``DESIGN_NOISE`` = 0.5 mm RMS (the Monte Carlo campaign's sensor). For a noisier
+sensor the whole designed loop is slowed down by ``r``: observer ``k r`` and poles ``r`` times the
+designed ones (``g1 r^4, g2 r^3, g3 r^2, g4 r``), a time scaling that keeps the observer's
+separation from the poles. Measured (C engine, 1 mm noise, 8 seeds): the speed error the noise causes
+grows like ``noise r^beta`` with beta = 1.1 on the circle and 1.6 on the figure-eight, whereas
+lowering k alone leaves a floor set by the poles (figure-eight at k = 15, poles -4: 1.8..3.0 % of V*;
+at k = 15, poles -2: 0.9..1.2 %). Holding the error at its design level on every path takes
+``r = DESIGN_NOISE / noise`` (beta >= 1), never above 1 (a quieter sensor keeps the designed gains)
+and never below ``R_MIN`` = 1/2.
+
+The rule is static: the gains are chosen once from the declared noise, as a Kalman filter takes
+its measurement covariance. Switching the gains in flight from an online noise estimate was tried
+and dropped: the k = 30 estimates of a noisy measurement carry large, gain-specific noise in the
+higher states (the lumped estimate's k^5 a5), and the same states under another gain's tables make
+a transient (figure-eight, 1 m/s, 1 mm: one switch from k = 30 to 25.2 put the vehicle 5.5 cm off
+the path; noise-free, the same switch 0.3 mm).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+
+DESIGN_NOISE = 5.0e-4  # m RMS: the position noise the default gains are designed for
+R_MIN = 0.5  # the slowest scaling (observer k/2, poles halved)
+
+
+def bandwidth_scale(noise: float, design_noise: float = DESIGN_NOISE) -> float:
+    """``r = min(1, max(R_MIN, design_noise / noise))`` for a sensor of position noise ``noise`` (m RMS)."""
+    try:
+        v = float(noise)
+    except (TypeError, ValueError):
+        v = math.nan
+    if not (math.isfinite(v) and v >= 0.0):
+        raise ValueError(f"sensor_noise: expected a position noise RMS >= 0 in m, got {noise!r}")
+    if v <= design_noise:
+        return 1.0
+    return max(R_MIN, design_noise / v)
+
+
+def scaled_gamma(gamma: Sequence[float], r: float) -> tuple[float, ...]:
+    """``(g1 r^4, g2 r^3, g3 r^2, g4 r)``: the roots of ``p^4 + g4 p^3 + g3 p^2 + g2 p + g1`` times ``r``."""
+    r2 = r * r
+    return (gamma[0] * (r2 * r2), gamma[1] * (r2 * r), gamma[2] * r2, gamma[3] * r)

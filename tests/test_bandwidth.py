@@ -1,0 +1,64 @@
+"""The sensor rule of the default gains (quadpath.control.bandwidth): observer k and poles scaled by
+r = 0.5 mm / noise, 1/2 <= r <= 1."""
+
+import tomllib
+
+import numpy as np
+import pytest
+from quadpath.control.bandwidth import DESIGN_NOISE, R_MIN, bandwidth_scale, scaled_gamma
+from quadpath.control.tuning import default_gains, gamma_from_poles
+from quadpath.scenario import ScenarioError, example_scenario_paths, parse_scenario
+from quadpath.scenario.build import build_gains
+
+
+def load_builtin_scenario(name: str) -> dict:
+    paths = {p.stem: p for p in example_scenario_paths()}
+    return tomllib.loads(paths[name].read_text())
+
+
+def test_scale_is_one_up_to_the_design_noise_then_inverse_then_floored():
+    assert bandwidth_scale(0.0) == bandwidth_scale(DESIGN_NOISE) == 1.0
+    assert bandwidth_scale(7.5e-4) == pytest.approx(2.0 / 3.0)
+    assert bandwidth_scale(1e-3) == 0.5 == R_MIN
+    assert bandwidth_scale(5e-3) == R_MIN
+
+
+@pytest.mark.parametrize("bad", [-1e-3, float("nan"), float("inf"), "x", None])
+def test_a_bad_noise_is_refused_by_name(bad):
+    with pytest.raises(ValueError, match="sensor_noise"):
+        bandwidth_scale(bad)
+
+
+@pytest.mark.parametrize("r", [0.5, 0.7, 1.0])
+def test_scaled_gamma_scales_every_root(r):
+    """Roots of p^4 + g4 p^3 + g3 p^2 + g2 p + g1 times r, for distinct poles (a wrong power of r
+    on any coefficient moves them)."""
+    poles = [-1.0, -2.0, -3.0, -5.0]
+    g1, g2, g3, g4 = scaled_gamma(gamma_from_poles(poles=poles), r)
+    roots = np.sort(np.roots([1.0, g4, g3, g2, g1]).real)
+    assert np.allclose(roots, np.sort(np.array(poles) * r), rtol=1e-10)
+
+
+def _controller(noise, **controller):
+    data = load_builtin_scenario("circle")
+    data.setdefault("disturbances", {})["noise_position"] = noise
+    data.setdefault("controller", {}).update(controller)
+    sc = parse_scenario(data, "circle.toml")
+    return build_gains(sc.controller, sc.source, sc.disturbances.noise_position)
+
+
+def test_scenario_noise_sets_the_default_gains_and_explicit_gains_are_kept():
+    base = default_gains()
+    assert _controller(5e-4).k == base.k and tuple(_controller(0.0).gamma) == tuple(base.gamma)
+    g = _controller(1e-3)
+    assert g.k == 15.0 and tuple(g.gamma) == tuple(gamma_from_poles(lam=2.0))
+    assert _controller(1e-3, sensor_noise=5e-4).k == base.k  # the declared sensor wins
+    assert _controller(0.0, sensor_noise=1e-3).k == 15.0
+    assert _controller(1e-3, k=30.0).k == 30.0 and _controller(1e-3, poles=4.0).k == 30.0
+
+
+def test_sensor_noise_key_is_validated_by_name():
+    data = load_builtin_scenario("circle")
+    data.setdefault("controller", {})["sensor_noise"] = -1.0
+    with pytest.raises(ScenarioError, match="controller.sensor_noise"):
+        parse_scenario(data, "circle.toml")
