@@ -71,7 +71,7 @@ ROBUST = {
     "HOLD_K": (6.0, "control hold after a re-acquisition: floor(HOLD_K / (k dt) + 0.5) samples"),
     "VEL_K": (1.5, "start: the along-path observer's rate from xi~1's mean rate over floor(VEL_K / (k dt) + 0.5) samples"),
     "SYNC_K": (3.0, "start: SYNC_K / k later the reference restarts at the estimated along-path state, feedback on"),
-    "BLIND_TAU": (0.5, "blind mode (R12): time constant of the averaged acceleration, jerk and lumped estimates (s)"),
+    "BLIND_K": (15.0, "blind mode (R12): time constant BLIND_K / k (0.5 s at k = 30) of the averaged acceleration, jerk and lumped estimates"),
     "CLOCK_TOL": (0.5, "timestamp fault when |t - t_prev - dt| > CLOCK_TOL dt"),
     "BETA_MIN": (0.25, "inertia estimate (step 9b): lower bound of the attitude input gain beta"),
     "BETA_MAX": (2.5, "inertia estimate: upper bound of beta"),

@@ -848,15 +848,19 @@ static int qp_law_step(qp_controller *c, const qp_measurement *meas, qp_real F_o
                     qp_real c2 = c->zb[j][0], c3 = c->zb[j][1], c4 = c->zb[j][2];
                     c->zb[j][0] = c2 + dt * c3;
                     c->zb[j][1] = c3 + dt * (c4 + c->bu_prev[j]);
-                    if (c->n_since == QP_N_JUMP + 1)
-                        for (i = 0; i < QP_BLIND; ++i) z_new[i + 2] = c->zb[j][i];
+                    if (c->n_since == QP_N_JUMP + 1) {
+                        /* dead reckoning from the averaged acceleration and jerk, the lumped term at 0 */
+                        z_new[2] = c->zb[j][0];
+                        z_new[3] = c->zb[j][1];
+                        z_new[4] = QP_R(0.0);
+                    }
                 }
             }
             for (i = 0; i < QP_OBSERVER_ORDER; ++i) c->z[j][i] = z_new[i];
             if (status == QP_OK && !reinit) {
                 /* R12: complementary filter of the acceleration, jerk and lumped estimates: their average
-                   over BLIND_TAU plus the known input's integral (the blind mode's start) */
-                qp_real a = dt / QP_BLIND_TAU, c2 = c->zb[j][0], c3 = c->zb[j][1], c4 = c->zb[j][2];
+                   over BLIND_K / k plus the known input's integral (the blind mode's start) */
+                qp_real a = dt / (QP_BLIND_K / gn->k), c2 = c->zb[j][0], c3 = c->zb[j][1], c4 = c->zb[j][2];
                 c->zb[j][2] = c4 + a * (c->z[j][4] - c4);
                 c->zb[j][1] = c3 + dt * (c4 + c->bu_prev[j]) + a * (c->z[j][3] - c3);
                 c->zb[j][0] = c2 + dt * c3 + a * (c->z[j][2] - c2);

@@ -56,7 +56,7 @@ extern "C" {
 #define QP_A_LAT_MARGIN QP_R(0.6)  /* governor: share of the lateral acceleration the tanh cap allows */
 #define QP_BETA_MAX QP_R(2.5)  /* inertia estimate: upper bound of beta */
 #define QP_BETA_MIN QP_R(0.25)  /* inertia estimate (step 9b): lower bound of the attitude input gain beta */
-#define QP_BLIND_TAU QP_R(0.5)  /* blind mode (R12): time constant of the averaged acceleration, jerk and lumped estimates (s) */
+#define QP_BLIND_K QP_R(15.0)  /* blind mode (R12): time constant BLIND_K / k (0.5 s at k = 30) of the averaged acceleration, jerk and lumped estimates */
 #define QP_CLOCK_TOL QP_R(0.5)  /* timestamp fault when |t - t_prev - dt| > CLOCK_TOL dt */
 #define QP_FF_MIN_HORIZONTAL QP_R(0.01)  /* path feed-forward off where |t_xy|^2 < this (near-vertical tangent, no yaw reference) */
 #define QP_GATE_POS QP_R(0.15)  /* gate: position jump allowed beyond v_bound times the elapsed samples (m) */

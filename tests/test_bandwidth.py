@@ -1,5 +1,5 @@
 """The sensor rule of the default gains (quadpath.control.bandwidth): observer k and poles scaled by
-r = 0.5 mm / noise, 1/2 <= r <= 1."""
+r = 0.5 mm / noise, 0.6 <= r <= 1."""
 
 import tomllib
 
@@ -19,7 +19,8 @@ def load_builtin_scenario(name: str) -> dict:
 def test_scale_is_one_up_to_the_design_noise_then_inverse_then_floored():
     assert bandwidth_scale(0.0) == bandwidth_scale(DESIGN_NOISE) == 1.0
     assert bandwidth_scale(7.5e-4) == pytest.approx(2.0 / 3.0)
-    assert bandwidth_scale(1e-3) == 0.5 == R_MIN
+    assert bandwidth_scale(8e-4) == pytest.approx(0.625)
+    assert bandwidth_scale(1e-3) == 0.6 == R_MIN
     assert bandwidth_scale(5e-3) == R_MIN
 
 
@@ -51,9 +52,9 @@ def test_scenario_noise_sets_the_default_gains_and_explicit_gains_are_kept():
     base = default_gains()
     assert _controller(5e-4).k == base.k and tuple(_controller(0.0).gamma) == tuple(base.gamma)
     g = _controller(1e-3)
-    assert g.k == 15.0 and tuple(g.gamma) == tuple(gamma_from_poles(lam=2.0))
+    assert g.k == pytest.approx(18.0) and np.allclose(g.gamma, gamma_from_poles(lam=2.4), rtol=1e-12)
     assert _controller(1e-3, sensor_noise=5e-4).k == base.k  # the declared sensor wins
-    assert _controller(0.0, sensor_noise=1e-3).k == 15.0
+    assert _controller(0.0, sensor_noise=1e-3).k == pytest.approx(18.0)
     assert _controller(1e-3, k=30.0).k == 30.0 and _controller(1e-3, poles=4.0).k == 30.0
 
 

@@ -306,12 +306,13 @@ def test_governor_prevents_divergence(name, speed, path):
 def test_noise_1mm_1mrad(name):
     """Issue 9's noise target: objective (5) at the scenario speed with 1 mm / 1 mrad of noise, every
     seed tried (at k = 30, poles -4 the helix missed by 2.55 % and the figure-eight by 2.8-3.8 %);
-    the default gains are those of the sensor rule (k = 15, poles -2 at 1 mm)."""
+    the default gains are those of the sensor rule (k = 18, poles -2.4 at 1 mm)."""
     for seed in (0, 5):
         flight = fly(name, engine="c", disturbances={"noise_position": 1e-3, "noise_yaw": 1e-3, "seed": seed})
         s = flight.summary
         assert s["objective_5_met"], (seed, s)
-        assert s["gains"]["k"] == 15.0 and s["gains"]["gamma"] == [16.0, 32.0, 24.0, 8.0]
+        assert s["gains"]["k"] == pytest.approx(18.0)
+        assert np.allclose(s["gains"]["gamma"], [2.4**4, 4 * 2.4**3, 6 * 2.4**2, 4 * 2.4], rtol=1e-12)
         _assert_forces_in_range(flight)
 
 
@@ -382,4 +383,38 @@ def test_a_1_s_dropout_with_measurement_noise_recovers(t_fault, engine):
     assert np.max(r["dist"][blind]) < 0.3  # bounded while blind
     assert np.max(r["dist"][after]) <= 0.02, np.max(r["dist"][after])
     assert flight.summary["degraded"]["reacquired"] >= 1
+    _assert_forces_in_range(flight)
+
+
+@pytest.mark.parametrize("name, engine", [("circle", "c"), ("helix", "c"), ("figure-eight", "c"), ("circle", "python")])
+def test_a_3_s_dropout_with_1mm_noise_recovers(name, engine):
+    """R12 dead reckoning from the averaged acceleration and jerk with the lumped term at 0 (averages over
+    BLIND_K / k): blind for 3 s at 8 s with 1 mm / 1 mrad of noise, back within 2 cm 5 s after the gap
+    and no divergence (from the averaged lumped term the dead reckoning drifted 2-8 m and diverged)."""
+    entry = {"type": "dropout", "time": 8.0, "duration": 3.0}
+    flight = fly(name, speed=1.0 if name == "helix" else None, duration=18.0, transient=8.0, faults=[entry],
+                 engine=engine, disturbances={"noise_position": 1e-3, "noise_yaw": 1e-3})
+    r = flight.result
+    assert np.max(r["dist"][r["t"] >= 16.0]) <= 0.02
+    assert not flight.summary["diverged"]
+    _assert_forces_in_range(flight)
+
+
+@pytest.mark.parametrize("label", ["teleport 1 m", "measurement offset 0.5 m"])
+def test_fault_recovery_within_5_s_with_1mm_noise(label):
+    """With 1 mm of noise the sensor rule slows the loop (r = 0.6): the fault matrix's recovery still holds
+    on the figure-eight (4.5..4.7 s; at r = 1/2 it took 5.5..5.7 s)."""
+    entry = {"teleport 1 m": {"type": "teleport", "time": 8.0, "offset": [0.0, 1.0, 0.0]},
+             "measurement offset 0.5 m": {"type": "measurement_offset", "time": 8.0, "offset": [0.5, 0.0, 0.0]}}[label]
+    flight = fly("figure-eight", duration=15.0, transient=8.0, faults=[entry], engine="c",
+                 disturbances={"noise_position": 1e-3, "noise_yaw": 1e-3})
+    r = flight.result
+    after = r["t"] >= 13.0
+    if entry["type"] == "measurement_offset":
+        Pm = np.stack([r["x_meas"], r["y_meas"], r["z_meas"]], axis=1)[after]
+        s, _ = project_points(flight.path, Pm, s_guess=r["s_controller"][after])
+        dist = np.linalg.norm(Pm - flight.path.jet(s)[:, 0, :], axis=1)
+    else:
+        dist = r["dist"][after]
+    assert np.max(dist) <= 0.02
     _assert_forces_in_range(flight)

@@ -11,7 +11,10 @@ grows like ``noise r^beta`` with beta = 1.1 on the circle and 1.6 on the figure-
 lowering k alone leaves a floor set by the poles (figure-eight at k = 15, poles -4: 1.8..3.0 % of V*;
 at k = 15, poles -2: 0.9..1.2 %). Holding the error at its design level on every path takes
 ``r = DESIGN_NOISE / noise`` (beta >= 1), never above 1 (a quieter sensor keeps the designed gains)
-and never below ``R_MIN`` = 1/2.
+and never below ``R_MIN`` = 0.6: the slower loop also recovers more slowly from faults, and with 1 mm
+of noise the fault matrix's 5 s recovery (teleport 1 m, measurement offset 0.5 m) takes 4.1..4.7 s at
+r = 0.6 and 4.9..5.7 s at r = 1/2 (1.9..2.4 s at r = 1), while the figure-eight's 2 % speed bound holds
+at 0.6 on 24 of 24 noise seeds (worst 1.86 %).
 
 The rule is static: the gains are chosen once from the declared noise, as a Kalman filter takes
 its measurement covariance. Switching the gains in flight from an online noise estimate was tried
@@ -27,7 +30,7 @@ import math
 from collections.abc import Sequence
 
 DESIGN_NOISE = 5.0e-4  # m RMS: the position noise the default gains are designed for
-R_MIN = 0.5  # the slowest scaling (observer k/2, poles halved)
+R_MIN = 0.6  # the slowest scaling
 
 
 def bandwidth_scale(noise: float, design_noise: float = DESIGN_NOISE) -> float:

@@ -89,7 +89,7 @@ N_RESEARCH = ROBUST["N_RESEARCH"][0]
 HOLD_K = ROBUST["HOLD_K"][0]
 SYNC_K = ROBUST["SYNC_K"][0]
 VEL_K = ROBUST["VEL_K"][0]
-BLIND_TAU = ROBUST["BLIND_TAU"][0]
+BLIND_K = ROBUST["BLIND_K"][0]
 N_JUMP = ROBUST["N_JUMP"][0]
 
 
@@ -386,8 +386,8 @@ class ObserverController:
             elif good:
                 observer.update(self._y_prev, xi1, self._bu_prev)
                 # R12: complementary filter of the acceleration, jerk and lumped estimates: their
-                # average over BLIND_TAU plus the known input's integral (the blind mode's start)
-                a = self.dt / BLIND_TAU
+                # average over BLIND_K / k plus the known input's integral (the blind mode's start)
+                a = self.dt / (BLIND_K / gains.k)
                 dt = self.dt
                 bu = self._bu_prev
                 zo = observer.z
@@ -400,7 +400,10 @@ class ObserverController:
             else:
                 observer.update_open_loop(self._bu_prev)
                 # R12: the averaged estimates follow the known input; once blind longer than a
-                # persistent jump takes (a dropout), dead reckoning goes on from them
+                # persistent jump takes (a dropout), dead reckoning goes on from the averaged acceleration
+                # and jerk with the lumped term at 0 (with the path feed-forward the snap-level residual of
+                # steady tracking averages 0, a constant force sits at the acceleration level; its noisy
+                # average drove the dead reckoning away like t^4: 1 mm noise, 3 s blind, 2-8 m)
                 dt = self.dt
                 bu = self._bu_prev
                 for i in range(4):
@@ -410,7 +413,7 @@ class ObserverController:
                     cb[1] = c3 + dt * (c4 + bu[i])
                 if gate.n_since == N_JUMP + 1:
                     for i in range(4):
-                        observer.z[i, 2:5] = self._zb[i]
+                        observer.z[i, 2:5] = (self._zb[i][0], self._zb[i][1], 0.0)
             if self.sync_left > 0:
                 # R1b: a start in motion (a restart in flight)
                 self.sync_left -= 1

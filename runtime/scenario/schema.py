@@ -215,7 +215,7 @@ CONTROLLER_TYPES: dict[str, Variant] = {
                   "RotorPy: from its motor lag]"),
             Field("sensor_noise", Number(nonnegative=True), None, "m",
                   "position noise (RMS) the default gains are tuned for: above 0.5 mm the observer k "
-                  "and the poles are scaled by r = 0.5 mm / sensor_noise, r >= 1/2 (beyond the paper) "
+                  "and the poles are scaled by r = 0.5 mm / sensor_noise, r >= 0.6 (beyond the paper) "
                   "[the scenario's disturbances.noise_position]"),
         ),
     ),
