@@ -23,6 +23,8 @@ import pytest
 from quadpath.paths import project_points
 from quadpath.scenario import ScenarioError, example_scenario_paths, parse_scenario, run_scenario
 
+from bench.robust import recovery
+
 SCENARIOS = {p.stem: p for p in example_scenario_paths()}
 
 
@@ -408,13 +410,6 @@ def test_fault_recovery_within_5_s_with_1mm_noise(label):
              "measurement offset 0.5 m": {"type": "measurement_offset", "time": 8.0, "offset": [0.5, 0.0, 0.0]}}[label]
     flight = fly("figure-eight", duration=15.0, transient=8.0, faults=[entry], engine="c",
                  disturbances={"noise_position": 1e-3, "noise_yaw": 1e-3})
-    r = flight.result
-    after = r["t"] >= 13.0
-    if entry["type"] == "measurement_offset":
-        Pm = np.stack([r["x_meas"], r["y_meas"], r["z_meas"]], axis=1)[after]
-        s, _ = project_points(flight.path, Pm, s_guess=r["s_controller"][after])
-        dist = np.linalg.norm(Pm - flight.path.jet(s)[:, 0, :], axis=1)
-    else:
-        dist = r["dist"][after]
-    assert np.max(dist) <= 0.02
+    worst, _forces = recovery(flight, entry)  # the measured position's distance for the offset
+    assert worst <= 0.02
     _assert_forces_in_range(flight)
