@@ -5,7 +5,7 @@ import tomllib
 
 import numpy as np
 import pytest
-from quadpath.control.bandwidth import DESIGN_NOISE, R_MIN, bandwidth_scale, scaled_gamma
+from quadpath.control.bandwidth import DESIGN_NOISE, R_MIN, bandwidth_scale
 from quadpath.control.tuning import default_gains, gamma_from_poles
 from quadpath.scenario import ScenarioError, example_scenario_paths, parse_scenario
 from quadpath.scenario.build import build_gains
@@ -28,16 +28,6 @@ def test_scale_is_one_up_to_the_design_noise_then_inverse_then_floored():
 def test_a_bad_noise_is_refused_by_name(bad):
     with pytest.raises(ValueError, match="sensor_noise"):
         bandwidth_scale(bad)
-
-
-@pytest.mark.parametrize("r", [0.5, 0.7, 1.0])
-def test_scaled_gamma_scales_every_root(r):
-    """Roots of p^4 + g4 p^3 + g3 p^2 + g2 p + g1 times r, for distinct poles (a wrong power of r
-    on any coefficient moves them)."""
-    poles = [-1.0, -2.0, -3.0, -5.0]
-    g1, g2, g3, g4 = scaled_gamma(gamma_from_poles(poles=poles), r)
-    roots = np.sort(np.roots([1.0, g4, g3, g2, g1]).real)
-    assert np.allclose(roots, np.sort(np.array(poles) * r), rtol=1e-10)
 
 
 def _controller(noise, **controller):

@@ -5,7 +5,7 @@ The observer gain k and the closed-loop poles trade the disturbance the law reje
 measurement noise it passes into the control. The default gains (k = 30, poles -4) are designed for
 position noise of ``DESIGN_NOISE`` = 0.5 mm RMS (the Monte Carlo campaign's sensor). For a noisier
 sensor the whole designed loop is slowed down by ``r``: observer ``k r`` and poles ``r`` times the
-designed ones (``g1 r^4, g2 r^3, g3 r^2, g4 r``), a time scaling that keeps the observer's
+designed ones (``quadpath.control.tuning.default_gains(lam r, k r)``), a time scaling that keeps the observer's
 separation from the poles. Measured (C engine, 1 mm noise, 8 seeds): the speed error the noise causes
 grows like ``noise r^beta`` with beta = 1.1 on the circle and 1.6 on the figure-eight, whereas
 lowering k alone leaves a floor set by the poles (figure-eight at k = 15, poles -4: 1.8..3.0 % of V*;
@@ -27,7 +27,6 @@ the path; noise-free, the same switch 0.3 mm).
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
 
 DESIGN_NOISE = 5.0e-4  # m RMS: the position noise the default gains are designed for
 R_MIN = 0.6  # the slowest scaling
@@ -45,8 +44,3 @@ def bandwidth_scale(noise: float, design_noise: float = DESIGN_NOISE) -> float:
         return 1.0
     return max(R_MIN, design_noise / v)
 
-
-def scaled_gamma(gamma: Sequence[float], r: float) -> tuple[float, ...]:
-    """``(g1 r^4, g2 r^3, g3 r^2, g4 r)``: the roots of ``p^4 + g4 p^3 + g3 p^2 + g2 p + g1`` times ``r``."""
-    r2 = r * r
-    return (gamma[0] * (r2 * r2), gamma[1] * (r2 * r), gamma[2] * r2, gamma[3] * r)

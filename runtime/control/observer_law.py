@@ -166,6 +166,7 @@ class ObserverController:
         self.n_gov_hold = math.floor(GOV_HOLD / (GOV_EVERY * dt) + 0.5)
         self.n_sync = math.floor(SYNC_K / (gains.k * dt) + 0.5)
         self.n_vel = math.floor(VEL_K / (gains.k * dt) + 0.5)
+        self._blind_a = dt / (BLIND_K / gains.k)  # R12 averages: time constant BLIND_K / k
         self.reference = Reference(dt)
         self.hover = HoverEstimate(self.g, self.l, dt)
         self.inertia_estimate = bool(inertia_estimate)
@@ -387,7 +388,7 @@ class ObserverController:
                 observer.update(self._y_prev, xi1, self._bu_prev)
                 # R12: complementary filter of the acceleration, jerk and lumped estimates: their
                 # average over BLIND_K / k plus the known input's integral (the blind mode's start)
-                a = self.dt / (BLIND_K / gains.k)
+                a = self._blind_a
                 dt = self.dt
                 bu = self._bu_prev
                 zo = observer.z

@@ -221,23 +221,23 @@ def build_gains(spec: ControllerSpec, source: str = "scenario.toml", noise: floa
     ``controller.sensor_noise``, else ``noise`` (the scenario's position noise), through
     :func:`quadpath.control.bandwidth.bandwidth_scale` (observer k r, poles r)."""
     from quadpath.control import tuning
-    from quadpath.control.bandwidth import bandwidth_scale, scaled_gamma
+    from quadpath.control.bandwidth import bandwidth_scale
 
-    defaults = tuning.default_gains()
     try:
         r = 1.0
         if spec.type == "observer" and spec.k is None and spec.poles is None and spec.gamma is None:
             r = bandwidth_scale(spec.sensor_noise if spec.sensor_noise is not None else noise)
+        defaults = tuning.default_gains(lam=tuning.DEFAULT_LAMBDA * r, k=tuning.DEFAULT_K * r)
         if spec.gamma is not None:
             gamma = spec.gamma
         elif spec.poles is not None:
             gamma = tuning.gamma_from_poles(lam=spec.poles)
         else:
-            gamma = scaled_gamma(defaults.gamma, r) if r != 1.0 else defaults.gamma
+            gamma = defaults.gamma
         return tuning.Gains(
             gamma=gamma,
             a=spec.a if spec.a is not None else defaults.a,
-            k=spec.k if spec.k is not None else defaults.k * r,
+            k=spec.k if spec.k is not None else defaults.k,
             N=spec.saturation if spec.saturation is not None else defaults.N,
         )
     except ValueError as exc:
