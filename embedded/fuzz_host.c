@@ -198,7 +198,7 @@ static void set_flaky(qp_path *flaky, const qp_path *path)
 /* 1 when any state the next step reads is not finite */
 static int poisoned(const qp_controller *c)
 {
-    int i, j, bad = !isfinite(c->s_prev) || !isfinite(c->sigma_acc) || !isfinite(c->d_f) || !isfinite(c->v_t);
+    int i, j, bad = !isfinite(c->s_prev) || !isfinite(c->sigma_acc) || !isfinite(c->d_f) || !isfinite(c->v_t) || !isfinite(c->v_ref);
     for (i = 0; i < 4; ++i) {
         for (j = 0; j < 5; ++j) bad |= !isfinite(c->z[i][j]);
         bad |= !isfinite(c->ext[i]) || !isfinite(c->y_prev[i]) || !isfinite(c->bu_prev[i]) || !isfinite(c->ref[i]);

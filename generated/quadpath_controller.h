@@ -72,6 +72,8 @@ extern "C" {
 #define QP_N_JUMP 25  /* consistent rejected samples accepted as a persistent jump (re-acquisition) */
 #define QP_N_RESEARCH 5  /* consecutive projection failures before a global re-search */
 #define QP_OMEGA_R QP_R(1.5)  /* reference filter (p + OMEGA_R)^3 from rest to the target speed (rad/s) */
+#define QP_REJOIN_D0 QP_R(0.1)  /* rejoin (R13): the reference is driven to the governed target while the cross-track distance is below this (m) */
+#define QP_REJOIN_D1 QP_R(1.0)  /* rejoin: ... and to rest beyond this (m); smoothstep in between */
 #define QP_RHO2_MIN QP_R(0.9)  /* inertia estimate: beta moves only while the window's squared correlation of Y and phi exceeds it */
 #define QP_R_MAX QP_R(4.0)  /* governor: default heading-rate bound V kappa (rad/s), qp_params.max_heading_rate = 0 */
 #define QP_SECH2_MIN QP_R(0.5)  /* floor of sech^2(ubar1 / (l g)) in b0 at the reference flight state */
@@ -192,6 +194,7 @@ typedef struct {
     qp_real ref[QP_REFERENCE];  /* feasible along-path reference: sigma* and its first three time derivatives */
     qp_real d_f;  /* hover-thrust estimate d_f (m s^-2) */
     qp_real v_t;  /* target speed of the governor (m/s) */
+    qp_real v_ref;  /* target speed the reference was driven to: v_t times the rejoin factor (m/s) */
     int gov_left;  /* samples until the next governor evaluation */
     int gov_hold;  /* governor evaluations the lowered target v_t is still held */
     qp_real P_last[QP_SPACE];  /* position of the last good sample (gate, bad-sample b0) */

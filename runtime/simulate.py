@@ -37,9 +37,11 @@ yaw-reference frame of Remark 2), ``dyaw`` (yaw minus the
 tangent heading or yaw reference, wrapped), ``dist = |P - eta(s)|``, ``sigma_dot =
 |eta'| (eta'.V) / (|eta'|^2 - (P - eta).eta'')``, ``speed_error = sigma_dot - V*``,
 ``tube_ok`` (1 where the closest point is regular, g' < 0); with a controller whose
-``gains_summary()`` has ``governor`` (the observer law) also ``v_target``, recorded from the
-controller: the governed target speed ``v_t`` its step used (evaluated every ``GOV_EVERY`` samples
-and held between; V* where the governor is inactive or the controller is not initialised).
+``gains_summary()`` has ``governor`` (the observer law) also ``v_target`` and ``v_governor``, recorded
+from the controller: the target speed ``v_ref`` its step drove the reference to, and the governor's part
+of it ``v_t`` (evaluated every ``GOV_EVERY`` samples and held between; V* where the governor is inactive
+or the controller is not initialised); ``v_target = v_governor`` times the rejoin factor (R13: 1 within
+0.1 m of the path).
 """
 
 from __future__ import annotations
@@ -236,6 +238,7 @@ def simulate(
         # where and by how much the controller's speed governor lowers V* (objective (5) judges the
         # speed against this target where it is below V*): recorded after BASE_COLUMNS
         cols["v_target"] = data[len(BASE_COLUMNS)]
+        cols["v_governor"] = data[len(BASE_COLUMNS) + 1]
     wall = time.perf_counter() - wall0
     statuses, counts = np.unique(cols["status"].astype(int), return_counts=True)
     meta = {
@@ -268,7 +271,7 @@ def simulate(
 
 
 def _columns(rows: list[list[float]]) -> np.ndarray:
-    """The recorded rows as one block (len(BASE_COLUMNS), N) (+ 1 row: v_target of a governed
+    """The recorded rows as one block (len(BASE_COLUMNS), N) (+ 2 rows: v_target, v_governor of a governed
     controller), each column a contiguous row (the C engine records its columns so already)."""
     return np.array(rows, dtype=float).T.copy()
 
@@ -303,7 +306,7 @@ def _run_sampled(controller, plant, x, duration, cdt, substeps, h, noise, record
             s_ctrl = controller.s if controller.initialised else math.nan
             row = [t, *x, *controller.ext_sample, *clip(F), status, s_ctrl, *m]
             if governed:
-                row.append(controller.v_t)
+                row.extend((controller.v_ref, controller.v_t))
             rows.append(row)
         if k == n:
             break

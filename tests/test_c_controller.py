@@ -268,8 +268,9 @@ def test_double_build_reproduces_python_forces_over_a_flight(drive):
 def test_inertia_estimate_matches_python_in_both_builds(precision):
     """Step 9b in C (params.inertia_estimate): on a plant with 3x the model's inertia, with a 20 ms
     dropout, the double build gives the Python controller's forces to <= 1e-9
-    relative and its beta to the bit; the float build's beta stays within 1 % of it. beta leaves the
-    fixed window (below 0.65; the Python controller drives the plant)."""
+    relative and its beta to the bit; the float build's beta stays within 1.5 % of it (1.05 % measured since
+    the rejoin factor R13 slows the start from the 0.3 m offset; 1 % before). beta leaves the fixed window
+    (below 0.65; the Python controller drives the plant)."""
     path = helix()
     ctrl = Shadow(path, precision=precision, inertia_estimate=True)
     plant = Plant(ParameterMismatch(inertia=3.0, yaw_inertia=3.0).apply(crazyflie()))
@@ -281,7 +282,7 @@ def test_inertia_estimate_matches_python_in_both_builds(precision):
         assert max_relative_force_gap(ctrl.records) <= 1e-9
         assert ctrl.c.beta == ctrl.inertia.beta
     else:
-        assert abs(ctrl.c.beta - ctrl.inertia.beta) <= 0.01 * ctrl.inertia.beta
+        assert abs(ctrl.c.beta - ctrl.inertia.beta) <= 0.015 * ctrl.inertia.beta
     assert res.meta["inertia_estimate"]["beta"] == ctrl.inertia.beta
     assert c_summary_beta(ctrl.c) == ctrl.c.beta
 

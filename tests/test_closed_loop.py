@@ -247,9 +247,9 @@ def test_result_columns_and_csv(tmp_path):
     out = tmp_path / "timeseries.csv"
     r.to_csv(out)
     header = out.read_text().splitlines()[0].split(",")
-    assert header == [*COLUMNS, "v_target"]  # the observer law's governor target follows the base columns
+    assert header == [*COLUMNS, "v_target", "v_governor"]  # the observer law's targets follow the base columns
     data = np.loadtxt(out, delimiter=",", skiprows=1)
-    assert data.shape == (51, len(COLUMNS) + 1)
+    assert data.shape == (51, len(COLUMNS) + 2)
     with pytest.raises(KeyError, match="no column"):
         r["nope"]
 

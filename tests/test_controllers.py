@@ -218,7 +218,9 @@ class ReferenceStep:
                 self.v_t = v
         self.k += 1
         W = self.W
-        snap = W**3 * (self.v_t - self.ref[1]) - 3 * W**2 * self.ref[2] - 3 * W * self.ref[3]
+        d = math.hypot(y[1], y[2])  # R13: towards rest off the path (smoothstep from 0.1 m to 1 m)
+        x = min(max((d - 0.1) / 0.9, 0.0), 1.0)
+        snap = W**3 * (self.v_t * (1 - x * x * (3 - 2 * x)) - self.ref[1]) - 3 * W**2 * self.ref[2] - 3 * W * self.ref[3]
         b0 = self.b0(P, yaw, jet, mu)
         x_ref = flat_state(jet.ravel().tolist(), None, self.ref.tolist(), G, lg)
         ff = np.array([snap, 0.0, 0.0, 0.0]) - quadpath.normal_form(x_ref, s, 0.0, jet, g=G, l=self.L).q

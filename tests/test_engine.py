@@ -7,6 +7,7 @@ import math
 
 import numpy as np
 import pytest
+from quadpath.control import ObserverController
 from quadpath.control.c_controller import CController
 from quadpath.flight import engine
 from quadpath.flight.disturbances import MeasurementNoise
@@ -112,6 +113,32 @@ def test_c_engine_is_bit_identical_given_the_python_jets(name, faults, estimate)
         assert c.meta["inertia_estimate"]["beta"] == py.meta["inertia_estimate"]["beta"] == regression[0]
         assert (cc.beta, cc.ie_sxy, cc.ie_sxx, cc.ie_syy) == regression
         assert regression[2] > 0.0 and regression[3] > 0.0
+
+
+def test_c_engine_is_bit_identical_through_the_rejoin_and_a_capped_re_sync():
+    """R13 in both engines: the circle at 3 m/s, 0.6 m inward at 6 s (0.9 m from the centre: the
+    projection's along-path rate is 4.4 m/s, above the 3.48 m/s the curvature allows, so the re-sync
+    is capped) and the rejoin factor while the vehicle is off the path; all columns to the bit."""
+    sc, path, controller, plant, x0 = _setup("circle")
+    py_ctrl = ObserverController(path, controller.vehicle, controller.gains, 3.0, controller.dt, g=controller.g,
+                                 l=controller.l, limit_forces=controller.limit_forces)
+    c_ctrl = CController(path, controller.vehicle, controller.gains, 3.0, controller.dt, g=controller.g,
+                         l=controller.l, limit_forces=controller.limit_forces, provider="callback",
+                         extra_sources=engine.ENGINE_SOURCES, extra_include_dirs=[engine.ENGINE_DIR])
+    args = {"plant": plant, "dt": sc.simulation.dt,
+            "faults": [{"type": "teleport", "time": 6.0, "offset": [-0.3211, -0.5068, 0.0]}]}  # 0.6 m inward
+    py = simulate(path, py_ctrl, 7.0, x0, **args)
+    engine._controllers[py_ctrl] = c_ctrl
+    try:
+        c = simulate(path, py_ctrl, 7.0, x0, engine="c", **args)
+    finally:
+        del engine._controllers[py_ctrl]
+    for column in py.columns:
+        assert np.array_equal(py[column], c[column], equal_nan=True), column
+    after = py["t"] >= 6.0
+    assert np.min(py["v_target"][after] / py["v_governor"][after]) < 0.5  # the rejoin factor acted
+    assert np.max(py["sigma_dot"][after]) > 4.5  # the projection's rate the re-sync (4.4 m/s) was capped from
+    assert np.max(py["dist"][py["t"] >= 6.8]) < 0.6  # and it rejoins
 
 
 def test_noise_table_is_the_measurement_noise_stream():
@@ -337,11 +364,11 @@ def test_builtin_curve_with_a_yaw_reference_gets_c_jets(path_table):
 
 @pytest.mark.parametrize("engine_name", ["python", "c"])
 def test_v_target_is_the_governed_target_the_controller_held(engine_name):
-    """v_target is the v_t each step used: the governor at the step's s every GOV_EVERY samples from
-    the first initialised one (a rise only once the lowered target has been held GOV_HOLD), held
-    between, below V* in the figure-eight's tight turns at 1.5 m/s with a heading-rate bound of
+    """v_target is the target each step drove the reference to: the governor at the step's s every
+    GOV_EVERY samples from the first initialised one (a rise only once the lowered target has been held
+    GOV_HOLD), held between, times the rejoin factor; below V* in the figure-eight's tight turns at 1.5 m/s with a heading-rate bound of
     2.5 rad/s (the controller's max_heading_rate, in C qp_params')."""
-    from quadpath.control.reference import GOV_EVERY, GOV_HOLD, governor
+    from quadpath.control.reference import GOV_EVERY, GOV_HOLD, governor, rejoin_factor
 
     sc, path, base, plant, x0 = _setup("figure-eight")
     controller = type(base)(path, base.vehicle, base.gains, 1.5, base.dt, g=base.g, l=base.l,
@@ -361,7 +388,7 @@ def test_v_target_is_the_governed_target_the_controller_held(engine_name):
                 hold, held = hold - 1, held + 1
             else:
                 want = g
-            assert v[k] == pytest.approx(want, rel=1e-9, abs=0), k
-        else:
-            assert v[k] == v[k - 1], k
+        # times the rejoin factor (R13) of the cross-track deviations (noise-free: the measured ones)
+        assert v[k] == pytest.approx(want * rejoin_factor(r["e1"][k], r["e2"][k]), rel=1e-9, abs=1e-12), k
     assert np.min(v) < 1.5 and held > 0
+    assert np.max(np.hypot(r["e1"][k0:], r["e2"][k0:])) > 0.1  # the start's offset: the rejoin factor acted

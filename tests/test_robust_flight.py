@@ -20,10 +20,11 @@ from functools import cache
 
 import numpy as np
 import pytest
+from quadpath.control.reference import rejoin_factor
 from quadpath.paths import project_points
 from quadpath.scenario import ScenarioError, example_scenario_paths, parse_scenario, run_scenario
 
-from bench.robust import recovery
+from bench.robust import _normals, _teleport, recovery
 
 SCENARIOS = {p.stem: p for p in example_scenario_paths()}
 
@@ -348,6 +349,39 @@ def test_faults_beyond_the_matrix_recover(name, speed, entry, path):
     _assert_forces_in_range(flight)
     if entry["type"] == "teleport":
         assert flight.summary["degraded"]["reacquired"] >= 1
+
+
+# R13: jumps far off a curved path at the scenario speeds (and one at 3 m/s), where the projection's
+# rates are 1 / (1 - kappa e) times the vehicle's; each diverged before the rejoin factor and the capped
+# along-path re-sync after a jump (bench.robust sweep). Direction: the path's principal normal where the
+# calm flight is at the fault time ("in": towards the centre of curvature).
+REJOIN_CASES = [
+    ("figure-eight", 0.45, "in", 0.6, 5.0),  # past the 0.45 m lobe's centre of curvature
+    ("figure-eight", 1.0, "in", 0.3, 6.0),
+    ("figure-eight", 1.0, "out", 1.0, 4.0),
+    ("viviani", 1.0, "in", 1.0, 4.0),
+    ("circle-disturbed", 1.0, "in", 1.0, 6.0),  # 0.5 m from the centre, with noise, wind, +20 % mass
+    ("circle", 3.0, "in", 0.6, 6.0),
+]
+
+
+@pytest.mark.parametrize("name, speed, direction, size, t_fault", REJOIN_CASES)
+def test_a_jump_far_off_a_curved_path_rejoins_it(name, speed, direction, size, t_fault):
+    calm = fly(name, speed=speed, duration=t_fault + 1.0, engine="c")
+    entry = _teleport(direction, size)(t_fault, _normals(calm, [t_fault])[t_fault])
+    flight = fly(name, speed=speed, duration=t_fault + 7.0, transient=t_fault, faults=[entry], engine="c")
+    r = flight.result
+    assert np.max(r["dist"][r["t"] >= t_fault + 5.0]) <= 0.02, np.max(r["dist"][r["t"] >= t_fault + 5.0])
+    assert np.max(r["dist"][r["t"] >= t_fault]) < size + 0.2  # no excursion on the way back
+    assert not flight.summary["diverged"] or flight.summary["diverged_reason"].startswith("left the tube")
+    _assert_forces_in_range(flight)
+    # the reference slowed while the vehicle was off the path: a lowered target, reported as the rejoin's
+    window = (r["t"] >= t_fault) & (r["t"] <= t_fault + 1.0)
+    expected = rejoin_factor(0.9 * size, 0.0)  # the factor at 90 % of the jump
+    assert np.min(r["v_target"][window] / r["v_governor"][window]) <= expected
+    rejoin = flight.summary["rejoin"]
+    assert rejoin["min_factor"] <= expected and any(t0 >= t_fault for t0, _t1, _f in rejoin["intervals"])
+    assert flight.summary["degraded"]["reacquired"] >= 1
 
 
 def test_restart_in_flight_with_noise_recovers():

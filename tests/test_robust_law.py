@@ -18,10 +18,15 @@ from quadpath.control.margins import gain_ratio_window, spectral_radius
 from quadpath.control.reference import (
     OMEGA_R,
     R_MAX,
+    REJOIN_D0,
+    REJOIN_D1,
     Reference,
     as_heading_rate,
+    curvature,
     governor,
     lateral_acceleration_bound,
+    rejoin_factor,
+    speed_limit,
 )
 from quadpath.derive.contract import STATUS, STATUS_NAMES
 from quadpath.flight.vehicle import Vehicle, crazyflie, one_kg
@@ -80,6 +85,39 @@ def test_governor_bounds():
     assert governor(circle, 0.4, jet, 1.0, a_lat, R_MAX) == 1.0
     line = Line((0, 0, 1), (5, 1, 1))
     assert governor(line, 0.5, line.jet(0.5).ravel().tolist(), 7.0, a_lat, R_MAX) == 7.0
+
+
+def test_rejoin_factor_slows_the_reference_only_off_the_path():
+    """R13: 1 within REJOIN_D0 (objective (5)'s tube is far inside), 0 beyond REJOIN_D1, a smooth
+    monotone step between, from the distance |(e1, e2)| whatever its direction."""
+    assert (REJOIN_D0, REJOIN_D1) == (0.1, 1.0)
+    assert rejoin_factor(0.0, 0.0) == rejoin_factor(0.06, -0.08) == 1.0  # 0.1 m
+    assert rejoin_factor(0.6, 0.8) == rejoin_factor(0.0, -2.0) == 0.0  # 1 m
+    assert rejoin_factor(0.55, 0.0) == pytest.approx(0.5, abs=1e-15)  # the midpoint
+    assert rejoin_factor(0.0, 0.55) == rejoin_factor(-0.55, 0.0)
+    d = np.linspace(0.0, 1.0, 2001)
+    f = np.array([rejoin_factor(v, 0.0) for v in d])
+    assert np.all(np.diff(f) <= 0.0) and np.all((f >= 0.0) & (f <= 1.0))
+    slope = np.diff(f) / np.diff(d)
+    assert np.max(np.abs(slope)) <= 1.5 / (REJOIN_D1 - REJOIN_D0) + 1e-9  # smoothstep: 1.5 / width at the middle
+    assert abs(slope[int(0.1 / 0.0005)]) < 1e-2 and abs(slope[int(1.0 / 0.0005) - 1]) < 1e-2  # no kink at either end
+
+
+def test_speed_cap_of_the_re_sync_is_the_governor_bound_at_the_point():
+    """R13: after a jump the reference re-syncs at most at the speed the local curvature allows,
+    min(sqrt(a_lat / kappa), r_max / kappa): on the figure-eight's 0.45 m lobe end at the default
+    bounds about 1.8 m/s; none on a line."""
+    path = FigureEight()
+    lo, hi = path.s_range
+    s = np.linspace(lo, hi, 400, endpoint=False)
+    kap = [curvature(path.jet_flat(v)) for v in s]
+    k_max = max(kap)
+    a_lat = lateral_acceleration_bound(9.81, 0.7)
+    cap = speed_limit(k_max, math.inf, a_lat, R_MAX)
+    assert cap == min(math.sqrt(a_lat / k_max), R_MAX / k_max)
+    assert 1.0 < cap < 2.5
+    line = Line([0.0, 0.0, 1.0], [5.0, 0.0, 1.0])
+    assert speed_limit(curvature(line.jet_flat(0.5)), math.inf, a_lat, R_MAX) == math.inf
 
 
 def test_governed_target_does_not_alias_on_tight_turns():

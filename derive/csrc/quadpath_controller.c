@@ -339,7 +339,7 @@ static void qp_reset_state(qp_controller *c)
     for (i = 0; i < QP_REFERENCE; ++i) c->ref[i] = QP_R(0.0);
     for (i = 0; i < QP_SPACE; ++i) c->P_last[i] = c->P_cand[i] = QP_R(0.0);
     c->d_f = c->params.g;
-    c->v_t = c->gains.V_star;
+    c->v_t = c->v_ref = c->gains.V_star;
     c->yaw_last = c->y_start = QP_R(0.0);
     c->t_prev = (qp_real)NAN;
     c->gov_left = c->gov_hold = c->n_since = c->n_rej = c->has_cand = c->n_fail = c->hold_left = c->sync_left = 0;
@@ -357,7 +357,7 @@ static void qp_reset_state(qp_controller *c)
    and the forces). */
 static int qp_state_finite(const qp_controller *c)
 {
-    qp_real acc = c->s_prev * QP_R(0.0) + c->sigma_acc * QP_R(0.0) + c->d_f * QP_R(0.0) + c->v_t * QP_R(0.0)
+    qp_real acc = c->s_prev * QP_R(0.0) + c->sigma_acc * QP_R(0.0) + c->d_f * QP_R(0.0) + c->v_t * QP_R(0.0) + c->v_ref * QP_R(0.0)
                   + c->beta * QP_R(0.0) + c->ie_sxy * QP_R(0.0) + c->ie_sxx * QP_R(0.0) + c->ie_syy * QP_R(0.0);
     int i, j;
     for (i = 0; i < QP_OBSERVER_ORDER; ++i)
@@ -426,6 +426,17 @@ static qp_real qp_clamp(qp_real x, qp_real lo, qp_real hi) { return x < lo ? lo 
 
 static qp_real qp_dot(const qp_real *a, const qp_real *b) { return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]; }
 
+/* R13: share of the governed target the reference is driven to at the cross-track deviations (e1, e2):
+   1 within REJOIN_D0 of the path, 0 beyond REJOIN_D1, 1 - smoothstep between (reference.rejoin_factor) */
+static qp_real qp_rejoin(qp_real e1, qp_real e2)
+{
+    qp_real d = QP_SQRT(e1 * e1 + e2 * e2), x;
+    if (d <= QP_REJOIN_D0) return QP_R(1.0);
+    if (d >= QP_REJOIN_D1) return QP_R(0.0);
+    x = (d - QP_REJOIN_D0) / (QP_REJOIN_D1 - QP_REJOIN_D0);
+    return QP_R(1.0) - x * x * (QP_R(3.0) - QP_R(2.0) * x);
+}
+
 /* samples of the control hold (HOLD_K) or the reference re-sync (SYNC_K): floor(K / (k dt) + 0.5) */
 static int qp_samples(qp_real K, const qp_controller *c)
 {
@@ -440,36 +451,52 @@ static qp_real qp_unwrap(const qp_controller *c, qp_real s0)
     return s0 + period * QP_FLOOR((c->s_prev - s0) / period + QP_R(0.5));
 }
 
+/* |eta' x eta''| / |eta'|^3 of a flat jet (reference.curvature) */
+static qp_real qp_curvature(const qp_real J[QP_JET])
+{
+    qp_real cr[3], p;
+    cr[0] = J[4] * J[8] - J[5] * J[7];
+    cr[1] = J[5] * J[6] - J[3] * J[8];
+    cr[2] = J[3] * J[7] - J[4] * J[6];
+    p = QP_SQRT(qp_dot(J + 3, J + 3));
+    return QP_SQRT(qp_dot(cr, cr)) / ((p * p) * p);
+}
+
+/* the fastest speed the curvature K allows: min(sqrt(a_lat / K), r_max / K), infinite unless K > 0
+   (lateral acceleration within a_lat, heading rate within params.max_heading_rate; reference.speed_limit) */
+static qp_real qp_speed_cap(const qp_controller *c, qp_real K)
+{
+    const qp_real g = c->params.g, l = c->params.l;
+    const qp_real r_max = c->params.max_heading_rate > QP_R(0.0) ? c->params.max_heading_rate : QP_R_MAX;
+    qp_real a_lat = (QP_A_LAT_MARGIN * g) * QP_SQRT((QP_R(1.0) + l) * (QP_R(1.0) + l) - QP_R(1.0)), r;
+    if (!(K > QP_R(0.0))) return (qp_real)INFINITY;
+    r = QP_SQRT(a_lat / K);
+    return r_max / K < r ? r_max / K : r;
+}
+
 /* R6: target speed from the largest curvature over the next LOOK seconds of path at V*
-   (lateral acceleration within a_lat, heading rate within params.max_heading_rate). */
+   (qp_speed_cap, at most V*). */
 static qp_real qp_governor(const qp_controller *c, qp_real s, const qp_real jet[QP_JET])
 {
-    const qp_real V = c->gains.V_star, g = c->params.g, l = c->params.l;
-    const qp_real r_max = c->params.max_heading_rate > QP_R(0.0) ? c->params.max_heading_rate : QP_R_MAX;
-    qp_real a_lat = (QP_A_LAT_MARGIN * g) * QP_SQRT((QP_R(1.0) + l) * (QP_R(1.0) + l) - QP_R(1.0));
+    const qp_real V = c->gains.V_star;
     qp_real sp = QP_SQRT(qp_dot(jet + 3, jet + 3)), ds = ((V * QP_LOOK) / sp) / (qp_real)QP_GOV_SAMPLES;
     qp_real K = QP_R(0.0), jt[QP_JET], r;
     int i;
     for (i = 0; i <= QP_GOV_SAMPLES; ++i) {
         const qp_real *J = jet;
-        qp_real cr[3], p, kap;
+        qp_real kap;
         if (i > 0) {
             qp_real si = s + (qp_real)i * ds;
             if (!c->path.closed) si = qp_clamp(si, c->path.s_min, c->path.s_max);
             if (qp_jet(c, si, 2, jt) != 0) continue;
             J = jt;
         }
-        cr[0] = J[4] * J[8] - J[5] * J[7];
-        cr[1] = J[5] * J[6] - J[3] * J[8];
-        cr[2] = J[3] * J[7] - J[4] * J[6];
-        p = QP_SQRT(qp_dot(J + 3, J + 3));
-        kap = QP_SQRT(qp_dot(cr, cr)) / ((p * p) * p);
+        kap = qp_curvature(J);
         if (kap > K) K = kap;
     }
     if (!(K > QP_R(0.0))) return V;
-    r = QP_SQRT(a_lat / K);
-    r = r < V ? r : V;
-    return r_max / K < r ? r_max / K : r;
+    r = qp_speed_cap(c, K);
+    return r < V ? r : V;
 }
 
 /* R7: the extended state of the reference flight at the jet's point by differential flatness
@@ -688,7 +715,7 @@ static int qp_law_step(qp_controller *c, const qp_measurement *meas, qp_real F_o
     qp_real LU[QP_AUGMENTED][QP_AUGMENTED], rhs[QP_AUGMENTED][QP_AUGMENTED];
     qp_real s = c->s_prev, warm = c->s_prev, s0, yaw_b0, dt = p->dt, lg = p->l * p->g, snap, mu, d, dn, f_ref[QP_SPACE];
     qp_real v_bound = QP_V_BOUND_FACTOR * gn->V_star > QP_V_BOUND_MIN ? QP_V_BOUND_FACTOR * gn->V_star : QP_V_BOUND_MIN;
-    int status = QP_OK, first = 0, jet_ok = 1, reacq = 0, reinit = 0, hold = 0, gap_end = 0, tfault = 0, i, j;
+    int status = QP_OK, first = 0, jet_ok = 1, reacq = 0, reinit = 0, hold = 0, tfault = 0, i, j;
 
     for (i = 0; i < QP_YAW_JET; ++i) yaw_jet[i] = QP_R(0.0);
     P[0] = meas->x;
@@ -733,7 +760,7 @@ static int qp_law_step(qp_controller *c, const qp_measurement *meas, qp_real F_o
         if (status == QP_OK && c->n_since >= QP_N_GAP) {
             /* a gap ended: warm start from a search, re-initialise; hold after a gap as long as the hold */
             reacq = reinit = 1;
-            if (c->n_since >= qp_samples(QP_HOLD_K, c)) hold = gap_end = 1; /* R12: blind as long as the hold */
+            if (c->n_since >= qp_samples(QP_HOLD_K, c)) hold = 1; /* R12: blind as long as the hold */
         }
     }
 
@@ -798,7 +825,7 @@ static int qp_law_step(qp_controller *c, const qp_measurement *meas, qp_real F_o
             c->ref[i] = QP_R(0.0);
         }
         c->d_f = p->g;
-        c->v_t = gn->V_star;
+        c->v_t = c->v_ref = gn->V_star;
         c->gov_left = c->gov_hold = c->hold_left = c->n_since = c->n_rej = c->n_fail = c->has_cand = 0;
         /* R1b: no along-path feedback until the observer has the vehicle's along-path motion and the
            reference takes it over */
@@ -867,9 +894,9 @@ static int qp_law_step(qp_controller *c, const qp_measurement *meas, qp_real F_o
         }
         if (status == QP_OK && hold) {
             c->hold_left = qp_samples(QP_HOLD_K, c);
-            if (gap_end && c->sync_left == 0) {
-                /* R12: after a gap the along-path channel restarts as at a start in motion (R1b): its rate
-                   from the mean rate of the first samples, then the reference takes it */
+            if (c->sync_left == 0) {
+                /* R12, R13: after a jump or a gap the along-path channel restarts as at a start in motion
+                   (R1b): its rate from the mean rate of the first samples, then the reference takes it */
                 c->sync_left = qp_samples(QP_VEL_K, c) + qp_samples(QP_SYNC_K, c) + 1;
                 c->y_start = xi1[0];
             }
@@ -895,6 +922,15 @@ static int qp_law_step(qp_controller *c, const qp_measurement *meas, qp_real F_o
                     } else {
                         c->z[0][i] = c->z[0][i] + c->ref[i];
                         c->ref[i] = QP_R(0.0);
+                    }
+                }
+                if (status == QP_OK) {
+                    /* R13: no faster than the path's curvature allows here (off the path the projection's
+                       rate is 1 / (1 - kappa e) times the vehicle's); the excess stays a speed error */
+                    qp_real cap = qp_speed_cap(c, qp_curvature(jet));
+                    if (c->ref[1] > cap) {
+                        c->z[0][1] = c->ref[1] - cap;
+                        c->ref[1] = cap;
                     }
                 }
             }
@@ -946,8 +982,9 @@ static int qp_law_step(qp_controller *c, const qp_measurement *meas, qp_real F_o
         c->gov_left = QP_GOV_EVERY;
     }
     c->gov_left -= 1;
-    /* 7c. reference snap */
-    snap = ((QP_OMEGA_R * QP_OMEGA_R * QP_OMEGA_R) * (c->v_t - c->ref[1]) - (QP_R(3.0) * QP_OMEGA_R * QP_OMEGA_R) * c->ref[2])
+    /* 7c. reference snap towards v_t times the rejoin factor (R13) */
+    c->v_ref = c->v_t * qp_rejoin(xi1[1], xi1[2]);
+    snap = ((QP_OMEGA_R * QP_OMEGA_R * QP_OMEGA_R) * (c->v_ref - c->ref[1]) - (QP_R(3.0) * QP_OMEGA_R * QP_OMEGA_R) * c->ref[2])
            - (QP_R(3.0) * QP_OMEGA_R) * c->ref[3];
     /* 7d. b0 at the reference flight state (a failed evaluation keeps the previous b0) */
     if (jet_ok && qp_reference_b0(c, P, yaw_b0, mu, f_ref, dn, jet, yaw_jet, b0) == 0) {

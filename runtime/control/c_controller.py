@@ -484,6 +484,11 @@ class CController:
         return float(self._c.v_t)
 
     @property
+    def v_ref(self) -> float:
+        """Target speed the reference was driven to in the last step: v_t times the rejoin factor (m/s)."""
+        return float(self._c.v_ref)
+
+    @property
     def ext_sample(self) -> np.ndarray:
         """(ubar1, rho1, u2, rho2) the last returned forces came from: the extension before step 9's update."""
         return np.array(self._ext_sample, dtype=float)

@@ -66,8 +66,11 @@ from quadpath.control.reference import (
     GOV_HOLD,
     Reference,
     as_heading_rate,
+    curvature,
     governor,
     lateral_acceleration_bound,
+    rejoin_factor,
+    speed_limit,
 )
 from quadpath.control.tuning import Gains
 from quadpath.derive.contract import (
@@ -123,7 +126,8 @@ class ObserverController:
 
     ``step(t, x, y, z, yaw) -> (F, status)``; state for inspection: ``s_prev``, ``sigma_acc``,
     ``observer.z`` (4, 5), ``ext``, ``ext_sample``, ``reference.ref`` and ``.snap``, ``v_t``
-    (the governed target speed), ``hover.d_f``, ``inertia.beta`` (1 unless ``inertia_estimate``),
+    (the governed target speed), ``v_ref`` (``v_t`` times the rejoin factor, R13: the target the
+    reference is driven to), ``hover.d_f``, ``inertia.beta`` (1 unless ``inertia_estimate``),
     ``ff`` (the path feed-forward), ``F``, ``xi1``, ``U``, ``b0``, ``status``.
     """
 
@@ -197,7 +201,7 @@ class ObserverController:
         self.inertia.reset()
         self.gate.reset()
         self.clock.reset()
-        self.v_t = self.speed
+        self.v_t = self.v_ref = self.speed
         self.ff = [0.0] * 4
         self.gov_left = self.gov_hold = self.hold_left = self.sync_left = self.n_fail = 0
         self.status = STATUS_NOT_INITIALISED
@@ -269,7 +273,7 @@ class ObserverController:
         gate = self.gate
         reference = self.reference
         status = STATUS_OK
-        first = reacq = reinit = hold = gap_end = False
+        first = reacq = reinit = hold = False
         # 1. validate the measurement (t is not used by the law)
         try:
             x, y, z, yaw = float(x), float(y), float(z), float(yaw)
@@ -297,7 +301,6 @@ class ObserverController:
                 # after a persistent jump the control also holds while the observer settles
                 reacq = reinit = True
                 hold = verdict == JUMP or gate.n_since >= self.n_hold  # a jump, or a gap as long as the hold
-                gap_end = gate.n_since >= self.n_hold  # R12: blind at least as long as the hold
         s = self.s_prev
         if not self.initialised:
             # 2. first valid sample: global search
@@ -355,7 +358,7 @@ class ObserverController:
                     self.ext = [0.0, 0.0, 0.0, 0.0]
                     reference.reset()
                     self.hover.reset()
-                    self.v_t = self.speed
+                    self.v_t = self.v_ref = self.speed
                     self.gov_left = self.gov_hold = self.hold_left = 0
                     # R1b: no along-path feedback until the observer has the vehicle's along-path motion
                     # and the reference takes it over
@@ -379,9 +382,10 @@ class ObserverController:
                 observer.z[:, 0] = xi1
                 if hold:
                     self.hold_left = self.n_hold
-                    if gap_end and self.sync_left == 0:
-                        # R12: after a gap the along-path channel restarts as at a start in motion (R1b):
-                        # its rate from the mean rate of the first samples, then the reference takes it
+                    if self.sync_left == 0:
+                        # R12, R13: after a jump or a gap the along-path channel restarts as at a start in
+                        # motion (R1b): its rate from the mean rate of the first samples, then the reference
+                        # takes it
                         self.sync_left = self.n_vel + self.n_sync + 1
                         self._y_start = xi1[0]
             elif good:
@@ -435,6 +439,13 @@ class ObserverController:
                             ref[i], observer.z[0, i] = ref[i] + zi, 0.0
                         else:
                             ref[i], observer.z[0, i] = 0.0, zi + ref[i]
+                    if good:
+                        # R13: no faster than the path's curvature allows here (off the path the projection's
+                        # rate is 1 / (1 - kappa e) times the vehicle's); the excess stays a speed error
+                        cap = speed_limit(curvature(jet), math.inf, self.a_lat, self.max_heading_rate)
+                        if ref[1] > cap:
+                            observer.z[0, 1] = ref[1] - cap
+                            ref[1] = cap
         Z = observer.z.tolist()
         if good:
             yaw_b0 = yaw
@@ -478,7 +489,9 @@ class ObserverController:
                 self.v_t = v
             self.gov_left = GOV_EVERY
         self.gov_left -= 1
-        snap = reference.set_snap(self.v_t)
+        # R13: the reference slows towards rest while the vehicle is far off the path
+        self.v_ref = self.v_t * rejoin_factor(xi1[1], xi1[2])
+        snap = reference.set_snap(self.v_ref)
         # 7d. b0 at the reference flight state; 7e. path feed-forward
         b0 = self._b0(P_b0, yaw_b0, jet, yaw_jet, f, mu)
         ff = path_feedforward(self._normal_form_q, jet, yaw_jet, reference.ref, snap, self._params)
@@ -523,7 +536,7 @@ class ObserverController:
         self.xi1, self.U, self.b0, self.F, self.status, self.ff = xi1, U, b0, F, status, ff
         # 10. non-finite internal state: reported and reset
         if not (finite(observer.z.ravel().tolist()) and finite(self.ext) and finite(reference.ref)
-                and finite((self.hover.d_f, self.v_t, self.sigma_acc, self.s_prev))
+                and finite((self.hover.d_f, self.v_t, self.v_ref, self.sigma_acc, self.s_prev))
                 and (not self.inertia_estimate or finite(self.inertia.state()))
                 and finite(self._y_prev) and finite(bu) and finite(self._zb[0] + self._zb[1] + self._zb[2] + self._zb[3])):
             self.reset()

@@ -3,7 +3,7 @@
 The paper's reference ``sigma*(t) = sigma(0) + V* t`` starts at full speed with the vehicle at
 rest and reads the measurement's clock. Here the reference ``ref = (sigma*, sigma*', sigma*'',
 sigma*''')`` is the state of a critically damped third-order filter ``(p + OMEGA_R)^3`` driven by
-its snap from rest to the target speed ``v_t``, advanced on the controller's own sample clock
+its snap from rest to the target speed ``v_t`` (times the rejoin factor, R13), advanced on the controller's own sample clock
 (exact zero-order hold of the snap), so clock faults cannot reach it. The governor lowers ``v_t``
 below V* ahead of curvature the vehicle's thrust/tilt envelope (``a_lat``) or its attitude
 bandwidth (the heading-rate bound, per vehicle: ``R_MAX`` for the rigid vehicle of eq. 4, lower
@@ -25,10 +25,28 @@ LOOK = ROBUST["LOOK"][0]
 GOV_SAMPLES = ROBUST["GOV_SAMPLES"][0]
 GOV_EVERY = ROBUST["GOV_EVERY"][0]
 GOV_HOLD = ROBUST["GOV_HOLD"][0]
+REJOIN_D0 = ROBUST["REJOIN_D0"][0]
+REJOIN_D1 = ROBUST["REJOIN_D1"][0]
 
 _C3 = OMEGA_R * OMEGA_R * OMEGA_R
 _C2 = 3 * OMEGA_R * OMEGA_R
 _C1 = 3 * OMEGA_R
+
+
+def rejoin_factor(e1: float, e2: float) -> float:
+    """Step 7c, R13 (beyond the paper): the share of the governed target speed the reference is
+    driven to, from the cross-track deviations ``(e1, e2)`` (m): 1 within ``REJOIN_D0`` of the path,
+    0 beyond ``REJOIN_D1``, ``1 - smoothstep`` between. Far off a curved path the projection's rates
+    are ``1 / (1 - kappa e)`` times the vehicle's and the exact linearization asks for the flight of
+    the faster frame (a 0.3 m jump inward on the figure-eight's 0.45 m lobe at 1 m/s flipped the
+    vehicle); a vehicle that slows down while it rejoins the path flies benign coordinates."""
+    d = math.sqrt(e1 * e1 + e2 * e2)
+    if d <= REJOIN_D0:
+        return 1.0
+    if d >= REJOIN_D1:
+        return 0.0
+    x = (d - REJOIN_D0) / (REJOIN_D1 - REJOIN_D0)
+    return 1.0 - x * x * (3.0 - 2.0 * x)
 
 
 def lateral_acceleration_bound(g: float, l: float) -> float:

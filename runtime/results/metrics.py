@@ -4,17 +4,18 @@ Objective (5), as the project reads it (docs/paper-notes.md): after a transient,
 
 * ``dist(P, S) <= dist_max`` (m), the distance to the closest point of the path;
 * ``|sigma' - V*| <= speed_error_max * V*``, the along-path speed error (a fraction of V*);
-  where the controller's speed governor lowered the target (column ``v_target`` < V*) the
-  speed is judged against that target instead (beyond the paper: a path the vehicle cannot fly at
-  V* is flown slower, and the summary's ``governor`` says where and by how much);
+  where the controller lowered the target (column ``v_target`` < V*: its speed governor, or the
+  rejoin factor while the vehicle is off the path) the speed is judged against that target instead
+  (beyond the paper: a path the vehicle cannot fly at V* is flown slower, and the summary's
+  ``governor`` and ``rejoin`` say where and by how much);
 * ``|yaw - phi*(s)| <= yaw_error_max_deg`` (degrees), phi* the tangent heading alpha(s) or the
   designer's yaw reference. Pitch and roll are not held at 0 (a turn needs tilt), so only the
   yaw part of ``Theta - Theta*`` is checked.
 
 :func:`summarize` takes a :class:`quadpath.simulate.SimulationResult` (columns t, dist,
-sigma_dot, dyaw, F1..F4; optional status and v_target) and returns a plain JSON-ready dict,
-including the controller's degraded modes (:func:`degraded_modes`) and the governor's activity
-(:func:`governor_activity`).
+sigma_dot, dyaw, F1..F4; optional status, v_target and v_governor) and returns a plain JSON-ready
+dict, including the controller's degraded modes (:func:`degraded_modes`), the governor's activity
+(:func:`governor_activity`) and the rejoin factor's (:func:`rejoin_activity`).
 """
 
 from __future__ import annotations
@@ -82,7 +83,8 @@ def summarize(
     settling_time (first time from which all three conditions hold to the end, or None),
     transient_s, objective_5_met, thresholds, rotor_saturation_time (s with any rotor at 0 or
     Fmax; 0 without rotor limits), rotor_saturation_fraction, duration, samples, degraded
-    (samples per degraded controller status), governor (:func:`governor_activity`).
+    (samples per degraded controller status), governor (:func:`governor_activity`), rejoin
+    (:func:`rejoin_activity`).
     """
     dist_max = as_number(dist_max, "dist_max", positive=True)
     speed_error_max = as_number(speed_error_max, "speed_error_max", positive=True)
@@ -146,6 +148,7 @@ def summarize(
         "samples": int(t.size),
         "degraded": degraded_modes(result),
         "governor": governor_activity(result),
+        "rejoin": rejoin_activity(result),
     }
 
 
@@ -168,19 +171,43 @@ def degraded_modes(result: Any) -> dict[str, int]:
     return {key: int(np.count_nonzero(status == code)) for key, code in DEGRADED.items()}
 
 
+def _intervals(t: np.ndarray, active: np.ndarray, value: np.ndarray, max_intervals: int) -> list:
+    """Up to ``max_intervals`` runs of ``active`` as ``[t_start, t_end, lowest value]``."""
+    edges = np.flatnonzero(np.diff(np.concatenate([[0], active.astype(int), [0]])))
+    return [[float(t[a]), float(t[b - 1]), float(np.min(value[a:b]))]
+            for a, b in zip(edges[0::2], edges[1::2])][:max_intervals]
+
+
 def governor_activity(result: Any, max_intervals: int = 20) -> dict[str, Any]:
-    """Where and by how much the speed governor lowered V* (column ``v_target``): the fraction of
-    samples governed, the lowest target, the largest lowering in percent of V*, and up to
-    ``max_intervals`` intervals ``[t_start, t_end, lowest target]``."""
+    """Where and by how much the speed governor lowered V* (column ``v_governor``; ``v_target`` when
+    it is absent): the fraction of samples governed, the lowest target, the largest lowering in
+    percent of V*, and up to ``max_intervals`` intervals ``[t_start, t_end, lowest target]``."""
     speed = float(result.meta["speed"])
     t = np.asarray(result["t"], dtype=float)
-    if "v_target" not in result.columns:
+    column = "v_governor" if "v_governor" in result.columns else "v_target"
+    if column not in result.columns:
         return {"active_fraction": 0.0, "min_target_speed": speed, "max_lowering_pct": 0.0, "intervals": []}
-    v = np.asarray(result["v_target"], dtype=float)
+    v = np.asarray(result[column], dtype=float)
     active = v < speed
-    edges = np.flatnonzero(np.diff(np.concatenate([[0], active.astype(int), [0]])))
-    intervals = [[float(t[a]), float(t[b - 1]), float(np.min(v[a:b]))]
-                 for a, b in zip(edges[0::2], edges[1::2])][:max_intervals]
+    intervals = _intervals(t, active, v, max_intervals)
     vmin = float(np.min(v)) if v.size else speed
     return {"active_fraction": float(np.mean(active)) if v.size else 0.0, "min_target_speed": vmin,
             "max_lowering_pct": 100.0 * (speed - vmin) / speed if speed > 0 else 0.0, "intervals": intervals}
+
+
+def rejoin_activity(result: Any, max_intervals: int = 20) -> dict[str, Any]:
+    """Where the rejoin factor (R13) slowed the reference below the governor's target because the
+    vehicle was off the path (``v_target < v_governor``): the fraction of samples, the lowest factor
+    ``v_target / v_governor`` and up to ``max_intervals`` intervals ``[t_start, t_end, lowest factor]``
+    (none without both columns)."""
+    if "v_target" not in result.columns or "v_governor" not in result.columns:
+        return {"active_fraction": 0.0, "min_factor": 1.0, "intervals": []}
+    t = np.asarray(result["t"], dtype=float)
+    vt = np.asarray(result["v_target"], dtype=float)
+    vg = np.asarray(result["v_governor"], dtype=float)
+    active = vt < vg
+    with np.errstate(divide="ignore", invalid="ignore"):
+        factor = np.where(vg > 0.0, vt / vg, 1.0)
+    return {"active_fraction": float(np.mean(active)) if t.size else 0.0,
+            "min_factor": float(np.min(factor[active])) if np.any(active) else 1.0,
+            "intervals": _intervals(t, active, factor, max_intervals)}

@@ -81,8 +81,8 @@ class QuadpathController:
     ``cmd_moment`` (N m, body), plus ``cmd_motor_speeds`` and ``cmd_motor_thrusts`` from RotorPy's
     own allocation and ``cmd_q``, ``cmd_w``, ``cmd_v``, ``cmd_acc`` from the estimates (RotorPy's
     ``Environment`` expects these keys); ``quadpath_status`` is the inner status code,
-    ``quadpath_v_target`` the target speed of the law's governor (m/s; V* where the path's
-    curvature allows it) and
+    ``quadpath_v_target`` the target speed the law drove its reference to (m/s; V* where the path's
+    curvature allows it and the vehicle is on the path), ``quadpath_v_governor`` the governor's part of it,
     ``quadpath_imu_rejected`` how many reference tilts the attitude filter's gate has ignored so
     far (samples the gyroscope carried alone; 0 without the filter).
 
@@ -188,12 +188,12 @@ class QuadpathController:
         observer's sigma channel is taken against.
 
         The law advances the reference to the next sample at the end of its step (step 9,
-        ``ref <- Phi ref + gam v_t`` with the snap of step 7c fed back); this undoes that one
-        propagation with the law's own target speed ``v_t`` (after the governor), so the value is
+        ``ref <- Phi ref + gam v_ref`` with the snap of step 7c fed back); this undoes that one
+        propagation with the law's own target ``v_ref`` (after the governor and the rejoin factor), so the value is
         the one the step used, re-sync of step 6 (R1b) included."""
         inner = self.inner
         ref_next = np.asarray(inner.ref if self._c else inner.reference.ref, dtype=float)
-        return np.linalg.solve(self._ref_phi, ref_next - self._ref_gam * float(inner.v_t))
+        return np.linalg.solve(self._ref_phi, ref_next - self._ref_gam * float(inner.v_ref))
 
     def update(self, t: float, state: Mapping, flat_output: Any = None,
                imu: Mapping | None = None) -> dict:
@@ -262,7 +262,8 @@ class QuadpathController:
             "cmd_v": self.y[0:3].copy(),
             "cmd_acc": rot.as_matrix()[:, 2] * (u[0] + self.g),
             "quadpath_status": int(status),
-            "quadpath_v_target": float(inner.v_t),
+            "quadpath_v_target": float(inner.v_ref),
+            "quadpath_v_governor": float(inner.v_t),
             "quadpath_imu_rejected": 0 if self.filter is None else self.filter.rejected,
         }
         self._t_next = (t if self._t_next is None else self._t_next) + self.dt

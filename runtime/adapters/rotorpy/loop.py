@@ -59,7 +59,8 @@ def fly(
     or a non-finite state. Returns arrays ``t`` (N,), ``x``, ``v`` (N, 3), ``q`` (N, 4), ``w``,
     ``wind``, ``rotor_speeds``, ``cmd_thrust`` (N,), ``cmd_moment`` (N, 3), ``quadpath_status``
     (N,: the control dict's status code, 0 for a controller without one),
-    ``quadpath_v_target`` (N,: the governed target speed, m/s; NaN without one) and ``status``.
+    ``quadpath_v_target`` (N,: the target speed the law drove its reference to, m/s; NaN without one),
+    ``quadpath_v_governor`` (N,: its governor's part of it) and ``status``.
     """
     if not (math.isfinite(dt) and dt > 0.0):
         raise ValueError(f"dt: expected a positive finite step (s), got {dt!r}")
@@ -70,7 +71,8 @@ def fly(
     state["wind"] = np.asarray(wind.update(0.0, state["x"]), dtype=float)
     keys = ("x", "v", "q", "w", "wind", "rotor_speeds")
     rec: dict[str, list] = {k: [] for k in keys + ("t", "cmd_thrust", "cmd_moment",
-                                                   "quadpath_status", "quadpath_v_target")}
+                                                   "quadpath_status", "quadpath_v_target",
+                                                   "quadpath_v_governor")}
     status = "ok"
     control = None
     for i in range(n + 1):
@@ -88,6 +90,7 @@ def fly(
         rec["cmd_moment"].append(np.array(control["cmd_moment"], dtype=float))
         rec["quadpath_status"].append(int(control.get("quadpath_status", 0)))
         rec["quadpath_v_target"].append(float(control.get("quadpath_v_target", math.nan)))
+        rec["quadpath_v_governor"].append(float(control.get("quadpath_v_governor", math.nan)))
         if i == n:
             break
         state["wind"] = np.asarray(wind.update(t + dt, state["x"]), dtype=float)

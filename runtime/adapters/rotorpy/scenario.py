@@ -17,8 +17,8 @@ seeded by ``disturbances.seed``), one RotorPy step per controller sample (``1/co
 Refused (ScenarioError naming the field): anything but the observer controller in Python, sampled
 mode, faults, mass/inertia mismatch, measurement noise, vehicle overrides (RotorPy's Crazyflie is
 the vehicle). The result has the timeseries columns of the quadpath plant (rotor forces F1..F4
-are RotorPy's rotor thrusts ``k_eta w^2`` in RotorPy's rotor order; ``v_target`` is the law's governed
-target speed at each sample) and ``meta`` with ``speed``,
+are RotorPy's rotor thrusts ``k_eta w^2`` in RotorPy's rotor order; ``v_target`` and ``v_governor`` are the law's
+target speeds at each sample) and ``meta`` with ``speed``,
 ``Fmax``, ``plant`` and ``rotorpy`` (exit status, attitude-filter rejections, samples with a
 non-zero controller status) for the summary.
 """
@@ -154,6 +154,7 @@ def fly_scenario(scenario: Any, path: Any, state0: Any, progress: bool = False) 
     for i in range(4):
         cols[f"F{i + 1}"] = thrusts[:, i]
     cols["v_target"] = out["quadpath_v_target"]
+    cols["v_governor"] = out["quadpath_v_governor"]
     status = out["quadpath_status"]
     meta = {
         "speed": speed, "Fmax": qp["k_eta"] * qp["rotor_speed_max"] ** 2, "plant": "rotorpy",

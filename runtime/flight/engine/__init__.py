@@ -8,7 +8,7 @@ plant of eqs. 4 and 8 (qp_plant.c: RK4 with the rotor forces held, the arithmeti
 mass and inertia, so any mismatch), with the external force (wind through drag, force
 profiles), the measurement noise (:mod:`quadpath.flight.tables`) and the faults
 (:mod:`quadpath.flight.faults`) handed in as arrays. It returns the recorded columns of
-``quadpath.simulate.BASE_COLUMNS`` and ``v_target`` (the controller's governed target speed); ``simulate(..., engine="c")`` post-processes them into the
+``quadpath.simulate.BASE_COLUMNS``, ``v_target`` and ``v_governor`` (the controller's target speeds); ``simulate(..., engine="c")`` post-processes them into the
 same :class:`quadpath.simulate.SimulationResult` as the Python engine.
 
 The controller flown is a :class:`quadpath.control.c_controller.CController` (given, or built
@@ -38,7 +38,7 @@ ENGINE_DIR = pathlib.Path(__file__).resolve().parent
 """Folder of qp_engine.{c,h} and qp_plant.{c,h} (package data)."""
 
 ENGINE_SOURCES = (ENGINE_DIR / "qp_engine.c", ENGINE_DIR / "qp_plant.c")
-N_COLUMNS = 29  # quadpath.simulate.BASE_COLUMNS, then v_target
+N_COLUMNS = 30  # quadpath.simulate.BASE_COLUMNS, then v_target, v_governor
 
 _controllers: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
 
@@ -97,7 +97,7 @@ def fly(controller: Any, plant: Plant, x0: list[float], n: int, cdt: float, subs
         h: float, noise: Any = None, faults: FaultSchedule | None = None,
         record_every: int = 1) -> np.ndarray:
     """Fly samples ``0..n`` (period ``cdt``, ``substeps`` plant steps of ``h`` each) from the
-    plant state ``x0`` (12,); returns the recorded columns (29, rows): BASE_COLUMNS, then v_target.
+    plant state ``x0`` (12,); returns the recorded columns (30, rows): BASE_COLUMNS, then v_target, v_governor.
 
     ``controller`` is reset first (as ``simulate`` does); ``noise`` a MeasurementNoise,
     ``faults`` a :class:`quadpath.flight.faults.FaultSchedule` over the same samples.

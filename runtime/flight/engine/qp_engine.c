@@ -62,7 +62,8 @@ long qp_engine_fly(qp_controller *c, const qp_plant *p, const qp_engine_inputs *
             row[25 * n_rows] = m.y;
             row[26 * n_rows] = m.z;
             row[27 * n_rows] = m.yaw;
-            row[28 * n_rows] = c->v_t;
+            row[28 * n_rows] = c->v_ref;
+            row[29 * n_rows] = c->v_t;
             ++rows;
         }
         if (k == n) break;

@@ -11,9 +11,9 @@
 #include "quadpath_controller.h"
 
 /* t, 12 states, ubar1, rho1, u2, rho2, F1..F4, status, s_controller, then the measurement given to
-   the controller: t_meas, x_meas, y_meas, z_meas, yaw_meas, then v_target (the governed target
-   speed v_t the step used) */
-#define QP_ENGINE_COLUMNS 29
+   the controller: t_meas, x_meas, y_meas, z_meas, yaw_meas, then v_target (the target speed v_ref
+   the step drove the reference to: v_t times the rejoin factor) and v_governor (the governor's v_t) */
+#define QP_ENGINE_COLUMNS 30
 
 /* Per-sample inputs, k = 0..n_samples - 1 (sample k at t = k dt); a NULL array means "none". */
 typedef struct {
