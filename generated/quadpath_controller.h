@@ -24,6 +24,7 @@ extern "C" {
 #define QP_B0 16  /* b0 (4 x 4), column-major */
 #define QP_BLIND 3  /* R12 blind mode: averaged xi^3, xi^4, sigma^ per channel */
 #define QP_CHANNELS 4  /* regulated outputs (sigma, e1, e2, dphi) and inputs v1..v4 */
+#define QP_CROSS 2  /* R14 cross-track references: e1, e2 */
 #define QP_EXTENSION 4  /* dynamic extension (ubar1, rho1, u2, rho2) */
 #define QP_GAMMA 4  /* gamma = (g1..g4) of p^4 + g4 p^3 + g3 p^2 + g2 p + g1 (eq. 21) */
 #define QP_GL4 4  /* Gauss-Legendre nodes of the arc increment (step 4) */
@@ -74,6 +75,7 @@ extern "C" {
 #define QP_OMEGA_R QP_R(1.5)  /* reference filter (p + OMEGA_R)^3 from rest to the target speed (rad/s) */
 #define QP_REJOIN_D0 QP_R(0.1)  /* rejoin (R13): the reference is driven to the governed target while the cross-track distance is below this (m) */
 #define QP_REJOIN_D1 QP_R(1.0)  /* rejoin: ... and to rest beyond this (m); smoothstep in between */
+#define QP_REJOIN_POLE QP_R(3.0)  /* cross-track references (R14): e1, e2 are regulated to references that start at the offset and decay as (p + REJOIN_POLE)^4 (rad/s) */
 #define QP_RHO2_MIN QP_R(0.9)  /* inertia estimate: beta moves only while the window's squared correlation of Y and phi exceeds it */
 #define QP_R_MAX QP_R(4.0)  /* governor: default heading-rate bound V kappa (rad/s), qp_params.max_heading_rate = 0 */
 #define QP_SECH2_MIN QP_R(0.5)  /* floor of sech^2(ubar1 / (l g)) in b0 at the reference flight state */
@@ -208,6 +210,7 @@ typedef struct {
     int sync_left;  /* samples of the start left (no along-path feedback until the reference restart) */
     qp_real y_start;  /* xi~1[0] of the first sample (the start's along-path rate) */
     qp_real zb[QP_CHANNELS][QP_BLIND];  /* R12: averaged xi^3, xi^4, sigma^ per channel (complementary filter of z, good samples) */
+    qp_real rc[QP_CROSS][QP_REFERENCE];  /* R14: cross-track references of e1, e2 and their first three time derivatives */
     qp_real t_prev;  /* last finite timestamp (NaN before one; diagnostics only) */
     qp_real beta;  /* attitude input-gain estimate scaling b0's columns 1..3 (step 9b; 1 when off) */
     qp_real ie_phi[QP_OBSERVER_ORDER][QP_ATTITUDE];  /* step 9b: U1..U3 through the observer's five lags */

@@ -188,6 +188,8 @@ class ReferenceStep:
             self.z[:, 0] = y
             self.ext = np.zeros(4)
             self.y_start = y[0]
+            self.rc = np.zeros((2, 4))  # R14: the cross-track references start at the offset, at rest
+            self.rc[:, 0] = y[1:3]
             self.init = True
         else:  # first-order hold on y from the previous sample, previous known input held
             self.z = (self.z @ self.Ad.T + np.outer(self.y_prev, self.By0)
@@ -227,6 +229,11 @@ class ReferenceStep:
         g1, g2, g3, g4 = self.gains.gamma
         z = self.z
         w = -z[:, 4] - g1 * y - g2 * z[:, 1] - g3 * z[:, 2] - g4 * z[:, 3]
+        # R14: e1, e2 against references that decay as (p + 3)^4 (their snap fed forward)
+        c_r = np.poly([-3.0] * 4)[:0:-1]  # (c1, c2, c3, c4) of p^4 + c4 p^3 + c3 p^2 + c2 p + c1
+        snap_r = -(self.rc @ c_r)
+        err = np.column_stack([y[1:3], z[1:3, 1:4]]) - self.rc
+        w[1:3] = -z[1:3, 4] + snap_r - err @ np.array([g1, g2, g3, g4])
         if self.k <= self.n_vel + self.n_sync:  # the start: no along-path feedback
             w[0] = 0.0
         w = w + ff
@@ -241,6 +248,8 @@ class ReferenceStep:
         r = self.ref
         self.ref = r + [r[1] * dt + r[2] * dt**2 / 2 + r[3] * dt**3 / 6 + snap * dt**4 / 24,
                         r[2] * dt + r[3] * dt**2 / 2 + snap * dt**3 / 6, r[3] * dt + snap * dt**2 / 2, snap * dt]
+        taylor = np.array([[1, dt, dt**2 / 2, dt**3 / 6], [0, 1, dt, dt**2 / 2], [0, 0, 1, dt], [0, 0, 0, 1]])
+        self.rc = self.rc @ taylor.T + np.outer(snap_r, [dt**4 / 24, dt**3 / 6, dt**2 / 2, dt])
         self.s_prev = s
         return F
 

@@ -384,6 +384,20 @@ def test_a_jump_far_off_a_curved_path_rejoins_it(name, speed, direction, size, t
     assert flight.summary["degraded"]["reacquired"] >= 1
 
 
+@pytest.mark.parametrize("engine", ["c", "python"])
+def test_a_heavier_vehicle_rejoins_from_its_start_offset_within_its_thrust(engine):
+    """R14: 40 % more mass than the model and the parametric path's start 0.5 m below it: the
+    cross-track references fly the offset in at (p + 3)^4. With the error at the whole offset (the
+    paper's poles -4 on top of the observer's start) the thrust sat at the level l for 2.1 s, the
+    extension wound up and the vehicle flipped (1.3 km away at 20 s)."""
+    flight = fly("parametric", engine=engine, disturbances={"mass_mismatch": 0.4})
+    assert flight.summary["objective_5_met"] and not flight.summary["diverged"]
+    r = flight.result
+    assert np.max(r["dist"]) < 0.56  # no excursion beyond the start's offset
+    _assert_forces_in_range(flight)
+    u1 = r["ubar1"]
+    assert np.max(u1) < 3.0 * 0.7 * 9.81  # the extension's ubar1 stays within 3 l g (46 l g before)
+
 def test_restart_in_flight_with_noise_recovers():
     entry = {"type": "restart", "time": 8.0}
     flight = fly("figure-eight", speed=1.0, duration=15.0, transient=8.0, faults=[entry], engine="c",

@@ -20,6 +20,8 @@ from quadpath.control.reference import (
     R_MAX,
     REJOIN_D0,
     REJOIN_D1,
+    REJOIN_POLE,
+    CrossTrackReference,
     Reference,
     as_heading_rate,
     curvature,
@@ -101,6 +103,37 @@ def test_rejoin_factor_slows_the_reference_only_off_the_path():
     slope = np.diff(f) / np.diff(d)
     assert np.max(np.abs(slope)) <= 1.5 / (REJOIN_D1 - REJOIN_D0) + 1e-9  # smoothstep: 1.5 / width at the middle
     assert abs(slope[int(0.1 / 0.0005)]) < 1e-2 and abs(slope[int(1.0 / 0.0005) - 1]) < 1e-2  # no kink at either end
+
+
+def test_cross_track_reference_decays_as_its_chain_from_where_it_is_taken_over():
+    """R14: taken over bumplessly (the law's cross-track error is 0 at that sample), then the chain
+    (p + REJOIN_POLE)^4 from the offset at rest: no overshoot, the continuous response to the
+    sampling's O(dt), and the acceleration it asks for is (REJOIN_POLE / 4)^2 of the paper's poles -4."""
+    assert REJOIN_POLE == 3.0
+    dt = 0.002
+    cr = CrossTrackReference(dt)
+    assert cr.rc == [[0.0] * 4, [0.0] * 4] and cr.snap(1) == cr.snap(2) == 0.0
+    Z = [[9.0, 9.0, 9.0, 9.0, 9.0], [0.1, 0.2, 0.3, 0.4, 9.0], [0.5, 0.6, 0.7, 0.8, 9.0], [9.0] * 5]
+    cr.take_over([9.0, -0.5, 0.25, 9.0], Z)
+    assert cr.rc == [[-0.5, 0.2, 0.3, 0.4], [0.25, 0.6, 0.7, 0.8]]
+    cr.take_over([0.0, 0.5, 0.0, 0.0], [[0.0] * 5] * 4)  # 0.5 m off in e1, at rest
+    n = round(4.0 / dt)
+    r = np.empty((n + 1, 4))
+    r[0] = cr.rc[0]
+    for k in range(n):
+        cr.propagate()
+        r[k + 1] = cr.rc[0]
+    assert np.all(np.asarray(cr.rc[1]) == 0.0)  # the other channel stays on the path
+    t = np.arange(n + 1) * dt
+    lam = REJOIN_POLE
+    u = lam * t
+    exact = 0.5 * np.exp(-u) * (1 + u + u**2 / 2 + u**3 / 6)  # (p + lam)^4 from rest
+    exact_acc = -0.5 * lam**2 * np.exp(-u) * (u**2 / 2 - u**3 / 6)
+    assert np.all(np.diff(r[:, 0]) <= 0.0) and np.all(r[:, 0] > 0.0)  # monotone, no overshoot
+    assert np.max(np.abs(r[:, 0] - exact)) < 2e-3 * 0.5
+    assert np.max(np.abs(r[:, 2] - exact_acc)) < 2e-2 * np.max(np.abs(exact_acc))
+    assert np.max(np.abs(exact_acc)) == pytest.approx(0.5 * lam**2 * 0.1306020, rel=1e-4)  # 0.59 m/s^2 (poles -4: 1.04)
+    assert r[-1, 0] < 0.01  # within 1 cm after 4 s
 
 
 def test_speed_cap_of_the_re_sync_is_the_governor_bound_at_the_point():

@@ -336,7 +336,7 @@ static void qp_reset_state(qp_controller *c)
         c->ext[i] = c->F[i] = c->xi1[i] = c->U[i] = c->y_prev[i] = c->bu_prev[i] = QP_R(0.0);
     }
     for (i = 0; i < QP_B0; ++i) c->b0[i] = QP_R(0.0);
-    for (i = 0; i < QP_REFERENCE; ++i) c->ref[i] = QP_R(0.0);
+    for (i = 0; i < QP_REFERENCE; ++i) c->ref[i] = c->rc[0][i] = c->rc[1][i] = QP_R(0.0);
     for (i = 0; i < QP_SPACE; ++i) c->P_last[i] = c->P_cand[i] = QP_R(0.0);
     c->d_f = c->params.g;
     c->v_t = c->v_ref = c->gains.V_star;
@@ -367,7 +367,7 @@ static int qp_state_finite(const qp_controller *c)
         for (j = 0; j < QP_OBSERVER_ORDER; ++j) acc += c->z[i][j] * QP_R(0.0);
         for (j = 0; j < QP_BLIND; ++j) acc += c->zb[i][j] * QP_R(0.0);
         acc += c->ext[i] * QP_R(0.0) + c->y_prev[i] * QP_R(0.0) + c->bu_prev[i] * QP_R(0.0)
-               + c->F[i] * QP_R(0.0) + c->ref[i] * QP_R(0.0);
+               + c->F[i] * QP_R(0.0) + c->ref[i] * QP_R(0.0) + c->rc[0][i] * QP_R(0.0) + c->rc[1][i] * QP_R(0.0);
     }
     for (i = 0; i < QP_B0; ++i) acc += c->b0[i] * QP_R(0.0);
     return acc == QP_R(0.0); /* x * 0 is NaN for x = +-Inf or NaN, and NaN propagates */
@@ -428,6 +428,15 @@ static qp_real qp_dot(const qp_real *a, const qp_real *b) { return a[0] * b[0] +
 
 /* R13: share of the governed target the reference is driven to at the cross-track deviations (e1, e2):
    1 within REJOIN_D0 of the path, 0 beyond REJOIN_D1, 1 - smoothstep between (reference.rejoin_factor) */
+/* R14: the snap of a cross-track reference r (r, r', r'', r'''), the chain (p + QP_REJOIN_POLE)^4 */
+static qp_real qp_cross_snap(const qp_real *r)
+{
+    const qp_real L = QP_REJOIN_POLE;
+    const qp_real c1 = ((L * L) * L) * L, c2 = QP_R(4.0) * ((L * L) * L), c3 = QP_R(6.0) * (L * L),
+                  c4 = QP_R(4.0) * L;
+    return -(((c1 * r[0] + c2 * r[1]) + c3 * r[2]) + c4 * r[3]);
+}
+
 static qp_real qp_rejoin(qp_real e1, qp_real e2)
 {
     qp_real d = QP_SQRT(e1 * e1 + e2 * e2), x;
@@ -824,6 +833,10 @@ static int qp_law_step(qp_controller *c, const qp_measurement *meas, qp_real F_o
             c->ext[i] = QP_R(0.0);
             c->ref[i] = QP_R(0.0);
         }
+        for (j = 0; j < QP_CROSS; ++j) { /* R14: the cross-track references start at the offset */
+            c->rc[j][0] = xi1[j + 1];
+            for (i = 1; i < QP_REFERENCE; ++i) c->rc[j][i] = QP_R(0.0);
+        }
         c->d_f = p->g;
         c->v_t = c->v_ref = gn->V_star;
         c->gov_left = c->gov_hold = c->hold_left = c->n_since = c->n_rej = c->n_fail = c->has_cand = 0;
@@ -1000,10 +1013,19 @@ static int qp_law_step(qp_controller *c, const qp_measurement *meas, qp_real F_o
         ff[0] = snap;
         ff[1] = ff[2] = ff[3] = QP_R(0.0);
     }
-    /* 7f. U = sat_N(b0^-1 (w + ff)), z after step 6; held at 0 after a re-acquisition */
-    for (i = 0; i < QP_CHANNELS; ++i)
-        w[i] = -c->z[i][4] - gn->gamma[0] * xi1[i] - gn->gamma[1] * c->z[i][1]
-               - gn->gamma[2] * c->z[i][2] - gn->gamma[3] * c->z[i][3];
+    /* 7f. U = sat_N(b0^-1 (w + ff)), z after step 6; held at 0 after a re-acquisition; R14: e1, e2
+       against their references */
+    for (i = 0; i < QP_CHANNELS; ++i) {
+        if (i == 1 || i == 2) {
+            const qp_real *r = c->rc[i - 1];
+            w[i] = ((((-c->z[i][4] + qp_cross_snap(r)) - gn->gamma[0] * (xi1[i] - r[0]))
+                     - gn->gamma[1] * (c->z[i][1] - r[1])) - gn->gamma[2] * (c->z[i][2] - r[2]))
+                   - gn->gamma[3] * (c->z[i][3] - r[3]);
+        } else {
+            w[i] = -c->z[i][4] - gn->gamma[0] * xi1[i] - gn->gamma[1] * c->z[i][1]
+                   - gn->gamma[2] * c->z[i][2] - gn->gamma[3] * c->z[i][3];
+        }
+    }
     if (c->sync_left > 0) w[0] = QP_R(0.0); /* R1b: the start, along-path feedback off */
     for (i = 0; i < QP_CHANNELS; ++i) w[i] = w[i] + ff[i];
     if (c->hold_left > 0) {
@@ -1049,6 +1071,14 @@ static int qp_law_step(qp_controller *c, const qp_measurement *meas, qp_real F_o
         c->ref[1] += (c->ref[2] * dt + c->ref[3] * h2) + snap * h3;
         c->ref[2] += c->ref[3] * dt + snap * h2;
         c->ref[3] += snap * dt;
+        for (j = 0; j < QP_CROSS; ++j) { /* R14 */
+            qp_real *r = c->rc[j];
+            qp_real sn = qp_cross_snap(r);
+            r[0] += ((r[1] * dt + r[2] * h2) + r[3] * h3) + sn * h4;
+            r[1] += (r[2] * dt + r[3] * h2) + sn * h3;
+            r[2] += r[3] * dt + sn * h2;
+            r[3] += sn * dt;
+        }
     }
     if (status == QP_OK) c->s_prev = s;
 

@@ -64,6 +64,7 @@ from quadpath.control.observer import ObserverBank
 from quadpath.control.reference import (
     GOV_EVERY,
     GOV_HOLD,
+    CrossTrackReference,
     Reference,
     as_heading_rate,
     curvature,
@@ -172,6 +173,7 @@ class ObserverController:
         self.n_vel = math.floor(VEL_K / (gains.k * dt) + 0.5)
         self._blind_a = dt / (BLIND_K / gains.k)  # R12 averages: time constant BLIND_K / k
         self.reference = Reference(dt)
+        self.cross = CrossTrackReference(dt)
         self.hover = HoverEstimate(self.g, self.l, dt)
         self.inertia_estimate = bool(inertia_estimate)
         self.inertia = AttitudeGainEstimate(gains.k, dt)
@@ -197,6 +199,7 @@ class ObserverController:
         self._y_start = 0.0
         self._zb = [[0.0, 0.0, 0.0] for _ in range(4)]
         self.reference.reset()
+        self.cross.reset()
         self.hover.reset()
         self.inertia.reset()
         self.gate.reset()
@@ -355,6 +358,7 @@ class ObserverController:
                     z0 = np.zeros((4, 5))
                     z0[:, 0] = xi1  # the reference starts at rest with the vehicle
                     self.observer.reset(z0)
+                    self.cross.take_over(xi1, z0)  # R14: the cross-track references start at the offset
                     self.ext = [0.0, 0.0, 0.0, 0.0]
                     reference.reset()
                     self.hover.reset()
@@ -497,7 +501,14 @@ class ObserverController:
         ff = path_feedforward(self._normal_form_q, jet, yaw_jet, reference.ref, snap, self._params)
         # 7f. U = sat_N(b0^-1 (w + ff)), held at 0 while the observer settles
         g1, g2, g3, g4 = gains.gamma
-        w = [-Z[i][4] - g1 * xi1[i] - g2 * Z[i][1] - g3 * Z[i][2] - g4 * Z[i][3] for i in range(4)]
+        cross = self.cross
+        rc = cross.rc
+        w = [-Z[0][4] - g1 * xi1[0] - g2 * Z[0][1] - g3 * Z[0][2] - g4 * Z[0][3]]
+        for i in (1, 2):
+            r = rc[i - 1]
+            w.append(((((-Z[i][4] + cross.snap(i)) - g1 * (xi1[i] - r[0])) - g2 * (Z[i][1] - r[1]))
+                      - g3 * (Z[i][2] - r[2])) - g4 * (Z[i][3] - r[3]))
+        w.append(-Z[3][4] - g1 * xi1[3] - g2 * Z[3][1] - g3 * Z[3][2] - g4 * Z[3][3])
         if self.sync_left > 0:
             w[0] = 0.0  # R1b: the start, along-path feedback off
         wf = [w[0] + ff[0], w[1] + ff[1], w[2] + ff[2], w[3] + ff[3]]
@@ -526,6 +537,7 @@ class ObserverController:
         self.ext_sample = list(self.ext)
         propagate_extension(self.ext, U[0], U[1], self.dt)
         reference.propagate()
+        cross.propagate()
         if good:
             self.s_prev = s
             if reacq:
@@ -536,6 +548,7 @@ class ObserverController:
         self.xi1, self.U, self.b0, self.F, self.status, self.ff = xi1, U, b0, F, status, ff
         # 10. non-finite internal state: reported and reset
         if not (finite(observer.z.ravel().tolist()) and finite(self.ext) and finite(reference.ref)
+                and finite(cross.rc[0] + cross.rc[1])
                 and finite((self.hover.d_f, self.v_t, self.v_ref, self.sigma_acc, self.s_prev))
                 and (not self.inertia_estimate or finite(self.inertia.state()))
                 and finite(self._y_prev) and finite(bu) and finite(self._zb[0] + self._zb[1] + self._zb[2] + self._zb[3])):

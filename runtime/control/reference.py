@@ -27,6 +27,7 @@ GOV_EVERY = ROBUST["GOV_EVERY"][0]
 GOV_HOLD = ROBUST["GOV_HOLD"][0]
 REJOIN_D0 = ROBUST["REJOIN_D0"][0]
 REJOIN_D1 = ROBUST["REJOIN_D1"][0]
+REJOIN_POLE = ROBUST["REJOIN_POLE"][0]
 
 _C3 = OMEGA_R * OMEGA_R * OMEGA_R
 _C2 = 3 * OMEGA_R * OMEGA_R
@@ -47,6 +48,53 @@ def rejoin_factor(e1: float, e2: float) -> float:
         return 0.0
     x = (d - REJOIN_D0) / (REJOIN_D1 - REJOIN_D0)
     return 1.0 - x * x * (3.0 - 2.0 * x)
+
+
+class CrossTrackReference:
+    """R14 (beyond the paper): references ``rc[j] = (r, r', r'', r''')`` of the cross-track deviations
+    e1, e2 that the law tracks instead of 0 (steps 6 and 7f). Taken over from the deviation at the
+    start (the vehicle at rest, as the observer starts), they decay as the chain
+    ``(p + REJOIN_POLE)^4``, advanced like :class:`Reference` (exact zero-order hold of their snap).
+    With the paper's law the cross-track error is the whole offset, and its poles -4 transient adds to the
+    observer's own start: a vehicle 40 % heavier than its model, 0.5 m below the parametric path at the
+    start, held the thrust at the level l for 2.1 s (the extension's ubar1 wound up to 46 l g), then
+    flipped; with the references the thrust touches l for 0.3 s and the flight meets objective (5). The
+    chain at 3 rad/s asks for (3/4)^2 of the acceleration of the poles -4 from an offset at rest. Taken
+    over through every control hold as well (after a jump, a gap), measured and not kept: the fault
+    sweep's jumps did not gain (docs/robustness.md). On the path (r = 0) the law is the paper's."""
+
+    def __init__(self, dt: float) -> None:
+        self.dt = dt
+        self._h2 = dt * dt / 2
+        self._h3 = dt * dt * dt / 6
+        self._h4 = dt * dt * dt * dt / 24
+        lam = REJOIN_POLE
+        self._c = (((lam * lam) * lam) * lam, 4.0 * ((lam * lam) * lam), 6.0 * (lam * lam), 4.0 * lam)
+        self.reset()
+
+    def reset(self) -> None:
+        """Both references at 0 (on the path)."""
+        self.rc = [[0.0, 0.0, 0.0, 0.0], [0.0, 0.0, 0.0, 0.0]]
+
+    def take_over(self, xi1: Sequence[float], Z: Sequence[Sequence[float]]) -> None:
+        """The references at the deviations ``xi1[1], xi1[2]`` with the estimated rates ``Z[j][1..3]``."""
+        self.rc = [[float(xi1[j]), float(Z[j][1]), float(Z[j][2]), float(Z[j][3])] for j in (1, 2)]
+
+    def snap(self, j: int) -> float:
+        """The snap of channel ``j`` (1: e1, 2: e2): ``-(c1 r + c2 r' + c3 r'' + c4 r''')``."""
+        r, (c1, c2, c3, c4) = self.rc[j - 1], self._c
+        return -(((c1 * r[0] + c2 * r[1]) + c3 * r[2]) + c4 * r[3])
+
+    def propagate(self) -> None:
+        """Step 9: exact zero-order hold of each reference's snap over one sample."""
+        dt, h2, h3, h4 = self.dt, self._h2, self._h3, self._h4
+        for j in (1, 2):
+            sn = self.snap(j)
+            r = self.rc[j - 1]
+            r[0] += ((r[1] * dt + r[2] * h2) + r[3] * h3) + sn * h4
+            r[1] += (r[2] * dt + r[3] * h2) + sn * h3
+            r[2] += r[3] * dt + sn * h2
+            r[3] += sn * dt
 
 
 def lateral_acceleration_bound(g: float, l: float) -> float:
