@@ -3,6 +3,7 @@ channel, analytically, for the observer-based law and for the exact state feedba
 
     python -m bench.gust_limit                              # tables 1-3 (a few seconds)
     OMP_NUM_THREADS=1 python -m bench.gust_limit --shapes   # + table 4, the estimator shape (~90 s CPU)
+    OMP_NUM_THREADS=1 python -m bench.gust_limit --retune   # + table 5, the whole law retuned (~20 min CPU)
     python -m bench.gust_limit --campaign DIR [DIR ...]     # + per-base success of stored campaigns
 
 One channel of the deviation dynamics (Statement 1 with the exact q, b = b0), sampled at the
@@ -114,11 +115,11 @@ def _plant(dt: float, tau: float, drag: float, sigma_a: float, slow: tuple[float
 
 def loop(law: str, lam: float = DEFAULT_LAMBDA, k: float = DEFAULT_K, dt: float = 0.002,
          tau: float = GUST_TAU, drag: float = DRAG_PER_KG, sigma_a: float = DRAG_PER_KG * GUST_STD,
-         noise: float = NOISE, a=None) -> Loop:
-    """The sampled loop of ``law`` (``"observer"`` or ``"state"``), closed-loop poles all at ``-lam``,
-    observer polynomial ``a`` (default ``(p + 1)^5``) scaled by ``k``, gust std ``sigma_a`` (m/s^2),
-    measurement noise std ``noise`` (m)."""
-    g1, g2, g3, g4 = gamma_from_poles(lam=lam)
+         noise: float = NOISE, a=None, gamma=None) -> Loop:
+    """The sampled loop of ``law`` (``"observer"`` or ``"state"``), closed-loop poles all at ``-lam``
+    (or the coefficients ``gamma``), observer polynomial ``a`` (default ``(p + 1)^5``) scaled by ``k``,
+    gust std ``sigma_a`` (m/s^2), measurement noise std ``noise`` (m)."""
+    g1, g2, g3, g4 = gamma_from_poles(lam=lam) if gamma is None else gamma
     Phi, Gam, Qd = _plant(dt, tau, drag, sigma_a)
     if law == "state":
         # S = (p1, p2, a, j, d, u); u_{k+1} = -K x_{k+1}
@@ -325,13 +326,68 @@ def shaped_a(u_budget: float, zeta_min: float, k: float = DEFAULT_K, lam: float 
 
 
 def rms(lp: Loop) -> dict[str, float]:
-    """Stationary RMS of the speed error p2 (m/s), the model acceleration a (m/s^2) and u (m/s^4)."""
+    """Stationary RMS of the speed error p2 (m/s), the model acceleration a (m/s^2), the jerk j (m/s^3:
+    g times the attitude rate in the horizontal channels) and u (m/s^4)."""
     if np.max(np.abs(np.linalg.eigvals(lp.F))) >= 1.0:
-        return {"speed": math.inf, "a": math.inf, "u": math.inf}
+        return {"speed": math.inf, "a": math.inf, "j": math.inf, "u": math.inf}
     P = solve_discrete_lyapunov(lp.F, lp.G @ lp.W @ lp.G.T)
     if lp.u_row is None:
-        return {"speed": math.sqrt(P[P2, P2]), "a": math.nan, "u": math.nan}
-    return {"speed": math.sqrt(P[P2, P2]), "a": math.sqrt(P[A, A]), "u": math.sqrt(lp.u_row @ P @ lp.u_row)}
+        return {"speed": math.sqrt(P[P2, P2]), "a": math.nan, "j": math.nan, "u": math.nan}
+    return {"speed": math.sqrt(P[P2, P2]), "a": math.sqrt(P[A, A]), "j": math.sqrt(P[J, J]),
+            "u": math.sqrt(lp.u_row @ P @ lp.u_row)}
+
+
+def _pole_pairs(th: np.ndarray) -> list[complex]:
+    """Two complex pole pairs from ``(log r, logit zeta)`` twice."""
+    out = []
+    for lr, lz in ((th[0], th[1]), (th[2], th[3])):
+        r, z = math.exp(lr), 1.0 / (1.0 + math.exp(-lz))
+        w = r * math.sqrt(max(1.0 - z * z, 0.0))
+        out += [complex(-r * z, w), complex(-r * z, -w)]
+    return out
+
+
+def retuned_gains(u_k: float, a_k: float, j_budget: float | None = None, slowest: float = 2.0,
+                  rounds: int = 5) -> tuple[tuple, tuple]:
+    """The whole law retuned for this loop, ``(a, gamma)`` at k = 30: the observer polynomial and the
+    closed-loop poles together minimising the speed-error RMS (gust and noise), with the noise's RMS of
+    ``u`` at most that of ``(p + 1)^5`` at k = ``u_k``, of ``a`` at most that at k = ``a_k``, and (given
+    ``j_budget``) of the jerk at most ``j_budget`` times that of the law (k = 30, poles -4): the
+    attitude-rate noise, which the linear loop does not charge for (docs/robustness.md "Retuning the
+    whole law"). Closed-loop poles: two pairs, none slower than ``-slowest``, damping >= 0.5; observer
+    poles damped >= 0.5 and no slower than 1.5 times the fastest closed-loop pole. Nelder-Mead from
+    ``(p + 1)^5`` at k = ``u_k`` and poles near -4, deterministic."""
+    law = rms(loop("observer", sigma_a=0.0))
+    u_ref = rms(loop("observer", k=u_k, sigma_a=0.0))["u"]
+    a_ref = rms(loop("observer", k=a_k, sigma_a=0.0))["a"]
+
+    def design(th: np.ndarray) -> tuple[np.ndarray, np.ndarray, list[complex]]:
+        poles = _pole_pairs(th[5:9])
+        c = np.real(np.poly(poles))
+        return np.exp(th[:5]), np.array([c[4], c[3], c[2], c[1]]), poles
+
+    def cost(th: np.ndarray) -> float:
+        a, gamma, poles = design(th)
+        pen = sum(max(0.0, slowest + p.real) ** 2 + max(0.0, 0.5 + p.real / abs(p)) ** 2 for p in poles)
+        roots = DEFAULT_K * np.roots(np.concatenate(([1.0], a)))
+        pen += (max(0.0, 1.0 - np.min(np.abs(roots)) / (1.5 * max(abs(p) for p in poles))) ** 2
+                + max(0.0, 0.5 - float(np.min(-roots.real / np.abs(roots)))) ** 2)
+        speed = rms(loop("observer", a=a, gamma=gamma))["speed"]
+        if not math.isfinite(speed):
+            return 1e6
+        rn = rms(loop("observer", a=a, gamma=gamma, sigma_a=0.0))
+        over = max(0.0, rn["u"] / u_ref - 1.0) ** 2 + max(0.0, rn["a"] / a_ref - 1.0) ** 2
+        if j_budget is not None:
+            over += max(0.0, rn["j"] / (j_budget * law["j"]) - 1.0) ** 2
+        return 1e3 * speed + 1e5 * (over + pen)
+
+    k0 = u_k / DEFAULT_K
+    a_start = np.array(observer_coefficients()) * np.array([k0**i for i in range(1, 6)])
+    th = np.concatenate([np.log(a_start), [math.log(4.0), 2.0, math.log(4.0), 0.0]])
+    for _ in range(rounds):
+        th = minimize(cost, th, method="Nelder-Mead", options={"maxiter": 6000, "xatol": 1e-6, "fatol": 1e-7}).x
+    a, gamma, _ = design(th)
+    return tuple(float(v) for v in a), tuple(float(v) for v in gamma)
 
 
 def _sqrt_psd(P: np.ndarray) -> np.ndarray:
@@ -506,12 +562,38 @@ def table_shapes(runs: int) -> None:
         row(f"LQG of the channel (another law), rho = {rho:.2g}", lambda kw, rho=rho: lqg_law(rho, **kw))
 
 
+RETUNED = {"rotor-force cost of k = 40": {"u_k": 40.0, "a_k": 40.0},
+           "k = 40's, thrust k = 30's, attitude rate <= 1.5x": {"u_k": 40.0, "a_k": 30.0, "j_budget": 1.5}}
+"""The two retuned designs of table 5 (``retuned_gains`` arguments), flown by bench/gust_retuned.toml."""
+
+
+def table_retune(runs: int) -> None:
+    """5. The whole law retuned (observer polynomial and closed-loop poles), :func:`retuned_gains`."""
+    print("5. The law retuned for the gust (observer a(p) at k = 30 and the closed-loop poles together), gust + noise")
+    print(f"   {'design':50s} {'RMS gust/noise/both':>20s} {'P(2%) 1 m/s':>11s} {'P(5%) fig-8':>11s}"
+          f" {'rate noise':>10s} {'dF/hover cf / 1 kg':>19s}")
+    designs = {"the law: (p + 1)^5, k = 30, poles -4": (observer_coefficients(), gamma_from_poles(lam=DEFAULT_LAMBDA))}
+    designs |= {label: retuned_gains(**kw) for label, kw in RETUNED.items()}
+    for label, (a, gamma) in designs.items():
+        lg, ln, lb = (loop("observer", a=a, gamma=gamma, **kw) for kw in ({"noise": 0.0}, {"sigma_a": 0.0}, {}))
+        rg, rn, rb = rms(lg), rms(ln), rms(lb)
+        p10, p20 = max_speed_error(lb, 10.0, runs=runs), max_speed_error(lb, 20.0, runs=runs)
+        cf, _ = force_fraction(rn["u"], rn["a"], "crazyflie")
+        kg, _ = force_fraction(rn["u"], rn["a"], "one_kg")
+        print(f"   {label:50s} {1e3 * rg['speed']:6.2f} {1e3 * rn['speed']:6.2f} {1e3 * rb['speed']:6.2f}"
+              f" {_fmt_p(p10, 0.02):>11s} {_fmt_p(p20, 0.05 * 0.45):>11s} {rn['j'] / G:6.3f} rad/s"
+              f" {100 * cf:8.1f} % {100 * kg:6.1f} %")
+        cl = np.roots(np.array([1.0, gamma[3], gamma[2], gamma[1], gamma[0]]))
+        print(f"      a = ({', '.join(repr(v) for v in a)}), gamma = ({', '.join(repr(v) for v in gamma)});"
+              f" closed-loop poles {', '.join(f'{z:.2f}' for z in cl)}")
+
+
 def table_campaigns(dirs: list[str]) -> None:
     import pyarrow.parquet as pq
 
     for d in dirs:
         t = pq.read_table(f"{d}/flights.parquet").to_pandas()
-        keys = [c for c in ("controller.type", "controller.k", "gust", "noise") if c in t.columns]
+        keys = [c for c in ("controller.type", "controller.k", "gust", "noise", "design") if c in t.columns]
         print(f"campaign {d}: {len(t)} flights; met (5) / wide per base scenario, grouped by {keys or 'nothing'}")
         groups = t.groupby(keys) if keys else [((), t)]
         for key, g in groups:
@@ -531,6 +613,8 @@ def main(argv: list[str] | None = None) -> None:
     ap.add_argument("--no-analysis", action="store_true", help="only the campaign tables")
     ap.add_argument("--shapes", action="store_true",
                     help="also table 4, the estimator shape at equal noise cost (about 90 s of CPU with OMP_NUM_THREADS=1)")
+    ap.add_argument("--retune", action="store_true",
+                    help="also table 5, the law retuned for the gust (about 20 min of CPU with OMP_NUM_THREADS=1)")
     args = ap.parse_args(argv)
     if not args.no_analysis:
         table_laws(args.runs)
@@ -541,6 +625,9 @@ def main(argv: list[str] | None = None) -> None:
         print()
         if args.shapes:
             table_shapes(args.runs)
+            print()
+        if args.retune:
+            table_retune(args.runs)
             print()
     table_campaigns(args.campaign)
 

@@ -6,6 +6,7 @@ observer law, flown from the shipped scenarios with overrides (the rows of READM
     python -m bench.robust --engine c      # the C flight engine (needs the robust C controller)
     python -m bench.robust --no-inertia-estimate mismatch   # controller.inertia_estimate = false
     python -m bench.robust --engine c --k 20 noise          # controller.k = 20 (the observer gain)
+    python -m bench.robust --engine c --a A1,..,A5 --gamma G1,..,G4 mismatch   # another a(p) and closed-loop polynomial
     python -m bench.robust --engine c sweep                 # faults beyond the matrix (about 5000 flights)
     python -m bench.robust --engine c sweep --paths figure-eight --kinds restart,teleport --times 6,8
 
@@ -37,7 +38,7 @@ from quadpath.scenario import example_scenario_paths, parse_scenario, run_scenar
 from quadpath.scenario.run import SharedBuilds
 
 SCENARIOS = {p.stem: p for p in example_scenario_paths()}
-CONTROLLER: dict = {}  # [controller] overrides of every flight (--no-inertia-estimate, --k)
+CONTROLLER: dict = {}  # [controller] overrides of every flight (--no-inertia-estimate, --k, --a, --gamma)
 
 
 def fly(name: str, engine: str = "python", *, speed=None, duration=None, transient=None, path=None,
@@ -268,6 +269,9 @@ def main(argv=None) -> None:
     parser.add_argument("--no-inertia-estimate", action="store_true",
                         help="fly with controller.inertia_estimate = false (mismatch drops inertia x0.5, x2, x3)")
     parser.add_argument("--k", type=float, help="fly with controller.k = K (the observer gain; default: the scenario's)")
+    parser.add_argument("--a", help="fly with controller.a = A1,...,A5 (the observer polynomial; with --k and --gamma:"
+                        " a retuned law, docs/robustness.md)")
+    parser.add_argument("--gamma", help="fly with controller.gamma = G1,...,G4 (the closed-loop polynomial)")
     parser.add_argument("--paths", help="sweep: comma-separated scenario names (default: every observer scenario)")
     parser.add_argument("--kinds", help="sweep: comma-separated prefixes of the fault kinds (default: all)")
     parser.add_argument("--times", help="sweep: comma-separated fault times in s (default 3..14 step 1)")
@@ -277,6 +281,17 @@ def main(argv=None) -> None:
         CONTROLLER["inertia_estimate"] = False
     if args.k is not None:
         CONTROLLER["k"] = args.k
+    for name, size in (("a", 5), ("gamma", 4)):
+        text = getattr(args, name)
+        if text is None:
+            continue
+        try:
+            values = [float(v) for v in text.split(",")]
+        except ValueError:
+            values = []
+        if len(values) != size or not all(math.isfinite(v) and v > 0 for v in values):
+            parser.error(f"--{name}: expected {size} positive numbers separated by commas, got {text!r}")
+        CONTROLLER[name] = values
     unknown = sorted(set(args.groups) - set(GROUPS))
     if unknown:
         parser.error(f"groups: unknown {', '.join(unknown)}; expected some of {', '.join(GROUPS)}")
