@@ -87,14 +87,8 @@ class CrossTrackReference:
 
     def propagate(self) -> None:
         """Step 9: exact zero-order hold of each reference's snap over one sample."""
-        dt, h2, h3, h4 = self.dt, self._h2, self._h3, self._h4
         for j in (1, 2):
-            sn = self.snap(j)
-            r = self.rc[j - 1]
-            r[0] += ((r[1] * dt + r[2] * h2) + r[3] * h3) + sn * h4
-            r[1] += (r[2] * dt + r[3] * h2) + sn * h3
-            r[2] += r[3] * dt + sn * h2
-            r[3] += sn * dt
+            zoh_step(self.rc[j - 1], self.snap(j), self.dt, self._h2, self._h3, self._h4)
 
 
 def lateral_acceleration_bound(g: float, l: float) -> float:
@@ -158,6 +152,16 @@ def governor(path, s: float, jet: Sequence[float], speed: float, a_lat: float, r
     return speed_limit(K, speed, a_lat, r_max)
 
 
+def zoh_step(r: list[float], sn: float, dt: float, h2: float, h3: float, h4: float) -> None:
+    """Exact zero-order hold of the snap ``sn`` over one sample for the chain ``r`` (a value and its first
+    three time derivatives) in place (step 9; ``h2, h3, h4 = dt^2 / 2, dt^3 / 6, dt^4 / 24``), in the C
+    twin's order."""
+    r[0] += ((r[1] * dt + r[2] * h2) + r[3] * h3) + sn * h4
+    r[1] += (r[2] * dt + r[3] * h2) + sn * h3
+    r[2] += r[3] * dt + sn * h2
+    r[3] += sn * dt
+
+
 class Reference:
     """``ref = (sigma*, sigma*', sigma*'', sigma*''')`` and the snap of the current sample."""
 
@@ -181,9 +185,4 @@ class Reference:
 
     def propagate(self) -> None:
         """Step 9: exact zero-order hold of the snap over one sample."""
-        r, sn, dt = self.ref, self.snap, self.dt
-        h2, h3, h4 = self._h2, self._h3, self._h4
-        r[0] += ((r[1] * dt + r[2] * h2) + r[3] * h3) + sn * h4
-        r[1] += (r[2] * dt + r[3] * h2) + sn * h3
-        r[2] += r[3] * dt + sn * h2
-        r[3] += sn * dt
+        zoh_step(self.ref, self.snap, self.dt, self._h2, self._h3, self._h4)
