@@ -429,15 +429,6 @@ static qp_real qp_dot(const qp_real *a, const qp_real *b) { return a[0] * b[0] +
 
 /* R13: share of the governed target the reference is driven to at the cross-track deviations (e1, e2):
    1 within REJOIN_D0 of the path, 0 beyond REJOIN_D1, 1 - smoothstep between (reference.rejoin_factor) */
-/* R14: the snap of a cross-track reference r (r, r', r'', r'''), the chain (p + QP_REJOIN_POLE)^4 */
-static qp_real qp_cross_snap(const qp_real *r)
-{
-    const qp_real L = QP_REJOIN_POLE;
-    const qp_real c1 = ((L * L) * L) * L, c2 = QP_R(4.0) * ((L * L) * L), c3 = QP_R(6.0) * (L * L),
-                  c4 = QP_R(4.0) * L;
-    return -(((c1 * r[0] + c2 * r[1]) + c3 * r[2]) + c4 * r[3]);
-}
-
 static qp_real qp_rejoin(qp_real e1, qp_real e2)
 {
     qp_real d = QP_SQRT(e1 * e1 + e2 * e2), x;
@@ -445,6 +436,15 @@ static qp_real qp_rejoin(qp_real e1, qp_real e2)
     if (d >= QP_REJOIN_D1) return QP_R(0.0);
     x = (d - QP_REJOIN_D0) / (QP_REJOIN_D1 - QP_REJOIN_D0);
     return QP_R(1.0) - x * x * (QP_R(3.0) - QP_R(2.0) * x);
+}
+
+/* R14: the snap of a cross-track reference r (r, r', r'', r'''), the chain (p + QP_REJOIN_POLE)^4 */
+static qp_real qp_cross_snap(const qp_real *r)
+{
+    const qp_real L = QP_REJOIN_POLE;
+    const qp_real c1 = ((L * L) * L) * L, c2 = QP_R(4.0) * ((L * L) * L), c3 = QP_R(6.0) * (L * L),
+                  c4 = QP_R(4.0) * L;
+    return -(((c1 * r[0] + c2 * r[1]) + c3 * r[2]) + c4 * r[3]);
 }
 
 /* samples of the control hold (HOLD_K) or the reference re-sync (SYNC_K): floor(K / (k dt) + 0.5) */
@@ -1074,7 +1074,7 @@ static int qp_law_step(qp_controller *c, const qp_measurement *meas, qp_real F_o
         c->ref[3] += snap * dt;
         for (j = 0; j < QP_CROSS; ++j) { /* R14 */
             qp_real *r = c->rc[j];
-            qp_real sn = qp_cross_snap(r);
+            qp_real sn = qp_cross_snap(r); /* the snap of 7f again: r has not moved since (cheaper on the M4 than keeping it) */
             r[0] += ((r[1] * dt + r[2] * h2) + r[3] * h3) + sn * h4;
             r[1] += (r[2] * dt + r[3] * h2) + sn * h3;
             r[2] += r[3] * dt + sn * h2;
