@@ -112,7 +112,7 @@ def test_cross_track_reference_decays_as_its_chain_from_where_it_is_taken_over()
     assert REJOIN_POLE == 3.0
     dt = 0.002
     cr = CrossTrackReference(dt)
-    assert cr.rc == [[0.0] * 4, [0.0] * 4] and cr.snap(1) == cr.snap(2) == 0.0
+    assert cr.rc == [[0.0] * 4, [0.0] * 4] and cr.set_snaps() == [0.0, 0.0]
     Z = [[9.0, 9.0, 9.0, 9.0, 9.0], [0.1, 0.2, 0.3, 0.4, 9.0], [0.5, 0.6, 0.7, 0.8, 9.0], [9.0] * 5]
     cr.take_over([9.0, -0.5, 0.25, 9.0], Z)
     assert cr.rc == [[-0.5, 0.2, 0.3, 0.4], [0.25, 0.6, 0.7, 0.8]]
@@ -121,6 +121,7 @@ def test_cross_track_reference_decays_as_its_chain_from_where_it_is_taken_over()
     r = np.empty((n + 1, 4))
     r[0] = cr.rc[0]
     for k in range(n):
+        cr.set_snaps()
         cr.propagate()
         r[k + 1] = cr.rc[0]
     assert np.all(np.asarray(cr.rc[1]) == 0.0)  # the other channel stays on the path

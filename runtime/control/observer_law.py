@@ -502,11 +502,11 @@ class ObserverController:
         # 7f. U = sat_N(b0^-1 (w + ff)), held at 0 while the observer settles
         g1, g2, g3, g4 = gains.gamma
         cross = self.cross
-        rc = cross.rc
+        snaps = cross.set_snaps()  # R14: e1, e2 against the cross-track references, their snaps fed forward
         w = [-Z[0][4] - g1 * xi1[0] - g2 * Z[0][1] - g3 * Z[0][2] - g4 * Z[0][3]]
         for i in (1, 2):
-            r = rc[i - 1]
-            w.append(((((-Z[i][4] + cross.snap(i)) - g1 * (xi1[i] - r[0])) - g2 * (Z[i][1] - r[1]))
+            r = cross.rc[i - 1]
+            w.append(((((-Z[i][4] + snaps[i - 1]) - g1 * (xi1[i] - r[0])) - g2 * (Z[i][1] - r[1]))
                       - g3 * (Z[i][2] - r[2])) - g4 * (Z[i][3] - r[3]))
         w.append(-Z[3][4] - g1 * xi1[3] - g2 * Z[3][1] - g3 * Z[3][2] - g4 * Z[3][3])
         if self.sync_left > 0:

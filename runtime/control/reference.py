@@ -75,20 +75,22 @@ class CrossTrackReference:
     def reset(self) -> None:
         """Both references at 0 (on the path)."""
         self.rc = [[0.0, 0.0, 0.0, 0.0], [0.0, 0.0, 0.0, 0.0]]
+        self.snaps = [0.0, 0.0]
 
     def take_over(self, xi1: Sequence[float], Z: Sequence[Sequence[float]]) -> None:
         """The references at the deviations ``xi1[1], xi1[2]`` with the estimated rates ``Z[j][1..3]``."""
         self.rc = [[float(xi1[j]), float(Z[j][1]), float(Z[j][2]), float(Z[j][3])] for j in (1, 2)]
 
-    def snap(self, j: int) -> float:
-        """The snap of channel ``j`` (1: e1, 2: e2): ``-(c1 r + c2 r' + c3 r'' + c4 r''')``."""
-        r, (c1, c2, c3, c4) = self.rc[j - 1], self._c
-        return -(((c1 * r[0] + c2 * r[1]) + c3 * r[2]) + c4 * r[3])
+    def set_snaps(self) -> list[float]:
+        """Step 7f: the snaps of e1, e2, ``-(c1 r + c2 r' + c3 r'' + c4 r''')`` of each reference."""
+        c1, c2, c3, c4 = self._c
+        self.snaps = [-(((c1 * r[0] + c2 * r[1]) + c3 * r[2]) + c4 * r[3]) for r in self.rc]
+        return self.snaps
 
     def propagate(self) -> None:
-        """Step 9: exact zero-order hold of each reference's snap over one sample."""
-        for j in (1, 2):
-            zoh_step(self.rc[j - 1], self.snap(j), self.dt, self._h2, self._h3, self._h4)
+        """Step 9: exact zero-order hold of each reference's snap (of :meth:`set_snaps`) over one sample."""
+        for r, sn in zip(self.rc, self.snaps):
+            zoh_step(r, sn, self.dt, self._h2, self._h3, self._h4)
 
 
 def lateral_acceleration_bound(g: float, l: float) -> float:
