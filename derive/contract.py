@@ -79,10 +79,12 @@ ROBUST = {
     "BETA_MIN": (0.25, "inertia estimate (step 9b): lower bound of the attitude input gain beta"),
     "BETA_MAX": (2.5, "inertia estimate: upper bound of beta"),
     "TAU_HP": (0.1, "inertia estimate: second-order washout of the regression (s)"),
+    "TAU_LP": (0.1, "inertia estimate: third-order low-pass of the regression after the washout (s)"),
     "TAU_W": (10.0, "inertia estimate: exponential window of the least squares (s)"),
     "TAU_B": (0.5, "inertia estimate: low-pass of beta towards the least-squares slope (s)"),
     "X_MIN": (1.0e-2, "inertia estimate: excitation floor of the window ((rad/s^2)^2); below it beta is frozen"),
-    "RHO2_MIN": (0.9, "inertia estimate: beta moves only while the window's squared correlation of Y and phi exceeds it"),
+    "RHO2_MIN": (0.95, "inertia estimate: beta moves up only while the window's squared correlation of Y and phi exceeds it"),
+    "RHO2_DOWN": (0.7, "inertia estimate: the correlation gate for a move down (noise and gusts bias the slope up only)"),
 }
 
 # Error codes of qp_init (negative, ``QP_<NAME>``): code -> what was rejected.
@@ -139,6 +141,7 @@ DIMENSIONS = {
     "MODEL_PARAMS": (2, "model parameters (g, l) of the generated functions"),
     "ATTITUDE": (3, "attitude inputs U1..U3 (yaw, pitch, roll) of the inertia estimate (step 9b)"),
     "REGRESSION": (6, "inertia estimate's regression signals (Y1..Y3, phi1..phi3)"),
+    "LOWPASS": (3, "inertia estimate: stages of the regression's low-pass"),
     "AUGMENTED": (8, "augmented first-order-hold system (z, y, delta, bu); leading dimension of qp_lu_solve"),
 }
 
@@ -243,6 +246,7 @@ STRUCTS: dict[str, list[tuple[str, str, tuple[str, ...], str]]] = {
         ("ie_chi", _R, ("OBSERVER_ORDER", "ATTITUDE"), "step 9b: beta U1..U3 through the five lags"),
         ("ie_hp0", _R, ("REGRESSION",), "step 9b: first washout stage of (Y, phi)"),
         ("ie_hp1", _R, ("REGRESSION",), "step 9b: second washout stage"),
+        ("ie_lp", _R, ("LOWPASS", "REGRESSION"), "step 9b: the low-pass stages after the washout"),
         ("ie_sxy", _R, (), "step 9b: windowed sum Y phi"),
         ("ie_sxx", _R, (), "step 9b: windowed sum phi phi (excitation)"),
         ("ie_syy", _R, (), "step 9b: windowed sum Y Y (correlation gate)"),

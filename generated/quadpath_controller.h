@@ -30,6 +30,7 @@ extern "C" {
 #define QP_GL4 4  /* Gauss-Legendre nodes of the arc increment (step 4) */
 #define QP_JET 18  /* path jet: jet[3 k + i] = d^k eta_i / ds^k, k = 0..JET_ORDER */
 #define QP_JET_ORDER 5  /* highest path derivative d^k eta / ds^k */
+#define QP_LOWPASS 3  /* inertia estimate: stages of the regression's low-pass */
 #define QP_MEASUREMENT 5  /* measured (t, x, y, z, yaw) */
 #define QP_MODEL_PARAMS 2  /* model parameters (g, l) of the generated functions */
 #define QP_OBSERVER_ORDER 5  /* observer states per channel: xi^1..xi^4, sigma^ (a1..a5) */
@@ -76,13 +77,15 @@ extern "C" {
 #define QP_REJOIN_D0 QP_R(0.1)  /* rejoin (R13): the reference is driven to the governed target while the cross-track distance is below this (m) */
 #define QP_REJOIN_D1 QP_R(1.0)  /* rejoin: ... and to rest beyond this (m); smoothstep in between */
 #define QP_REJOIN_POLE QP_R(3.0)  /* cross-track references (R14): e1, e2 are regulated to references that start at the offset and decay as (p + REJOIN_POLE)^4 (rad/s) */
-#define QP_RHO2_MIN QP_R(0.9)  /* inertia estimate: beta moves only while the window's squared correlation of Y and phi exceeds it */
+#define QP_RHO2_DOWN QP_R(0.7)  /* inertia estimate: the correlation gate for a move down (noise and gusts bias the slope up only) */
+#define QP_RHO2_MIN QP_R(0.95)  /* inertia estimate: beta moves up only while the window's squared correlation of Y and phi exceeds it */
 #define QP_R_MAX QP_R(4.0)  /* governor: default heading-rate bound V kappa (rad/s), qp_params.max_heading_rate = 0 */
 #define QP_SECH2_MIN QP_R(0.5)  /* floor of sech^2(ubar1 / (l g)) in b0 at the reference flight state */
 #define QP_SYNC_K QP_R(3.0)  /* start: SYNC_K / k later the reference restarts at the estimated along-path state, feedback on */
 #define QP_TAU_B QP_R(0.5)  /* inertia estimate: low-pass of beta towards the least-squares slope (s) */
 #define QP_TAU_H QP_R(1.0)  /* time constant of the hover-thrust estimate d_f (s) */
 #define QP_TAU_HP QP_R(0.1)  /* inertia estimate: second-order washout of the regression (s) */
+#define QP_TAU_LP QP_R(0.1)  /* inertia estimate: third-order low-pass of the regression after the washout (s) */
 #define QP_TAU_W QP_R(10.0)  /* inertia estimate: exponential window of the least squares (s) */
 #define QP_VEL_K QP_R(1.5)  /* start: the along-path observer's rate from xi~1's mean rate over floor(VEL_K / (k dt) + 0.5) samples */
 #define QP_V_BOUND_FACTOR QP_R(3.0)  /* gate: see V_BOUND_MIN */
@@ -217,6 +220,7 @@ typedef struct {
     qp_real ie_chi[QP_OBSERVER_ORDER][QP_ATTITUDE];  /* step 9b: beta U1..U3 through the five lags */
     qp_real ie_hp0[QP_REGRESSION];  /* step 9b: first washout stage of (Y, phi) */
     qp_real ie_hp1[QP_REGRESSION];  /* step 9b: second washout stage */
+    qp_real ie_lp[QP_LOWPASS][QP_REGRESSION];  /* step 9b: the low-pass stages after the washout */
     qp_real ie_sxy;  /* step 9b: windowed sum Y phi */
     qp_real ie_sxx;  /* step 9b: windowed sum phi phi (excitation) */
     qp_real ie_syy;  /* step 9b: windowed sum Y Y (correlation gate) */

@@ -13,7 +13,15 @@ from quadpath.control import ObserverController, default_gains
 from quadpath.control.compiled import fast_function
 from quadpath.control.feedforward import flat_state, path_feedforward
 from quadpath.control.gating import ACCEPT, JUMP, N_GAP, N_JUMP, REJECT, Clock, Gate
-from quadpath.control.input_gain import default_level, reference_state, reference_thrust, scale_columns
+from quadpath.control.input_gain import (
+    RHO2_DOWN,
+    RHO2_MIN,
+    AttitudeGainEstimate,
+    default_level,
+    reference_state,
+    reference_thrust,
+    scale_columns,
+)
 from quadpath.control.margins import gain_ratio_window, spectral_radius
 from quadpath.control.reference import (
     OMEGA_R,
@@ -376,3 +384,46 @@ def test_statuses_of_degraded_samples():
         ctrl.step(k * DT, math.nan, 0, 0, yaw)
     assert ctrl.step((k0 + ctrl.n_hold) * DT, *P, yaw)[1] == STATUS["REACQUIRED"]
     assert ctrl.hold_left == ctrl.n_hold - 1  # a gap as long as the hold: the control holds too
+
+
+def _noisy_regression(est: AttitudeGainEstimate, g: float, noise: float, steps: int, seed: int = 1) -> float:
+    """Feed step 9b a plant whose attitude gain is ``g`` times the model's: the lumped estimate in input
+    coordinates is ``r = (g G[U] - G[beta U]) / beta`` (so ``Y = g G[U]``) plus white noise (the
+    observer's amplified measurement noise); ``U`` a sum of sines in the regression's band. Returns the
+    last squared correlation."""
+    rng = np.random.default_rng(seed)
+    for n in range(steps):
+        t = n * 0.002
+        U = [0.0] + [math.sin(7.0 * t + j) + 0.5 * math.sin(11.0 * t + 2 * j) for j in range(3)]
+        r = [0.0] + [(g * est.phi[4][j] - est.chi[4][j]) / est.beta + noise * rng.standard_normal() for j in range(3)]
+        est.update(r, U)
+    return est.sxy * est.sxy / (est.sxx * est.syy)
+
+
+def test_inertia_estimate_low_pass_keeps_white_noise_out_of_the_regression():
+    """Step 9b's low-pass after the washout: with white noise as large as the input on the lumped
+    estimate (as the observer's z5 carries measurement noise) beta still finds the plant's gain 0.5; with
+    the low-pass bypassed the squared correlation stays far below the gate (0.016) and beta stays at 1."""
+    est = AttitudeGainEstimate(30.0, 0.002)
+    _noisy_regression(est, 0.5, 1.0, 6000)
+    assert abs(est.beta - 0.5) < 0.03, est.beta
+    bypass = AttitudeGainEstimate(30.0, 0.002)
+    bypass.al = 1.0
+    rho2 = _noisy_regression(bypass, 0.5, 1.0, 6000)
+    assert bypass.beta == 1.0 and rho2 < 0.5 * RHO2_DOWN, (bypass.beta, rho2)
+
+
+@pytest.mark.parametrize("slope, moves", [(1.5, False), (0.5, True)])
+def test_inertia_estimate_gate_is_stricter_for_a_move_up(slope, moves):
+    """Noise and gusts bias the slope up, never down: a window whose squared correlation lies between
+    RHO2_DOWN and RHO2_MIN moves beta down to its slope but not up."""
+    est = AttitudeGainEstimate(30.0, 0.002)
+    est.started = True
+    rho2 = 0.5 * (RHO2_DOWN + RHO2_MIN)
+    est.sxx, est.sxy = 1.0, slope
+    est.syy = slope * slope / rho2  # the zero sample below scales the three sums alike
+    est.update([0.0] * 4, [0.0] * 4)
+    if moves:
+        assert est.beta < 1.0
+    else:
+        assert est.beta == 1.0

@@ -347,6 +347,8 @@ static void qp_reset_state(qp_controller *c)
     for (i = 0; i < QP_OBSERVER_ORDER; ++i)
         for (j = 0; j < QP_ATTITUDE; ++j) c->ie_phi[i][j] = c->ie_chi[i][j] = QP_R(0.0);
     for (i = 0; i < QP_REGRESSION; ++i) c->ie_hp0[i] = c->ie_hp1[i] = QP_R(0.0);
+    for (i = 0; i < QP_LOWPASS; ++i)
+        for (j = 0; j < QP_REGRESSION; ++j) c->ie_lp[i][j] = QP_R(0.0);
     c->ie_sxy = c->ie_sxx = c->ie_syy = QP_R(0.0);
     c->ie_started = 0;
     c->status = QP_NOT_INITIALISED;
@@ -363,6 +365,8 @@ static int qp_state_finite(const qp_controller *c)
     for (i = 0; i < QP_OBSERVER_ORDER; ++i)
         for (j = 0; j < QP_ATTITUDE; ++j) acc += c->ie_phi[i][j] * QP_R(0.0) + c->ie_chi[i][j] * QP_R(0.0);
     for (i = 0; i < QP_REGRESSION; ++i) acc += c->ie_hp0[i] * QP_R(0.0) + c->ie_hp1[i] * QP_R(0.0);
+    for (i = 0; i < QP_LOWPASS; ++i)
+        for (j = 0; j < QP_REGRESSION; ++j) acc += c->ie_lp[i][j] * QP_R(0.0);
     for (i = 0; i < QP_CHANNELS; ++i) {
         for (j = 0; j < QP_OBSERVER_ORDER; ++j) acc += c->z[i][j] * QP_R(0.0);
         for (j = 0; j < QP_BLIND; ++j) acc += c->zb[i][j] * QP_R(0.0);
@@ -666,7 +670,7 @@ static int qp_reference_b0(const qp_controller *c, const qp_real P[QP_SPACE], qp
 static void qp_inertia_estimate(qp_controller *c, const qp_real U[QP_CHANNELS])
 {
     const qp_real dt = c->params.dt, beta = c->beta;
-    const qp_real ag = QP_EXP(-c->gains.k * dt), bg = QP_R(1.0) - ag, ah = dt / QP_TAU_HP;
+    const qp_real ag = QP_EXP(-c->gains.k * dt), bg = QP_R(1.0) - ag, ah = dt / QP_TAU_HP, al = dt / QP_TAU_LP;
     qp_real LU[QP_AUGMENTED][QP_AUGMENTED], r[QP_AUGMENTED][QP_AUGMENTED], x[QP_REGRESSION];
     int i, j, solved;
     for (i = 0; i < QP_CHANNELS; ++i) {
@@ -684,12 +688,16 @@ static void qp_inertia_estimate(qp_controller *c, const qp_real U[QP_CHANNELS])
             for (i = 0; i < QP_REGRESSION; ++i) c->ie_hp0[i] = x[i];
             c->ie_started = 1;
         }
-        for (i = 0; i < QP_REGRESSION; ++i) { /* second-order washout */
+        for (i = 0; i < QP_REGRESSION; ++i) { /* second-order washout, then the low-pass (a band-pass) */
             qp_real u;
             c->ie_hp0[i] = c->ie_hp0[i] + ah * (x[i] - c->ie_hp0[i]);
             u = x[i] - c->ie_hp0[i];
             c->ie_hp1[i] = c->ie_hp1[i] + ah * (u - c->ie_hp1[i]);
             x[i] = u - c->ie_hp1[i];
+            for (j = 0; j < QP_LOWPASS; ++j) {
+                c->ie_lp[j][i] = c->ie_lp[j][i] + al * (x[i] - c->ie_lp[j][i]);
+                x[i] = c->ie_lp[j][i];
+            }
         }
         xy = (x[0] * x[3] + x[1] * x[4]) + x[2] * x[5];
         xx = (x[3] * x[3] + x[4] * x[4]) + x[5] * x[5];
@@ -708,8 +716,11 @@ static void qp_inertia_estimate(qp_controller *c, const qp_real U[QP_CHANNELS])
         c->ie_chi[0][j] = ag * c->ie_chi[0][j] + bg * (beta * U[j + 1]);
     }
     /* excited, and Y explained by the input gain (not by what the inputs cancel: gusts, noise) */
-    if (solved && c->ie_sxx > QP_X_MIN && c->ie_sxy * c->ie_sxy > QP_RHO2_MIN * (c->ie_sxx * c->ie_syy))
-        c->beta = beta + (dt / QP_TAU_B) * (qp_clamp(c->ie_sxy / c->ie_sxx, QP_BETA_MIN, QP_BETA_MAX) - beta);
+    if (solved && c->ie_sxx > QP_X_MIN) {
+        const qp_real target = qp_clamp(c->ie_sxy / c->ie_sxx, QP_BETA_MIN, QP_BETA_MAX);
+        if (c->ie_sxy * c->ie_sxy > (target < beta ? QP_RHO2_DOWN : QP_RHO2_MIN) * (c->ie_sxx * c->ie_syy))
+            c->beta = beta + (dt / QP_TAU_B) * (target - beta);
+    }
 }
 
 /* ---------------------------------------------------------------- step */

@@ -21,7 +21,7 @@ import math
 from collections.abc import Sequence
 
 from quadpath.control.linalg import clamp, finite
-from quadpath.derive.contract import ROBUST
+from quadpath.derive.contract import DIMENSIONS, ROBUST
 from quadpath.flight.vehicle import G, Vehicle
 
 TAU_H = ROBUST["TAU_H"][0]
@@ -119,11 +119,14 @@ def scale_columns(b_ref: Sequence[float], mu: float, beta: float = 1.0) -> list[
 BETA_MIN = ROBUST["BETA_MIN"][0]
 BETA_MAX = ROBUST["BETA_MAX"][0]
 TAU_HP = ROBUST["TAU_HP"][0]  # s, second-order washout of the regression (removes the path's slow lumped terms)
+TAU_LP = ROBUST["TAU_LP"][0]  # s, third-order low-pass after the washout (keeps the observer's noise out of Y)
 TAU_W = ROBUST["TAU_W"][0]  # s, exponential window of the least squares
 TAU_B = ROBUST["TAU_B"][0]  # s, low-pass of beta towards the least-squares value
 X_MIN = ROBUST["X_MIN"][0]  # (rad/s^2)^2, excitation floor of the window: below it beta is frozen
 RHO2_MIN = ROBUST["RHO2_MIN"][0]  # correlation gate: below it Y is not the input gain's signature
+RHO2_DOWN = ROBUST["RHO2_DOWN"][0]  # the gate of a move down (what biases the slope biases it up)
 _LAGS = 5
+_LOWPASS = DIMENSIONS["LOWPASS"][0]
 
 
 class AttitudeGainEstimate:
@@ -136,17 +139,22 @@ class AttitudeGainEstimate:
     (``1 / (1 + s/k)^5`` for ``a = (p + 1)^5``). So in input coordinates
     ``Y = beta (b0^-1 z5)_j + G[beta U_j] = g G[U_j] + (the path's lumped term)``: ``g`` is the
     least-squares slope of ``Y`` on ``phi = G[U_j]`` after a second-order washout (``TAU_HP``)
-    that removes the slow path terms, pooled over the three inputs, windowed with ``TAU_W``; ``beta``
+    that removes the slow path terms and a third-order low-pass (``TAU_LP``) that removes the
+    observer's amplified measurement noise (``z5`` carries it almost unfiltered: 0.1 mm of noise
+    held the squared correlation near 0.01 and beta frozen at 1 while inertia x2 diverged; the
+    same filter on both sides keeps the slope), pooled over the three inputs, windowed with ``TAU_W``; ``beta``
     follows it (``TAU_B``) projected into ``[BETA_MIN, BETA_MAX]``, and is frozen while the window's
     excitation ``sum phi^2`` is below ``X_MIN`` (calm flight: no drift) or its squared correlation
-    ``sxy^2 / (sxx syy)`` is below ``RHO2_MIN``: a force disturbance or measurement noise that the
-    attitude inputs cancel makes ``U`` correlate with the path term, which biased beta upwards
-    (3 m/s gust on the circle: 2.1, the flight diverged); such ``Y`` is not explained by ``phi``. A model error of ``G``
+    ``sxy^2 / (sxx syy)`` is below ``RHO2_MIN`` (a move up) or ``RHO2_DOWN`` (a move down): a force
+    disturbance or measurement noise that the attitude inputs cancel makes ``U`` correlate with the path
+    term, which biased beta upwards (3 m/s gust on the circle: 2.1, the flight diverged); such ``Y`` is not
+    explained by ``phi``. The bias is upwards only, so a move down has the looser gate (inertia x2, x3
+    start outside the loop's window and must move down under noise). A model error of ``G``
     enters with ``g - beta`` only, so the fixed point ``beta = g`` does not depend on it."""
 
     def __init__(self, k: float, dt: float) -> None:
         self.ag = math.exp(-k * dt)
-        self.ah, self.aw, self.ab = dt / TAU_HP, dt / TAU_W, dt / TAU_B
+        self.ah, self.al, self.aw, self.ab = dt / TAU_HP, dt / TAU_LP, dt / TAU_W, dt / TAU_B
         self.reset()
 
     def reset(self) -> None:
@@ -154,13 +162,14 @@ class AttitudeGainEstimate:
         self.phi = [[0.0] * 3 for _ in range(_LAGS)]  # G[U_j], five lags
         self.chi = [[0.0] * 3 for _ in range(_LAGS)]  # G[beta U_j]
         self.hp = [[0.0] * 6 for _ in range(2)]  # washout states of (Y, phi)
+        self.lp = [[0.0] * 6 for _ in range(_LOWPASS)]  # low-pass states after the washout
         self.started = False
         self.sxy = self.sxx = self.syy = 0.0
 
     def state(self) -> list[float]:
         """Every internal number (for the non-finite state check)."""
         out = [self.beta, self.sxy, self.sxx, self.syy]
-        for rows in (self.phi, self.chi, self.hp):
+        for rows in (self.phi, self.chi, self.hp, self.lp):
             for row in rows:
                 out.extend(row)
         return out
@@ -176,12 +185,15 @@ class AttitudeGainEstimate:
             if not self.started:
                 hp0[:] = x
                 self.started = True
-            ah = self.ah
+            ah, al = self.ah, self.al
             for i in range(6):
                 hp0[i] = hp0[i] + ah * (x[i] - hp0[i])
                 u = x[i] - hp0[i]
                 hp1[i] = hp1[i] + ah * (u - hp1[i])
                 x[i] = u - hp1[i]
+                for stage in self.lp:
+                    stage[i] = stage[i] + al * (x[i] - stage[i])
+                    x[i] = stage[i]
             xy = (x[0] * x[3] + x[1] * x[4]) + x[2] * x[5]
             xx = (x[3] * x[3] + x[4] * x[4]) + x[5] * x[5]
             yy = (x[0] * x[0] + x[1] * x[1]) + x[2] * x[2]
@@ -193,6 +205,7 @@ class AttitudeGainEstimate:
             for i in range(_LAGS - 1, 0, -1):
                 rows[i] = [ag * rows[i][j] + bg * rows[i - 1][j] for j in range(3)]
             rows[0] = [ag * rows[0][j] + bg * (scale * U[j + 1]) for j in range(3)]
-        if r is not None and self.sxx > X_MIN and self.sxy * self.sxy > RHO2_MIN * (self.sxx * self.syy):
+        if r is not None and self.sxx > X_MIN:
             target = clamp(self.sxy / self.sxx, BETA_MIN, BETA_MAX)
-            self.beta = beta + self.ab * (target - beta)
+            if self.sxy * self.sxy > (RHO2_DOWN if target < beta else RHO2_MIN) * (self.sxx * self.syy):
+                self.beta = beta + self.ab * (target - beta)
