@@ -84,7 +84,7 @@ ROBUST = {
     "TAU_B": (0.5, "inertia estimate: low-pass of beta towards the least-squares slope (s)"),
     "X_MIN": (1.0e-2, "inertia estimate: excitation floor of the window ((rad/s^2)^2); below it beta is frozen"),
     "RHO2_MIN": (0.95, "inertia estimate: beta moves up only while the window's squared correlation of Y and phi exceeds it"),
-    "RHO2_DOWN": (0.7, "inertia estimate: the correlation gate for a move down (noise and gusts bias the slope up only)"),
+    "RHO2_DOWN": (0.85, "inertia estimate: the correlation gate for a move down (noise and gusts bias the slope up only)"),
 }
 
 # Error codes of qp_init (negative, ``QP_<NAME>``): code -> what was rejected.

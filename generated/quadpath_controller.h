@@ -77,7 +77,7 @@ extern "C" {
 #define QP_REJOIN_D0 QP_R(0.1)  /* rejoin (R13): the reference is driven to the governed target while the cross-track distance is below this (m) */
 #define QP_REJOIN_D1 QP_R(1.0)  /* rejoin: ... and to rest beyond this (m); smoothstep in between */
 #define QP_REJOIN_POLE QP_R(3.0)  /* cross-track references (R14): e1, e2 are regulated to references that start at the offset and decay as (p + REJOIN_POLE)^4 (rad/s) */
-#define QP_RHO2_DOWN QP_R(0.7)  /* inertia estimate: the correlation gate for a move down (noise and gusts bias the slope up only) */
+#define QP_RHO2_DOWN QP_R(0.85)  /* inertia estimate: the correlation gate for a move down (noise and gusts bias the slope up only) */
 #define QP_RHO2_MIN QP_R(0.95)  /* inertia estimate: beta moves up only while the window's squared correlation of Y and phi exceeds it */
 #define QP_R_MAX QP_R(4.0)  /* governor: default heading-rate bound V kappa (rad/s), qp_params.max_heading_rate = 0 */
 #define QP_SECH2_MIN QP_R(0.5)  /* floor of sech^2(ubar1 / (l g)) in b0 at the reference flight state */

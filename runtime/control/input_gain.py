@@ -149,7 +149,9 @@ class AttitudeGainEstimate:
     disturbance or measurement noise that the attitude inputs cancel makes ``U`` correlate with the path
     term, which biased beta upwards (3 m/s gust on the circle: 2.1, the flight diverged); such ``Y`` is not
     explained by ``phi``. The bias is upwards only, so a move down has the looser gate (inertia x2, x3
-    start outside the loop's window and must move down under noise). A model error of ``G``
+    start outside the loop's window and must move down under noise; not looser than 0.85: a motor lag the
+    model lacks reads as a lower gain, and on RotorPy's Crazyflie 0.7 let beta fall to 0.71 and the
+    figure-eight's wind flight grow from 8 to 58 mm RMS). A model error of ``G``
     enters with ``g - beta`` only, so the fixed point ``beta = g`` does not depend on it."""
 
     def __init__(self, k: float, dt: float) -> None:
