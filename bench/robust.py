@@ -2,11 +2,12 @@
 observer law, flown from the shipped scenarios with overrides (the rows of README "Robustness").
 
     python -m bench.robust                 # every group
-    python -m bench.robust faults speed    # some of: faults mismatch speed noise
+    python -m bench.robust faults speed    # some of: faults mismatch speed noise noisy-mismatch sweep
     python -m bench.robust --engine c      # the C flight engine (needs the robust C controller)
     python -m bench.robust --no-inertia-estimate mismatch   # controller.inertia_estimate = false
     python -m bench.robust --engine c --k 20 noise          # controller.k = 20 (the observer gain)
     python -m bench.robust --engine c --a A1,..,A5 --gamma G1,..,G4 mismatch   # another a(p) and closed-loop polynomial
+    python -m bench.robust --engine c noisy-mismatch        # inertia x0.5..x3 with 0.1-1 mm of noise, every scenario
     python -m bench.robust --engine c sweep                 # faults beyond the matrix (about 5000 flights)
     python -m bench.robust --engine c sweep --paths figure-eight --kinds restart,teleport --times 6,8
 
@@ -185,10 +186,13 @@ def _normals(flight, times) -> dict[float, np.ndarray]:
     return out
 
 
+def _observer_scenarios() -> list[str]:
+    return [n for n in SCENARIOS if tomllib.loads(SCENARIOS[n].read_text())["controller"]["type"] == "observer"]
+
+
 def sweep(engine: str, names=None, kinds=None, times=SWEEP_TIMES, speeds=("scenario", "high")) -> int:
     """The fault sweep (module docstring); returns the number of failing flights."""
-    names = names or [n for n in SCENARIOS if tomllib.loads(SCENARIOS[n].read_text())["controller"]["type"]
-                      == "observer"]
+    names = names or _observer_scenarios()
     kinds = kinds or list(SWEEP_FAULTS)
     longest = max(times) + max(fault_end(SWEEP_FAULTS[k](0.0, np.zeros(3))) for k in kinds) + BACK_AFTER + STAY
     table: dict[tuple[str, float, str], list[float]] = {}
@@ -259,7 +263,26 @@ def noise(engine: str) -> None:
               flush=True)
 
 
-GROUPS = {"faults": faults, "mismatch": mismatch, "speed": speed, "noise": noise, "sweep": sweep}
+def noisy_mismatch(engine: str) -> None:
+    """Inertia x0.5, x2, x3 with measurement noise on every shipped observer scenario (the inertia
+    estimate's band-pass and split gate, docs/robustness.md)."""
+    print("inertia mismatch with noise on position and yaw, every observer scenario, 20 s, transient 10 s")
+    counts: dict[float, list[int]] = {}
+    for name in _observer_scenarios():
+        for n in (1e-4, 5e-4, 1e-3):
+            for v in (-0.5, 1.0, 2.0):
+                flight = fly(name, engine, duration=20.0, disturbances={"inertia_mismatch": v, "noise_position": n,
+                                                                         "noise_yaw": n})
+                met, diverged = flight.summary["objective_5_met"], flight.summary["diverged"]
+                c = counts.setdefault(n, [0, 0, 0])
+                c[0], c[1], c[2] = c[0] + 1, c[1] + bool(met), c[2] + bool(diverged)
+                print(" ", _row(f"{name} x{1 + v:g} noise {1e3 * n:g} mm", flight), flush=True)
+    for n, (total, met, diverged) in counts.items():
+        print(f"noise {1e3 * n:g} mm: objective (5) met in {met} of {total}, diverged {diverged}")
+
+
+GROUPS = {"faults": faults, "mismatch": mismatch, "speed": speed, "noise": noise, "noisy-mismatch": noisy_mismatch,
+          "sweep": sweep}
 
 
 def main(argv=None) -> None:

@@ -155,7 +155,8 @@ def test_inertia_estimate_meets_objective_5_outside_the_fixed_window(name, inert
 
 
 @pytest.mark.parametrize("name, inertia, noise", [("circle", 1.0, 5e-4), ("helix", 2.0, 1e-4),
-                                                  ("figure-eight", 2.0, 1e-4), ("figure-eight", 1.0, 5e-4)])
+                                                  ("figure-eight", 2.0, 1e-4), ("figure-eight", 1.0, 5e-4),
+                                                  ("viviani", 2.0, 1e-4), ("spline", 1.0, 1e-4)])
 def test_inertia_underestimate_with_measurement_noise_meets_objective_5(name, inertia, noise):
     """x2 and x3 with 0.1-0.5 mm / mrad of noise: each diverged while z5's amplified noise held the
     regression's squared correlation near 0.01 and beta at 1; with the low-pass after the washout
