@@ -267,18 +267,17 @@ def noisy_mismatch(engine: str) -> None:
     """Inertia x0.5, x2, x3 with measurement noise on every shipped observer scenario (the inertia
     estimate's band-pass and split gate, docs/robustness.md)."""
     print("inertia mismatch with noise on position and yaw, every observer scenario, 20 s, transient 10 s")
-    counts: dict[float, list[int]] = {}
+    outcomes: dict[float, list[tuple[bool, bool]]] = {}
     for name in _observer_scenarios():
         for n in (1e-4, 5e-4, 1e-3):
             for v in (-0.5, 1.0, 2.0):
                 flight = fly(name, engine, duration=20.0, disturbances={"inertia_mismatch": v, "noise_position": n,
                                                                          "noise_yaw": n})
-                met, diverged = flight.summary["objective_5_met"], flight.summary["diverged"]
-                c = counts.setdefault(n, [0, 0, 0])
-                c[0], c[1], c[2] = c[0] + 1, c[1] + bool(met), c[2] + bool(diverged)
+                outcomes.setdefault(n, []).append((flight.summary["objective_5_met"], flight.summary["diverged"]))
                 print(" ", _row(f"{name} x{1 + v:g} noise {1e3 * n:g} mm", flight), flush=True)
-    for n, (total, met, diverged) in counts.items():
-        print(f"noise {1e3 * n:g} mm: objective (5) met in {met} of {total}, diverged {diverged}")
+    for n, rows in outcomes.items():
+        print(f"noise {1e3 * n:g} mm: objective (5) met in {sum(m for m, _ in rows)} of {len(rows)},"
+              f" diverged {sum(d for _, d in rows)}")
 
 
 GROUPS = {"faults": faults, "mismatch": mismatch, "speed": speed, "noise": noise, "noisy-mismatch": noisy_mismatch,

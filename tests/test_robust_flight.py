@@ -158,7 +158,7 @@ def test_inertia_estimate_meets_objective_5_outside_the_fixed_window(name, inert
                                                   ("figure-eight", 2.0, 1e-4), ("figure-eight", 1.0, 5e-4),
                                                   ("viviani", 2.0, 1e-4), ("spline", 1.0, 1e-4)])
 def test_inertia_underestimate_with_measurement_noise_meets_objective_5(name, inertia, noise):
-    """x2 and x3 with 0.1-0.5 mm / mrad of noise: each diverged while z5's amplified noise held the
+    """x2 at 0.1-0.5 mm / mrad of noise and x3 at 0.1 mm: each diverged or missed while z5's amplified noise held the
     regression's squared correlation near 0.01 and beta at 1; with the low-pass after the washout
     and the looser gate of a move down (RHO2_DOWN) beta finds 1 / factor (C engine)."""
     flight = fly(name, engine="c", disturbances={"inertia_mismatch": inertia, "noise_position": noise,
