@@ -85,6 +85,9 @@ ROBUST = {
     "X_MIN": (1.0e-2, "inertia estimate: excitation floor of the window ((rad/s^2)^2); below it beta is frozen"),
     "RHO2_MIN": (0.95, "inertia estimate: beta moves up only while the window's squared correlation of Y and phi exceeds it"),
     "RHO2_DOWN": (0.85, "inertia estimate: the correlation gate for a move down (noise and gusts bias the slope up only)"),
+    "AP_START": (3.0, "R15: the along-path gust design is not taken before this long after the first sample (s)"),
+    "AP_BAND": (0.35, "R15: the gust design only while |beta - 1| <= AP_BAND (the model's inertia holds)"),
+    "AP_RAMP": (0.5, "R15: the along-path control moves between the law's and the gust design's over this time (s)"),
 }
 
 # Error codes of qp_init (negative, ``QP_<NAME>``): code -> what was rejected.
@@ -186,6 +189,8 @@ STRUCTS: dict[str, list[tuple[str, str, tuple[str, ...], str]]] = {
         ("a", _R, ("OBSERVER_ORDER",), "p^5 + a1 p^4 + ... + a5, observer gains k a1, ..., k^5 a5"),
         ("N", _R, ("CHANNELS",), "sat_N(u) = N tanh(u / N) per channel"),
         ("V_star", _R, (), "along-path speed (m/s)"),
+        ("gamma_s", _R, ("GAMMA",), "R15: the along-path channel's own (g1..g4) (= gamma for the paper's law)"),
+        ("a_s", _R, ("OBSERVER_ORDER",), "R15: the along-path channel's own a1..a5 (= a for the paper's law)"),
     ],
     "qp_measurement": [
         ("t", _R, (), "time (s)"),
@@ -202,6 +207,10 @@ STRUCTS: dict[str, list[tuple[str, str, tuple[str, ...], str]]] = {
         ("Bu", _R, ("OBSERVER_ORDER",), ""),
         ("tz", _R, ("OBSERVER_ORDER",),
          "zero innovation: z_k = T z_{k-1} + c bu_{k-1}, T[i][l] = tz[l - i], tz = (1, dt, .., dt^4/24)"),
+        ("Ad_s", _R, ("OBSERVER_ORDER", "OBSERVER_ORDER"), "R15: the along-path channel's tables (of a_s)"),
+        ("By0_s", _R, ("OBSERVER_ORDER",), ""),
+        ("By1_s", _R, ("OBSERVER_ORDER",), ""),
+        ("Bu_s", _R, ("OBSERVER_ORDER",), ""),
     ],
     "qp_controller": [
         ("magic", "int", (), "MAGIC once qp_init succeeded (qp_step refuses a struct without it)"),
@@ -251,6 +260,10 @@ STRUCTS: dict[str, list[tuple[str, str, tuple[str, ...], str]]] = {
         ("ie_sxx", _R, (), "step 9b: windowed sum phi phi (excitation)"),
         ("ie_syy", _R, (), "step 9b: windowed sum Y Y (correlation gate)"),
         ("ie_started", "int", (), "step 9b: 1 once the washout is initialised"),
+        ("dz_law", _R, ("OBSERVER_ORDER",),
+         "R15, a_s != a: the law's along-path observer minus z[0] (its control; step 9b's lumped estimate)"),
+        ("ap_mix", _R, (), "R15: the share of the gust design in the along-path control (0: the law's gains)"),
+        ("ap_age", "int", (), "R15: samples since the first sample, up to AP_START's"),
     ],
 }
 

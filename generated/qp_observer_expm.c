@@ -96,14 +96,15 @@ int qp_expm(int n, qp_real A[QP_AUGMENTED][QP_AUGMENTED], qp_real E[QP_AUGMENTED
    coordinates w_i = z_i / k^(i-1) and time k t, h = k dt, where the observer matrix
    Aa = [-a | shift] is k-free: E = expm([[Aa h, a h, 0, e4 h], [0, 0, 1, 0], 0, 0]), then
    Ad = D E_zz D^-1, By1 = D E_zd, By0 = D (E_zy - E_zd), Bu = D E_zu / k^4,
-   D = diag(1, k, ..., k^4). Algebraically the raw expm(M dt); accurate for large k. */
-int qp_observer_tables(qp_real k, const qp_real a[QP_OBSERVER_ORDER], qp_real dt, qp_observer *out)
+   D = diag(1, k, ..., k^4). Algebraically the raw expm(M dt); accurate for large k. R15: the
+   along-path channel's tables (Ad_s, ..) the same way from a_s (NULL: a). */
+static int qp_foh_tables(qp_real k, const qp_real a[QP_OBSERVER_ORDER], qp_real dt,
+                         qp_real Ad[QP_OBSERVER_ORDER][QP_OBSERVER_ORDER], qp_real By0[QP_OBSERVER_ORDER],
+                         qp_real By1[QP_OBSERVER_ORDER], qp_real Bu[QP_OBSERVER_ORDER])
 {
     qp_real M[QP_AUGMENTED][QP_AUGMENTED], E[QP_AUGMENTED][QP_AUGMENTED], D[QP_OBSERVER_ORDER];
     qp_real h = k * dt, k4;
-    qp_observer t;
     int i, j;
-    if (!(k > QP_R(0.0)) || !isfinite(k) || !(dt > QP_R(0.0)) || !isfinite(dt)) return QP_EINVAL_OBSERVER;
     for (i = 0; i < QP_AUGMENTED; ++i)
         for (j = 0; j < QP_AUGMENTED; ++j) M[i][j] = QP_R(0.0);
     for (i = 0; i < 5; ++i) {
@@ -119,14 +120,25 @@ int qp_observer_tables(qp_real k, const qp_real a[QP_OBSERVER_ORDER], qp_real dt
     k4 = D[4];
     for (i = 0; i < 5; ++i) {
         for (j = 0; j < 5; ++j) {
-            t.Ad[i][j] = D[i] * E[i][j] / D[j];
-            if (!isfinite(t.Ad[i][j])) return QP_EINVAL_OBSERVER;
+            Ad[i][j] = D[i] * E[i][j] / D[j];
+            if (!isfinite(Ad[i][j])) return QP_EINVAL_OBSERVER;
         }
-        t.By1[i] = D[i] * E[i][6];
-        t.By0[i] = D[i] * (E[i][5] - E[i][6]);
-        t.Bu[i] = D[i] * E[i][7] / k4;
-        if (!isfinite(t.By0[i]) || !isfinite(t.By1[i]) || !isfinite(t.Bu[i])) return QP_EINVAL_OBSERVER;
+        By1[i] = D[i] * E[i][6];
+        By0[i] = D[i] * (E[i][5] - E[i][6]);
+        Bu[i] = D[i] * E[i][7] / k4;
+        if (!isfinite(By0[i]) || !isfinite(By1[i]) || !isfinite(Bu[i])) return QP_EINVAL_OBSERVER;
     }
+    return 0;
+}
+
+int qp_observer_tables(qp_real k, const qp_real a[QP_OBSERVER_ORDER], const qp_real a_s[QP_OBSERVER_ORDER],
+                       qp_real dt, qp_observer *out)
+{
+    qp_observer t;
+    if (!(k > QP_R(0.0)) || !isfinite(k) || !(dt > QP_R(0.0)) || !isfinite(dt)) return QP_EINVAL_OBSERVER;
+    if (qp_foh_tables(k, a, dt, t.Ad, t.By0, t.By1, t.Bu) != 0
+        || qp_foh_tables(k, a_s != 0 ? a_s : a, dt, t.Ad_s, t.By0_s, t.By1_s, t.Bu_s) != 0)
+        return QP_EINVAL_OBSERVER;
     /* zero-innovation chain of integrators: dt^n / n!, as quadpath.control.observer.open_loop_matrices */
     t.tz[0] = QP_R(1.0);
     t.tz[1] = dt;

@@ -55,6 +55,9 @@ extern "C" {
 #define QP_MAGIC 1364214577  /* qp_controller.magic after a successful qp_init */
 
 /* Constants of the robust law (quadpath.derive.contract.ROBUST, docs/architecture.md). */
+#define QP_AP_BAND QP_R(0.35)  /* R15: the gust design only while |beta - 1| <= AP_BAND (the model's inertia holds) */
+#define QP_AP_RAMP QP_R(0.5)  /* R15: the along-path control moves between the law's and the gust design's over this time (s) */
+#define QP_AP_START QP_R(3.0)  /* R15: the along-path gust design is not taken before this long after the first sample (s) */
 #define QP_A_LAT_MARGIN QP_R(0.6)  /* governor: share of the lateral acceleration the tanh cap allows */
 #define QP_BETA_MAX QP_R(2.5)  /* inertia estimate: upper bound of beta */
 #define QP_BETA_MIN QP_R(0.25)  /* inertia estimate (step 9b): lower bound of the attitude input gain beta */
@@ -159,6 +162,8 @@ typedef struct {
     qp_real a[QP_OBSERVER_ORDER];  /* p^5 + a1 p^4 + ... + a5, observer gains k a1, ..., k^5 a5 */
     qp_real N[QP_CHANNELS];  /* sat_N(u) = N tanh(u / N) per channel */
     qp_real V_star;  /* along-path speed (m/s) */
+    qp_real gamma_s[QP_GAMMA];  /* R15: the along-path channel's own (g1..g4) (= gamma for the paper's law) */
+    qp_real a_s[QP_OBSERVER_ORDER];  /* R15: the along-path channel's own a1..a5 (= a for the paper's law) */
 } qp_gains;
 
 typedef struct {
@@ -175,6 +180,10 @@ typedef struct {
     qp_real By1[QP_OBSERVER_ORDER];
     qp_real Bu[QP_OBSERVER_ORDER];
     qp_real tz[QP_OBSERVER_ORDER];  /* zero innovation: z_k = T z_{k-1} + c bu_{k-1}, T[i][l] = tz[l - i], tz = (1, dt, .., dt^4/24) */
+    qp_real Ad_s[QP_OBSERVER_ORDER][QP_OBSERVER_ORDER];  /* R15: the along-path channel's tables (of a_s) */
+    qp_real By0_s[QP_OBSERVER_ORDER];
+    qp_real By1_s[QP_OBSERVER_ORDER];
+    qp_real Bu_s[QP_OBSERVER_ORDER];
 } qp_observer;
 
 typedef struct {
@@ -225,6 +234,9 @@ typedef struct {
     qp_real ie_sxx;  /* step 9b: windowed sum phi phi (excitation) */
     qp_real ie_syy;  /* step 9b: windowed sum Y Y (correlation gate) */
     int ie_started;  /* step 9b: 1 once the washout is initialised */
+    qp_real dz_law[QP_OBSERVER_ORDER];  /* R15, a_s != a: the law's along-path observer minus z[0] (its control; step 9b's lumped estimate) */
+    qp_real ap_mix;  /* R15: the share of the gust design in the along-path control (0: the law's gains) */
+    int ap_age;  /* R15: samples since the first sample, up to AP_START's */
 } qp_controller;
 
 /* Check the arguments, copy them and reset the state; c is left untouched on every error.

@@ -12,11 +12,13 @@ import os
 import pathlib
 import shutil
 import subprocess
+from dataclasses import replace
 
 import numpy as np
 import pytest
 import scipy.linalg
 from quadpath.control import ObserverController
+from quadpath.control.along_path import GUST_A, GUST_GAMMA
 from quadpath.control.c_config import observer_tables
 from quadpath.control.c_controller import CController, build_library, controller_source_dir
 from quadpath.control.observer import discretize_foh, open_loop_matrices
@@ -57,9 +59,10 @@ class Shadow(ObserverController):
     on the same measurements; ``drive`` says whose forces reach the plant."""
 
     def __init__(self, path, *, drive: str = "python", precision: str = "double",
-                 provider: str = "callback", inertia_estimate: bool = True, **kw) -> None:
-        super().__init__(path, crazyflie(), default_gains(), SPEED, DT, inertia_estimate=inertia_estimate, **kw)
-        self.c = CController(path, crazyflie(), default_gains(), SPEED, DT, precision=precision,
+                 provider: str = "callback", inertia_estimate: bool = True, gains=None, **kw) -> None:
+        gains = default_gains() if gains is None else gains
+        super().__init__(path, crazyflie(), gains, SPEED, DT, inertia_estimate=inertia_estimate, **kw)
+        self.c = CController(path, crazyflie(), gains, SPEED, DT, precision=precision,
                              provider=provider, inertia_estimate=inertia_estimate)
         self.drive = drive
         self.records: list[tuple] = []
@@ -170,19 +173,23 @@ def _expm_library(precision="double"):
 def test_optional_observer_tables_in_c_match_python(k, dt):
     """qp_observer_tables of the optional qp_observer_expm.c (8x8 augmented expm in scaled
     coordinates, step 6) gives the tables quadpath.control.c_config hands to qp_init."""
-    gains = default_gains(k=k)
+    gains = replace(default_gains(k=k), a_s=GUST_A)  # R15: the along-path channel's own polynomial
     want = observer_tables(gains, dt)
+    assert not np.allclose(want["Ad_s"], want["Ad"])
     for precision, tol in (("double", 1e-12), ("float", 2e-5)):
         c = CController(Circle(radius=1.5), crazyflie(), gains, SPEED, dt, precision=precision)
         real, tables = c._real, type(c._observer)
         lib = _expm_library(precision)
         out = tables()
-        lib.qp_observer_tables.argtypes = [real, ctypes.POINTER(real), real, ctypes.POINTER(tables)]
-        assert lib.qp_observer_tables(k, (real * 5)(*gains.a), dt, ctypes.byref(out)) == 0
+        lib.qp_observer_tables.argtypes = [real, ctypes.POINTER(real), ctypes.POINTER(real), real,
+                                           ctypes.POINTER(tables)]
+        assert lib.qp_observer_tables(k, (real * 5)(*gains.a), (real * 5)(*GUST_A), dt, ctypes.byref(out)) == 0
         for name, w in want.items():
             got = np.ctypeslib.as_array(getattr(out, name)).astype(float)
             assert np.max(np.abs(got - w)) <= tol * np.max(np.abs(w)), (precision, name)
-        assert lib.qp_observer_tables(-1.0, (real * 5)(*gains.a), dt, ctypes.byref(out)) != 0
+        assert lib.qp_observer_tables(k, (real * 5)(*gains.a), None, dt, ctypes.byref(out)) == 0
+        assert np.array_equal(np.ctypeslib.as_array(out.Ad_s), np.ctypeslib.as_array(out.Ad))  # NULL: a
+        assert lib.qp_observer_tables(-1.0, (real * 5)(*gains.a), None, dt, ctypes.byref(out)) != 0
     c = CController(Circle(radius=1.5), crazyflie(), gains, SPEED, dt)
     for got, w in zip(c.observer_matrices, discretize_foh(gains.a, k, dt)):
         assert np.array_equal(got, w)  # qp_init keeps exactly what Python computed
@@ -193,7 +200,8 @@ def test_optional_observer_tables_in_c_match_python(k, dt):
 def test_qp_init_rejects_tables_that_are_not_finite_or_for_another_dt():
     c = CController(Circle(radius=1.5), crazyflie(), default_gains(), SPEED, DT)
     good = c._observer
-    for field, index, value in (("Ad", (2, 3), math.nan), ("Bu", (1,), math.inf), ("tz", (1,), 2 * DT)):
+    for field, index, value in (("Ad", (2, 3), math.nan), ("Bu", (1,), math.inf), ("tz", (1,), 2 * DT),
+                                ("Ad_s", (0, 4), math.inf), ("By1_s", (3,), math.nan)):
         bad = type(good).from_buffer_copy(good)
         np.ctypeslib.as_array(getattr(bad, field))[index] = value
         c._observer = bad
@@ -245,13 +253,15 @@ def test_expm_in_c_matches_scipy():
 
 
 # --------------------------------------------------------------------------- equivalence
-@pytest.mark.parametrize("drive", ["python", "c"])
-def test_double_build_reproduces_python_forces_over_a_flight(drive):
+@pytest.mark.parametrize(("drive", "along_path"), [("python", "law"), ("c", "law"), ("c", "gust")])
+def test_double_build_reproduces_python_forces_over_a_flight(drive, along_path):
     """The C controller in double, stepped inside quadpath.simulate, gives the Python
     controller's rotor forces to <= 1e-9 relative over a whole flight (20 s at 500 Hz, 0.5 m
-    initial offset, 2 mm measurement noise and a 20 ms NaN dropout)."""
+    initial offset, 2 mm measurement noise and a 20 ms NaN dropout); also with the along-path
+    channel's own gust design (R15: its own observer tables and closed-loop polynomial)."""
     path = helix()
-    ctrl = Shadow(path, drive=drive)
+    gains = replace(default_gains(), a_s=GUST_A, gamma_s=GUST_GAMMA) if along_path == "gust" else None
+    ctrl = Shadow(path, drive=drive, gains=gains)
     noise = DropoutNoise(first=6000, last=6010, position=0.002)
     res = simulate(path, ctrl, 20.0, initial_state(path, offset_e1=0.3, offset_e2=0.4), noise=noise)
     assert len(ctrl.records) == 10001
@@ -648,14 +658,16 @@ int main(void)
                    QP_R(0.68), QP_R(9.18), QP_R(0.002), QP_R(1000.0), QP_R(0.0), 0};
     qp_gains g = {{QP_R(16.0), QP_R(32.0), QP_R(24.0), QP_R(8.0)}, QP_R(20.0),
                   {QP_R(5.0), QP_R(10.0), QP_R(10.0), QP_R(5.0), QP_R(1.0)},
-                  {QP_R(40.0), QP_R(40.0), QP_R(40.0), QP_R(40.0)}, QP_R(1.0)};
+                  {QP_R(40.0), QP_R(40.0), QP_R(40.0), QP_R(40.0)}, QP_R(1.0),
+                  {QP_R(16.0), QP_R(32.0), QP_R(24.0), QP_R(8.0)},
+                  {QP_R(5.0), QP_R(10.0), QP_R(10.0), QP_R(5.0), QP_R(1.0)}};
     qp_path path = {qp_spline_jet, 0, &sp, QP_R(0.0), QP_R(10.0), 0, 64};
     qp_measurement m = {QP_R(0.0), QP_R(1.0), QP_R(0.2), QP_R(1.0), QP_R(0.0)};
     qp_observer obs;
     qp_controller c;
     qp_real F[4];
     int st;
-    if (qp_observer_tables(g.k, g.a, p.dt, &obs) != 0) return 3;
+    if (qp_observer_tables(g.k, g.a, g.a_s, p.dt, &obs) != 0) return 3;
     if (qp_init(&c, &p, &g, &obs, &path) != 0) return 2;
     st = qp_step(&c, &m, F);
     printf("status %d s %.6f F %.6f\n", st, (double)c.s, (double)F[0]);
@@ -717,12 +729,16 @@ def test_cmake_snippet_builds_both_libraries(tmp_path):
 
 
 # --------------------------------------------------------------------------- differential fuzz
-def test_random_measurement_sequences_match_python_step_by_step():
+@pytest.mark.parametrize("along_path", ["law", "gust"])
+def test_random_measurement_sequences_match_python_step_by_step(along_path):
     """Python and C controllers fed the same sequence of good, noisy, invalid (NaN, Inf, beyond
-    pos_limit), off-tube and time-jumping measurements: same status and forces at every step."""
+    pos_limit), off-tube and time-jumping measurements: same status and forces at every step; also
+    with the along-path gust design (R15: the law's observer beside it through re-acquisitions and
+    blind samples, the scheduled mix)."""
     path = helix()
-    py = ObserverController(path, crazyflie(), default_gains(), SPEED, DT)
-    c = CController(path, crazyflie(), default_gains(), SPEED, DT)
+    gains = replace(default_gains(), a_s=GUST_A, gamma_s=GUST_GAMMA) if along_path == "gust" else default_gains()
+    py = ObserverController(path, crazyflie(), gains, SPEED, DT)
+    c = CController(path, crazyflie(), gains, SPEED, DT)
     rng = np.random.default_rng(11)
     s, t = 0.3, 0.0
     kinds = {k: 0 for k in ("good", "invalid", "off", "jump")}
@@ -752,6 +768,8 @@ def test_random_measurement_sequences_match_python_step_by_step():
     print(f"random sequences: {kinds}, max relative force difference {worst:.2e}")
     assert min(kinds.values()) > 20
     assert worst <= 1e-9
+    if along_path == "gust":
+        assert py.ap_mix == c._c.ap_mix and np.array_equal(py._dz, np.ctypeslib.as_array(c._c.dz_law))
 
 
 def test_codegen_curve_emits_spline_tables(tmp_path):

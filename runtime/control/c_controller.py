@@ -375,7 +375,10 @@ class CController:
         from quadpath.control.reference import lateral_acceleration_bound
 
         out = {"gamma": [float(v) for v in g.gamma], "k": float(g.k), "a": [float(v) for v in g.a],
-               "N": [float(v) for v in g.N], "governor": {"a_lat": lateral_acceleration_bound(self.g, self.l),
+               "N": [float(v) for v in g.N],
+               "along_path": {"a": [float(v) for v in g.along_a], "gamma": [float(v) for v in g.along_gamma],
+                              "mix": float(self._c.ap_mix)},
+               "governor": {"a_lat": lateral_acceleration_bound(self.g, self.l),
                                                           "max_heading_rate": self.max_heading_rate}}
         if self.inertia_estimate:
             from quadpath.control.input_gain import BETA_MAX, BETA_MIN

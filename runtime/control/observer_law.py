@@ -95,6 +95,9 @@ SYNC_K = ROBUST["SYNC_K"][0]
 VEL_K = ROBUST["VEL_K"][0]
 BLIND_K = ROBUST["BLIND_K"][0]
 N_JUMP = ROBUST["N_JUMP"][0]
+AP_START = ROBUST["AP_START"][0]
+AP_BAND = ROBUST["AP_BAND"][0]
+AP_RAMP = ROBUST["AP_RAMP"][0]
 
 
 class ObserverController:
@@ -164,7 +167,7 @@ class ObserverController:
         self._params = (self.g, self.l)
         self._lg = self.l * self.g
         self._mixer = ExtensionForces(vehicle, self.g, self.l, self.limit_forces)
-        self.observer = ObserverBank(gains.a, gains.k, dt)
+        self.observer = ObserverBank(gains.a, gains.k, dt, gains.along_a)
         self.a_lat = lateral_acceleration_bound(self.g, self.l)
         self.max_heading_rate = as_heading_rate(max_heading_rate)
         self.n_hold = math.floor(HOLD_K / (gains.k * dt) + 0.5)
@@ -172,6 +175,8 @@ class ObserverController:
         self.n_sync = math.floor(SYNC_K / (gains.k * dt) + 0.5)
         self.n_vel = math.floor(VEL_K / (gains.k * dt) + 0.5)
         self._blind_a = dt / (BLIND_K / gains.k)  # R12 averages: time constant BLIND_K / k
+        self.n_ap_start = math.floor(AP_START / dt + 0.5)
+        self._ap_step = dt / AP_RAMP
         self.reference = Reference(dt)
         self.cross = CrossTrackReference(dt)
         self.hover = HoverEstimate(self.g, self.l, dt)
@@ -198,6 +203,9 @@ class ObserverController:
         self._bu_prev = [0.0] * 4
         self._y_start = 0.0
         self._zb = [[0.0, 0.0, 0.0] for _ in range(4)]
+        self._dz = [0.0] * 5  # R15: the along-path observer with the law's tables, minus z[0]
+        self.ap_mix = 0.0
+        self.ap_age = 0
         self.reference.reset()
         self.cross.reset()
         self.hover.reset()
@@ -226,6 +234,7 @@ class ObserverController:
         with ``inertia_estimate`` also the estimate's current ``beta`` and its projection range."""
         gains = self.gains
         out = {"gamma": list(gains.gamma), "k": gains.k, "a": list(gains.a), "N": list(gains.N),
+               "along_path": {"a": list(gains.along_a), "gamma": list(gains.along_gamma), "mix": self.ap_mix},
                "governor": {"a_lat": self.a_lat, "max_heading_rate": self.max_heading_rate}}
         if self.inertia_estimate:
             out["inertia_estimate"] = {"beta": self.inertia.beta, "beta_range": [BETA_MIN, BETA_MAX]}
@@ -358,6 +367,7 @@ class ObserverController:
                     z0 = np.zeros((4, 5))
                     z0[:, 0] = xi1  # the reference starts at rest with the vehicle
                     self.observer.reset(z0)
+                    self._dz = [0.0] * 5
                     self.cross.take_over(xi1, z0)  # R14: the cross-track references start at the offset
                     self.ext = [0.0, 0.0, 0.0, 0.0]
                     reference.reset()
@@ -375,6 +385,7 @@ class ObserverController:
             gate.bad()
         # 6. observer over [t_{k-1}, t_k]
         observer = self.observer
+        sep = observer.separate  # R15: the law's along-path observer runs beside z[0], as dz = z_law - z[0]
         if not first:
             if good and reinit:
                 # re-acquisition: position-level estimates to the measurement (bumpless); the reference
@@ -384,6 +395,9 @@ class ObserverController:
                 reference.ref[0] = reference.ref[0] + d
                 xi1[0] = xi1[0] - d
                 observer.z[:, 0] = xi1
+                if sep:
+                    self._dz = observer.open_loop_row(self._dz)
+                    self._dz[0] = 0.0
                 if hold:
                     self.hold_left = self.n_hold
                     if self.sync_left == 0:
@@ -393,7 +407,12 @@ class ObserverController:
                         self.sync_left = self.n_vel + self.n_sync + 1
                         self._y_start = xi1[0]
             elif good:
+                if sep:
+                    zl = [float(observer.z[0, m]) + self._dz[m] for m in range(5)]
                 observer.update(self._y_prev, xi1, self._bu_prev)
+                if sep:
+                    zl = observer.update_law_row(zl, self._y_prev[0], xi1[0], self._bu_prev[0])
+                    self._dz = [zl[m] - float(observer.z[0, m]) for m in range(5)]
                 # R12: complementary filter of the acceleration, jerk and lumped estimates: their
                 # average over BLIND_K / k plus the known input's integral (the blind mode's start)
                 a = self._blind_a
@@ -408,6 +427,8 @@ class ObserverController:
                     cb[0] = c2 + dt * c3 + a * (float(zo[i, 2]) - c2)
             else:
                 observer.update_open_loop(self._bu_prev)
+                if sep:
+                    self._dz = observer.open_loop_row(self._dz)
                 # R12: the averaged estimates follow the known input; once blind longer than a
                 # persistent jump takes (a dropout), dead reckoning goes on from the averaged acceleration
                 # and jerk with the lumped term at 0 (with the path feed-forward the snap-level residual of
@@ -423,6 +444,7 @@ class ObserverController:
                 if gate.n_since == N_JUMP + 1:
                     for i in range(4):
                         observer.z[i, 2:5] = (self._zb[i][0], self._zb[i][1], 0.0)
+                    self._dz[2:5] = [0.0, 0.0, 0.0]
             if self.sync_left > 0:
                 # R1b: a start in motion (a restart in flight)
                 self.sync_left -= 1
@@ -430,6 +452,7 @@ class ObserverController:
                     # the along-path rate from xi~1's mean rate since the first sample, higher estimates 0
                     rate = (xi1[0] - self._y_start) / (self.n_vel * self.dt)
                     observer.z[0, :] = (xi1[0], rate, 0.0, 0.0, 0.0)
+                    self._dz = [0.0] * 5
                 if self.sync_left == 0:
                     # the reference restarts at the estimated along-path position and speed with no
                     # acceleration or jerk, the observer keeps the rest (ref + z unchanged: bumpless; the
@@ -501,9 +524,27 @@ class ObserverController:
         ff = path_feedforward(self._normal_form_q, jet, yaw_jet, reference.ref, snap, self._params)
         # 7f. U = sat_N(b0^-1 (w + ff)), held at 0 while the observer settles
         g1, g2, g3, g4 = gains.gamma
+        h1, h2, h3, h4 = gains.along_gamma  # R15: the along-path channel's own polynomial
         cross = self.cross
         snaps = cross.set_snaps()  # R14: e1, e2 against the cross-track references, their snaps fed forward
-        w = [-Z[0][4] - g1 * xi1[0] - g2 * Z[0][1] - g3 * Z[0][2] - g4 * Z[0][3]]
+        if observer.separate:
+            # R15: the along-path control moves between the law's (its own observer, z[0] + dz) and the gust
+            # design's: the gust design once AP_START has passed while beta says the model's inertia holds
+            dz = self._dz
+            zl = [Z[0][1] + dz[1], Z[0][2] + dz[2], Z[0][3] + dz[3], Z[0][4] + dz[4]]
+            wl = -zl[3] - g1 * xi1[0] - g2 * zl[0] - g3 * zl[1] - g4 * zl[2]
+            wg = -Z[0][4] - h1 * xi1[0] - h2 * Z[0][1] - h3 * Z[0][2] - h4 * Z[0][3]
+            if self.ap_age < self.n_ap_start:
+                self.ap_age += 1
+            m = self.ap_mix
+            if self.ap_age >= self.n_ap_start and abs(self.inertia.beta - 1.0) <= AP_BAND:
+                m = min(1.0, m + self._ap_step)
+            else:
+                m = max(0.0, m - self._ap_step)
+            self.ap_mix = m
+            w = [wl + m * (wg - wl)]
+        else:
+            w = [-Z[0][4] - h1 * xi1[0] - h2 * Z[0][1] - h3 * Z[0][2] - h4 * Z[0][3]]
         for i in (1, 2):
             r = cross.rc[i - 1]
             w.append(((((-Z[i][4] + snaps[i - 1]) - g1 * (xi1[i] - r[0])) - g2 * (Z[i][1] - r[1]))
@@ -533,7 +574,8 @@ class ObserverController:
         self._y_prev, self._bu_prev = list(xi1), bu
         if self.inertia_estimate and good and not reinit and not first:
             # 9b. attitude input-gain estimate (beyond the paper): beta for the next b0
-            self.inertia.update(lu_solve4(b0, [Z[i][4] for i in range(4)]), U)
+            z5 = [Z[0][4] + self._dz[4] if observer.separate else Z[0][4], Z[1][4], Z[2][4], Z[3][4]]
+            self.inertia.update(lu_solve4(b0, z5), U)
         self.ext_sample = list(self.ext)
         propagate_extension(self.ext, U[0], U[1], self.dt)
         reference.propagate()
@@ -551,7 +593,8 @@ class ObserverController:
                 and finite(cross.rc[0] + cross.rc[1])
                 and finite((self.hover.d_f, self.v_t, self.v_ref, self.sigma_acc, self.s_prev))
                 and (not self.inertia_estimate or finite(self.inertia.state()))
-                and finite(self._y_prev) and finite(bu) and finite(self._zb[0] + self._zb[1] + self._zb[2] + self._zb[3])):
+                and finite(self._y_prev) and finite(bu) and finite(self._zb[0] + self._zb[1] + self._zb[2] + self._zb[3])
+                and finite(self._dz) and finite((self.ap_mix,))):
             self.reset()
             return self._hover(STATUS_STATE_RESET)
         return F, status

@@ -210,24 +210,34 @@ def build_vehicles(scenario: Scenario):
 
 # -------------------------------------------------------------------------------- controller
 _GAIN_KEYS = {"gamma": "gamma", "a": "a", "k": "k", "N": "saturation", "poles": "poles",
-              "lam": "poles", "sensor_noise": "sensor_noise"}
+              "lam": "poles", "sensor_noise": "sensor_noise", "along_path_a": "along_path_a",
+              "along_path_gamma": "along_path_gamma"}
 
 
-def build_gains(spec: ControllerSpec, source: str = "scenario.toml", noise: float = 0.0):
+def build_gains(spec: ControllerSpec, source: str = "scenario.toml", noise: float = 0.0, vehicle=None):
     """:class:`quadpath.control.tuning.Gains` from ``[controller]``: gamma explicit or from
     ``poles`` (all closed-loop poles at -poles, eq. 21), observer ``a`` (default (p+1)^5), ``k``
     and ``saturation`` N; missing values come from :func:`quadpath.control.tuning.default_gains`.
     The observer law's default bandwidth (neither ``k`` nor ``poles`` nor ``gamma`` given) is scaled for the sensor:
     ``controller.sensor_noise``, else ``noise`` (the scenario's position noise), through
-    :func:`quadpath.control.bandwidth.bandwidth_scale` (observer k r, poles r)."""
+    :func:`quadpath.control.bandwidth.bandwidth_scale` (observer k r, poles r); with the model
+    ``vehicle`` given, the along-path channel then gets the gust design where the vehicle affords it
+    (R15, :func:`quadpath.control.along_path.along_path_gains`). ``along_path_a`` and
+    ``along_path_gamma`` given explicitly always win."""
     from quadpath.control import tuning
+    from quadpath.control.along_path import along_path_gains
     from quadpath.control.bandwidth import bandwidth_scale
 
     try:
         r = 1.0
-        if spec.type == "observer" and spec.k is None and spec.poles is None and spec.gamma is None:
-            r = bandwidth_scale(spec.sensor_noise if spec.sensor_noise is not None else noise)
+        a_s, gamma_s = spec.along_path_a, spec.along_path_gamma
+        default_bandwidth = spec.type == "observer" and spec.k is None and spec.poles is None and spec.gamma is None
+        if default_bandwidth:
+            declared = spec.sensor_noise if spec.sensor_noise is not None else noise
+            r = bandwidth_scale(declared)
         defaults = tuning.default_gains(lam=tuning.DEFAULT_LAMBDA * r, k=tuning.DEFAULT_K * r)
+        if default_bandwidth and vehicle is not None and spec.a is None and a_s is None and gamma_s is None:
+            a_s, gamma_s, _cost = along_path_gains(vehicle, declared, r, defaults.k, 1.0 / spec.rate)
         if spec.gamma is not None:
             gamma = spec.gamma
         elif spec.poles is not None:
@@ -239,6 +249,7 @@ def build_gains(spec: ControllerSpec, source: str = "scenario.toml", noise: floa
             a=spec.a if spec.a is not None else defaults.a,
             k=spec.k if spec.k is not None else defaults.k,
             N=spec.saturation if spec.saturation is not None else defaults.N,
+            a_s=a_s, gamma_s=gamma_s,
         )
     except ValueError as exc:
         head, sep, rest = str(exc).splitlines()[0].partition(": ")
@@ -283,7 +294,7 @@ def build_controller(scenario: Scenario, path, model):
     """The controller of ``[controller]`` on ``path`` with the vehicle ``model``:
     :class:`quadpath.control.ObserverController` (the observer-based law) or
     :class:`quadpath.control.StateFeedbackController` (eq. 21)."""
-    gains = build_gains(scenario.controller, scenario.source, scenario.disturbances.noise_position)
+    gains = build_gains(scenario.controller, scenario.source, scenario.disturbances.noise_position, model)
     try:
         return CONTROLLER_BUILDERS[scenario.controller.type](scenario, path, model, gains)
     except ValueError as exc:

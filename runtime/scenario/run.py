@@ -109,6 +109,8 @@ SUMMARY_UNITS = {
     "gains.k": "1/s",
     "gains.a": "1 (coefficients of a(p), p in units of k)",
     "gains.N": "v1 m s^-4, v2 rad s^-4, v3 rad s^-2, v4 rad s^-2",
+    "gains.along_path_a": "1 (coefficients of a_s(p), p in units of k)",
+    "gains.along_path_gamma": "g1 s^-4, g2 s^-3, g3 s^-2, g4 s^-1",
     "gains.l": "1 (fraction of g)",
     "gains.max_heading_rate": "rad/s",
     "gains.rate": "Hz",
@@ -254,6 +256,8 @@ def _provenance(scenario: Scenario, controller: Any, meta: dict[str, Any]) -> di
         used["max_heading_rate"] = governor["max_heading_rate"]
     if gains is not None:
         used |= {"gamma": list(gains.gamma), "k": gains.k, "a": list(gains.a), "N": list(gains.N)}
+        if hasattr(gains, "along_a"):
+            used |= {"along_path_a": list(gains.along_a), "along_path_gamma": list(gains.along_gamma)}
     d = scenario.disturbances
     seeds = {"noise": d.seed} | {
         f"wind[{i}]": w.seed for i, w in enumerate(d.wind) if w.type == "gust"

@@ -217,6 +217,12 @@ CONTROLLER_TYPES: dict[str, Variant] = {
                   "position noise (RMS) the default gains are tuned for: above 0.5 mm the observer k "
                   "and the poles are scaled by r = 0.5 mm / sensor_noise, r >= 0.6 (beyond the paper) "
                   "[the scenario's disturbances.noise_position]"),
+            Field("along_path_a", Vector(5, positive=True), None, "",
+                  "the along-path channel's own a1..a5 (R15, beyond the paper) [default gains: the gust "
+                  "design where the vehicle's rotors can afford its noise, quadpath.control.along_path; "
+                  "otherwise controller.a]"),
+            Field("along_path_gamma", Vector(4, positive=True), None, "",
+                  "the along-path channel's own g1..g4 (R15) [as along_path_a, with controller.gamma]"),
         ),
     ),
 }
