@@ -85,9 +85,9 @@ ROBUST = {
     "X_MIN": (1.0e-2, "inertia estimate: excitation floor of the window ((rad/s^2)^2); below it beta is frozen"),
     "RHO2_MIN": (0.95, "inertia estimate: beta moves up only while the window's squared correlation of Y and phi exceeds it"),
     "RHO2_DOWN": (0.85, "inertia estimate: the correlation gate for a move down (noise and gusts bias the slope up only)"),
-    "AP_START": (3.0, "R15: the along-path gust design is not taken before this long after the first sample (s)"),
+    "AP_START": (3.0, "R15: the along-path gust design is not taken before this long after the first sample or a rejoin (s)"),
     "AP_BAND": (0.35, "R15: the gust design only while |beta - 1| <= AP_BAND (the model's inertia holds)"),
-    "AP_RAMP": (0.5, "R15: the along-path control moves between the law's and the gust design's over this time (s)"),
+    "AP_RAMP": (0.5, "R15: the along-path control moves from the law's to the gust design's over this time (s)"),
 }
 
 # Error codes of qp_init (negative, ``QP_<NAME>``): code -> what was rejected.
@@ -260,10 +260,9 @@ STRUCTS: dict[str, list[tuple[str, str, tuple[str, ...], str]]] = {
         ("ie_sxx", _R, (), "step 9b: windowed sum phi phi (excitation)"),
         ("ie_syy", _R, (), "step 9b: windowed sum Y Y (correlation gate)"),
         ("ie_started", "int", (), "step 9b: 1 once the washout is initialised"),
-        ("dz_law", _R, ("OBSERVER_ORDER",),
-         "R15, a_s != a: the law's along-path observer minus z[0] (its control; step 9b's lumped estimate)"),
-        ("ap_mix", _R, (), "R15: the share of the gust design in the along-path control (0: the law's gains)"),
-        ("ap_age", "int", (), "R15: samples since the first sample, up to AP_START's"),
+        ("dz_gust", _R, ("OBSERVER_ORDER",), "R15: the along-path gust design's observer (a_s) minus z[0]"),
+        ("ap_mix", _R, (), "R15: the share of the gust design in the along-path control (0: the law's alone)"),
+        ("ap_age", "int", (), "R15: samples since the first sample or the last rejoin, up to AP_START's"),
     ],
 }
 

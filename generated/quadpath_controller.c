@@ -352,7 +352,7 @@ static void qp_reset_state(qp_controller *c)
         for (j = 0; j < QP_REGRESSION; ++j) c->ie_lp[i][j] = QP_R(0.0);
     c->ie_sxy = c->ie_sxx = c->ie_syy = QP_R(0.0);
     c->ie_started = 0;
-    for (i = 0; i < QP_OBSERVER_ORDER; ++i) c->dz_law[i] = QP_R(0.0);
+    for (i = 0; i < QP_OBSERVER_ORDER; ++i) c->dz_gust[i] = QP_R(0.0);
     c->ap_mix = QP_R(0.0);
     c->ap_age = 0;
     c->status = QP_NOT_INITIALISED;
@@ -378,17 +378,19 @@ static int qp_state_finite(const qp_controller *c)
                + c->F[i] * QP_R(0.0) + c->ref[i] * QP_R(0.0) + c->rc[0][i] * QP_R(0.0) + c->rc[1][i] * QP_R(0.0);
     }
     for (i = 0; i < QP_B0; ++i) acc += c->b0[i] * QP_R(0.0);
-    for (i = 0; i < QP_OBSERVER_ORDER; ++i) acc += c->dz_law[i] * QP_R(0.0);
+    for (i = 0; i < QP_OBSERVER_ORDER; ++i) acc += c->dz_gust[i] * QP_R(0.0);
     acc += c->ap_mix * QP_R(0.0);
     return acc == QP_R(0.0); /* x * 0 is NaN for x = +-Inf or NaN, and NaN propagates */
 }
 
-/* R15: 1 when the along-path channel has its own observer polynomial (a_s != a). */
+/* R15: 1 when the along-path channel has its own gust design (a_s != a or gamma_s != gamma). */
 static int qp_along_separate(const qp_gains *gn)
 {
     int i;
     for (i = 0; i < QP_OBSERVER_ORDER; ++i)
         if (gn->a_s[i] != gn->a[i]) return 1;
+    for (i = 0; i < QP_GAMMA; ++i)
+        if (gn->gamma_s[i] != gn->gamma[i]) return 1;
     return 0;
 }
 
@@ -694,7 +696,6 @@ static void qp_inertia_estimate(qp_controller *c, const qp_real U[QP_CHANNELS])
         for (j = 0; j < QP_CHANNELS; ++j) LU[i][j] = c->b0[i + QP_CHANNELS * j];
         r[i][0] = c->z[i][4];
     }
-    if (qp_along_separate(&c->gains)) r[0][0] = c->z[0][4] + c->dz_law[4]; /* R15: the law's lag */
     solved = qp_lu_solve(QP_CHANNELS, LU, 1, r) == 0;
     if (solved) {
         qp_real xy, xx, yy;
@@ -854,7 +855,7 @@ static int qp_law_step(qp_controller *c, const qp_measurement *meas, qp_real F_o
     }
     if (status != QP_OK) c->n_since += 1; /* initialised here: a first sample never gets this far */
 
-    /* 6. observer over [t_{k-1}, t_k]; R15: the law's along-path observer beside z[0], as dz_law */
+    /* 6. observer over [t_{k-1}, t_k]; R15: the gust design's along-path observer beside z[0], as dz_gust */
     sep = qp_along_separate(gn);
     if (first) {
         for (i = 0; i < QP_CHANNELS; ++i) {
@@ -874,19 +875,17 @@ static int qp_law_step(qp_controller *c, const qp_measurement *meas, qp_real F_o
            reference takes it over */
         c->sync_left = qp_samples(QP_VEL_K, c) + qp_samples(QP_SYNC_K, c);
         c->y_start = xi1[0];
-        for (i = 0; i < QP_OBSERVER_ORDER; ++i) c->dz_law[i] = QP_R(0.0);
+        for (i = 0; i < QP_OBSERVER_ORDER; ++i) c->dz_gust[i] = QP_R(0.0);
         c->initialised = 1;
     } else {
-        qp_real zl[QP_OBSERVER_ORDER];
+        qp_real zg[QP_OBSERVER_ORDER];
         if (sep)
-            for (i = 0; i < QP_OBSERVER_ORDER; ++i) zl[i] = c->z[0][i] + c->dz_law[i]; /* before the update */
+            for (i = 0; i < QP_OBSERVER_ORDER; ++i) zg[i] = c->z[0][i] + c->dz_gust[i]; /* before the update */
         for (j = 0; j < QP_CHANNELS; ++j) {
             if (status == QP_OK && !reinit) {
-                /* measurement ramping from y_prev to xi~1 (first-order hold), b0 U held; R15: the
-                   along-path channel (j = 0) with its own tables */
-                const qp_real (*Ad)[QP_OBSERVER_ORDER] = j == 0 ? ob->Ad_s : ob->Ad;
-                const qp_real *By0 = j == 0 ? ob->By0_s : ob->By0, *By1 = j == 0 ? ob->By1_s : ob->By1;
-                const qp_real *Bu = j == 0 ? ob->Bu_s : ob->Bu;
+                /* measurement ramping from y_prev to xi~1 (first-order hold), b0 U held */
+                const qp_real (*Ad)[QP_OBSERVER_ORDER] = ob->Ad;
+                const qp_real *By0 = ob->By0, *By1 = ob->By1, *Bu = ob->Bu;
 #if QP_INNOVATION_FORM
                 qp_real z0 = c->z[j][0], iy0 = c->y_prev[j] - z0, iy1 = xi1[j] - z0;
                 for (i = 0; i < QP_OBSERVER_ORDER; ++i) {
@@ -944,42 +943,46 @@ static int qp_law_step(qp_controller *c, const qp_measurement *meas, qp_real F_o
             }
         }
         if (sep) {
-            /* R15: the law's along-path observer, as its difference from z[0]: updated as z[0] was on a good
-               sample (the law's tables, the same inputs); blind, the difference propagates through the
+            /* R15: the gust design's along-path observer, as its difference from z[0]: updated as z[0] was on a
+               good sample (the tables of a_s, the same inputs); blind, the difference propagates through the
                chain; where z[0] was set (re-acquired position, dead reckoning's start) the difference is 0 */
             qp_real zn[QP_OBSERVER_ORDER];
             if (status == QP_OK && !reinit) {
 #if QP_INNOVATION_FORM
-                qp_real z0 = zl[0], iy0 = c->y_prev[0] - z0, iy1 = xi1[0] - z0;
+                qp_real z0 = zg[0], iy0 = c->y_prev[0] - z0, iy1 = xi1[0] - z0;
                 for (i = 0; i < QP_OBSERVER_ORDER; ++i) {
                     qp_real acc = i == 0 ? z0 : QP_R(0.0);
                     int m;
-                    for (m = 1; m < QP_OBSERVER_ORDER; ++m) acc += ob->Ad[i][m] * zl[m];
-                    zn[i] = acc + (ob->By0[i] * iy0 + ob->By1[i] * iy1 + ob->Bu[i] * c->bu_prev[0]);
+                    for (m = 1; m < QP_OBSERVER_ORDER; ++m) acc += ob->Ad_s[i][m] * zg[m];
+                    zn[i] = acc + (ob->By0_s[i] * iy0 + ob->By1_s[i] * iy1 + ob->Bu_s[i] * c->bu_prev[0]);
                 }
 #else
                 for (i = 0; i < QP_OBSERVER_ORDER; ++i) {
                     qp_real acc = QP_R(0.0);
                     int m;
-                    for (m = 0; m < QP_OBSERVER_ORDER; ++m) acc += ob->Ad[i][m] * zl[m];
-                    zn[i] = acc + (ob->By0[i] * c->y_prev[0] + ob->By1[i] * xi1[0] + ob->Bu[i] * c->bu_prev[0]);
+                    for (m = 0; m < QP_OBSERVER_ORDER; ++m) acc += ob->Ad_s[i][m] * zg[m];
+                    zn[i] = acc + (ob->By0_s[i] * c->y_prev[0] + ob->By1_s[i] * xi1[0] + ob->Bu_s[i] * c->bu_prev[0]);
                 }
 #endif
-                for (i = 0; i < QP_OBSERVER_ORDER; ++i) c->dz_law[i] = zn[i] - c->z[0][i];
+                for (i = 0; i < QP_OBSERVER_ORDER; ++i) c->dz_gust[i] = zn[i] - c->z[0][i];
             } else {
                 for (i = 0; i < QP_OBSERVER_ORDER; ++i) {
                     qp_real acc = QP_R(0.0);
                     int m;
-                    for (m = i; m < QP_OBSERVER_ORDER; ++m) acc += ob->tz[m - i] * c->dz_law[m];
+                    for (m = i; m < QP_OBSERVER_ORDER; ++m) acc += ob->tz[m - i] * c->dz_gust[m];
                     zn[i] = acc;
                 }
-                for (i = 0; i < QP_OBSERVER_ORDER; ++i) c->dz_law[i] = zn[i];
-                if (status == QP_OK) c->dz_law[0] = QP_R(0.0);
-                else if (c->n_since == QP_N_JUMP + 1) c->dz_law[2] = c->dz_law[3] = c->dz_law[4] = QP_R(0.0);
+                for (i = 0; i < QP_OBSERVER_ORDER; ++i) c->dz_gust[i] = zn[i];
+                if (status == QP_OK) c->dz_gust[0] = QP_R(0.0);
+                else if (c->n_since == QP_N_JUMP + 1) c->dz_gust[2] = c->dz_gust[3] = c->dz_gust[4] = QP_R(0.0);
             }
         }
         if (status == QP_OK && hold) {
             c->hold_left = qp_samples(QP_HOLD_K, c);
+            /* R15: the law's along-path gains through the rejoin (held control, then the re-sync), the gust design
+               again AP_START later */
+            c->ap_mix = QP_R(0.0);
+            c->ap_age = 0;
             if (c->sync_left == 0) {
                 /* R12, R13: after a jump or a gap the along-path channel restarts as at a start in motion
                    (R1b): its rate from the mean rate of the first samples, then the reference takes it */
@@ -995,7 +998,7 @@ static int qp_law_step(qp_controller *c, const qp_measurement *meas, qp_real F_o
                 c->z[0][0] = xi1[0];
                 c->z[0][1] = (xi1[0] - c->y_start) / ((qp_real)qp_samples(QP_VEL_K, c) * dt);
                 for (i = 2; i < QP_OBSERVER_ORDER; ++i) c->z[0][i] = QP_R(0.0);
-                for (i = 0; i < QP_OBSERVER_ORDER; ++i) c->dz_law[i] = QP_R(0.0);
+                for (i = 0; i < QP_OBSERVER_ORDER; ++i) c->dz_gust[i] = QP_R(0.0);
             }
             if (c->sync_left == 0) {
                 /* the reference restarts at the estimated along-path position and speed with no
@@ -1096,28 +1099,27 @@ static int qp_law_step(qp_controller *c, const qp_measurement *meas, qp_real F_o
                      - gn->gamma[1] * (c->z[i][1] - r[1])) - gn->gamma[2] * (c->z[i][2] - r[2]))
                    - gn->gamma[3] * (c->z[i][3] - r[3]);
         } else {
-            const qp_real *g = i == 0 ? gn->gamma_s : gn->gamma; /* R15: the along-path channel's own */
-            w[i] = -c->z[i][4] - g[0] * xi1[i] - g[1] * c->z[i][1] - g[2] * c->z[i][2] - g[3] * c->z[i][3];
+            w[i] = -c->z[i][4] - gn->gamma[0] * xi1[i] - gn->gamma[1] * c->z[i][1]
+                   - gn->gamma[2] * c->z[i][2] - gn->gamma[3] * c->z[i][3];
         }
     }
     if (qp_along_separate(gn)) {
-        /* R15: the along-path control moves between the law's (its own observer, z[0] + dz_law) and the gust
-           design's: the gust design once AP_START has passed while beta says the model's inertia holds */
-        const qp_real *dz = c->dz_law, *g = gn->gamma;
-        qp_real l1 = c->z[0][1] + dz[1], l2 = c->z[0][2] + dz[2], l3 = c->z[0][3] + dz[3], l4 = c->z[0][4] + dz[4];
-        qp_real wl = -l4 - g[0] * xi1[0] - g[1] * l1 - g[2] * l2 - g[3] * l3;
-        qp_real m = c->ap_mix, step = dt / QP_AP_RAMP;
+        /* R15: in nominal flight the along-path control moves from the law's to the gust design's (its own
+           observer z[0] + dz_gust): AP_START after the first sample or a rejoin, while beta says the model's
+           inertia holds; any degraded sample, hold or re-sync is flown with the law's alone */
+        const qp_real *dz = c->dz_gust, *h = gn->gamma_s;
+        qp_real wg = ((((-(c->z[0][4] + dz[4]) - h[0] * xi1[0]) - h[1] * (c->z[0][1] + dz[1]))
+                       - h[2] * (c->z[0][2] + dz[2])) - h[3] * (c->z[0][3] + dz[3]));
         int n_start = (int)QP_FLOOR(QP_AP_START / dt + QP_R(0.5));
         if (c->ap_age < n_start) c->ap_age += 1;
-        if (c->ap_age >= n_start && QP_FABS(c->beta - QP_R(1.0)) <= QP_AP_BAND) {
-            m = m + step;
-            if (m > QP_R(1.0)) m = QP_R(1.0);
+        if (status == QP_OK && !reinit && c->hold_left == 0 && c->sync_left == 0 && c->ap_age >= n_start
+            && QP_FABS(c->beta - QP_R(1.0)) <= QP_AP_BAND) {
+            qp_real m = c->ap_mix + dt / QP_AP_RAMP;
+            c->ap_mix = m > QP_R(1.0) ? QP_R(1.0) : m;
         } else {
-            m = m - step;
-            if (m < QP_R(0.0)) m = QP_R(0.0);
+            c->ap_mix = QP_R(0.0);
         }
-        c->ap_mix = m;
-        w[0] = wl + m * (w[0] - wl);
+        w[0] = w[0] + c->ap_mix * (wg - w[0]);
     }
     if (c->sync_left > 0) w[0] = QP_R(0.0); /* R1b: the start, along-path feedback off */
     for (i = 0; i < QP_CHANNELS; ++i) w[i] = w[i] + ff[i];

@@ -56,8 +56,8 @@ extern "C" {
 
 /* Constants of the robust law (quadpath.derive.contract.ROBUST, docs/architecture.md). */
 #define QP_AP_BAND QP_R(0.35)  /* R15: the gust design only while |beta - 1| <= AP_BAND (the model's inertia holds) */
-#define QP_AP_RAMP QP_R(0.5)  /* R15: the along-path control moves between the law's and the gust design's over this time (s) */
-#define QP_AP_START QP_R(3.0)  /* R15: the along-path gust design is not taken before this long after the first sample (s) */
+#define QP_AP_RAMP QP_R(0.5)  /* R15: the along-path control moves from the law's to the gust design's over this time (s) */
+#define QP_AP_START QP_R(3.0)  /* R15: the along-path gust design is not taken before this long after the first sample or a rejoin (s) */
 #define QP_A_LAT_MARGIN QP_R(0.6)  /* governor: share of the lateral acceleration the tanh cap allows */
 #define QP_BETA_MAX QP_R(2.5)  /* inertia estimate: upper bound of beta */
 #define QP_BETA_MIN QP_R(0.25)  /* inertia estimate (step 9b): lower bound of the attitude input gain beta */
@@ -234,9 +234,9 @@ typedef struct {
     qp_real ie_sxx;  /* step 9b: windowed sum phi phi (excitation) */
     qp_real ie_syy;  /* step 9b: windowed sum Y Y (correlation gate) */
     int ie_started;  /* step 9b: 1 once the washout is initialised */
-    qp_real dz_law[QP_OBSERVER_ORDER];  /* R15, a_s != a: the law's along-path observer minus z[0] (its control; step 9b's lumped estimate) */
-    qp_real ap_mix;  /* R15: the share of the gust design in the along-path control (0: the law's gains) */
-    int ap_age;  /* R15: samples since the first sample, up to AP_START's */
+    qp_real dz_gust[QP_OBSERVER_ORDER];  /* R15: the along-path gust design's observer (a_s) minus z[0] */
+    qp_real ap_mix;  /* R15: the share of the gust design in the along-path control (0: the law's alone) */
+    int ap_age;  /* R15: samples since the first sample or the last rejoin, up to AP_START's */
 } qp_controller;
 
 /* Check the arguments, copy them and reset the state; c is left untouched on every error.

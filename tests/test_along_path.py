@@ -143,20 +143,22 @@ def test_python_and_c_engines_fly_the_gust_design_alike():
         assert p.summary[key] == pytest.approx(c.summary[key], rel=1e-6, abs=1e-9)
 
 
-def _mix_history(name: str, inertia: float = 0.0, noise: float = 0.0):
-    """(t, ap_mix, beta) at every step of a Python flight of ``name`` with the default gains."""
+def _mix_history(name: str, inertia: float = 0.0, noise: float = 0.0, faults=None, duration: float = 8.0):
+    """(t, ap_mix, beta, status) at every step of a Python flight of ``name`` with the default gains."""
     import quadpath.control.observer_law as law
 
     data = tomllib.loads(resolve_scenario(name).read_text())
-    data["simulation"] |= {"duration": 8.0}
-    data["objective"] = {"transient": 4.0}
+    data["simulation"] |= {"duration": duration}
+    data["objective"] = {"transient": duration / 2}
     data["disturbances"] = {"inertia_mismatch": inertia, "noise_position": noise, "noise_yaw": noise}
+    if faults:
+        data["faults"] = faults
     log = []
     original = law.ObserverController.step
 
     def step(self, t, *m):
         out = original(self, t, *m)
-        log.append((t, self.ap_mix, self.inertia.beta))
+        log.append((t, self.ap_mix, self.inertia.beta, out[1]))
         return out
 
     law.ObserverController.step = step
@@ -180,3 +182,19 @@ def test_the_gust_design_is_scheduled_after_the_start_while_the_inertia_holds():
     flight, h = _mix_history("circle", inertia=1.0, noise=1e-4)
     assert np.max(h[:, 1]) == 0.0 and abs(h[-1, 2] - 0.5) < 0.05
     assert not flight.summary["diverged"]
+
+
+def test_every_degraded_mode_flies_the_law_and_the_gust_design_returns_after_the_rejoin():
+    """A 1 s dropout at 5 s on the figure-eight at 0.5 mm: the gust design's share is 0 from the first bad
+    sample, through the re-acquisition's hold and re-sync, and for AP_START after it; then it returns (the
+    robust modes run on the law's observer, as without R15)."""
+    flight, h = _mix_history("figure-eight", noise=5e-4, duration=14.0,
+                             faults=[{"type": "dropout", "time": 5.0, "duration": 1.0}])
+    t, mix, status = h[:, 0], h[:, 1], h[:, 3]
+    assert np.all(mix[(t > 3.6) & (t < 4.99)] == 1.0)
+    bad = t[status == 1]
+    assert bad.size and np.all(mix[status != 0] == 0.0)
+    back = t[status == 5][0]  # re-acquired
+    assert np.all(mix[(t >= bad[0]) & (t < back + 2.99)] == 0.0)
+    assert np.all(mix[t > back + 3.6] == 1.0)
+    assert not flight.summary["diverged"] and flight.summary["degraded"]["reacquired"] == 1

@@ -769,7 +769,7 @@ def test_random_measurement_sequences_match_python_step_by_step(along_path):
     assert min(kinds.values()) > 20
     assert worst <= 1e-9
     if along_path == "gust":
-        assert py.ap_mix == c._c.ap_mix and np.array_equal(py._dz, np.ctypeslib.as_array(c._c.dz_law))
+        assert py.ap_mix == c._c.ap_mix and np.array_equal(py._dz, np.ctypeslib.as_array(c._c.dz_gust))
 
 
 def test_codegen_curve_emits_spline_tables(tmp_path):

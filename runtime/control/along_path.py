@@ -19,14 +19,17 @@ design costs 7.5 % of hover on the Crazyflie and 43 % on the 1 kg preset (the la
 15.9 %); the design is taken when its cost is within ``ROTOR_NOISE_BUDGET`` (20 %), judged at the
 declared noise but never below the design noise 0.5 mm, else the channel keeps the law's gains.
 
-In flight the gust design is scheduled (docs/architecture.md step 7f): the along-path observer with
-the law's tables runs beside it (``z_ie``, also the lumped estimate the inertia estimate regresses:
-the gust design's own lag biased beta, x0.5 read 2.21), the control moves from the law's to the gust
-design's (``AP_RAMP``) once ``AP_START`` has passed after the first sample and while the inertia
-estimate says the model holds (``|beta - 1| <= AP_BAND``), and back when it leaves that band. Flown
-from the start, the gust design diverged on inertia x0.5 .. x3 with 0.1-0.5 mm of noise before beta
-had moved (the coupled channels no longer share one gain ratio window), and with beta at 0.5 the
-rotor-force noise it drives is twice the model's.
+In flight the gust design is an addition to the law, scheduled (docs/architecture.md steps 6 and 7f):
+the law's observer stays ``z[0]`` (the lag the inertia estimate regresses: the gust design's own lag
+biased beta, x0.5 read 2.21) and every robust mode (gate, blind flight, re-acquisition, re-sync) runs on
+it; the gust design's along-path observer runs beside it (``dz_gust``), and the along-path control moves
+from the law's to the gust design's over ``AP_RAMP`` once ``AP_START`` has passed after the first sample
+or a rejoin, on good samples with no hold or re-sync, while the inertia estimate says the model holds
+(``|beta - 1| <= AP_BAND``); anything else flies the law's alone. Flown from the start, the gust design
+diverged on inertia x0.5 .. x3 with 0.1-0.5 mm of noise before beta had moved (the coupled channels no
+longer share one gain-ratio window); with beta at 0.5 the rotor-force noise it drives is twice the
+model's; flown through faults it added 37 divergences to the fault sweep (circle-disturbed's dropouts and
+teleports).
 """
 
 from __future__ import annotations

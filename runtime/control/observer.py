@@ -133,9 +133,10 @@ def _rows(Ad, By0, By1, Bu) -> list[tuple[float, ...]]:
 
 
 class ObserverBank:
-    """Four extended observers (one per channel sigma, e1, e2, dphi), first-order hold on the
-    measurement (module docstring); the along-path channel's with its own polynomial ``a_s``
-    (R15, :mod:`quadpath.control.along_path`; None: ``a``), all at the same k.
+    """Four identical extended observers (one per channel sigma, e1, e2, dphi), first-order hold on
+    the measurement (module docstring), and the tables of the along-path gust design's own polynomial
+    ``a_s`` at the same k (R15, :mod:`quadpath.control.along_path`; None: ``a``) for
+    :meth:`update_gust_row`.
 
     ``z`` is a (4, 5) array: ``z[j] = (xi^1_j, xi^2_j, xi^3_j, xi^4_j, sigma^_j)``.
     """
@@ -150,7 +151,6 @@ class ObserverBank:
         # per output entry m: (Ad[m, 0..4], By0[m], By1[m], Bu[m]) and (T[m, 0..4], c[m]) as floats
         self._foh = _rows(self.Ad, self.By0, self.By1, self.Bu)
         self._foh_s = _rows(*discretize_foh(self.a_s, self.k, self.dt))
-        self.separate = bool(np.any(self.a_s != self.a))  # the along-path channel has its own tables
         self._open = [(*self.T[m].tolist(), float(self.c[m])) for m in range(ORDER)]
         self.z = np.zeros((CHANNELS, ORDER))
 
@@ -168,20 +168,19 @@ class ObserverBank:
         Sums in a fixed order (not BLAS) so that the C controller reproduces it bit for bit:
         ``((((A0 z0 + A1 z1) + A2 z2) + A3 z3) + A4 z4) + ((By0 y_prev + By1 y) + Bu bu_prev)``
         per entry (plain floats: cheaper than numpy on a (4, 5) state)."""
-        tables = (self._foh_s, self._foh, self._foh, self._foh)
+        foh = self._foh
         self.z = np.array([
             [((((z0 * a0 + z1 * a1) + z2 * a2) + z3 * a3) + z4 * a4) + ((p * b0 + q * b1) + u * bu)
              for a0, a1, a2, a3, a4, b0, b1, bu in foh]
-            for foh, (z0, z1, z2, z3, z4), p, q, u in zip(tables, self.z.tolist(), _floats(y_prev, "y_prev"),
-                                                          _floats(y, "y"), _floats(bu_prev, "bu_prev"))])
+            for (z0, z1, z2, z3, z4), p, q, u in zip(self.z.tolist(), _floats(y_prev, "y_prev"),
+                                                     _floats(y, "y"), _floats(bu_prev, "bu_prev"))])
 
-    def update_law_row(self, z, y_prev: float, y: float, bu_prev: float) -> list[float]:
-        """One sample of a single channel's state ``z`` (5) with the law's tables (``a``), in the
-        summation order of :meth:`update`: the along-path channel's lumped estimate with the other
-        channels' lag, for the inertia estimate (step 9b) when ``a_s`` differs."""
+    def update_gust_row(self, z, y_prev: float, y: float, bu_prev: float) -> list[float]:
+        """One sample of a single channel's state ``z`` (5) with the tables of ``a_s``, in the
+        summation order of :meth:`update`: the along-path gust design's own observer (R15)."""
         z0, z1, z2, z3, z4 = z
         return [((((z0 * a0 + z1 * a1) + z2 * a2) + z3 * a3) + z4 * a4) + ((y_prev * b0 + y * b1) + bu_prev * bu)
-                for a0, a1, a2, a3, a4, b0, b1, bu in self._foh]
+                for a0, a1, a2, a3, a4, b0, b1, bu in self._foh_s]
 
     def open_loop_row(self, z) -> list[float]:
         """``T z`` for a single channel's state ``z`` (5), no input, in the summation order of

@@ -168,6 +168,7 @@ class ObserverController:
         self._lg = self.l * self.g
         self._mixer = ExtensionForces(vehicle, self.g, self.l, self.limit_forces)
         self.observer = ObserverBank(gains.a, gains.k, dt, gains.along_a)
+        self.separate = gains.along_a != gains.a or gains.along_gamma != gains.gamma  # R15
         self.a_lat = lateral_acceleration_bound(self.g, self.l)
         self.max_heading_rate = as_heading_rate(max_heading_rate)
         self.n_hold = math.floor(HOLD_K / (gains.k * dt) + 0.5)
@@ -203,7 +204,7 @@ class ObserverController:
         self._bu_prev = [0.0] * 4
         self._y_start = 0.0
         self._zb = [[0.0, 0.0, 0.0] for _ in range(4)]
-        self._dz = [0.0] * 5  # R15: the along-path observer with the law's tables, minus z[0]
+        self._dz = [0.0] * 5  # R15: the along-path gust design's observer minus z[0]
         self.ap_mix = 0.0
         self.ap_age = 0
         self.reference.reset()
@@ -385,7 +386,7 @@ class ObserverController:
             gate.bad()
         # 6. observer over [t_{k-1}, t_k]
         observer = self.observer
-        sep = observer.separate  # R15: the law's along-path observer runs beside z[0], as dz = z_law - z[0]
+        sep = self.separate  # R15: the gust design's along-path observer runs beside z[0], as dz = z_gust - z[0]
         if not first:
             if good and reinit:
                 # re-acquisition: position-level estimates to the measurement (bumpless); the reference
@@ -400,6 +401,10 @@ class ObserverController:
                     self._dz[0] = 0.0
                 if hold:
                     self.hold_left = self.n_hold
+                    # R15: the law's along-path gains through the rejoin (the control is held, then the along-path
+                    # feedback waits for the re-sync: bumpless), the gust design again AP_START later
+                    self.ap_mix = 0.0
+                    self.ap_age = 0
                     if self.sync_left == 0:
                         # R12, R13: after a jump or a gap the along-path channel restarts as at a start in
                         # motion (R1b): its rate from the mean rate of the first samples, then the reference
@@ -408,11 +413,11 @@ class ObserverController:
                         self._y_start = xi1[0]
             elif good:
                 if sep:
-                    zl = [float(observer.z[0, m]) + self._dz[m] for m in range(5)]
+                    zg = [float(observer.z[0, m]) + self._dz[m] for m in range(5)]
                 observer.update(self._y_prev, xi1, self._bu_prev)
                 if sep:
-                    zl = observer.update_law_row(zl, self._y_prev[0], xi1[0], self._bu_prev[0])
-                    self._dz = [zl[m] - float(observer.z[0, m]) for m in range(5)]
+                    zg = observer.update_gust_row(zg, self._y_prev[0], xi1[0], self._bu_prev[0])
+                    self._dz = [zg[m] - float(observer.z[0, m]) for m in range(5)]
                 # R12: complementary filter of the acceleration, jerk and lumped estimates: their
                 # average over BLIND_K / k plus the known input's integral (the blind mode's start)
                 a = self._blind_a
@@ -527,24 +532,22 @@ class ObserverController:
         h1, h2, h3, h4 = gains.along_gamma  # R15: the along-path channel's own polynomial
         cross = self.cross
         snaps = cross.set_snaps()  # R14: e1, e2 against the cross-track references, their snaps fed forward
-        if observer.separate:
-            # R15: the along-path control moves between the law's (its own observer, z[0] + dz) and the gust
-            # design's: the gust design once AP_START has passed while beta says the model's inertia holds
+        w = [-Z[0][4] - g1 * xi1[0] - g2 * Z[0][1] - g3 * Z[0][2] - g4 * Z[0][3]]
+        if self.separate:
+            # R15: in nominal flight the along-path control moves from the law's to the gust design's (its own
+            # observer z[0] + dz): AP_START after the first sample or a rejoin, while beta says the model's
+            # inertia holds; any degraded sample, hold or re-sync is flown with the law's alone
             dz = self._dz
-            zl = [Z[0][1] + dz[1], Z[0][2] + dz[2], Z[0][3] + dz[3], Z[0][4] + dz[4]]
-            wl = -zl[3] - g1 * xi1[0] - g2 * zl[0] - g3 * zl[1] - g4 * zl[2]
-            wg = -Z[0][4] - h1 * xi1[0] - h2 * Z[0][1] - h3 * Z[0][2] - h4 * Z[0][3]
+            wg = ((((-(Z[0][4] + dz[4]) - h1 * xi1[0]) - h2 * (Z[0][1] + dz[1])) - h3 * (Z[0][2] + dz[2]))
+                  - h4 * (Z[0][3] + dz[3]))
             if self.ap_age < self.n_ap_start:
                 self.ap_age += 1
-            m = self.ap_mix
-            if self.ap_age >= self.n_ap_start and abs(self.inertia.beta - 1.0) <= AP_BAND:
-                m = min(1.0, m + self._ap_step)
+            if (good and not reinit and self.hold_left == 0 and self.sync_left == 0
+                    and self.ap_age >= self.n_ap_start and abs(self.inertia.beta - 1.0) <= AP_BAND):
+                self.ap_mix = min(1.0, self.ap_mix + self._ap_step)
             else:
-                m = max(0.0, m - self._ap_step)
-            self.ap_mix = m
-            w = [wl + m * (wg - wl)]
-        else:
-            w = [-Z[0][4] - h1 * xi1[0] - h2 * Z[0][1] - h3 * Z[0][2] - h4 * Z[0][3]]
+                self.ap_mix = 0.0
+            w[0] = w[0] + self.ap_mix * (wg - w[0])
         for i in (1, 2):
             r = cross.rc[i - 1]
             w.append(((((-Z[i][4] + snaps[i - 1]) - g1 * (xi1[i] - r[0])) - g2 * (Z[i][1] - r[1]))
@@ -574,8 +577,7 @@ class ObserverController:
         self._y_prev, self._bu_prev = list(xi1), bu
         if self.inertia_estimate and good and not reinit and not first:
             # 9b. attitude input-gain estimate (beyond the paper): beta for the next b0
-            z5 = [Z[0][4] + self._dz[4] if observer.separate else Z[0][4], Z[1][4], Z[2][4], Z[3][4]]
-            self.inertia.update(lu_solve4(b0, z5), U)
+            self.inertia.update(lu_solve4(b0, [Z[i][4] for i in range(4)]), U)
         self.ext_sample = list(self.ext)
         propagate_extension(self.ext, U[0], U[1], self.dt)
         reference.propagate()
