@@ -1,8 +1,9 @@
 """Write what the embedded closed-loop test (embedded/flight.c) gives ``qp_init`` as a C header:
 the Crazyflie params, ``quadpath.control.tuning.default_gains()`` (eq. 21 gamma, observer a and
-k, sat_N levels N) and the observer tables Python computes for them at 500 Hz
-(``quadpath.control.c_config``), so the M4 flight always flies the numbers the Python controller
-uses by default.
+k, sat_N levels N) with the along-path gust design the Crazyflie takes by default (R15,
+``quadpath.control.along_path.along_path_gains``) and the observer tables Python computes for them at
+500 Hz (``quadpath.control.c_config``), so the M4 flight always flies the numbers a scenario of the
+Crazyflie flies by default.
 
     python flight_gains.py OUT.h [GAINS.json]
 
@@ -16,9 +17,11 @@ from __future__ import annotations
 import json
 import pathlib
 import sys
+from dataclasses import replace
 
+from quadpath.control.along_path import along_path_gains
 from quadpath.control.c_config import controller_config, header_text
-from quadpath.control.tuning import default_gains
+from quadpath.control.tuning import Gains, default_gains
 from quadpath.flight.vehicle import crazyflie
 
 DT = 0.002
@@ -26,9 +29,16 @@ SPEED = 1.0
 POS_LIMIT = 1000.0
 
 
+def gains() -> Gains:
+    """The default gains with the Crazyflie's along-path gust design (as a scenario builds them)."""
+    g = default_gains()
+    a_s, gamma_s, _cost = along_path_gains(crazyflie(), 0.0, 1.0, g.k, DT)
+    return replace(g, a_s=a_s, gamma_s=gamma_s)
+
+
 def config() -> dict:
     """qp_params, qp_gains and qp_observer of the flight (field -> value)."""
-    return controller_config(crazyflie(), default_gains(), SPEED, DT, pos_limit=POS_LIMIT)
+    return controller_config(crazyflie(), gains(), SPEED, DT, pos_limit=POS_LIMIT)
 
 
 def main(argv: list[str]) -> int:
@@ -40,11 +50,13 @@ def main(argv: list[str]) -> int:
     if not out.is_file() or out.read_text(encoding="utf-8") != text:
         out.parent.mkdir(parents=True, exist_ok=True)
         out.write_text(text, encoding="utf-8")
-    g = default_gains()
+    g = gains()
     if len(argv) == 2:
-        figures = {"gamma": list(g.gamma), "k": g.k, "a": list(g.a), "N": list(g.N), "dt": DT, "speed": SPEED}
+        figures = {"gamma": list(g.gamma), "k": g.k, "a": list(g.a), "N": list(g.N), "dt": DT, "speed": SPEED,
+                   "along_path_a": list(g.along_a), "along_path_gamma": list(g.along_gamma)}
         pathlib.Path(argv[1]).write_text(json.dumps(figures, indent=2, sort_keys=True) + "\n", encoding="utf-8")
-    print(f"flight gains (quadpath.control.tuning.default_gains): gamma {g.gamma}, k {g.k:g}, a {g.a}, N {g.N}")
+    print(f"flight gains (default_gains, R15 along-path): gamma {g.gamma}, k {g.k:g}, a {g.a}, N {g.N}, "
+          f"a_s {g.along_a}, gamma_s {g.along_gamma}")
     return 0
 
 
