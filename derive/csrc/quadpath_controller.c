@@ -883,23 +883,21 @@ static int qp_law_step(qp_controller *c, const qp_measurement *meas, qp_real F_o
         for (j = 0; j < QP_CHANNELS; ++j) {
             if (status == QP_OK && !reinit) {
                 /* measurement ramping from y_prev to xi~1 (first-order hold), b0 U held */
-                const qp_real (*Ad)[QP_OBSERVER_ORDER] = ob->Ad;
-                const qp_real *By0 = ob->By0, *By1 = ob->By1, *Bu = ob->Bu;
 #if QP_INNOVATION_FORM
                 qp_real z0 = c->z[j][0], iy0 = c->y_prev[j] - z0, iy1 = xi1[j] - z0;
                 for (i = 0; i < QP_OBSERVER_ORDER; ++i) {
                     qp_real acc = i == 0 ? z0 : QP_R(0.0);
                     int m;
-                    for (m = 1; m < QP_OBSERVER_ORDER; ++m) acc += Ad[i][m] * c->z[j][m];
-                    z_new[i] = acc + (By0[i] * iy0 + By1[i] * iy1 + Bu[i] * c->bu_prev[j]);
+                    for (m = 1; m < QP_OBSERVER_ORDER; ++m) acc += ob->Ad[i][m] * c->z[j][m];
+                    z_new[i] = acc + (ob->By0[i] * iy0 + ob->By1[i] * iy1 + ob->Bu[i] * c->bu_prev[j]);
                 }
 #else
                 for (i = 0; i < QP_OBSERVER_ORDER; ++i) {
                     qp_real acc = QP_R(0.0);
                     int m;
-                    for (m = 0; m < QP_OBSERVER_ORDER; ++m) acc += Ad[i][m] * c->z[j][m];
-                    z_new[i] = acc + (By0[i] * c->y_prev[j] + By1[i] * xi1[j]
-                                      + Bu[i] * c->bu_prev[j]);
+                    for (m = 0; m < QP_OBSERVER_ORDER; ++m) acc += ob->Ad[i][m] * c->z[j][m];
+                    z_new[i] = acc + (ob->By0[i] * c->y_prev[j] + ob->By1[i] * xi1[j]
+                                      + ob->Bu[i] * c->bu_prev[j]);
                 }
 #endif
             } else {
@@ -1102,7 +1100,7 @@ static int qp_law_step(qp_controller *c, const qp_measurement *meas, qp_real F_o
                    - gn->gamma[2] * c->z[i][2] - gn->gamma[3] * c->z[i][3];
         }
     }
-    if (qp_along_separate(gn)) {
+    if (sep) {
         /* R15: in nominal flight the along-path control moves from the law's to the gust design's (its own
            observer z[0] + dz_gust): AP_START after the first sample or a rejoin, while beta says the model's
            inertia holds; any degraded sample, hold or re-sync is flown with the law's alone */

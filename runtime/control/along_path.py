@@ -28,8 +28,8 @@ or a rejoin, on good samples with no hold or re-sync, while the inertia estimate
 (``|beta - 1| <= AP_BAND``); anything else flies the law's alone. Flown from the start, the gust design
 diverged on inertia x0.5 .. x3 with 0.1-0.5 mm of noise before beta had moved (the coupled channels no
 longer share one gain-ratio window); with beta at 0.5 the rotor-force noise it drives is twice the
-model's; flown through faults it added 37 divergences to the fault sweep (circle-disturbed's dropouts and
-teleports).
+model's; with it as ``z[0]`` the fault sweep failed 186-191 of 5040 flights against the law's 154
+(circle-disturbed diverging after dropouts and teleports).
 """
 
 from __future__ import annotations
