@@ -1,6 +1,6 @@
 """Write what the embedded closed-loop test (embedded/flight.c) gives ``qp_init`` as a C header:
 the Crazyflie params, ``quadpath.control.tuning.default_gains()`` (eq. 21 gamma, observer a and
-k, sat_N levels N) with the along-path gust design the Crazyflie takes by default (R15,
+k, sat_N levels N) with the along-path LQG the Crazyflie takes by default (R16,
 ``quadpath.control.along_path.along_path_gains``) and the observer tables Python computes for them at
 500 Hz (``quadpath.control.c_config``), so the M4 flight always flies the numbers a scenario of the
 Crazyflie flies by default.
@@ -30,10 +30,9 @@ POS_LIMIT = 1000.0
 
 
 def gains() -> Gains:
-    """The default gains with the Crazyflie's along-path gust design (as a scenario builds them)."""
-    g = default_gains()
-    a_s, gamma_s, _cost = along_path_gains(crazyflie(), 0.0, 1.0, g.k, DT)
-    return replace(g, a_s=a_s, gamma_s=gamma_s)
+    """The default gains with the Crazyflie's along-path LQG (as a scenario builds them)."""
+    kf_s, kc_s, nu_s, _cost = along_path_gains(crazyflie(), 0.0, 1.0, DT)
+    return replace(default_gains(), kf_s=kf_s, kc_s=kc_s, nu_s=nu_s)
 
 
 def config() -> dict:
@@ -53,10 +52,10 @@ def main(argv: list[str]) -> int:
     g = gains()
     if len(argv) == 2:
         figures = {"gamma": list(g.gamma), "k": g.k, "a": list(g.a), "N": list(g.N), "dt": DT, "speed": SPEED,
-                   "along_path_a": list(g.along_a), "along_path_gamma": list(g.along_gamma)}
+                   "along_path_kf": list(g.kf_s), "along_path_kc": list(g.kc_s), "along_path_nu": g.nu_s}
         pathlib.Path(argv[1]).write_text(json.dumps(figures, indent=2, sort_keys=True) + "\n", encoding="utf-8")
-    print(f"flight gains (default_gains, R15 along-path): gamma {g.gamma}, k {g.k:g}, a {g.a}, N {g.N}, "
-          f"a_s {g.along_a}, gamma_s {g.along_gamma}")
+    print(f"flight gains (default_gains, R16 along-path LQG): gamma {g.gamma}, k {g.k:g}, a {g.a}, N {g.N}, "
+          f"kf_s {g.kf_s}, kc_s {g.kc_s}")
     return 0
 
 

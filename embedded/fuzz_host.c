@@ -122,7 +122,7 @@ static void defaults(qp_params *p, qp_gains *g)
 static int init_on_device(qp_controller *c, const qp_params *p, const qp_gains *g, const qp_path *path)
 {
     qp_observer obs;
-    int rc = qp_observer_tables(g->k, g->a, g->a_s, p->dt, &obs);
+    int rc = qp_observer_tables(g->k, g->a, p->dt, &obs);
     return rc != 0 ? rc : qp_init(c, p, g, &obs, path);
 }
 

@@ -31,6 +31,7 @@ extern "C" {
 #define QP_JET 18  /* path jet: jet[3 k + i] = d^k eta_i / ds^k, k = 0..JET_ORDER */
 #define QP_JET_ORDER 5  /* highest path derivative d^k eta / ds^k */
 #define QP_LOWPASS 3  /* inertia estimate: stages of the regression's low-pass */
+#define QP_LQG 5  /* R16: the along-path LQG's state (y, y', y'', y^(3), d) */
 #define QP_MEASUREMENT 5  /* measured (t, x, y, z, yaw) */
 #define QP_MODEL_PARAMS 2  /* model parameters (g, l) of the generated functions */
 #define QP_OBSERVER_ORDER 5  /* observer states per channel: xi^1..xi^4, sigma^ (a1..a5) */
@@ -55,9 +56,13 @@ extern "C" {
 #define QP_MAGIC 1364214577  /* qp_controller.magic after a successful qp_init */
 
 /* Constants of the robust law (quadpath.derive.contract.ROBUST, docs/architecture.md). */
-#define QP_AP_BAND QP_R(0.35)  /* R15: the gust design only while |beta - 1| <= AP_BAND (the model's inertia holds) */
-#define QP_AP_RAMP QP_R(0.5)  /* R15: the along-path control moves from the law's to the gust design's over this time (s) */
-#define QP_AP_START QP_R(3.0)  /* R15: the along-path gust design is not taken before this long after the first sample or a rejoin (s) */
+#define QP_AP_BAND QP_R(0.35)  /* R16: the along-path LQG only while |beta - 1| <= AP_BAND (the model's inertia holds) */
+#define QP_AP_DRAG QP_R(0.34)  /* R16: the along-path LQG's model: linear drag per kg (1/s) */
+#define QP_AP_NU QP_R(2.0)  /* R16: the LQG only while its mean-square innovation is within AP_NU times the design's (the sensor as designed) */
+#define QP_AP_NU_TAU QP_R(1.0)  /* R16: time constant of the LQG's mean-square innovation (s) */
+#define QP_AP_RAMP QP_R(0.5)  /* R16: the along-path control moves from the law's to the LQG's over this time (s) */
+#define QP_AP_START QP_R(3.0)  /* R16: the along-path LQG does not fly before this long after the first sample or a rejoin (s) */
+#define QP_AP_TAU QP_R(0.5)  /* R16: the along-path LQG's gust model: the correlation time of the gust acceleration (s) */
 #define QP_A_LAT_MARGIN QP_R(0.6)  /* governor: share of the lateral acceleration the tanh cap allows */
 #define QP_BETA_MAX QP_R(2.5)  /* inertia estimate: upper bound of beta */
 #define QP_BETA_MIN QP_R(0.25)  /* inertia estimate (step 9b): lower bound of the attitude input gain beta */
@@ -162,8 +167,10 @@ typedef struct {
     qp_real a[QP_OBSERVER_ORDER];  /* p^5 + a1 p^4 + ... + a5, observer gains k a1, ..., k^5 a5 */
     qp_real N[QP_CHANNELS];  /* sat_N(u) = N tanh(u / N) per channel */
     qp_real V_star;  /* along-path speed (m/s) */
-    qp_real gamma_s[QP_GAMMA];  /* R15: the along-path channel's own (g1..g4) (= gamma for the paper's law) */
-    qp_real a_s[QP_OBSERVER_ORDER];  /* R15: the along-path channel's own a1..a5 (= a for the paper's law) */
+    int lqg;  /* R16: 1: the along-path LQG (kf_s, kc_s) flies beside the law; 0: the paper's law alone */
+    qp_real kf_s[QP_LQG];  /* R16: the along-path LQG's Kalman gain (quadpath.control.along_path.design) */
+    qp_real kc_s[QP_LQG];  /* R16: its state feedback, u = -kc_s . zeta */
+    qp_real nu_s;  /* R16: its innovation variance at the design noise (m^2) */
 } qp_gains;
 
 typedef struct {
@@ -180,10 +187,8 @@ typedef struct {
     qp_real By1[QP_OBSERVER_ORDER];
     qp_real Bu[QP_OBSERVER_ORDER];
     qp_real tz[QP_OBSERVER_ORDER];  /* zero innovation: z_k = T z_{k-1} + c bu_{k-1}, T[i][l] = tz[l - i], tz = (1, dt, .., dt^4/24) */
-    qp_real Ad_s[QP_OBSERVER_ORDER][QP_OBSERVER_ORDER];  /* R15: the along-path channel's tables (of a_s) */
-    qp_real By0_s[QP_OBSERVER_ORDER];
-    qp_real By1_s[QP_OBSERVER_ORDER];
-    qp_real Bu_s[QP_OBSERVER_ORDER];
+    qp_real Phi_s[QP_LQG][QP_LQG];  /* R16: the along-path LQG's model over a sample, zeta_k = Phi_s zeta_{k-1} + Gam_s u_{k-1} */
+    qp_real Gam_s[QP_LQG];
 } qp_observer;
 
 typedef struct {
@@ -234,9 +239,10 @@ typedef struct {
     qp_real ie_sxx;  /* step 9b: windowed sum phi phi (excitation) */
     qp_real ie_syy;  /* step 9b: windowed sum Y Y (correlation gate) */
     int ie_started;  /* step 9b: 1 once the washout is initialised */
-    qp_real dz_gust[QP_OBSERVER_ORDER];  /* R15: the along-path gust design's observer (a_s) minus z[0] */
-    qp_real ap_mix;  /* R15: the share of the gust design in the along-path control (0: the law's alone) */
-    int ap_age;  /* R15: samples since the first sample or the last rejoin, up to AP_START's */
+    qp_real ap_e[QP_LQG];  /* R16: the along-path LQG's state against z[0]: zeta - (z[0][0..3], 0) */
+    qp_real ap_nu;  /* R16: the LQG's mean-square innovation (m^2; AP_NU_TAU low-pass, good samples) */
+    qp_real ap_mix;  /* R16: the LQG's share in the along-path control (0: the law's alone) */
+    int ap_age;  /* R16: samples since the first sample or the last rejoin, up to AP_START's */
 } qp_controller;
 
 /* Check the arguments, copy them and reset the state; c is left untouched on every error.

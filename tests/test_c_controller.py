@@ -18,7 +18,7 @@ import numpy as np
 import pytest
 import scipy.linalg
 from quadpath.control import ObserverController
-from quadpath.control.along_path import GUST_A, GUST_GAMMA
+from quadpath.control.along_path import design as along_path_design
 from quadpath.control.c_config import observer_tables
 from quadpath.control.c_controller import CController, build_library, controller_source_dir
 from quadpath.control.observer import discretize_foh, open_loop_matrices
@@ -172,24 +172,25 @@ def _expm_library(precision="double"):
 @pytest.mark.parametrize(("k", "dt"), [(20.0, 0.002), (250.0, 0.002), (50.0, 0.01)])
 def test_optional_observer_tables_in_c_match_python(k, dt):
     """qp_observer_tables of the optional qp_observer_expm.c (8x8 augmented expm in scaled
-    coordinates, step 6) gives the tables quadpath.control.c_config hands to qp_init."""
-    gains = replace(default_gains(k=k), a_s=GUST_A)  # R15: the along-path channel's own polynomial
+    coordinates, step 6; R16: the along-path LQG's model, a 6x6 expm) gives the tables
+    quadpath.control.c_config hands to qp_init."""
+    kf_s, kc_s, nu_s = along_path_design(dt)
+    gains = replace(default_gains(k=k), kf_s=kf_s, kc_s=kc_s, nu_s=nu_s)
     want = observer_tables(gains, dt)
-    assert not np.allclose(want["Ad_s"], want["Ad"])
     for precision, tol in (("double", 1e-12), ("float", 2e-5)):
         c = CController(Circle(radius=1.5), crazyflie(), gains, SPEED, dt, precision=precision)
         real, tables = c._real, type(c._observer)
         lib = _expm_library(precision)
         out = tables()
-        lib.qp_observer_tables.argtypes = [real, ctypes.POINTER(real), ctypes.POINTER(real), real,
-                                           ctypes.POINTER(tables)]
-        assert lib.qp_observer_tables(k, (real * 5)(*gains.a), (real * 5)(*GUST_A), dt, ctypes.byref(out)) == 0
+        lib.qp_observer_tables.argtypes = [real, ctypes.POINTER(real), real, ctypes.POINTER(tables)]
+        assert lib.qp_observer_tables(k, (real * 5)(*gains.a), dt, ctypes.byref(out)) == 0
         for name, w in want.items():
             got = np.ctypeslib.as_array(getattr(out, name)).astype(float)
-            assert np.max(np.abs(got - w)) <= tol * np.max(np.abs(w)), (precision, name)
-        assert lib.qp_observer_tables(k, (real * 5)(*gains.a), None, dt, ctypes.byref(out)) == 0
-        assert np.array_equal(np.ctypeslib.as_array(out.Ad_s), np.ctypeslib.as_array(out.Ad))  # NULL: a
-        assert lib.qp_observer_tables(-1.0, (real * 5)(*gains.a), None, dt, ctypes.byref(out)) != 0
+            if name == "Gam_s":  # entries from dt^4 / 24 to dt: each to its own scale
+                assert np.all(np.abs(got - w) <= tol * np.abs(w)), (precision, name)
+            else:
+                assert np.max(np.abs(got - w)) <= tol * np.max(np.abs(w)), (precision, name)
+        assert lib.qp_observer_tables(-1.0, (real * 5)(*gains.a), dt, ctypes.byref(out)) != 0
     c = CController(Circle(radius=1.5), crazyflie(), gains, SPEED, dt)
     for got, w in zip(c.observer_matrices, discretize_foh(gains.a, k, dt)):
         assert np.array_equal(got, w)  # qp_init keeps exactly what Python computed
@@ -198,16 +199,33 @@ def test_optional_observer_tables_in_c_match_python(k, dt):
 
 
 def test_qp_init_rejects_tables_that_are_not_finite_or_for_another_dt():
-    c = CController(Circle(radius=1.5), crazyflie(), default_gains(), SPEED, DT)
+    c = CController(Circle(radius=1.5), crazyflie(), _lqg_gains(), SPEED, DT)
     good = c._observer
     for field, index, value in (("Ad", (2, 3), math.nan), ("Bu", (1,), math.inf), ("tz", (1,), 2 * DT),
-                                ("Ad_s", (0, 4), math.inf), ("By1_s", (3,), math.nan)):
+                                ("Phi_s", (0, 4), math.inf), ("Gam_s", (3,), math.nan)):
         bad = type(good).from_buffer_copy(good)
         np.ctypeslib.as_array(getattr(bad, field))[index] = value
         c._observer = bad
         with pytest.raises(ValueError, match="observer tables"):
             c.reset()
     c._observer = good
+    c.reset()
+
+
+def test_qp_init_rejects_a_bad_along_path_lqg():
+    """R16: qp_gains.lqg must be 0 or 1 and, when 1, kf_s and kc_s finite and nu_s positive (QP_EINVAL_GAINS)."""
+    c = CController(Circle(radius=1.5), crazyflie(), _lqg_gains(), SPEED, DT)
+    good = c._gains
+    for field, value in (("lqg", 2), ("kf_s", math.nan), ("kc_s", math.inf), ("nu_s", 0.0), ("nu_s", math.nan)):
+        bad = type(good).from_buffer_copy(good)
+        if field in ("lqg", "nu_s"):
+            setattr(bad, field, value)
+        else:
+            np.ctypeslib.as_array(getattr(bad, field))[2] = value
+        c._gains = bad
+        with pytest.raises(ValueError, match="gains"):
+            c.reset()
+    c._gains = good
     c.reset()
 
 
@@ -253,16 +271,23 @@ def test_expm_in_c_matches_scipy():
 
 
 # --------------------------------------------------------------------------- equivalence
-@pytest.mark.parametrize(("drive", "along_path"), [("python", "law"), ("c", "law"), ("c", "gust")])
+def _lqg_gains():
+    """The default gains with the along-path LQG at 500 Hz (R16)."""
+    kf_s, kc_s, nu_s = along_path_design(DT)
+    return replace(default_gains(), kf_s=kf_s, kc_s=kc_s, nu_s=nu_s)
+
+
+@pytest.mark.parametrize(("drive", "along_path"), [("python", "law"), ("c", "law"), ("c", "lqg")])
 def test_double_build_reproduces_python_forces_over_a_flight(drive, along_path):
     """The C controller in double, stepped inside quadpath.simulate, gives the Python
     controller's rotor forces to <= 1e-9 relative over a whole flight (20 s at 500 Hz, 0.5 m
     initial offset, 2 mm measurement noise and a 20 ms NaN dropout); also with the along-path
-    channel's own gust design (R15: its own observer tables and closed-loop polynomial)."""
+    channel's LQG beside the law (R16: its own tables, gains and scheduled share)."""
     path = helix()
-    gains = replace(default_gains(), a_s=GUST_A, gamma_s=GUST_GAMMA) if along_path == "gust" else None
+    gains = _lqg_gains() if along_path == "lqg" else None
     ctrl = Shadow(path, drive=drive, gains=gains)
-    noise = DropoutNoise(first=6000, last=6010, position=0.002)
+    # the LQG at its design noise (at 2 mm its innovation monitor leaves the channel to the law)
+    noise = DropoutNoise(first=6000, last=6010, position=0.002 if gains is None else 5e-4)
     res = simulate(path, ctrl, 20.0, initial_state(path, offset_e1=0.3, offset_e2=0.4), noise=noise)
     assert len(ctrl.records) == 10001
     statuses = [(sp, sc) for _Fp, sp, _Fc, sc in ctrl.records]
@@ -272,6 +297,8 @@ def test_double_build_reproduces_python_forces_over_a_flight(drive, along_path):
     print(f"drive={drive}: max relative force difference C vs Python {gap:.2e}")
     assert gap <= 1e-9
     assert np.max(res["dist"][res["t"] > 10.0]) < 0.2  # a sane flight (noise, dropout)
+    if gains is not None:
+        assert ctrl.ap_mix == 1.0 and ctrl.c._c.ap_mix == 1.0  # the LQG flew after the dropout again
 
 
 @pytest.mark.parametrize("precision", ["double", "float"])
@@ -658,16 +685,16 @@ int main(void)
                    QP_R(0.68), QP_R(9.18), QP_R(0.002), QP_R(1000.0), QP_R(0.0), 0};
     qp_gains g = {{QP_R(16.0), QP_R(32.0), QP_R(24.0), QP_R(8.0)}, QP_R(20.0),
                   {QP_R(5.0), QP_R(10.0), QP_R(10.0), QP_R(5.0), QP_R(1.0)},
-                  {QP_R(40.0), QP_R(40.0), QP_R(40.0), QP_R(40.0)}, QP_R(1.0),
-                  {QP_R(16.0), QP_R(32.0), QP_R(24.0), QP_R(8.0)},
-                  {QP_R(5.0), QP_R(10.0), QP_R(10.0), QP_R(5.0), QP_R(1.0)}};
+                  {QP_R(40.0), QP_R(40.0), QP_R(40.0), QP_R(40.0)}, QP_R(1.0), 0,
+                  {QP_R(0.0), QP_R(0.0), QP_R(0.0), QP_R(0.0), QP_R(0.0)},
+                  {QP_R(0.0), QP_R(0.0), QP_R(0.0), QP_R(0.0), QP_R(0.0)}, QP_R(0.0)};
     qp_path path = {qp_spline_jet, 0, &sp, QP_R(0.0), QP_R(10.0), 0, 64};
     qp_measurement m = {QP_R(0.0), QP_R(1.0), QP_R(0.2), QP_R(1.0), QP_R(0.0)};
     qp_observer obs;
     qp_controller c;
     qp_real F[4];
     int st;
-    if (qp_observer_tables(g.k, g.a, g.a_s, p.dt, &obs) != 0) return 3;
+    if (qp_observer_tables(g.k, g.a, p.dt, &obs) != 0) return 3;
     if (qp_init(&c, &p, &g, &obs, &path) != 0) return 2;
     st = qp_step(&c, &m, F);
     printf("status %d s %.6f F %.6f\n", st, (double)c.s, (double)F[0]);
@@ -729,14 +756,14 @@ def test_cmake_snippet_builds_both_libraries(tmp_path):
 
 
 # --------------------------------------------------------------------------- differential fuzz
-@pytest.mark.parametrize("along_path", ["law", "gust"])
+@pytest.mark.parametrize("along_path", ["law", "lqg"])
 def test_random_measurement_sequences_match_python_step_by_step(along_path):
     """Python and C controllers fed the same sequence of good, noisy, invalid (NaN, Inf, beyond
     pos_limit), off-tube and time-jumping measurements: same status and forces at every step; also
-    with the along-path gust design (R15: the law's observer beside it through re-acquisitions and
-    blind samples, the scheduled mix)."""
+    with the along-path LQG (R16: beside the law's observer through re-acquisitions and blind
+    samples, the scheduled mix)."""
     path = helix()
-    gains = replace(default_gains(), a_s=GUST_A, gamma_s=GUST_GAMMA) if along_path == "gust" else default_gains()
+    gains = _lqg_gains() if along_path == "lqg" else default_gains()
     py = ObserverController(path, crazyflie(), gains, SPEED, DT)
     c = CController(path, crazyflie(), gains, SPEED, DT)
     rng = np.random.default_rng(11)
@@ -768,8 +795,8 @@ def test_random_measurement_sequences_match_python_step_by_step(along_path):
     print(f"random sequences: {kinds}, max relative force difference {worst:.2e}")
     assert min(kinds.values()) > 20
     assert worst <= 1e-9
-    if along_path == "gust":
-        assert py.ap_mix == c._c.ap_mix and np.array_equal(py._dz, np.ctypeslib.as_array(c._c.dz_gust))
+    if along_path == "lqg":
+        assert py.ap_mix == c._c.ap_mix and np.array_equal(py._e, np.ctypeslib.as_array(c._c.ap_e))
 
 
 def test_codegen_curve_emits_spline_tables(tmp_path):

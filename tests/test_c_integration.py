@@ -32,13 +32,14 @@ def test_codegen_gains_writes_the_scenario_controllers_numbers(tmp_path, capsys)
     controller = build_controller(scenario, build_path(scenario.path, scenario.source), build_vehicles(scenario)[0])
     tables = observer_tables(controller.gains, controller.dt)
     observer = text[text.index("qp_observer qp_config_observer"):]
-    names = ("Ad", "By0", "By1", "Bu", "tz", "Ad_s", "By0_s", "By1_s", "Bu_s")  # R15: the along-path channel's own
+    names = ("Ad", "By0", "By1", "Bu", "tz", "Phi_s", "Gam_s")  # R16: the along-path LQG's model
     want = np.concatenate([np.ravel(tables[n]) for n in names])
     assert _literals(observer) == want.tolist()  # repr literals: exact in double
-    assert not np.array_equal(tables["Ad_s"], tables["Ad"])  # the Crazyflie's circle: the gust design
     gains = text[text.index("qp_gains qp_config_gains"):text.index("qp_observer qp_config_observer")]
     g = controller.gains
-    assert _literals(gains) == [*g.gamma, g.k, *g.a, *g.N, controller.speed, *g.along_gamma, *g.along_a]
+    assert g.lqg  # the Crazyflie's circle: the along-path LQG
+    assert _literals(gains) == [*g.gamma, g.k, *g.a, *g.N, controller.speed, *g.kf_s, *g.kc_s, g.nu_s]
+    assert ".lqg = 1," in gains
     assert config_of(controller)["qp_params"]["dt"] == pytest.approx(1.0 / scenario.controller.rate)
     assert "wrote" in capsys.readouterr().out
 

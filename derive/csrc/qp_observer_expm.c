@@ -95,8 +95,7 @@ int qp_expm(int n, qp_real A[QP_AUGMENTED][QP_AUGMENTED], qp_real E[QP_AUGMENTED
    coordinates w_i = z_i / k^(i-1) and time k t, h = k dt, where the observer matrix
    Aa = [-a | shift] is k-free: E = expm([[Aa h, a h, 0, e4 h], [0, 0, 1, 0], 0, 0]), then
    Ad = D E_zz D^-1, By1 = D E_zd, By0 = D (E_zy - E_zd), Bu = D E_zu / k^4,
-   D = diag(1, k, ..., k^4). Algebraically the raw expm(M dt); accurate for large k. R15: the
-   along-path channel's tables (Ad_s, ..) the same way from a_s (NULL: a). */
+   D = diag(1, k, ..., k^4). Algebraically the raw expm(M dt); accurate for large k. */
 static int qp_foh_tables(qp_real k, const qp_real a[QP_OBSERVER_ORDER], qp_real dt,
                          qp_real Ad[QP_OBSERVER_ORDER][QP_OBSERVER_ORDER], qp_real By0[QP_OBSERVER_ORDER],
                          qp_real By1[QP_OBSERVER_ORDER], qp_real Bu[QP_OBSERVER_ORDER])
@@ -130,13 +129,37 @@ static int qp_foh_tables(qp_real k, const qp_real a[QP_OBSERVER_ORDER], qp_real 
     return 0;
 }
 
-int qp_observer_tables(qp_real k, const qp_real a[QP_OBSERVER_ORDER], const qp_real a_s[QP_OBSERVER_ORDER],
-                       qp_real dt, qp_observer *out)
+/* R16: the along-path LQG's model over a sample, as quadpath.control.along_path.model: expm of the 6x6
+   augmented [[A dt, B dt], [0, 0]] of the chain y -> y' -> y'' -> y^(3), y^(4) = u + d / tau^2 - c y^(3),
+   d' = -d / tau (tau = QP_AP_TAU, c = QP_AP_DRAG). */
+static int qp_lqg_tables(qp_real dt, qp_real Phi[QP_LQG][QP_LQG], qp_real Gam[QP_LQG])
+{
+    qp_real M[QP_AUGMENTED][QP_AUGMENTED], E[QP_AUGMENTED][QP_AUGMENTED];
+    int i, j;
+    for (i = 0; i < QP_AUGMENTED; ++i)
+        for (j = 0; j < QP_AUGMENTED; ++j) M[i][j] = QP_R(0.0);
+    M[0][1] = M[1][2] = M[2][3] = dt;
+    M[3][3] = -QP_AP_DRAG * dt;
+    M[3][4] = dt / (QP_AP_TAU * QP_AP_TAU);
+    M[4][4] = -dt / QP_AP_TAU;
+    M[3][5] = dt; /* u */
+    if (qp_expm(QP_LQG + 1, M, E) != 0) return QP_EINVAL_OBSERVER;
+    for (i = 0; i < QP_LQG; ++i) {
+        for (j = 0; j < QP_LQG; ++j) {
+            Phi[i][j] = E[i][j];
+            if (!isfinite(Phi[i][j])) return QP_EINVAL_OBSERVER;
+        }
+        Gam[i] = E[i][QP_LQG];
+        if (!isfinite(Gam[i])) return QP_EINVAL_OBSERVER;
+    }
+    return 0;
+}
+
+int qp_observer_tables(qp_real k, const qp_real a[QP_OBSERVER_ORDER], qp_real dt, qp_observer *out)
 {
     qp_observer t;
     if (!(k > QP_R(0.0)) || !isfinite(k) || !(dt > QP_R(0.0)) || !isfinite(dt)) return QP_EINVAL_OBSERVER;
-    if (qp_foh_tables(k, a, dt, t.Ad, t.By0, t.By1, t.Bu) != 0
-        || qp_foh_tables(k, a_s != 0 ? a_s : a, dt, t.Ad_s, t.By0_s, t.By1_s, t.Bu_s) != 0)
+    if (qp_foh_tables(k, a, dt, t.Ad, t.By0, t.By1, t.Bu) != 0 || qp_lqg_tables(dt, t.Phi_s, t.Gam_s) != 0)
         return QP_EINVAL_OBSERVER;
     /* zero-innovation chain of integrators: dt^n / n!, as quadpath.control.observer.open_loop_matrices */
     t.tz[0] = QP_R(1.0);

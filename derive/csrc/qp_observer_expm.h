@@ -10,14 +10,13 @@
 extern "C" {
 #endif
 
-/* The qp_observer tables for gain scale k, observer coefficients a (the along-path channel's a_s,
-   R15; NULL: a) and sample time dt: the
+/* The qp_observer tables for gain scale k, observer coefficients a and sample time dt: the
    first-order-hold matrices from the expm of the 8x8 augmented system in scaled coordinates
-   (docs/architecture.md "Constant matrices") and the zero-innovation row tz.
+   (docs/architecture.md "Constant matrices"), the zero-innovation row tz and the along-path LQG's
+   model Phi_s, Gam_s (R16; its gains kf_s, kc_s come from Python: quadpath codegen-gains).
    Returns 0, or QP_EINVAL_OBSERVER when k or dt is not positive or a result is not finite
    (out is then untouched). */
-int qp_observer_tables(qp_real k, const qp_real a[QP_OBSERVER_ORDER], const qp_real a_s[QP_OBSERVER_ORDER],
-                       qp_real dt, qp_observer *out);
+int qp_observer_tables(qp_real k, const qp_real a[QP_OBSERVER_ORDER], qp_real dt, qp_observer *out);
 
 /* Matrix exponential of an n x n matrix (n <= QP_AUGMENTED, row-major with leading dimension
    QP_AUGMENTED) by scaling and squaring with the degree-13 Pade approximant; no recursion.

@@ -351,7 +351,8 @@ static void qp_reset_state(qp_controller *c)
         for (j = 0; j < QP_REGRESSION; ++j) c->ie_lp[i][j] = QP_R(0.0);
     c->ie_sxy = c->ie_sxx = c->ie_syy = QP_R(0.0);
     c->ie_started = 0;
-    for (i = 0; i < QP_OBSERVER_ORDER; ++i) c->dz_gust[i] = QP_R(0.0);
+    for (i = 0; i < QP_LQG; ++i) c->ap_e[i] = QP_R(0.0);
+    c->ap_nu = c->gains.lqg ? c->gains.nu_s : QP_R(0.0);
     c->ap_mix = QP_R(0.0);
     c->ap_age = 0;
     c->status = QP_NOT_INITIALISED;
@@ -377,20 +378,28 @@ static int qp_state_finite(const qp_controller *c)
                + c->F[i] * QP_R(0.0) + c->ref[i] * QP_R(0.0) + c->rc[0][i] * QP_R(0.0) + c->rc[1][i] * QP_R(0.0);
     }
     for (i = 0; i < QP_B0; ++i) acc += c->b0[i] * QP_R(0.0);
-    for (i = 0; i < QP_OBSERVER_ORDER; ++i) acc += c->dz_gust[i] * QP_R(0.0);
-    acc += c->ap_mix * QP_R(0.0);
+    for (i = 0; i < QP_LQG; ++i) acc += c->ap_e[i] * QP_R(0.0);
+    acc += c->ap_mix * QP_R(0.0) + c->ap_nu * QP_R(0.0);
     return acc == QP_R(0.0); /* x * 0 is NaN for x = +-Inf or NaN, and NaN propagates */
 }
 
-/* R15: 1 when the along-path channel has its own gust design (a_s != a or gamma_s != gamma). */
-static int qp_along_separate(const qp_gains *gn)
+/* R16: the along-path LQG's one sample (quadpath.control.along_path.AlongPathLQG, same summation order):
+   zeta <- Phi_s zeta + Gam_s u (Phi_s upper triangular: the model's A is), then with a measurement y
+   (good) the correction kf_s (y - zeta[0]); returns the innovation y - zeta[0] of the prediction. */
+static qp_real qp_lqg_step(const qp_observer *ob, const qp_gains *gn, qp_real zeta[QP_LQG], qp_real u,
+                           int measured, qp_real y)
 {
-    int i;
-    for (i = 0; i < QP_OBSERVER_ORDER; ++i)
-        if (gn->a_s[i] != gn->a[i]) return 1;
-    for (i = 0; i < QP_GAMMA; ++i)
-        if (gn->gamma_s[i] != gn->gamma[i]) return 1;
-    return 0;
+    qp_real r;
+    int i, m;
+    for (i = 0; i < QP_LQG; ++i) {
+        qp_real acc = ob->Phi_s[i][i] * zeta[i];
+        for (m = i + 1; m < QP_LQG; ++m) acc += ob->Phi_s[i][m] * zeta[m];
+        zeta[i] = acc + ob->Gam_s[i] * u;
+    }
+    r = y - zeta[0];
+    if (measured)
+        for (i = 0; i < QP_LQG; ++i) zeta[i] = zeta[i] + gn->kf_s[i] * r;
+    return r;
 }
 
 unsigned long qp_controller_size(void) { return (unsigned long)sizeof(qp_controller); }
@@ -412,11 +421,14 @@ int qp_init(qp_controller *c, const qp_params *params, const qp_gains *gains, co
         || (params->inertia_estimate != 0 && params->inertia_estimate != 1))
         return QP_EINVAL_PARAMS;
     for (i = 0; i < QP_CHANNELS; ++i)
-        if (!qp_positive(gains->gamma[i]) || !qp_positive(gains->gamma_s[i]) || !qp_positive(gains->N[i]))
-            return QP_EINVAL_GAINS;
+        if (!qp_positive(gains->gamma[i]) || !qp_positive(gains->N[i])) return QP_EINVAL_GAINS;
     for (i = 0; i < QP_OBSERVER_ORDER; ++i)
-        if (!qp_positive(gains->a[i]) || !qp_positive(gains->a_s[i])) return QP_EINVAL_GAINS;
-    if (!qp_positive(gains->k) || !qp_finite(gains->V_star)) return QP_EINVAL_GAINS;
+        if (!qp_positive(gains->a[i])) return QP_EINVAL_GAINS;
+    if (!qp_positive(gains->k) || !qp_finite(gains->V_star) || (gains->lqg != 0 && gains->lqg != 1))
+        return QP_EINVAL_GAINS;
+    for (i = 0; i < QP_LQG; ++i)
+        if (gains->lqg && (!qp_finite(gains->kf_s[i]) || !qp_finite(gains->kc_s[i]))) return QP_EINVAL_GAINS;
+    if (gains->lqg && !qp_positive(gains->nu_s)) return QP_EINVAL_GAINS;
     if (path->jet == 0 || !qp_finite(path->s_min) || !qp_finite(path->s_max)
         || !(path->s_max > path->s_min) || path->n_search < 0)
         return QP_EINVAL_PATH;
@@ -427,11 +439,15 @@ int qp_init(qp_controller *c, const qp_params *params, const qp_gains *gains, co
         return QP_EINVAL_OBSERVER; /* missing, or the tables of another sample time */
     for (i = 0; i < QP_OBSERVER_ORDER; ++i) {
         if (!qp_finite(observer->By0[i]) || !qp_finite(observer->By1[i]) || !qp_finite(observer->Bu[i])
-            || !qp_finite(observer->tz[i]) || !qp_finite(observer->By0_s[i]) || !qp_finite(observer->By1_s[i])
-            || !qp_finite(observer->Bu_s[i]))
+            || !qp_finite(observer->tz[i]))
             return QP_EINVAL_OBSERVER;
         for (j = 0; j < QP_OBSERVER_ORDER; ++j)
-            if (!qp_finite(observer->Ad[i][j]) || !qp_finite(observer->Ad_s[i][j])) return QP_EINVAL_OBSERVER;
+            if (!qp_finite(observer->Ad[i][j])) return QP_EINVAL_OBSERVER;
+    }
+    for (i = 0; i < QP_LQG; ++i) {
+        if (gains->lqg && !qp_finite(observer->Gam_s[i])) return QP_EINVAL_OBSERVER;
+        for (j = 0; j < QP_LQG; ++j)
+            if (gains->lqg && !qp_finite(observer->Phi_s[i][j])) return QP_EINVAL_OBSERVER;
     }
     c->observer = *observer;
     c->params = *params;
@@ -854,8 +870,8 @@ static int qp_law_step(qp_controller *c, const qp_measurement *meas, qp_real F_o
     }
     if (status != QP_OK) c->n_since += 1; /* initialised here: a first sample never gets this far */
 
-    /* 6. observer over [t_{k-1}, t_k]; R15: the gust design's along-path observer beside z[0], as dz_gust */
-    sep = qp_along_separate(gn);
+    /* 6. observer over [t_{k-1}, t_k]; R16: the along-path LQG beside z[0], its state kept as ap_e against z[0] */
+    sep = gn->lqg;
     if (first) {
         for (i = 0; i < QP_CHANNELS; ++i) {
             c->z[i][0] = xi1[i];
@@ -874,12 +890,15 @@ static int qp_law_step(qp_controller *c, const qp_measurement *meas, qp_real F_o
            reference takes it over */
         c->sync_left = qp_samples(QP_VEL_K, c) + qp_samples(QP_SYNC_K, c);
         c->y_start = xi1[0];
-        for (i = 0; i < QP_OBSERVER_ORDER; ++i) c->dz_gust[i] = QP_R(0.0);
+        for (i = 0; i < QP_LQG; ++i) c->ap_e[i] = QP_R(0.0);
+        c->ap_nu = gn->lqg ? gn->nu_s : QP_R(0.0);
         c->initialised = 1;
     } else {
-        qp_real zg[QP_OBSERVER_ORDER];
-        if (sep)
-            for (i = 0; i < QP_OBSERVER_ORDER; ++i) zg[i] = c->z[0][i] + c->dz_gust[i]; /* before the update */
+        qp_real zg[QP_LQG];
+        if (sep) { /* zeta = (z[0][0..3] + e[0..3], e[4]), before the update */
+            for (i = 0; i < 4; ++i) zg[i] = c->z[0][i] + c->ap_e[i];
+            zg[4] = c->ap_e[4];
+        }
         for (j = 0; j < QP_CHANNELS; ++j) {
             if (status == QP_OK && !reinit) {
                 /* measurement ramping from y_prev to xi~1 (first-order hold), b0 U held */
@@ -940,43 +959,19 @@ static int qp_law_step(qp_controller *c, const qp_measurement *meas, qp_real F_o
             }
         }
         if (sep) {
-            /* R15: the gust design's along-path observer, as its difference from z[0]: updated as z[0] was on a
-               good sample (the tables of a_s, the same inputs); blind, the difference propagates through the
-               chain; where z[0] was set (re-acquired position, dead reckoning's start) the difference is 0 */
-            qp_real zn[QP_OBSERVER_ORDER];
-            if (status == QP_OK && !reinit) {
-#if QP_INNOVATION_FORM
-                qp_real z0 = zg[0], iy0 = c->y_prev[0] - z0, iy1 = xi1[0] - z0;
-                for (i = 0; i < QP_OBSERVER_ORDER; ++i) {
-                    qp_real acc = i == 0 ? z0 : QP_R(0.0);
-                    int m;
-                    for (m = 1; m < QP_OBSERVER_ORDER; ++m) acc += ob->Ad_s[i][m] * zg[m];
-                    zn[i] = acc + (ob->By0_s[i] * iy0 + ob->By1_s[i] * iy1 + ob->Bu_s[i] * c->bu_prev[0]);
-                }
-#else
-                for (i = 0; i < QP_OBSERVER_ORDER; ++i) {
-                    qp_real acc = QP_R(0.0);
-                    int m;
-                    for (m = 0; m < QP_OBSERVER_ORDER; ++m) acc += ob->Ad_s[i][m] * zg[m];
-                    zn[i] = acc + (ob->By0_s[i] * c->y_prev[0] + ob->By1_s[i] * xi1[0] + ob->Bu_s[i] * c->bu_prev[0]);
-                }
-#endif
-                for (i = 0; i < QP_OBSERVER_ORDER; ++i) c->dz_gust[i] = zn[i] - c->z[0][i];
-            } else {
-                for (i = 0; i < QP_OBSERVER_ORDER; ++i) {
-                    qp_real acc = QP_R(0.0);
-                    int m;
-                    for (m = i; m < QP_OBSERVER_ORDER; ++m) acc += ob->tz[m - i] * c->dz_gust[m];
-                    zn[i] = acc;
-                }
-                for (i = 0; i < QP_OBSERVER_ORDER; ++i) c->dz_gust[i] = zn[i];
-                if (status == QP_OK) c->dz_gust[0] = QP_R(0.0);
-                else if (c->n_since == QP_N_JUMP + 1) c->dz_gust[2] = c->dz_gust[3] = c->dz_gust[4] = QP_R(0.0);
-            }
+            /* R16: the LQG over the sample (measured on a good sample, blind otherwise), kept as its difference
+               from z[0]; where z[0] was set (re-acquired position, dead reckoning's start) the difference is 0 */
+            int measured = status == QP_OK && !reinit;
+            qp_real r = qp_lqg_step(ob, gn, zg, c->bu_prev[0], measured, xi1[0]);
+            for (i = 0; i < 4; ++i) c->ap_e[i] = zg[i] - c->z[0][i];
+            c->ap_e[4] = zg[4];
+            if (measured) c->ap_nu = c->ap_nu + (dt / QP_AP_NU_TAU) * (r * r - c->ap_nu);
+            if (status == QP_OK && reinit) c->ap_e[0] = QP_R(0.0);
+            else if (status != QP_OK && c->n_since == QP_N_JUMP + 1) c->ap_e[2] = c->ap_e[3] = c->ap_e[4] = QP_R(0.0);
         }
         if (status == QP_OK && hold) {
             c->hold_left = qp_samples(QP_HOLD_K, c);
-            /* R15: the law's along-path gains through the rejoin (held control, then the re-sync), the gust design
+            /* R16: the law's along-path control through the rejoin (held control, then the re-sync), the LQG
                again AP_START later */
             c->ap_mix = QP_R(0.0);
             c->ap_age = 0;
@@ -995,7 +990,7 @@ static int qp_law_step(qp_controller *c, const qp_measurement *meas, qp_real F_o
                 c->z[0][0] = xi1[0];
                 c->z[0][1] = (xi1[0] - c->y_start) / ((qp_real)qp_samples(QP_VEL_K, c) * dt);
                 for (i = 2; i < QP_OBSERVER_ORDER; ++i) c->z[0][i] = QP_R(0.0);
-                for (i = 0; i < QP_OBSERVER_ORDER; ++i) c->dz_gust[i] = QP_R(0.0);
+                for (i = 0; i < QP_LQG; ++i) c->ap_e[i] = QP_R(0.0);
             }
             if (c->sync_left == 0) {
                 /* the reference restarts at the estimated along-path position and speed with no
@@ -1101,16 +1096,16 @@ static int qp_law_step(qp_controller *c, const qp_measurement *meas, qp_real F_o
         }
     }
     if (sep) {
-        /* R15: in nominal flight the along-path control moves from the law's to the gust design's (its own
-           observer z[0] + dz_gust): AP_START after the first sample or a rejoin, while beta says the model's
-           inertia holds; any degraded sample, hold or re-sync is flown with the law's alone */
-        const qp_real *dz = c->dz_gust, *h = gn->gamma_s;
-        qp_real wg = ((((-(c->z[0][4] + dz[4]) - h[0] * xi1[0]) - h[1] * (c->z[0][1] + dz[1]))
-                       - h[2] * (c->z[0][2] + dz[2])) - h[3] * (c->z[0][3] + dz[3]));
+        /* R16: in nominal flight the along-path control moves from the law's to the LQG's: AP_START after the
+           first sample or a rejoin, while beta says the model's inertia holds and the innovation the sensor's
+           design noise; any degraded sample, hold or re-sync is flown with the law's alone */
+        const qp_real *e = c->ap_e, *h = gn->kc_s;
+        qp_real wg = -((((h[0] * (c->z[0][0] + e[0]) + h[1] * (c->z[0][1] + e[1])) + h[2] * (c->z[0][2] + e[2]))
+                        + h[3] * (c->z[0][3] + e[3])) + h[4] * e[4]);
         int n_start = (int)QP_FLOOR(QP_AP_START / dt + QP_R(0.5));
         if (c->ap_age < n_start) c->ap_age += 1;
         if (status == QP_OK && !reinit && c->hold_left == 0 && c->sync_left == 0 && c->ap_age >= n_start
-            && QP_FABS(c->beta - QP_R(1.0)) <= QP_AP_BAND) {
+            && QP_FABS(c->beta - QP_R(1.0)) <= QP_AP_BAND && c->ap_nu <= QP_AP_NU * gn->nu_s) {
             qp_real m = c->ap_mix + dt / QP_AP_RAMP;
             c->ap_mix = m > QP_R(1.0) ? QP_R(1.0) : m;
         } else {

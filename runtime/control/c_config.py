@@ -15,6 +15,7 @@ import pathlib
 from typing import Any
 
 import numpy as np
+from quadpath.control.along_path import model as along_path_model
 from quadpath.control.observer import discretize_foh, open_loop_matrices
 from quadpath.control.reference import as_heading_rate
 from quadpath.control.tuning import Gains
@@ -35,13 +36,13 @@ def _finite(name: str, value: Any) -> float:
 
 def observer_tables(gains: Gains, dt: float) -> dict[str, np.ndarray]:
     """``qp_observer`` for ``gains.a``, ``gains.k`` and ``dt``: ``Ad (5, 5)``, ``By0``, ``By1``,
-    ``Bu`` and ``tz`` (5,), then ``Ad_s``, ``By0_s``, ``By1_s``, ``Bu_s`` of the along-path channel's
-    ``gains.along_a`` (R15): the numbers :class:`quadpath.control.observer.ObserverBank` uses."""
+    ``Bu`` and ``tz`` (5,), then the along-path LQG's model ``Phi_s (5, 5)``, ``Gam_s (5,)`` (R16,
+    :func:`quadpath.control.along_path.model`): the numbers :class:`quadpath.control.observer.ObserverBank`
+    and :class:`quadpath.control.along_path.AlongPathLQG` use."""
     Ad, By0, By1, Bu = discretize_foh(gains.a, gains.k, dt)
-    Ad_s, By0_s, By1_s, Bu_s = discretize_foh(gains.along_a, gains.k, dt)
+    Phi_s, Gam_s = along_path_model(dt)
     T, _c = open_loop_matrices(dt)
-    return {"Ad": Ad, "By0": By0, "By1": By1, "Bu": Bu, "tz": T[0].copy(),
-            "Ad_s": Ad_s, "By0_s": By0_s, "By1_s": By1_s, "Bu_s": Bu_s}
+    return {"Ad": Ad, "By0": By0, "By1": By1, "Bu": Bu, "tz": T[0].copy(), "Phi_s": Phi_s, "Gam_s": Gam_s}
 
 
 def controller_config(vehicle: Vehicle, gains: Gains, speed: float, dt: float, *, g: float = G, l: float = 0.5,
@@ -62,7 +63,10 @@ def controller_config(vehicle: Vehicle, gains: Gains, speed: float, dt: float, *
         "max_heading_rate": as_heading_rate(max_heading_rate), "inertia_estimate": int(bool(inertia_estimate)),
     }
     cgains = {"gamma": tuple(gains.gamma), "k": float(gains.k), "a": tuple(gains.a), "N": tuple(gains.N),
-              "V_star": _finite("speed", speed), "gamma_s": tuple(gains.along_gamma), "a_s": tuple(gains.along_a)}
+              "V_star": _finite("speed", speed), "lqg": int(gains.lqg),
+              "kf_s": tuple(gains.kf_s) if gains.lqg else (0.0,) * 5,
+              "kc_s": tuple(gains.kc_s) if gains.lqg else (0.0,) * 5,
+              "nu_s": float(gains.nu_s) if gains.lqg else 0.0}
     return {"qp_params": params, "qp_gains": cgains, "qp_observer": observer_tables(gains, dt)}
 
 

@@ -376,8 +376,7 @@ class CController:
 
         out = {"gamma": [float(v) for v in g.gamma], "k": float(g.k), "a": [float(v) for v in g.a],
                "N": [float(v) for v in g.N],
-               "along_path": {"a": [float(v) for v in g.along_a], "gamma": [float(v) for v in g.along_gamma],
-                              "mix": float(self._c.ap_mix)},
+               "along_path": {"design": "lqg" if g.lqg else "law", "mix": float(self._c.ap_mix)},
                "governor": {"a_lat": lateral_acceleration_bound(self.g, self.l),
                                                           "max_heading_rate": self.max_heading_rate}}
         if self.inertia_estimate:

@@ -134,23 +134,19 @@ def _rows(Ad, By0, By1, Bu) -> list[tuple[float, ...]]:
 
 class ObserverBank:
     """Four identical extended observers (one per channel sigma, e1, e2, dphi), first-order hold on
-    the measurement (module docstring), and the tables of the along-path gust design's own polynomial
-    ``a_s`` at the same k (R15, :mod:`quadpath.control.along_path`; None: ``a``) for
-    :meth:`update_gust_row`.
+    the measurement (module docstring).
 
     ``z`` is a (4, 5) array: ``z[j] = (xi^1_j, xi^2_j, xi^3_j, xi^4_j, sigma^_j)``.
     """
 
-    def __init__(self, a, k: float, dt: float, a_s=None) -> None:
+    def __init__(self, a, k: float, dt: float) -> None:
         self.a = _check_a(a)
-        self.a_s = self.a if a_s is None else _check_a(a_s)
         self.k = as_number(k, "k", positive=True)
         self.dt = as_number(dt, "dt", positive=True)
         self.Ad, self.By0, self.By1, self.Bu = discretize_foh(self.a, self.k, self.dt)
         self.T, self.c = open_loop_matrices(self.dt)
         # per output entry m: (Ad[m, 0..4], By0[m], By1[m], Bu[m]) and (T[m, 0..4], c[m]) as floats
         self._foh = _rows(self.Ad, self.By0, self.By1, self.Bu)
-        self._foh_s = _rows(*discretize_foh(self.a_s, self.k, self.dt))
         self._open = [(*self.T[m].tolist(), float(self.c[m])) for m in range(ORDER)]
         self.z = np.zeros((CHANNELS, ORDER))
 
@@ -174,19 +170,6 @@ class ObserverBank:
              for a0, a1, a2, a3, a4, b0, b1, bu in foh]
             for (z0, z1, z2, z3, z4), p, q, u in zip(self.z.tolist(), _floats(y_prev, "y_prev"),
                                                      _floats(y, "y"), _floats(bu_prev, "bu_prev"))])
-
-    def update_gust_row(self, z, y_prev: float, y: float, bu_prev: float) -> list[float]:
-        """One sample of a single channel's state ``z`` (5) with the tables of ``a_s``, in the
-        summation order of :meth:`update`: the along-path gust design's own observer (R15)."""
-        z0, z1, z2, z3, z4 = z
-        return [((((z0 * a0 + z1 * a1) + z2 * a2) + z3 * a3) + z4 * a4) + ((y_prev * b0 + y * b1) + bu_prev * bu)
-                for a0, a1, a2, a3, a4, b0, b1, bu in self._foh_s]
-
-    def open_loop_row(self, z) -> list[float]:
-        """``T z`` for a single channel's state ``z`` (5), no input, in the summation order of
-        :meth:`update_open_loop`: how a difference of two states of one channel propagates blind."""
-        z0, z1, z2, z3, z4 = z
-        return [((((z0 * t0 + z1 * t1) + z2 * t2) + z3 * t3) + z4 * t4) for t0, t1, t2, t3, t4, _c in self._open]
 
     def update_open_loop(self, bu_prev) -> None:
         """One sample with zero innovation: ``z_j <- T z_j + c bu_prev_j`` (fixed summation order,

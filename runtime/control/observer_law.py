@@ -45,6 +45,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
+from quadpath.control.along_path import AlongPathLQG
 from quadpath.control.compiled import fast_function
 from quadpath.control.extension import ExtensionForces, check_model, propagate_extension
 from quadpath.control.feedforward import path_feedforward
@@ -98,6 +99,8 @@ N_JUMP = ROBUST["N_JUMP"][0]
 AP_START = ROBUST["AP_START"][0]
 AP_BAND = ROBUST["AP_BAND"][0]
 AP_RAMP = ROBUST["AP_RAMP"][0]
+AP_NU = ROBUST["AP_NU"][0]
+AP_NU_TAU = ROBUST["AP_NU_TAU"][0]
 
 
 class ObserverController:
@@ -167,8 +170,9 @@ class ObserverController:
         self._params = (self.g, self.l)
         self._lg = self.l * self.g
         self._mixer = ExtensionForces(vehicle, self.g, self.l, self.limit_forces)
-        self.observer = ObserverBank(gains.a, gains.k, dt, gains.along_a)
-        self.separate = gains.along_a != gains.a or gains.along_gamma != gains.gamma  # R15
+        self.observer = ObserverBank(gains.a, gains.k, dt)
+        self.separate = gains.lqg  # R16: the along-path LQG beside the law
+        self._lqg = AlongPathLQG(gains.kf_s, gains.kc_s, dt) if gains.lqg else None
         self.a_lat = lateral_acceleration_bound(self.g, self.l)
         self.max_heading_rate = as_heading_rate(max_heading_rate)
         self.n_hold = math.floor(HOLD_K / (gains.k * dt) + 0.5)
@@ -178,6 +182,7 @@ class ObserverController:
         self._blind_a = dt / (BLIND_K / gains.k)  # R12 averages: time constant BLIND_K / k
         self.n_ap_start = math.floor(AP_START / dt + 0.5)
         self._ap_step = dt / AP_RAMP
+        self._nu_a = dt / AP_NU_TAU
         self.reference = Reference(dt)
         self.cross = CrossTrackReference(dt)
         self.hover = HoverEstimate(self.g, self.l, dt)
@@ -204,7 +209,8 @@ class ObserverController:
         self._bu_prev = [0.0] * 4
         self._y_start = 0.0
         self._zb = [[0.0, 0.0, 0.0] for _ in range(4)]
-        self._dz = [0.0] * 5  # R15: the along-path gust design's observer minus z[0]
+        self._e = [0.0] * 5  # R16: the along-path LQG's state against z[0] (AlongPathLQG)
+        self.ap_nu = self.gains.nu_s if self.gains.lqg else 0.0  # R16: its mean-square innovation
         self.ap_mix = 0.0
         self.ap_age = 0
         self.reference.reset()
@@ -235,7 +241,7 @@ class ObserverController:
         with ``inertia_estimate`` also the estimate's current ``beta`` and its projection range."""
         gains = self.gains
         out = {"gamma": list(gains.gamma), "k": gains.k, "a": list(gains.a), "N": list(gains.N),
-               "along_path": {"a": list(gains.along_a), "gamma": list(gains.along_gamma), "mix": self.ap_mix},
+               "along_path": {"design": "lqg" if gains.lqg else "law", "mix": self.ap_mix},
                "governor": {"a_lat": self.a_lat, "max_heading_rate": self.max_heading_rate}}
         if self.inertia_estimate:
             out["inertia_estimate"] = {"beta": self.inertia.beta, "beta_range": [BETA_MIN, BETA_MAX]}
@@ -368,7 +374,8 @@ class ObserverController:
                     z0 = np.zeros((4, 5))
                     z0[:, 0] = xi1  # the reference starts at rest with the vehicle
                     self.observer.reset(z0)
-                    self._dz = [0.0] * 5
+                    self._e = [0.0] * 5
+                    self.ap_nu = gains.nu_s if gains.lqg else 0.0
                     self.cross.take_over(xi1, z0)  # R14: the cross-track references start at the offset
                     self.ext = [0.0, 0.0, 0.0, 0.0]
                     reference.reset()
@@ -386,8 +393,11 @@ class ObserverController:
             gate.bad()
         # 6. observer over [t_{k-1}, t_k]
         observer = self.observer
-        sep = self.separate  # R15: the gust design's along-path observer runs beside z[0], as dz = z_gust - z[0]
+        sep = self.separate  # R16: the along-path LQG runs beside z[0], its state kept as e against z[0]
+        lqg = self._lqg
         if not first:
+            if sep:
+                zg = lqg.zeta(observer.z[0].tolist(), self._e)  # before the update
             if good and reinit:
                 # re-acquisition: position-level estimates to the measurement (bumpless); the reference
                 # takes the along-path jump (the path is followed from where the vehicle is found)
@@ -396,13 +406,13 @@ class ObserverController:
                 reference.ref[0] = reference.ref[0] + d
                 xi1[0] = xi1[0] - d
                 observer.z[:, 0] = xi1
-                if sep:
-                    self._dz = observer.open_loop_row(self._dz)
-                    self._dz[0] = 0.0
+                if sep:  # blind over the sample, then at the re-acquired position as z[0]
+                    self._e = lqg.difference(lqg.propagate(zg, self._bu_prev[0]), observer.z[0].tolist())
+                    self._e[0] = 0.0
                 if hold:
                     self.hold_left = self.n_hold
-                    # R15: the law's along-path gains through the rejoin (the control is held, then the along-path
-                    # feedback waits for the re-sync: bumpless), the gust design again AP_START later
+                    # R16: the law's along-path control through the rejoin (the control is held, then the along-path
+                    # feedback waits for the re-sync: bumpless), the LQG again AP_START later
                     self.ap_mix = 0.0
                     self.ap_age = 0
                     if self.sync_left == 0:
@@ -412,12 +422,11 @@ class ObserverController:
                         self.sync_left = self.n_vel + self.n_sync + 1
                         self._y_start = xi1[0]
             elif good:
-                if sep:
-                    zg = [float(observer.z[0, m]) + self._dz[m] for m in range(5)]
                 observer.update(self._y_prev, xi1, self._bu_prev)
                 if sep:
-                    zg = observer.update_gust_row(zg, self._y_prev[0], xi1[0], self._bu_prev[0])
-                    self._dz = [zg[m] - float(observer.z[0, m]) for m in range(5)]
+                    zg, r = lqg.update(zg, self._bu_prev[0], xi1[0])
+                    self._e = lqg.difference(zg, observer.z[0].tolist())
+                    self.ap_nu = self.ap_nu + self._nu_a * (r * r - self.ap_nu)
                 # R12: complementary filter of the acceleration, jerk and lumped estimates: their
                 # average over BLIND_K / k plus the known input's integral (the blind mode's start)
                 a = self._blind_a
@@ -432,8 +441,6 @@ class ObserverController:
                     cb[0] = c2 + dt * c3 + a * (float(zo[i, 2]) - c2)
             else:
                 observer.update_open_loop(self._bu_prev)
-                if sep:
-                    self._dz = observer.open_loop_row(self._dz)
                 # R12: the averaged estimates follow the known input; once blind longer than a
                 # persistent jump takes (a dropout), dead reckoning goes on from the averaged acceleration
                 # and jerk with the lumped term at 0 (with the path feed-forward the snap-level residual of
@@ -449,7 +456,10 @@ class ObserverController:
                 if gate.n_since == N_JUMP + 1:
                     for i in range(4):
                         observer.z[i, 2:5] = (self._zb[i][0], self._zb[i][1], 0.0)
-                    self._dz[2:5] = [0.0, 0.0, 0.0]
+                if sep:
+                    self._e = lqg.difference(lqg.propagate(zg, self._bu_prev[0]), observer.z[0].tolist())
+                    if gate.n_since == N_JUMP + 1:
+                        self._e[2:5] = [0.0, 0.0, 0.0]  # dead reckoning's start: z[0]'s, no gust
             if self.sync_left > 0:
                 # R1b: a start in motion (a restart in flight)
                 self.sync_left -= 1
@@ -457,7 +467,7 @@ class ObserverController:
                     # the along-path rate from xi~1's mean rate since the first sample, higher estimates 0
                     rate = (xi1[0] - self._y_start) / (self.n_vel * self.dt)
                     observer.z[0, :] = (xi1[0], rate, 0.0, 0.0, 0.0)
-                    self._dz = [0.0] * 5
+                    self._e = [0.0] * 5
                 if self.sync_left == 0:
                     # the reference restarts at the estimated along-path position and speed with no
                     # acceleration or jerk, the observer keeps the rest (ref + z unchanged: bumpless; the
@@ -529,21 +539,19 @@ class ObserverController:
         ff = path_feedforward(self._normal_form_q, jet, yaw_jet, reference.ref, snap, self._params)
         # 7f. U = sat_N(b0^-1 (w + ff)), held at 0 while the observer settles
         g1, g2, g3, g4 = gains.gamma
-        h1, h2, h3, h4 = gains.along_gamma  # R15: the along-path channel's own polynomial
         cross = self.cross
         snaps = cross.set_snaps()  # R14: e1, e2 against the cross-track references, their snaps fed forward
         w = [-Z[0][4] - g1 * xi1[0] - g2 * Z[0][1] - g3 * Z[0][2] - g4 * Z[0][3]]
         if self.separate:
-            # R15: in nominal flight the along-path control moves from the law's to the gust design's (its own
-            # observer z[0] + dz): AP_START after the first sample or a rejoin, while beta says the model's
-            # inertia holds; any degraded sample, hold or re-sync is flown with the law's alone
-            dz = self._dz
-            wg = ((((-(Z[0][4] + dz[4]) - h1 * xi1[0]) - h2 * (Z[0][1] + dz[1])) - h3 * (Z[0][2] + dz[2]))
-                  - h4 * (Z[0][3] + dz[3]))
+            # R16: in nominal flight the along-path control moves from the law's to the LQG's: AP_START after
+            # the first sample or a rejoin, while beta says the model's inertia holds and the innovation the
+            # sensor's design noise; any degraded sample, hold or re-sync is flown with the law's alone
+            wg = lqg.control(lqg.zeta(Z[0], self._e))
             if self.ap_age < self.n_ap_start:
                 self.ap_age += 1
             if (good and not reinit and self.hold_left == 0 and self.sync_left == 0
-                    and self.ap_age >= self.n_ap_start and abs(self.inertia.beta - 1.0) <= AP_BAND):
+                    and self.ap_age >= self.n_ap_start and abs(self.inertia.beta - 1.0) <= AP_BAND
+                    and self.ap_nu <= AP_NU * gains.nu_s):
                 self.ap_mix = min(1.0, self.ap_mix + self._ap_step)
             else:
                 self.ap_mix = 0.0
@@ -596,7 +604,7 @@ class ObserverController:
                 and finite((self.hover.d_f, self.v_t, self.v_ref, self.sigma_acc, self.s_prev))
                 and (not self.inertia_estimate or finite(self.inertia.state()))
                 and finite(self._y_prev) and finite(bu) and finite(self._zb[0] + self._zb[1] + self._zb[2] + self._zb[3])
-                and finite(self._dz) and finite((self.ap_mix,))):
+                and finite(self._e) and finite((self.ap_mix, self.ap_nu))):
             self.reset()
             return self._hover(STATUS_STATE_RESET)
         return F, status

@@ -103,16 +103,18 @@ class Gains:
         a: (a1..a5) of the observer polynomial.
         k: observer gain (rad/s); observer gains are k a1, k^2 a2, ..., k^5 a5.
         N: sat_N levels for (v1, v2, v3, v4), in the units of each channel's input.
-        a_s, gamma_s: the along-path channel's own observer and closed-loop polynomials (R15,
-            beyond the paper: :mod:`quadpath.control.along_path`); None: ``a`` and ``gamma``.
+        kf_s, kc_s, nu_s: the along-path channel's LQG, its Kalman gain, state feedback and
+            innovation variance at the design noise (R16, beyond the paper:
+            :mod:`quadpath.control.along_path`); None (all): the law alone.
     """
 
     gamma: tuple
     a: tuple
     k: float
     N: tuple
-    a_s: tuple | None = None
-    gamma_s: tuple | None = None
+    kf_s: tuple | None = None
+    kc_s: tuple | None = None
+    nu_s: float | None = None
 
     def __post_init__(self) -> None:
         k = float(self.k)
@@ -127,20 +129,25 @@ class Gains:
         object.__setattr__(self, "a", _a_of("a", self.a))
         object.__setattr__(self, "k", k)
         object.__setattr__(self, "N", tuple(float(v) for v in N))
-        if self.a_s is not None:
-            object.__setattr__(self, "a_s", _a_of("along_path_a", self.a_s))
-        if self.gamma_s is not None:
-            object.__setattr__(self, "gamma_s", _gamma_of("along_path_gamma", self.gamma_s))
+        if not (self.kf_s is None) == (self.kc_s is None) == (self.nu_s is None):
+            raise ValueError("kf_s, kc_s, nu_s: expected all three (the along-path LQG) or none")
+        if self.nu_s is not None:
+            nu = float(self.nu_s)
+            if not math.isfinite(nu) or nu <= 0:
+                raise ValueError(f"nu_s: expected a positive finite number, got {self.nu_s!r}")
+            object.__setattr__(self, "nu_s", nu)
+        for name in ("kf_s", "kc_s"):
+            value = getattr(self, name)
+            if value is not None:
+                v = tuple(float(x) for x in np.asarray(value, dtype=float).ravel())
+                if len(v) != 5 or not all(math.isfinite(x) for x in v):
+                    raise ValueError(f"{name}: expected 5 finite numbers, got {value!r}")
+                object.__setattr__(self, name, v)
 
     @property
-    def along_a(self) -> tuple:
-        """The along-path channel's observer polynomial: ``a_s``, else ``a``."""
-        return self.a if self.a_s is None else self.a_s
-
-    @property
-    def along_gamma(self) -> tuple:
-        """The along-path channel's closed-loop polynomial: ``gamma_s``, else ``gamma``."""
-        return self.gamma if self.gamma_s is None else self.gamma_s
+    def lqg(self) -> bool:
+        """True when the along-path LQG flies beside the law (R16)."""
+        return self.kf_s is not None
 
 
 DEFAULT_LAMBDA = 4.0

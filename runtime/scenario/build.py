@@ -210,8 +210,7 @@ def build_vehicles(scenario: Scenario):
 
 # -------------------------------------------------------------------------------- controller
 _GAIN_KEYS = {"gamma": "gamma", "a": "a", "k": "k", "N": "saturation", "poles": "poles",
-              "lam": "poles", "sensor_noise": "sensor_noise", "along_path_a": "along_path_a",
-              "along_path_gamma": "along_path_gamma"}
+              "lam": "poles", "sensor_noise": "sensor_noise"}
 
 
 def build_gains(spec: ControllerSpec, source: str = "scenario.toml", noise: float = 0.0, vehicle=None):
@@ -221,23 +220,26 @@ def build_gains(spec: ControllerSpec, source: str = "scenario.toml", noise: floa
     The observer law's default bandwidth (neither ``k`` nor ``poles`` nor ``gamma`` given) is scaled for the sensor:
     ``controller.sensor_noise``, else ``noise`` (the scenario's position noise), through
     :func:`quadpath.control.bandwidth.bandwidth_scale` (observer k r, poles r); with the model
-    ``vehicle`` given, the along-path channel then gets the gust design where the vehicle affords it
-    (R15, :func:`quadpath.control.along_path.along_path_gains`). ``along_path_a`` and
-    ``along_path_gamma`` given explicitly always win."""
+    ``vehicle`` given and ``along_path = "auto"``, the along-path channel then gets its LQG where the
+    vehicle affords it (R16, :func:`quadpath.control.along_path.along_path_gains`); ``"lqg"`` gives it
+    always (its filter designed for the declared noise, at least 0.5 mm), ``"law"`` never."""
     from quadpath.control import tuning
-    from quadpath.control.along_path import along_path_gains
-    from quadpath.control.bandwidth import bandwidth_scale
+    from quadpath.control.along_path import along_path_gains, design
+    from quadpath.control.bandwidth import DESIGN_NOISE, bandwidth_scale
 
     try:
         r = 1.0
-        a_s, gamma_s = spec.along_path_a, spec.along_path_gamma
+        kf_s = kc_s = nu_s = None
         default_bandwidth = spec.type == "observer" and spec.k is None and spec.poles is None and spec.gamma is None
         if default_bandwidth:
             declared = spec.sensor_noise if spec.sensor_noise is not None else noise
             r = bandwidth_scale(declared)
         defaults = tuning.default_gains(lam=tuning.DEFAULT_LAMBDA * r, k=tuning.DEFAULT_K * r)
-        if default_bandwidth and vehicle is not None and spec.a is None and a_s is None and gamma_s is None:
-            a_s, gamma_s, _cost = along_path_gains(vehicle, declared, r, defaults.k, 1.0 / spec.rate)
+        if spec.type == "observer" and spec.along_path == "lqg":
+            declared = spec.sensor_noise if spec.sensor_noise is not None else noise
+            kf_s, kc_s, nu_s = design(1.0 / spec.rate, max(declared, DESIGN_NOISE))
+        elif spec.along_path == "auto" and default_bandwidth and vehicle is not None and spec.a is None:
+            kf_s, kc_s, nu_s, _cost = along_path_gains(vehicle, declared, r, 1.0 / spec.rate)
         if spec.gamma is not None:
             gamma = spec.gamma
         elif spec.poles is not None:
@@ -249,7 +251,7 @@ def build_gains(spec: ControllerSpec, source: str = "scenario.toml", noise: floa
             a=spec.a if spec.a is not None else defaults.a,
             k=spec.k if spec.k is not None else defaults.k,
             N=spec.saturation if spec.saturation is not None else defaults.N,
-            a_s=a_s, gamma_s=gamma_s,
+            kf_s=kf_s, kc_s=kc_s, nu_s=nu_s,
         )
     except ValueError as exc:
         head, sep, rest = str(exc).splitlines()[0].partition(": ")

@@ -109,8 +109,9 @@ SUMMARY_UNITS = {
     "gains.k": "1/s",
     "gains.a": "1 (coefficients of a(p), p in units of k)",
     "gains.N": "v1 m s^-4, v2 rad s^-4, v3 rad s^-2, v4 rad s^-2",
-    "gains.along_path_a": "1 (coefficients of a_s(p), p in units of k)",
-    "gains.along_path_gamma": "g1 s^-4, g2 s^-3, g3 s^-2, g4 s^-1",
+    "gains.along_path_kf": "per m of innovation: y 1, y' s^-1, y'' s^-2, y^(3) s^-3, d s^-2",
+    "gains.along_path_nu": "m^2 (the LQG's innovation variance at its design noise)",
+    "gains.along_path_kc": "u (m s^-4) per unit of y s^-4, y' s^-3, y'' s^-2, y^(3) s^-1, d s^-2",
     "gains.l": "1 (fraction of g)",
     "gains.max_heading_rate": "rad/s",
     "gains.rate": "Hz",
@@ -256,8 +257,11 @@ def _provenance(scenario: Scenario, controller: Any, meta: dict[str, Any]) -> di
         used["max_heading_rate"] = governor["max_heading_rate"]
     if gains is not None:
         used |= {"gamma": list(gains.gamma), "k": gains.k, "a": list(gains.a), "N": list(gains.N)}
-        if hasattr(gains, "along_a"):
-            used |= {"along_path_a": list(gains.along_a), "along_path_gamma": list(gains.along_gamma)}
+        if hasattr(gains, "lqg"):
+            used["along_path"] = "lqg" if gains.lqg else "law"
+            if gains.lqg:
+                used |= {"along_path_kf": list(gains.kf_s), "along_path_kc": list(gains.kc_s),
+                         "along_path_nu": gains.nu_s}
     d = scenario.disturbances
     seeds = {"noise": d.seed} | {
         f"wind[{i}]": w.seed for i, w in enumerate(d.wind) if w.type == "gust"

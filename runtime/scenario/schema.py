@@ -217,12 +217,10 @@ CONTROLLER_TYPES: dict[str, Variant] = {
                   "position noise (RMS) the default gains are tuned for: above 0.5 mm the observer k "
                   "and the poles are scaled by r = 0.5 mm / sensor_noise, r >= 0.6 (beyond the paper) "
                   "[the scenario's disturbances.noise_position]"),
-            Field("along_path_a", Vector(5, positive=True), None, "",
-                  "the along-path channel's own a1..a5 (R15, beyond the paper) [default gains: the gust "
-                  "design where the vehicle's rotors can afford its noise, quadpath.control.along_path; "
-                  "otherwise controller.a]"),
-            Field("along_path_gamma", Vector(4, positive=True), None, "",
-                  "the along-path channel's own g1..g4 (R15) [as along_path_a, with controller.gamma]"),
+            Field("along_path", Choice(("auto", "law", "lqg")), "auto", "",
+                  "the along-path channel: \"law\" the paper's law alone, \"lqg\" its LQG beside the law "
+                  "(R16, beyond the paper, quadpath.control.along_path), \"auto\" the LQG with the default "
+                  "gains where the sensor is at most 0.5 mm and the vehicle's rotors can afford its noise"),
         ),
     ),
 }

@@ -68,9 +68,9 @@ class ControllerSpec:
     online attitude input-gain estimate (step 9b, both engines; on by default). ``max_heading_rate``: the
     observer law's governor bound (rad/s; None: ``R_MAX``, on RotorPy the motor-lag value).
     ``sensor_noise``: the position noise (m RMS) the default gains are tuned for (None: the scenario's
-    ``disturbances.noise_position``; :mod:`quadpath.control.bandwidth`). ``along_path_a``,
-    ``along_path_gamma``: the along-path channel's own polynomials (R15; None: the default rule of
-    :mod:`quadpath.control.along_path` with the default gains, else ``a`` and ``gamma``).
+    ``disturbances.noise_position``; :mod:`quadpath.control.bandwidth`). ``along_path``:
+    "auto" (the along-path LQG by the rule of :mod:`quadpath.control.along_path` with the default
+    gains, R16), "law" (the paper's law alone) or "lqg" (the LQG beside the law, whatever the gains).
     """
 
     type: str = "observer"
@@ -84,8 +84,7 @@ class ControllerSpec:
     inertia_estimate: bool = True
     max_heading_rate: float | None = None
     sensor_noise: float | None = None
-    along_path_a: tuple[float, ...] | None = None
-    along_path_gamma: tuple[float, ...] | None = None
+    along_path: str = "auto"
 
 
 @dataclass(frozen=True)
