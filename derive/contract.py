@@ -91,6 +91,7 @@ ROBUST = {
     "AP_TAU": (0.5, "R16: the along-path LQG's gust model: the correlation time of the gust acceleration (s)"),
     "AP_DRAG": (0.34, "R16: the along-path LQG's model: linear drag per kg (1/s)"),
     "AP_NU": (2.0, "R16: the LQG only while its mean-square innovation is within AP_NU times the design's (the sensor as designed)"),
+    "AP_NU_ON": (1.25, "R16: the LQG's share rises only while its mean-square innovation is within AP_NU_ON times the design's (held up to AP_NU)"),
     "AP_NU_TAU": (1.0, "R16: time constant of the LQG's mean-square innovation (s)"),
 }
 

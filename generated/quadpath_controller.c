@@ -1107,8 +1107,10 @@ static int qp_law_step(qp_controller *c, const qp_measurement *meas, qp_real F_o
         if (c->ap_age < n_start) c->ap_age += 1;
         if (status == QP_OK && !reinit && c->hold_left == 0 && c->sync_left == 0 && c->ap_age >= n_start
             && QP_FABS(c->beta - QP_R(1.0)) <= QP_AP_BAND && c->ap_nu <= QP_AP_NU * gn->nu_s) {
-            qp_real m = c->ap_mix + dt / QP_AP_RAMP;
-            c->ap_mix = m > QP_R(1.0) ? QP_R(1.0) : m;
+            if (c->ap_nu <= QP_AP_NU_ON * gn->nu_s) { /* rising only while the LQG's model fits */
+                qp_real m = c->ap_mix + dt / QP_AP_RAMP;
+                c->ap_mix = m > QP_R(1.0) ? QP_R(1.0) : m;
+            }
         } else {
             c->ap_mix = QP_R(0.0);
         }

@@ -59,6 +59,7 @@ extern "C" {
 #define QP_AP_BAND QP_R(0.35)  /* R16: the along-path LQG only while |beta - 1| <= AP_BAND (the model's inertia holds) */
 #define QP_AP_DRAG QP_R(0.34)  /* R16: the along-path LQG's model: linear drag per kg (1/s) */
 #define QP_AP_NU QP_R(2.0)  /* R16: the LQG only while its mean-square innovation is within AP_NU times the design's (the sensor as designed) */
+#define QP_AP_NU_ON QP_R(1.25)  /* R16: the LQG's share rises only while its mean-square innovation is within AP_NU_ON times the design's (held up to AP_NU) */
 #define QP_AP_NU_TAU QP_R(1.0)  /* R16: time constant of the LQG's mean-square innovation (s) */
 #define QP_AP_RAMP QP_R(0.5)  /* R16: the along-path control moves from the law's to the LQG's over this time (s) */
 #define QP_AP_START QP_R(3.0)  /* R16: the along-path LQG does not fly before this long after the first sample or a rejoin (s) */

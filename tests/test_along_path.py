@@ -300,7 +300,58 @@ def test_a_sensor_noisier_than_declared_leaves_the_channel_to_the_law(monkeypatc
     assert np.max(h[:, 1]) == 0.0 and not flight.summary["diverged"]
     assert flight.summary["max_dist_after_transient"] < 0.01
     monkeypatch.setattr(law, "AP_NU", 1e9)
+    monkeypatch.setattr(law, "AP_NU_ON", 1e9)
     blind, h = _mix_history("circle", noise=2e-3, declared=5e-4, duration=10.0)
     assert np.max(h[:, 1]) == 1.0
     assert blind.summary["max_dist_after_transient"] > 5.0 * flight.summary["max_dist_after_transient"]
     assert blind.summary["rotor_saturation_fraction"] > 0.05
+
+
+def test_the_lqg_waits_for_its_model_to_fit_after_a_rejoin(monkeypatch):
+    """Found by the fault sweep: the surface at 3 m/s, the vehicle teleported 0.3 m inward at 8 s. After
+    the rejoin the law's along-path speed still swings by 0.15 m/s at 3 s, where the LQG's estimate lags
+    (its model knows small gust accelerations); its share ramped in there kicked the vehicle (3.2 cm at
+    the matrix's check against the law's 0.7). Its share now rises only while its mean-square innovation
+    is within AP_NU_ON (1.25) times the design's: back within 0.1 cm."""
+    import quadpath.control.observer_law as law
+
+    import bench.robust as br
+
+    name, speed, t_fault = "surface", 3.0, 8.0
+    longest = max(br.SWEEP_TIMES) + 3.0 + br.BACK_AFTER + br.STAY
+    path = br._long_enough(name, speed, longest)
+    entry = {"type": "teleport", "time": t_fault, "offset": [0.0, 0.0, 0.0]}
+    calm = br.fly(name, "python", speed=speed, duration=longest, path=path)
+    entry["offset"] = [float(v) for v in 0.3 * br._normals(calm, [t_fault])[t_fault]]
+    duration = br.fault_end(entry) + br.BACK_AFTER + br.STAY
+    flight = br.fly(name, "python", speed=speed, duration=duration, path=path, faults=[entry])
+    assert flight.summary["gains"]["along_path"] == "lqg"
+    worst, _F = br.recovery(flight, entry)
+    assert worst <= 0.005
+    monkeypatch.setattr(law, "AP_NU_ON", law.AP_NU)  # rising wherever the monitor allows the LQG at all
+    eager = br.fly(name, "python", speed=speed, duration=duration, path=path, faults=[entry])
+    assert br.recovery(eager, entry)[0] > br.BACK_WITHIN
+
+
+def test_tight_fast_turns_keep_the_law_and_their_yaw():
+    """The LQG's attitude jitter couples into the yaw at high heading rates: the figure-eight (radius of
+    curvature 0.45 m) at 1.8 m/s with 0.5 mm of noise flew 2.4 degrees of yaw error with it, 0.45 with the
+    law. The rule refuses it above TURN_RATE_MAX (3.5 rad/s) of heading rate; at 1.5 m/s (3.3 rad/s) it
+    keeps it and the yaw within 1 degree."""
+    from quadpath.control.along_path import TURN_RATE_MAX, turn_rate
+    from quadpath.scenario.build import build_path
+
+    assert along_path_gains(crazyflie(), 5e-4, 1.0, 0.002, TURN_RATE_MAX + 0.1)[0] is None
+    assert along_path_gains(crazyflie(), 5e-4, 1.0, 0.002, TURN_RATE_MAX)[0] is not None
+    sc = _scenario("figure-eight")
+    path = build_path(sc.path, sc.source)
+    assert turn_rate(path, 1.0, 4.0) == pytest.approx(1.0 / 0.45, rel=0.02)
+    assert turn_rate(path, 3.0, 4.0) == 4.0  # the governor's bound
+    for speed, want in ((1.5, "lqg"), (1.8, "law")):
+        data = tomllib.loads(resolve_scenario("figure-eight").read_text())
+        data["reference"]["speed"] = speed
+        data["simulation"]["engine"] = "c"
+        data["disturbances"] = {"noise_position": 5e-4, "noise_yaw": 5e-4, "seed": 41}
+        s = run_scenario(parse_scenario(data, "figure-eight.toml")).summary
+        assert s["gains"]["along_path"] == want, speed
+        assert s["max_yaw_error_after_transient_deg"] < 1.0 and s["objective_5_met"], speed

@@ -19,8 +19,11 @@ paper's law, which holds the inertia range and the attitude-rate noise):
   ``E[4 y^2 + y'^2 + RHO u^2]``; ``RHO`` sets the noise's RMS of ``u`` to that of ``(p + 1)^5`` at
   k = 50 at 500 Hz (``bench.gust_limit``; the Crazyflie 16.6 % of hover per rotor, the 1 kg preset 96 %).
 * Rule (:func:`along_path_gains`): taken with the default gains when the sensor is the design's (at
-  most 0.5 mm declared) and its rotor-force cost is within ``ROTOR_NOISE_BUDGET`` (20 % of hover);
-  else the channel flies the law alone.
+  most 0.5 mm declared), its rotor-force cost is within ``ROTOR_NOISE_BUDGET`` (20 % of hover) and the
+  flight's heading rate stays within ``TURN_RATE_MAX`` (3.5 rad/s: the LQG's attitude jitter couples into
+  the yaw at high heading rates; the figure-eight with 0.5 mm of noise at 1.7 / 1.8 / 2 m/s, up to 3.8 /
+  4 / 4 rad/s, missed the 1 degree yaw bound with 1.69 / 2.38 / 3.49 degrees where the law keeps 0.36 /
+  0.45 / 0.62, at 1.5 m/s, 3.3 rad/s, 0.56); else the channel flies the law alone.
 
 In flight (docs/architecture.md steps 6 and 7f, :class:`AlongPathLQG`) the LQG is an addition to the
 law: the law's observer stays ``z[0]`` (the gate, blind flight, re-acquisition, re-sync and the inertia
@@ -31,7 +34,11 @@ or re-sync, while ``|beta - 1| <= AP_BAND`` and while its mean-square innovation
 ``AP_NU_TAU``) is within ``AP_NU`` times the design's ``nu_s``: a sensor noisier than the design's (the
 innovation is the measurement noise to within microns) drives the rotors beyond the budget (flown at 2 mm
 with the 0.5 mm design the Crazyflie's rotors saturated and the helix diverged after a 20 ms gap); then,
-and on anything else, the channel flies the law alone.
+and on anything else, the channel flies the law alone. The share rises only while the mean-square
+innovation is within ``AP_NU_ON`` (1.25) times the design's (held between the two): after a rejoin at 3 m/s
+the law's along-path speed still swung by 0.15 m/s when ``AP_START`` had passed, the LQG's estimate lagged
+it, and its share ramped in there kicked the vehicle (the surface, 3.2 cm against the law's 0.7 at the
+fault matrix's check; 0.1 cm with the gate).
 """
 
 from __future__ import annotations
@@ -53,6 +60,7 @@ JERK_WALK = 0.01  # m^2 s^-5: intensity of the white jerk walk (the snap-level m
 WEIGHTS = (4.0, 1.0)  # LQR weights of y^2 and y'^2
 RHO = 2.5598e-12  # LQR weight of u^2: the noise's RMS of u of (p + 1)^5 at k = 50, 500 Hz
 ROTOR_NOISE_BUDGET = 0.2  # RMS rotor-force fluctuation from the noise, fraction of the hover force per rotor
+TURN_RATE_MAX = 3.5  # rad/s: the highest heading rate V kappa of the flight the rule gives the LQG for
 ORDER = 5
 
 
@@ -145,19 +153,34 @@ def rotor_noise(vehicle: Vehicle, v_rms: float, g: float = G) -> float:
     return v_rms * vehicle.J0 / (vehicle.l_arm * vehicle.m * g * g)
 
 
-def along_path_gains(vehicle: Vehicle, noise: float, r: float, dt: float,
+def along_path_gains(vehicle: Vehicle, noise: float, r: float, dt: float, turn_rate: float = 0.0,
                      g: float = G) -> tuple[tuple | None, tuple | None, float | None, float]:
     """``(kf, kc, nu, cost)`` for the default gains at bandwidth scale ``r``
     (:mod:`quadpath.control.bandwidth`): the LQG when the sensor is the one it was designed for
     (``r = 1``: at most 0.5 mm declared) and its rotor-force cost (:func:`rotor_noise` at
-    ``max(noise, DESIGN_NOISE)``) is within ``ROTOR_NOISE_BUDGET``, else ``(None, None, None, cost)``: the law
+    ``max(noise, DESIGN_NOISE)``) is within ``ROTOR_NOISE_BUDGET`` and the flight's highest heading rate
+    ``turn_rate`` (rad/s, :func:`turn_rate`) within ``TURN_RATE_MAX``, else ``(None, None, None, cost)``: the law
     alone (a noisier sensor slows the whole loop by ``r``; a faster along-path design there diverged
     after a 3 s dropout and a 0.5 m measurement offset with 1 mm of noise, where the law recovers)."""
     kf, kc, nu = design(dt)
     cost = rotor_noise(vehicle, max(float(noise), DESIGN_NOISE) * snap_noise(kf, kc, dt), g)
-    if r == 1.0 and cost <= ROTOR_NOISE_BUDGET:
+    if r == 1.0 and cost <= ROTOR_NOISE_BUDGET and turn_rate <= TURN_RATE_MAX:
         return kf, kc, nu, cost
     return None, None, None, cost
+
+
+def turn_rate(path, speed: float, heading_rate_max: float, samples: int = 2000) -> float:
+    """The highest heading rate ``min(speed kappa, heading_rate_max)`` (rad/s) over ``samples`` points of
+    ``path`` (the governor holds ``V kappa`` within its bound)."""
+    from quadpath.control.reference import curvature
+
+    a, b = path.s_range
+    kappa = 0.0
+    for s in np.linspace(a, b, samples):
+        k = curvature(path.jet_flat(float(s)))
+        if math.isfinite(k):
+            kappa = max(kappa, k)
+    return min(float(speed) * kappa, float(heading_rate_max))
 
 
 class AlongPathLQG:

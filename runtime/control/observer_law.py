@@ -101,6 +101,7 @@ AP_BAND = ROBUST["AP_BAND"][0]
 AP_RAMP = ROBUST["AP_RAMP"][0]
 AP_NU = ROBUST["AP_NU"][0]
 AP_NU_TAU = ROBUST["AP_NU_TAU"][0]
+AP_NU_ON = ROBUST["AP_NU_ON"][0]
 
 
 class ObserverController:
@@ -552,7 +553,8 @@ class ObserverController:
             if (good and not reinit and self.hold_left == 0 and self.sync_left == 0
                     and self.ap_age >= self.n_ap_start and abs(self.inertia.beta - 1.0) <= AP_BAND
                     and self.ap_nu <= AP_NU * gains.nu_s):
-                self.ap_mix = min(1.0, self.ap_mix + self._ap_step)
+                if self.ap_nu <= AP_NU_ON * gains.nu_s:  # rising only while the LQG's model fits
+                    self.ap_mix = min(1.0, self.ap_mix + self._ap_step)
             else:
                 self.ap_mix = 0.0
             w[0] = w[0] + self.ap_mix * (wg - w[0])
