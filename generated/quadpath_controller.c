@@ -390,16 +390,17 @@ static int qp_state_finite(const qp_controller *c)
 static qp_real qp_lqg_step(const qp_observer *ob, const qp_gains *gn, qp_real zeta[QP_LQG], qp_real u,
                            int measured, qp_real y)
 {
-    qp_real r;
+    qp_real r = QP_R(0.0);
     int i, m;
     for (i = 0; i < QP_LQG; ++i) {
         qp_real acc = ob->Phi_s[i][i] * zeta[i];
         for (m = i + 1; m < QP_LQG; ++m) acc += ob->Phi_s[i][m] * zeta[m];
         zeta[i] = acc + ob->Gam_s[i] * u;
     }
-    r = y - zeta[0];
-    if (measured)
+    if (measured) {
+        r = y - zeta[0];
         for (i = 0; i < QP_LQG; ++i) zeta[i] = zeta[i] + gn->kf_s[i] * r;
+    }
     return r;
 }
 
@@ -447,8 +448,9 @@ int qp_init(qp_controller *c, const qp_params *params, const qp_gains *gains, co
     }
     for (i = 0; i < QP_LQG; ++i) {
         if (gains->lqg && !qp_finite(observer->Gam_s[i])) return QP_EINVAL_OBSERVER;
-        for (j = 0; j < QP_LQG; ++j)
-            if (gains->lqg && !qp_finite(observer->Phi_s[i][j])) return QP_EINVAL_OBSERVER;
+        for (j = 0; j < QP_LQG; ++j) /* finite, upper triangular (the step sums each row from the diagonal) */
+            if (gains->lqg && (!qp_finite(observer->Phi_s[i][j]) || (j < i && observer->Phi_s[i][j] != QP_R(0.0))))
+                return QP_EINVAL_OBSERVER;
     }
     c->observer = *observer;
     c->params = *params;
@@ -963,7 +965,7 @@ static int qp_law_step(qp_controller *c, const qp_measurement *meas, qp_real F_o
             /* R16: the LQG over the sample (measured on a good sample, blind otherwise), kept as its difference
                from z[0]; where z[0] was set (re-acquired position, dead reckoning's start) the difference is 0 */
             int measured = status == QP_OK && !reinit;
-            qp_real r = qp_lqg_step(ob, gn, zg, c->bu_prev[0], measured, xi1[0]);
+            qp_real r = qp_lqg_step(ob, gn, zg, c->bu_prev[0], measured, measured ? xi1[0] : QP_R(0.0));
             for (i = 0; i < 4; ++i) c->ap_e[i] = zg[i] - c->z[0][i];
             c->ap_e[4] = zg[4];
             if (measured) c->ap_nu = c->ap_nu + (dt / QP_AP_NU_TAU) * (r * r - c->ap_nu);

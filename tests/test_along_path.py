@@ -141,7 +141,7 @@ def test_rotor_noise_scales_with_the_vehicle_as_the_torque_over_the_hover_force(
 
 
 def test_the_rule_gives_the_lqg_where_the_rotors_afford_it():
-    """At 0.5 mm the LQG costs 16.6 % of hover per rotor on the Crazyflie (taken) and 96 % on the 1 kg
+    """At 0.5 mm the LQG costs 16.5 % of hover per rotor on the Crazyflie (taken) and 96 % on the 1 kg
     vehicle (refused: it keeps the law); a quieter declaration is judged at 0.5 mm; a noisier sensor
     keeps the law (the bandwidth rule slows every channel)."""
     cf, kg = crazyflie(), one_kg()
@@ -182,8 +182,22 @@ def test_a_bad_along_path_choice_names_the_key():
         _scenario("circle", along_path="gust")
 
 
+def test_a_programmatic_along_path_choice_is_checked_by_name():
+    from dataclasses import replace
+
+    sc = _scenario("circle")
+    with pytest.raises(ScenarioError, match="controller.along_path: expected 'auto', 'law' or 'lqg'"):
+        build_gains(replace(sc.controller, along_path="LQG"), sc.source, 5e-4, crazyflie())
+
+
 def test_gains_validate_the_lqg_by_name():
     g = default_gains()
+    for bad in ("abc", [[1.0] * 5], {1: 2}, [1.0] * 4):
+        with pytest.raises(ValueError, match="kf_s: expected 5 finite"):
+            Gains(gamma=g.gamma, a=g.a, k=30.0, N=1e4, kf_s=bad, kc_s=(1.0,) * 5, nu_s=1e-7)
+    for bad in ("x", [1.0], True, 0.0):
+        with pytest.raises(ValueError, match="nu_s: expected a positive"):
+            Gains(gamma=g.gamma, a=g.a, k=30.0, N=1e4, kf_s=(1.0,) * 5, kc_s=(1.0,) * 5, nu_s=bad)
     with pytest.raises(ValueError, match="kf_s, kc_s, nu_s: expected all three"):
         Gains(gamma=g.gamma, a=g.a, k=30.0, N=1e4, kf_s=(1.0,) * 5)
     with pytest.raises(ValueError, match="kc_s: expected 5 finite"):

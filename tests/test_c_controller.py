@@ -202,7 +202,8 @@ def test_qp_init_rejects_tables_that_are_not_finite_or_for_another_dt():
     c = CController(Circle(radius=1.5), crazyflie(), _lqg_gains(), SPEED, DT)
     good = c._observer
     for field, index, value in (("Ad", (2, 3), math.nan), ("Bu", (1,), math.inf), ("tz", (1,), 2 * DT),
-                                ("Phi_s", (0, 4), math.inf), ("Gam_s", (3,), math.nan)):
+                                ("Phi_s", (0, 4), math.inf), ("Gam_s", (3,), math.nan),
+                                ("Phi_s", (3, 1), 1e-3)):  # R16: Phi_s upper triangular
         bad = type(good).from_buffer_copy(good)
         np.ctypeslib.as_array(getattr(bad, field))[index] = value
         c._observer = bad
@@ -797,6 +798,54 @@ def test_random_measurement_sequences_match_python_step_by_step(along_path):
     assert worst <= 1e-9
     if along_path == "lqg":
         assert py.ap_mix == c._c.ap_mix and np.array_equal(py._e, np.ctypeslib.as_array(c._c.ap_e))
+
+
+class _LqgShadow(Shadow):
+    """Shadow that also compares the along-path LQG's state, innovation statistic and share at every step."""
+
+    def step(self, t, x, y, z, yaw):
+        out = super().step(t, x, y, z, yaw)
+        c = self.c._c
+        self.lqg_records.append((np.array(self._e), self.ap_nu, self.ap_mix,
+                                 np.ctypeslib.as_array(c.ap_e).copy(), float(c.ap_nu), float(c.ap_mix)))
+        return out
+
+
+class _FaultyNoise(DropoutNoise):
+    """0.5 mm noise, a dropout of 80 samples (past N_JUMP + 1: dead reckoning's start) from sample 4000, three
+    Inf samples at 7000 and a 0.3 m measurement offset from sample 8000 on."""
+
+    def __call__(self, x, y, z, yaw):
+        k = self.n
+        x, y, z, yaw = super().__call__(x, y, z, yaw)
+        if 4000 <= k < 4080:
+            x = math.nan
+        if 7000 <= k < 7003:
+            y = math.inf
+        if k >= 8000:
+            x = x + 0.3
+        return x, y, z, yaw
+
+
+def test_the_along_path_lqg_is_the_same_in_c_step_by_step_through_faults():
+    """R16 twins bit for bit while the LQG flies (0.5 mm, its design noise) and through its degraded
+    modes: a dropout past dead reckoning's start, non-finite samples, a persistent 0.3 m offset (a jump,
+    re-acquisition and re-sync): ap_e, ap_nu, ap_mix and the forces identical at every step, the share
+    at 1 before the faults and back at 1 after them."""
+    path = helix()
+    ctrl = _LqgShadow(path, drive="python", gains=_lqg_gains())
+    ctrl.lqg_records = []
+    res = simulate(path, ctrl, 26.0, initial_state(path, offset_e1=0.1, offset_e2=0.1),
+                   noise=_FaultyNoise(first=10**9, last=10**9, position=5e-4))
+    assert max_relative_force_gap(ctrl.records) == 0.0
+    assert all(sp == sc for _Fp, sp, _Fc, sc in ctrl.records)
+    for e_p, nu_p, mix_p, e_c, nu_c, mix_c in ctrl.lqg_records:
+        assert np.array_equal(e_p, e_c) and nu_p == nu_c and mix_p == mix_c
+    mix = np.array([r[2] for r in ctrl.lqg_records])
+    statuses = np.array([r[1] for r in ctrl.records])
+    assert np.all(mix[3800:4000] == 1.0) and np.all(mix[4000:4080] == 0.0)
+    assert np.any(statuses == 5) and mix[-1] == 1.0
+    assert np.max(res["dist"][-500:]) < 0.31  # the vehicle flies the biased measurement onto the path: 0.3 m off
 
 
 def test_codegen_curve_emits_spline_tables(tmp_path):

@@ -17,7 +17,7 @@ paper's law, which holds the inertia range and the attitude-rate noise):
   position measured with ``DESIGN_NOISE`` (0.5 mm). ``d / tau^2 - c y'''`` is the law's lumped term.
 * Estimator: the steady-state current-estimate Kalman filter of that model; feedback: the LQR of
   ``E[4 y^2 + y'^2 + RHO u^2]``; ``RHO`` sets the noise's RMS of ``u`` to that of ``(p + 1)^5`` at
-  k = 50 at 500 Hz (``bench.gust_limit``; the Crazyflie 16.6 % of hover per rotor, the 1 kg preset 96 %).
+  k = 50 at 500 Hz (``bench.gust_limit``; the Crazyflie 16.5 % of hover per rotor, the 1 kg preset 96 %).
 * Rule (:func:`along_path_gains`): taken with the default gains when the sensor is the design's (at
   most 0.5 mm declared), its rotor-force cost is within ``ROTOR_NOISE_BUDGET`` (20 % of hover) and the
   flight's heading rate stays within ``TURN_RATE_MAX`` (3.5 rad/s: the LQG's attitude jitter couples into
@@ -55,7 +55,7 @@ AP_TAU = ROBUST["AP_TAU"][0]  # s, the gust's correlation time
 AP_DRAG = ROBUST["AP_DRAG"][0]  # 1/s, linear drag per kg
 AP_NU = ROBUST["AP_NU"][0]
 AP_NU_TAU = ROBUST["AP_NU_TAU"][0]
-GUST_ACC = 0.34 * 0.3  # m/s^2 RMS per axis: the campaign's 0.3 m/s gust through 0.34 N s/m per kg
+GUST_ACC = AP_DRAG * 0.3  # m/s^2 RMS per axis: the campaign's 0.3 m/s gust through 0.34 N s/m per kg
 JERK_WALK = 0.01  # m^2 s^-5: intensity of the white jerk walk (the snap-level model error)
 WEIGHTS = (4.0, 1.0)  # LQR weights of y^2 and y'^2
 RHO = 2.5598e-12  # LQR weight of u^2: the noise's RMS of u of (p + 1)^5 at k = 50, 500 Hz
@@ -178,6 +178,8 @@ def turn_rate(path, speed: float, heading_rate_max: float, samples: int = 2000) 
     kappa = 0.0
     for s in np.linspace(a, b, samples):
         k = curvature(path.jet_flat(float(s)))
+        if math.isinf(k):  # a zero tangent: the governor's bound holds the rate
+            return float(heading_rate_max)
         if math.isfinite(k):
             kappa = max(kappa, k)
     return min(float(speed) * kappa, float(heading_rate_max))

@@ -132,15 +132,22 @@ class Gains:
         if not (self.kf_s is None) == (self.kc_s is None) == (self.nu_s is None):
             raise ValueError("kf_s, kc_s, nu_s: expected all three (the along-path LQG) or none")
         if self.nu_s is not None:
-            nu = float(self.nu_s)
+            try:
+                nu = math.nan if isinstance(self.nu_s, bool) else float(self.nu_s)
+            except (TypeError, ValueError):
+                nu = math.nan
             if not math.isfinite(nu) or nu <= 0:
                 raise ValueError(f"nu_s: expected a positive finite number, got {self.nu_s!r}")
             object.__setattr__(self, "nu_s", nu)
         for name in ("kf_s", "kc_s"):
             value = getattr(self, name)
             if value is not None:
-                v = tuple(float(x) for x in np.asarray(value, dtype=float).ravel())
-                if len(v) != 5 or not all(math.isfinite(x) for x in v):
+                try:
+                    arr = np.asarray(value, dtype=float)
+                except (TypeError, ValueError):
+                    arr = np.full(0, np.nan)
+                v = tuple(float(x) for x in arr.ravel())
+                if arr.ndim != 1 or len(v) != 5 or not all(math.isfinite(x) for x in v):
                     raise ValueError(f"{name}: expected 5 finite numbers, got {value!r}")
                 object.__setattr__(self, name, v)
 

@@ -210,7 +210,8 @@ def build_vehicles(scenario: Scenario):
 
 # -------------------------------------------------------------------------------- controller
 _GAIN_KEYS = {"gamma": "gamma", "a": "a", "k": "k", "N": "saturation", "poles": "poles",
-              "lam": "poles", "sensor_noise": "sensor_noise"}
+              "lam": "poles", "sensor_noise": "sensor_noise", "along_path": "along_path",
+              "kf_s": "along_path", "kc_s": "along_path", "nu_s": "along_path"}
 
 
 def build_gains(spec: ControllerSpec, source: str = "scenario.toml", noise: float = 0.0, vehicle=None,
@@ -232,6 +233,8 @@ def build_gains(spec: ControllerSpec, source: str = "scenario.toml", noise: floa
     try:
         r = 1.0
         kf_s = kc_s = nu_s = None
+        if spec.along_path not in ("auto", "law", "lqg"):
+            raise ValueError(f"along_path: expected 'auto', 'law' or 'lqg', got {spec.along_path!r}")
         default_bandwidth = spec.type == "observer" and spec.k is None and spec.poles is None and spec.gamma is None
         if default_bandwidth:
             declared = spec.sensor_noise if spec.sensor_noise is not None else noise
@@ -300,7 +303,8 @@ def build_controller(scenario: Scenario, path, model):
     :class:`quadpath.control.StateFeedbackController` (eq. 21)."""
     c = scenario.controller
     turn = 0.0
-    if c.type == "observer" and c.along_path == "auto":  # R16's rule: the flight's highest heading rate
+    if (c.type == "observer" and c.along_path == "auto" and c.k is None and c.poles is None and c.gamma is None
+            and c.a is None):  # R16's rule: the flight's highest heading rate
         from quadpath.control.along_path import turn_rate
         from quadpath.control.reference import as_heading_rate
 
