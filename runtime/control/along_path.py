@@ -53,8 +53,6 @@ from scipy.linalg import expm, solve_discrete_are, solve_discrete_lyapunov
 
 AP_TAU = ROBUST["AP_TAU"][0]  # s, the gust's correlation time
 AP_DRAG = ROBUST["AP_DRAG"][0]  # 1/s, linear drag per kg
-AP_NU = ROBUST["AP_NU"][0]
-AP_NU_TAU = ROBUST["AP_NU_TAU"][0]
 GUST_ACC = AP_DRAG * 0.3  # m/s^2 RMS per axis: the campaign's 0.3 m/s gust through 0.34 N s/m per kg
 JERK_WALK = 0.01  # m^2 s^-5: intensity of the white jerk walk (the snap-level model error)
 WEIGHTS = (4.0, 1.0)  # LQR weights of y^2 and y'^2
@@ -193,7 +191,9 @@ class AlongPathLQG:
         Phi, Gam = model(dt)
         self.kf = tuple(float(v) for v in kf)
         self.kc = tuple(float(v) for v in kc)
-        self._rows = [tuple(float(v) for v in Phi[i]) + (float(Gam[i]),) for i in range(ORDER)]
+        if np.any(np.tril(Phi, -1) != 0.0):
+            raise ValueError("the along-path LQG's Phi must be upper triangular (its model's A is)")
+        self._rows = [(tuple(float(v) for v in Phi[i, i:]), float(Gam[i])) for i in range(ORDER)]
 
     @staticmethod
     def zeta(z0, e) -> list[float]:
@@ -206,10 +206,15 @@ class AlongPathLQG:
         return [zeta[0] - z0[0], zeta[1] - z0[1], zeta[2] - z0[2], zeta[3] - z0[3], zeta[4]]
 
     def propagate(self, zeta, u: float) -> list[float]:
-        """``Phi zeta + Gam u``: one sample with no measurement."""
-        z0, z1, z2, z3, z4 = zeta
-        return [((((p0 * z0 + p1 * z1) + p2 * z2) + p3 * z3) + p4 * z4) + g * u
-                for p0, p1, p2, p3, p4, g in self._rows]
+        """``Phi zeta + Gam u``: one sample with no measurement (``Phi`` upper triangular: row i summed
+        from the diagonal, left to right, as in C)."""
+        out = []
+        for i, (row, g) in enumerate(self._rows):
+            acc = row[0] * zeta[i]
+            for m in range(1, len(row)):
+                acc = acc + row[m] * zeta[i + m]
+            out.append(acc + g * u)
+        return out
 
     def update(self, zeta, u: float, y: float) -> tuple[list[float], float]:
         """One sample with the measurement ``y`` (current-estimate form): predict, then correct;

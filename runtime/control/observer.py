@@ -127,14 +127,9 @@ def open_loop_matrices(dt: float) -> tuple[np.ndarray, np.ndarray]:
     return T, c
 
 
-def _rows(Ad, By0, By1, Bu) -> list[tuple[float, ...]]:
-    """Per output entry m: (Ad[m, 0..4], By0[m], By1[m], Bu[m]) as floats."""
-    return [(*Ad[m].tolist(), float(By0[m]), float(By1[m]), float(Bu[m])) for m in range(ORDER)]
-
-
 class ObserverBank:
-    """Four identical extended observers (one per channel sigma, e1, e2, dphi), first-order hold on
-    the measurement (module docstring).
+    """Four identical extended observers (one per channel sigma, e1, e2, dphi), first-order
+    hold on the measurement (module docstring).
 
     ``z`` is a (4, 5) array: ``z[j] = (xi^1_j, xi^2_j, xi^3_j, xi^4_j, sigma^_j)``.
     """
@@ -146,7 +141,8 @@ class ObserverBank:
         self.Ad, self.By0, self.By1, self.Bu = discretize_foh(self.a, self.k, self.dt)
         self.T, self.c = open_loop_matrices(self.dt)
         # per output entry m: (Ad[m, 0..4], By0[m], By1[m], Bu[m]) and (T[m, 0..4], c[m]) as floats
-        self._foh = _rows(self.Ad, self.By0, self.By1, self.Bu)
+        self._foh = [(*self.Ad[m].tolist(), float(self.By0[m]), float(self.By1[m]), float(self.Bu[m]))
+                     for m in range(ORDER)]
         self._open = [(*self.T[m].tolist(), float(self.c[m])) for m in range(ORDER)]
         self.z = np.zeros((CHANNELS, ORDER))
 

@@ -172,8 +172,7 @@ class ObserverController:
         self._lg = self.l * self.g
         self._mixer = ExtensionForces(vehicle, self.g, self.l, self.limit_forces)
         self.observer = ObserverBank(gains.a, gains.k, dt)
-        self.separate = gains.lqg  # R16: the along-path LQG beside the law
-        self._lqg = AlongPathLQG(gains.kf_s, gains.kc_s, dt) if gains.lqg else None
+        self._lqg = AlongPathLQG(gains.kf_s, gains.kc_s, dt) if gains.lqg else None  # R16: beside the law
         self.a_lat = lateral_acceleration_bound(self.g, self.l)
         self.max_heading_rate = as_heading_rate(max_heading_rate)
         self.n_hold = math.floor(HOLD_K / (gains.k * dt) + 0.5)
@@ -394,8 +393,8 @@ class ObserverController:
             gate.bad()
         # 6. observer over [t_{k-1}, t_k]
         observer = self.observer
-        sep = self.separate  # R16: the along-path LQG runs beside z[0], its state kept as e against z[0]
-        lqg = self._lqg
+        lqg = self._lqg  # R16: the along-path LQG runs beside z[0], its state kept as e against z[0]
+        sep = lqg is not None
         if not first:
             if sep:
                 zg = lqg.zeta(observer.z[0].tolist(), self._e)  # before the update
@@ -543,7 +542,7 @@ class ObserverController:
         cross = self.cross
         snaps = cross.set_snaps()  # R14: e1, e2 against the cross-track references, their snaps fed forward
         w = [-Z[0][4] - g1 * xi1[0] - g2 * Z[0][1] - g3 * Z[0][2] - g4 * Z[0][3]]
-        if self.separate:
+        if sep:
             # R16: in nominal flight the along-path control moves from the law's to the LQG's: AP_START after
             # the first sample or a rejoin, while beta says the model's inertia holds and the innovation the
             # sensor's design noise; any degraded sample, hold or re-sync is flown with the law's alone

@@ -76,24 +76,6 @@ def observer_coefficients(poles: Sequence[complex] | None = None) -> tuple:
     return tuple(float(v) for v in c[1:])
 
 
-def _gamma_of(name: str, value) -> tuple:
-    gamma = tuple(float(v) for v in np.asarray(value, dtype=float).ravel())
-    if len(gamma) != 4 or not all(math.isfinite(v) for v in gamma):
-        raise ValueError(f"{name}: expected 4 finite numbers, got {value!r}")
-    if np.any(np.roots([1.0, gamma[3], gamma[2], gamma[1], gamma[0]]).real >= 0):
-        raise ValueError(f"{name}: p^4 + g4 p^3 + g3 p^2 + g2 p + g1 must be Hurwitz, got {gamma}")
-    return gamma
-
-
-def _a_of(name: str, value) -> tuple:
-    a = tuple(float(v) for v in np.asarray(value, dtype=float).ravel())
-    if len(a) != 5 or not all(math.isfinite(v) for v in a):
-        raise ValueError(f"{name}: expected 5 finite numbers, got {value!r}")
-    if np.any(np.roots([1.0, *a]).real >= 0):
-        raise ValueError(f"{name}: p^5 + a1 p^4 + ... + a5 must be Hurwitz, got {a}")
-    return a
-
-
 @dataclass(frozen=True)
 class Gains:
     """Controller gains shared by the Python and C controllers (docs/architecture.md).
@@ -117,6 +99,16 @@ class Gains:
     nu_s: float | None = None
 
     def __post_init__(self) -> None:
+        gamma = tuple(float(v) for v in np.asarray(self.gamma, dtype=float).ravel())
+        if len(gamma) != 4 or not all(math.isfinite(v) for v in gamma):
+            raise ValueError(f"gamma: expected 4 finite numbers, got {self.gamma!r}")
+        if np.any(np.roots([1.0, gamma[3], gamma[2], gamma[1], gamma[0]]).real >= 0):
+            raise ValueError(f"gamma: p^4 + g4 p^3 + g3 p^2 + g2 p + g1 must be Hurwitz, got {gamma}")
+        a = tuple(float(v) for v in np.asarray(self.a, dtype=float).ravel())
+        if len(a) != 5 or not all(math.isfinite(v) for v in a):
+            raise ValueError(f"a: expected 5 finite numbers, got {self.a!r}")
+        if np.any(np.roots([1.0, *a]).real >= 0):
+            raise ValueError(f"a: p^5 + a1 p^4 + ... + a5 must be Hurwitz, got {a}")
         k = float(self.k)
         if not math.isfinite(k) or k <= 0:
             raise ValueError(f"k: expected a positive finite number, got {self.k!r}")
@@ -125,8 +117,8 @@ class Gains:
             N = np.repeat(N, 4)
         if N.size != 4 or not np.all(np.isfinite(N)) or np.any(N <= 0):
             raise ValueError(f"N: expected 4 positive finite levels (or one), got {self.N!r}")
-        object.__setattr__(self, "gamma", _gamma_of("gamma", self.gamma))
-        object.__setattr__(self, "a", _a_of("a", self.a))
+        object.__setattr__(self, "gamma", gamma)
+        object.__setattr__(self, "a", a)
         object.__setattr__(self, "k", k)
         object.__setattr__(self, "N", tuple(float(v) for v in N))
         if not (self.kf_s is None) == (self.kc_s is None) == (self.nu_s is None):

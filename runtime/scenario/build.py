@@ -215,7 +215,7 @@ _GAIN_KEYS = {"gamma": "gamma", "a": "a", "k": "k", "N": "saturation", "poles": 
 
 
 def build_gains(spec: ControllerSpec, source: str = "scenario.toml", noise: float = 0.0, vehicle=None,
-                turn_rate: float = 0.0):
+                path=None, speed: float = 0.0):
     """:class:`quadpath.control.tuning.Gains` from ``[controller]``: gamma explicit or from
     ``poles`` (all closed-loop poles at -poles, eq. 21), observer ``a`` (default (p+1)^5), ``k``
     and ``saturation`` N; missing values come from :func:`quadpath.control.tuning.default_gains`.
@@ -223,12 +223,13 @@ def build_gains(spec: ControllerSpec, source: str = "scenario.toml", noise: floa
     ``controller.sensor_noise``, else ``noise`` (the scenario's position noise), through
     :func:`quadpath.control.bandwidth.bandwidth_scale` (observer k r, poles r); with the model
     ``vehicle`` given and ``along_path = "auto"``, the along-path channel then gets its LQG where the
-    vehicle affords it and the flight's highest heading rate ``turn_rate`` (rad/s) is within its bound
+    vehicle affords it and the highest heading rate of ``path`` flown at ``speed`` is within its bound
     (R16, :func:`quadpath.control.along_path.along_path_gains`); ``"lqg"`` gives it
     always (its filter designed for the declared noise, at least 0.5 mm), ``"law"`` never."""
     from quadpath.control import tuning
-    from quadpath.control.along_path import along_path_gains, design
+    from quadpath.control.along_path import along_path_gains, design, turn_rate
     from quadpath.control.bandwidth import DESIGN_NOISE, bandwidth_scale
+    from quadpath.control.reference import as_heading_rate
 
     try:
         r = 1.0
@@ -244,7 +245,8 @@ def build_gains(spec: ControllerSpec, source: str = "scenario.toml", noise: floa
             declared = spec.sensor_noise if spec.sensor_noise is not None else noise
             kf_s, kc_s, nu_s = design(1.0 / spec.rate, max(declared, DESIGN_NOISE))
         elif spec.along_path == "auto" and default_bandwidth and vehicle is not None and spec.a is None:
-            kf_s, kc_s, nu_s, _cost = along_path_gains(vehicle, declared, r, 1.0 / spec.rate, turn_rate)
+            turn = 0.0 if path is None else turn_rate(path, speed, as_heading_rate(spec.max_heading_rate))
+            kf_s, kc_s, nu_s, _cost = along_path_gains(vehicle, declared, r, 1.0 / spec.rate, turn)
         if spec.gamma is not None:
             gamma = spec.gamma
         elif spec.poles is not None:
@@ -301,15 +303,8 @@ def build_controller(scenario: Scenario, path, model):
     """The controller of ``[controller]`` on ``path`` with the vehicle ``model``:
     :class:`quadpath.control.ObserverController` (the observer-based law) or
     :class:`quadpath.control.StateFeedbackController` (eq. 21)."""
-    c = scenario.controller
-    turn = 0.0
-    if (c.type == "observer" and c.along_path == "auto" and c.k is None and c.poles is None and c.gamma is None
-            and c.a is None):  # R16's rule: the flight's highest heading rate
-        from quadpath.control.along_path import turn_rate
-        from quadpath.control.reference import as_heading_rate
-
-        turn = turn_rate(path, scenario.reference.speed, as_heading_rate(c.max_heading_rate))
-    gains = build_gains(c, scenario.source, scenario.disturbances.noise_position, model, turn)
+    gains = build_gains(scenario.controller, scenario.source, scenario.disturbances.noise_position, model, path,
+                        scenario.reference.speed)
     try:
         return CONTROLLER_BUILDERS[scenario.controller.type](scenario, path, model, gains)
     except ValueError as exc:
